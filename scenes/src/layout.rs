@@ -1,0 +1,459 @@
+//! The procedural layouts of the six scene types: ground regions, terrain relief
+//! and object placement, all drawn from one seeded stream.
+
+use crate::class::Class;
+use crate::lighting::SceneLighting;
+use crate::material::{ids, MaterialId};
+use crate::mesh::{Mesh, Surface};
+use crate::objects as o;
+use crate::scene_type::{Lighting, SceneType};
+use glam::{Vec2, Vec3};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+/// Half the side of the square scene (m): scenes are 96 x 96 m.
+pub const HALF_EXTENT_M: f32 = 48.0;
+/// Side of one ground tile (m).
+const TILE_M: f32 = 2.0;
+
+/// What a layout produces besides the mesh.
+#[derive(Debug)]
+pub struct LayoutOutput {
+    pub mesh: Mesh,
+    pub lighting: SceneLighting,
+    /// The walking route (world x, y), clear of obstacles within `corridor_half_width_m`.
+    pub route_m: Vec<Vec2>,
+    pub corridor_half_width_m: f32,
+}
+
+/// Terrain relief amplitude (m) of a scene type.
+fn relief_m(t: SceneType) -> f32 {
+    match t {
+        SceneType::Rural => 0.3,
+        SceneType::Forest => 0.45,
+        SceneType::GreenSpace => 0.1,
+        _ => 0.0,
+    }
+}
+
+/// Terrain height at (x, y): a smooth, seeded sum of sines.
+pub fn terrain_height_m(t: SceneType, phases: [f32; 3], x: f32, y: f32) -> f32 {
+    let a = relief_m(t);
+    a * ((0.21 * x + phases[0]).sin() * (0.17 * y + phases[1]).cos() + 0.5 * (0.53 * x + 0.41 * y + phases[2]).sin())
+}
+
+struct Ctx<'a> {
+    t: SceneType,
+    phases: [f32; 3],
+    rng: &'a mut ChaCha8Rng,
+    mesh: Mesh,
+    lighting: SceneLighting,
+    route_y: f32,
+    corridor: f32,
+    next_instance: u16,
+}
+
+impl Ctx<'_> {
+    fn h(&self, x: f32, y: f32) -> f32 {
+        terrain_height_m(self.t, self.phases, x, y)
+    }
+    fn ground(&self, x: f32, y: f32) -> Vec3 {
+        Vec3::new(x, y, self.h(x, y))
+    }
+    fn inst(&mut self) -> u16 {
+        self.next_instance += 1;
+        self.next_instance
+    }
+    /// True when a footprint of radius `r` at y stays out of the route corridor.
+    fn clear(&self, y: f32, r: f32) -> bool {
+        (y - self.route_y).abs() > self.corridor + r
+    }
+    fn rand_x(&mut self) -> f32 {
+        self.rng.random_range(-HALF_EXTENT_M + 2.0..HALF_EXTENT_M - 2.0)
+    }
+    fn night(&self) -> bool {
+        self.lighting.lighting == Lighting::Night
+    }
+    fn lamp(&mut self, x: f32, y: f32) {
+        let i = self.inst();
+        let g = self.ground(x, y);
+        let light = o::street_lamp(&mut self.mesh, g, i);
+        if self.night() {
+            self.lighting.lamps.push(light);
+        }
+    }
+
+    /// Tiles the ground with the class and material `region` gives for each tile centre.
+    fn ground_tiles(&mut self, region: impl Fn(f32, f32) -> (Class, MaterialId)) {
+        let n = (2.0 * HALF_EXTENT_M / TILE_M) as i32;
+        for j in 0..n {
+            for i in 0..n {
+                let x0 = -HALF_EXTENT_M + i as f32 * TILE_M;
+                let y0 = -HALF_EXTENT_M + j as f32 * TILE_M;
+                let (x1, y1) = (x0 + TILE_M, y0 + TILE_M);
+                let (class, material) = region(x0 + TILE_M * 0.5, y0 + TILE_M * 0.5);
+                let sf = Surface { class, material, instance: 0 };
+                let (a, b, c, d) = (self.ground(x0, y0), self.ground(x1, y0), self.ground(x1, y1), self.ground(x0, y1));
+                self.mesh.add_quad(a, b, c, d, sf);
+            }
+        }
+    }
+
+    /// A raised sidewalk strip along x between y0 and y1 (curb height in m).
+    fn sidewalk_strip(&mut self, y0: f32, y1: f32, curb_m: f32) {
+        let sf = Surface { class: Class::Sidewalk, material: ids::CONCRETE, instance: 0 };
+        let len = 2.0 * HALF_EXTENT_M;
+        self.mesh.add_box(Vec3::new(0.0, (y0 + y1) * 0.5, curb_m * 0.5 - 0.05), Vec3::new(len, (y1 - y0).abs(), curb_m + 0.1), 0.0, sf);
+    }
+
+    /// Lane markings: dashes along y = `y`.
+    fn lane_dashes(&mut self, y: f32) {
+        let sf = Surface { class: Class::DriveableSurface, material: ids::LANE_PAINT, instance: 0 };
+        let mut x = -HALF_EXTENT_M + 1.0;
+        while x < HALF_EXTENT_M - 3.0 {
+            self.mesh.add_box(Vec3::new(x + 1.5, y, 0.005), Vec3::new(3.0, 0.15, 0.01), 0.0, sf);
+            x += 6.0;
+        }
+    }
+
+    fn trees_scattered(&mut self, count: usize, y_range: (f32, f32)) {
+        let mut placed = 0;
+        let mut tries = 0;
+        while placed < count && tries < count * 20 {
+            tries += 1;
+            let x = self.rand_x();
+            let y = self.rng.random_range(y_range.0..y_range.1);
+            if !self.clear(y, 3.2) {
+                continue;
+            }
+            let g = self.ground(x, y);
+            let i = self.inst();
+            o::tree(&mut self.mesh, g, self.rng, i);
+            placed += 1;
+        }
+    }
+
+    fn row_of<F: FnMut(&mut Self, f32)>(&mut self, spacing: (f32, f32), mut f: F) {
+        let mut x = -HALF_EXTENT_M + self.rng.random_range(1.0..spacing.1);
+        while x < HALF_EXTENT_M - 2.0 {
+            f(self, x);
+            x += self.rng.random_range(spacing.0..spacing.1);
+        }
+    }
+}
+
+fn car_paint(rng: &mut ChaCha8Rng) -> MaterialId {
+    // car paint colour varies through the material's texture; one paint material here
+    let _ = rng.random::<u32>();
+    ids::CAR_PAINT
+}
+
+/// Builds the layout of a scene type.
+pub fn build(t: SceneType, lighting: Lighting, rng: &mut ChaCha8Rng) -> LayoutOutput {
+    let phases = [rng.random_range(0.0..6.28f32), rng.random_range(0.0..6.28f32), rng.random_range(0.0..6.28f32)];
+    let sun_az = rng.random_range(0.0..std::f32::consts::TAU);
+    let (route_y, corridor) = match t {
+        SceneType::UrbanStreet => (5.8, 1.0),
+        SceneType::Residential => (4.5, 0.8),
+        _ => (0.0, 1.4),
+    };
+    let mut c = Ctx {
+        t,
+        phases,
+        rng,
+        mesh: Mesh::default(),
+        lighting: SceneLighting::new(lighting, sun_az),
+        route_y,
+        corridor,
+        next_instance: 0,
+    };
+    match t {
+        SceneType::UrbanStreet => urban_street(&mut c),
+        SceneType::Campus => campus(&mut c),
+        SceneType::Residential => residential(&mut c),
+        SceneType::GreenSpace => green_space(&mut c),
+        SceneType::Rural => rural(&mut c),
+        SceneType::Forest => forest(&mut c),
+    }
+    let route_m = (0..=8).map(|k| Vec2::new(-26.0 + k as f32 * 6.5, route_y)).collect();
+    LayoutOutput { mesh: c.mesh, lighting: c.lighting, route_m, corridor_half_width_m: corridor }
+}
+
+fn urban_street(c: &mut Ctx) {
+    c.ground_tiles(|_, y| {
+        if y.abs() < 4.0 {
+            (Class::DriveableSurface, ids::ASPHALT)
+        } else {
+            (Class::Sidewalk, ids::CONCRETE)
+        }
+    });
+    c.sidewalk_strip(4.0, 8.0, 0.12);
+    c.sidewalk_strip(-8.0, -4.0, 0.12);
+    c.lane_dashes(0.0);
+    for side in [-1.0f32, 1.0] {
+        let y = side * 15.0;
+        let mut x = -HALF_EXTENT_M + 1.0;
+        while x < HALF_EXTENT_M - 4.0 {
+            let len = c.rng.random_range(8.0..18.0f32).min(HALF_EXTENT_M - x);
+            let height = c.rng.random_range(8.0..22.0);
+            let wall = if c.rng.random_bool(0.5) { ids::BRICK } else { ids::PLASTER };
+            let i = c.inst();
+            let night = c.night();
+            o::building(&mut c.mesh, Vec3::new(x + len * 0.5, y, 0.0), Vec3::new(len - 0.5, 14.0, height), 0.0, wall, false, night, c.rng, i);
+            x += len + c.rng.random_range(0.0..1.5);
+        }
+    }
+    c.row_of((7.0, 14.0), |c, x| {
+        let side = if c.rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        let i = c.inst();
+        let paint = car_paint(c.rng);
+        o::car(&mut c.mesh, Vec3::new(x, side * 2.9, 0.0), 0.0, paint, i);
+    });
+    // cars driving in the lanes (static in this version, see docs/ARCHITECTURE.md)
+    for lane in [1.6f32, -1.6] {
+        let x = c.rand_x();
+        let i = c.inst();
+        let paint = car_paint(c.rng);
+        o::car(&mut c.mesh, Vec3::new(x, lane, 0.0), if lane > 0.0 { std::f32::consts::PI } else { 0.0 }, paint, i);
+    }
+    c.row_of((10.0, 20.0), |c, x| {
+        let i = c.inst();
+        o::motorcycle(&mut c.mesh, Vec3::new(x, -3.4, 0.0), 0.3, i);
+    });
+    c.row_of((12.0, 18.0), |c, x| c.lamp(x, 4.35));
+    c.row_of((2.0, 3.0), |c, x| {
+        if (x as i32) % 3 == 0 {
+            let i = c.inst();
+            o::bollard(&mut c.mesh, Vec3::new(x, -4.35, 0.12), i);
+        }
+    });
+    c.row_of((6.0, 12.0), |c, x| {
+        let i = c.inst();
+        o::pole(&mut c.mesh, Vec3::new(x, -7.6, 0.12), 3.5, 0.07, i);
+    });
+    c.row_of((5.0, 10.0), |c, x| {
+        let i = c.inst();
+        let ph = c.rng.random::<f32>();
+        let yaw = if c.rng.random_bool(0.5) { 0.0 } else { std::f32::consts::PI };
+        o::pedestrian(&mut c.mesh, Vec3::new(x, -6.0, 0.12), yaw, ph, i);
+    });
+    c.row_of((14.0, 24.0), |c, x| {
+        let i = c.inst();
+        o::bicycle(&mut c.mesh, Vec3::new(x, 7.6, 0.12), 0.0, i);
+    });
+    c.row_of((10.0, 16.0), |c, x| {
+        let i = c.inst();
+        o::bin(&mut c.mesh, Vec3::new(x, 7.5, 0.12), i);
+    });
+}
+
+fn campus(c: &mut Ctx) {
+    c.ground_tiles(|_, y| {
+        if y.abs() < 2.0 {
+            (Class::Sidewalk, ids::CONCRETE)
+        } else if (y + 8.0).abs() < 3.0 {
+            (Class::DriveableSurface, ids::ASPHALT)
+        } else {
+            (Class::Terrain, ids::GRASS)
+        }
+    });
+    for side in [-1.0f32, 1.0] {
+        let mut x = -HALF_EXTENT_M + c.rng.random_range(0.0..6.0);
+        while x < HALF_EXTENT_M - 10.0 {
+            let len = c.rng.random_range(20.0..34.0f32).min(HALF_EXTENT_M - x);
+            let i = c.inst();
+            let night = c.night();
+            let y = side * c.rng.random_range(19.0..23.0);
+            o::building(&mut c.mesh, Vec3::new(x + len * 0.5, y, 0.0), Vec3::new(len, 14.0, c.rng.random_range(10.0..16.0)), 0.0, ids::PLASTER, false, night, c.rng, i);
+            x += len + c.rng.random_range(4.0..10.0);
+        }
+    }
+    c.row_of((1.0, 1.4), |c, x| {
+        if x.rem_euclid(20.0) < 6.0 {
+            let i = c.inst();
+            o::bicycle(&mut c.mesh, Vec3::new(x, 10.5, 0.0), std::f32::consts::FRAC_PI_2, i);
+        }
+    });
+    c.row_of((8.0, 16.0), |c, x| {
+        let i = c.inst();
+        let paint = car_paint(c.rng);
+        o::car(&mut c.mesh, Vec3::new(x, -8.0 + if c.rng.random_bool(0.5) { 1.4 } else { -1.4 }, 0.0), 0.0, paint, i);
+    });
+    c.row_of((10.0, 15.0), |c, x| c.lamp(x, 2.6));
+    c.row_of((9.0, 14.0), |c, x| {
+        let i = c.inst();
+        o::bench(&mut c.mesh, Vec3::new(x, -2.8, 0.0), 0.0, i);
+    });
+    c.row_of((6.0, 12.0), |c, x| {
+        let i = c.inst();
+        let ph = c.rng.random::<f32>();
+        o::pedestrian(&mut c.mesh, Vec3::new(x, c.rng.random_range(3.0..6.0), 0.0), 0.0, ph, i);
+    });
+    c.trees_scattered(18, (-16.0, 16.0));
+    c.row_of((12.0, 20.0), |c, x| {
+        let i = c.inst();
+        o::pole(&mut c.mesh, Vec3::new(x, 16.5, 0.0), 4.0, 0.35, i);
+    });
+    c.row_of((15.0, 25.0), |c, x| {
+        let i = c.inst();
+        o::sign(&mut c.mesh, Vec3::new(x, -4.8, 0.0), 0.0, i);
+    });
+}
+
+fn residential(c: &mut Ctx) {
+    c.ground_tiles(|_, y| {
+        if y.abs() < 3.5 {
+            (Class::DriveableSurface, ids::ASPHALT)
+        } else if y.abs() < 5.5 {
+            (Class::Sidewalk, ids::CONCRETE)
+        } else {
+            (Class::Terrain, ids::GRASS)
+        }
+    });
+    c.sidewalk_strip(3.5, 5.5, 0.10);
+    c.sidewalk_strip(-5.5, -3.5, 0.10);
+    for side in [-1.0f32, 1.0] {
+        let mut x = -HALF_EXTENT_M + c.rng.random_range(1.0..5.0);
+        while x < HALF_EXTENT_M - 10.0 {
+            let i = c.inst();
+            let night = c.night();
+            let wall = if c.rng.random_bool(0.5) { ids::BRICK } else { ids::PLASTER };
+            o::building(&mut c.mesh, Vec3::new(x + 5.0, side * 13.0, 0.0), Vec3::new(10.0, 8.0, 5.5), 0.0, wall, true, night, c.rng, i);
+            // front boundary: hedge or fence with a gap for the path
+            let i = c.inst();
+            if c.rng.random_bool(0.5) {
+                o::hedge(&mut c.mesh, Vec3::new(x + 3.0, side * 6.4, 0.0), 5.0, 0.0, i);
+            } else {
+                o::fence(&mut c.mesh, Vec3::new(x + 3.0, side * 6.4, 0.0), 5.0, 0.0, ids::WOOD, i);
+            }
+            let i = c.inst();
+            o::bin(&mut c.mesh, Vec3::new(x + 7.5, side * 6.3, 0.0), i);
+            x += c.rng.random_range(14.0..18.0);
+        }
+    }
+    c.row_of((6.0, 11.0), |c, x| {
+        let side = if c.rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        let i = c.inst();
+        let paint = car_paint(c.rng);
+        o::car(&mut c.mesh, Vec3::new(x, side * 2.5, 0.0), 0.0, paint, i);
+    });
+    c.row_of((18.0, 26.0), |c, x| c.lamp(x, -3.8));
+    c.trees_scattered(10, (7.5, 9.5));
+    c.trees_scattered(10, (-9.5, -7.5));
+    c.row_of((14.0, 22.0), |c, x| {
+        let i = c.inst();
+        let ph = c.rng.random::<f32>();
+        o::pedestrian(&mut c.mesh, Vec3::new(x, -4.5, 0.10), 0.0, ph, i);
+    });
+}
+
+fn green_space(c: &mut Ctx) {
+    c.ground_tiles(|_, y| if y.abs() < 1.6 { (Class::Sidewalk, ids::CONCRETE) } else { (Class::Terrain, ids::GRASS) });
+    c.trees_scattered(45, (-HALF_EXTENT_M + 2.0, HALF_EXTENT_M - 2.0));
+    for _ in 0..25 {
+        let x = c.rand_x();
+        let y = c.rng.random_range(-30.0..30.0f32);
+        if c.clear(y, 1.5) {
+            let i = c.inst();
+            let g = c.ground(x, y);
+            let r = c.rng.random_range(0.5..1.2);
+            o::bush(&mut c.mesh, g, r, i);
+        }
+    }
+    c.row_of((8.0, 14.0), |c, x| {
+        let i = c.inst();
+        let g = c.ground(x, 2.6);
+        o::bench(&mut c.mesh, g, 0.0, i);
+    });
+    c.row_of((14.0, 22.0), |c, x| {
+        let i = c.inst();
+        let g = c.ground(x, -2.4);
+        o::bin(&mut c.mesh, g, i);
+    });
+    c.row_of((14.0, 20.0), |c, x| c.lamp(x, -2.9));
+    c.row_of((7.0, 12.0), |c, x| {
+        let i = c.inst();
+        let y = if c.rng.random_bool(0.5) { 3.6 } else { -3.8 };
+        let g = c.ground(x, y);
+        let ph = c.rng.random::<f32>();
+        o::pedestrian(&mut c.mesh, g, 0.0, ph, i);
+    });
+    let i = c.inst();
+    let night = c.night();
+    let g = c.ground(8.0, 14.0);
+    o::building(&mut c.mesh, g, Vec3::new(6.0, 4.0, 3.5), 0.2, ids::WOOD, true, night, c.rng, i);
+    let i = c.inst();
+    let g = c.ground(-12.0, 4.5);
+    o::sign(&mut c.mesh, g, 0.0, i);
+    let i = c.inst();
+    let g = c.ground(20.0, -6.0);
+    o::fence(&mut c.mesh, g, 12.0, 0.0, ids::METAL_POLE, i);
+}
+
+fn rural(c: &mut Ctx) {
+    c.ground_tiles(|x, y| {
+        if y.abs() < 2.0 {
+            (Class::DriveableSurface, ids::SOIL)
+        } else if ((x / 12.0).floor() as i32 + (y / 16.0).floor() as i32) % 2 == 0 {
+            (Class::Terrain, ids::SOIL)
+        } else {
+            (Class::Terrain, ids::GRASS)
+        }
+    });
+    for side in [-1.0f32, 1.0] {
+        c.row_of((10.0, 10.001), |c, x| {
+            let i = c.inst();
+            let g = c.ground(x, side * 3.2);
+            o::fence(&mut c.mesh, g, 10.0, 0.0, ids::WOOD, i);
+        });
+    }
+    for k in 0..3 {
+        let x = -30.0 + k as f32 * 28.0 + c.rng.random_range(-4.0..4.0);
+        let side = if k % 2 == 0 { 1.0 } else { -1.0 };
+        let i = c.inst();
+        let night = c.night();
+        let g = c.ground(x, side * 18.0);
+        let wall = if k == 1 { ids::WOOD } else { ids::BRICK };
+        o::building(&mut c.mesh, g, Vec3::new(12.0, 9.0, 5.0), 0.0, wall, true, night, c.rng, i);
+    }
+    c.row_of((20.0, 30.0), |c, x| {
+        let i = c.inst();
+        let g = c.ground(x, -4.8);
+        o::pole(&mut c.mesh, g, 7.0, 0.12, i);
+    });
+    c.trees_scattered(14, (-HALF_EXTENT_M + 2.0, HALF_EXTENT_M - 2.0));
+    let i = c.inst();
+    let g = c.ground(12.0, 6.0);
+    let paint = car_paint(c.rng);
+    o::car(&mut c.mesh, g, 0.4, paint, i);
+    let i = c.inst();
+    let g = c.ground(-6.0, 5.0);
+    o::bin(&mut c.mesh, g, i);
+}
+
+fn forest(c: &mut Ctx) {
+    c.ground_tiles(|_, _| (Class::Terrain, ids::SOIL));
+    c.trees_scattered(260, (-HALF_EXTENT_M + 2.0, HALF_EXTENT_M - 2.0));
+    for _ in 0..160 {
+        let x = c.rand_x();
+        let y = c.rng.random_range(-HALF_EXTENT_M + 2.0..HALF_EXTENT_M - 2.0);
+        if c.clear(y, 1.0) {
+            let i = c.inst();
+            let g = c.ground(x, y);
+            let r = c.rng.random_range(0.3..0.9);
+            o::bush(&mut c.mesh, g, r, i);
+        }
+    }
+    let i = c.inst();
+    let g = c.ground(5.0, 2.6);
+    o::bench(&mut c.mesh, g, 0.0, i);
+    let i = c.inst();
+    let g = c.ground(-15.0, -2.5);
+    o::sign(&mut c.mesh, g, 0.0, i);
+    let i = c.inst();
+    let g = c.ground(15.0, -2.8);
+    o::fence(&mut c.mesh, g, 8.0, 0.0, ids::WOOD, i);
+    let i = c.inst();
+    let g = c.ground(-5.0, 3.2);
+    o::pedestrian(&mut c.mesh, g, std::f32::consts::PI, 0.3, i);
+}

@@ -1,0 +1,20 @@
+//! kennel-scenes: the world the robot walks through.
+//!
+//! Data and geometry only (parry3d, glam, rand): semantic classes, materials,
+//! the six procedural scene types by day and night, and the occupancy ground
+//! truth computed from them.
+
+pub mod class;
+pub mod layout;
+pub mod lighting;
+pub mod material;
+pub mod mesh;
+pub mod objects;
+pub mod occupancy;
+pub mod rng;
+pub mod scene;
+pub mod scene_type;
+
+pub use class::Class;
+pub use scene::{Hit, Scene, SceneError};
+pub use scene_type::{Lighting, SceneType};

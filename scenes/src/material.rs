@@ -1,0 +1,146 @@
+//! Surface materials: what each sensor needs to know about a surface.
+//!
+//! LWIR emissivities and temperatures follow RIG.md (thermal camera section);
+//! refractive indices are textbook values; 905 nm reflectivities are estimates.
+
+use serde::Serialize;
+
+/// Index into [`MATERIALS`].
+pub type MaterialId = u16;
+
+/// Temperatures of a surface in degrees Celsius (RIG.md "typical summer temperatures").
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TemperatureModel {
+    /// Surface temperature by day when facing the sun (C).
+    pub day_sunlit_c: f32,
+    /// Surface temperature by day in shade (C).
+    pub day_shaded_c: f32,
+    /// Surface temperature at night (C).
+    pub night_c: f32,
+}
+
+/// One surface material.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Material {
+    /// Name, e.g. `asphalt`.
+    pub name: &'static str,
+    /// Visible albedo, linear RGB in 0..1.
+    pub albedo_rgb: [f32; 3],
+    /// Relative amplitude of the procedural texture variation (0..1).
+    pub texture_amplitude: f32,
+    /// Microfacet roughness (0 mirror, 1 matte).
+    pub roughness: f32,
+    /// LWIR emissivity (8-14 um).
+    pub emissivity: f32,
+    /// Temperature model.
+    pub temperature: TemperatureModel,
+    /// Refractive index for the Fresnel polarization model.
+    pub refractive_index: f32,
+    /// Fraction of reflected light that is specular (0..1), the rest diffuse.
+    pub specular_fraction: f32,
+    /// Reflectivity at 905 nm (0..1).
+    pub lidar_reflectivity: f32,
+    /// Light emitted at night (lit windows, lamp heads), linear RGB.
+    pub night_emission_rgb: [f32; 3],
+}
+
+const fn mat(
+    name: &'static str,
+    albedo_rgb: [f32; 3],
+    roughness: f32,
+    emissivity: f32,
+    t: [f32; 3],
+    refractive_index: f32,
+    specular_fraction: f32,
+    lidar_reflectivity: f32,
+) -> Material {
+    Material {
+        name,
+        albedo_rgb,
+        texture_amplitude: 0.15,
+        roughness,
+        emissivity,
+        temperature: TemperatureModel { day_sunlit_c: t[0], day_shaded_c: t[1], night_c: t[2] },
+        refractive_index,
+        specular_fraction,
+        lidar_reflectivity,
+        night_emission_rgb: [0.0; 3],
+    }
+}
+
+/// Material ids, one constant per entry of [`MATERIALS`].
+pub mod ids {
+    use super::MaterialId;
+    pub const ASPHALT: MaterialId = 0;
+    pub const LANE_PAINT: MaterialId = 1;
+    pub const CONCRETE: MaterialId = 2;
+    pub const GRASS: MaterialId = 3;
+    pub const SOIL: MaterialId = 4;
+    pub const BARK: MaterialId = 5;
+    pub const FOLIAGE: MaterialId = 6;
+    pub const BRICK: MaterialId = 7;
+    pub const PLASTER: MaterialId = 8;
+    pub const GLASS: MaterialId = 9;
+    pub const CAR_PAINT: MaterialId = 10;
+    pub const TYRE: MaterialId = 11;
+    pub const METAL_POLE: MaterialId = 12;
+    pub const SKIN_CLOTH: MaterialId = 13;
+    pub const WOOD: MaterialId = 14;
+    pub const PLASTIC: MaterialId = 15;
+    pub const ROOF_TILE: MaterialId = 16;
+    pub const LIT_WINDOW: MaterialId = 17;
+    pub const LAMP_HEAD: MaterialId = 18;
+}
+
+/// The material table. Temperatures: [day sun-lit, day shaded, night] in C.
+pub const MATERIALS: [Material; 19] = [
+    mat("asphalt", [0.08, 0.08, 0.09], 0.9, 0.93, [52.0, 34.0, 32.0], 1.6, 0.05, 0.12),
+    mat("lane_paint", [0.75, 0.75, 0.72], 0.7, 0.94, [44.0, 32.0, 28.0], 1.5, 0.08, 0.60),
+    mat("concrete", [0.42, 0.41, 0.39], 0.9, 0.93, [45.0, 31.0, 27.0], 1.55, 0.04, 0.35),
+    mat("grass", [0.10, 0.22, 0.06], 1.0, 0.98, [35.0, 27.0, 25.0], 1.4, 0.02, 0.45),
+    mat("soil", [0.24, 0.18, 0.12], 1.0, 0.94, [42.0, 29.0, 24.0], 1.5, 0.02, 0.25),
+    mat("bark", [0.18, 0.12, 0.08], 1.0, 0.96, [30.0, 27.0, 22.0], 1.5, 0.02, 0.20),
+    mat("foliage", [0.06, 0.16, 0.04], 0.9, 0.98, [28.0, 26.0, 21.0], 1.4, 0.06, 0.50),
+    mat("brick", [0.38, 0.18, 0.12], 0.9, 0.93, [48.0, 32.0, 27.0], 1.55, 0.04, 0.30),
+    mat("plaster", [0.70, 0.66, 0.58], 0.9, 0.93, [46.0, 32.0, 26.0], 1.5, 0.04, 0.55),
+    mat("glass", [0.10, 0.13, 0.15], 0.05, 0.93, [38.0, 30.0, 24.0], 1.52, 0.90, 0.08),
+    mat("car_paint", [0.45, 0.05, 0.05], 0.2, 0.92, [58.0, 36.0, 24.0], 1.5, 0.40, 0.50),
+    mat("tyre", [0.03, 0.03, 0.03], 0.8, 0.95, [48.0, 34.0, 24.0], 1.5, 0.05, 0.05),
+    mat("metal_pole", [0.50, 0.51, 0.52], 0.4, 0.30, [45.0, 32.0, 23.0], 1.6, 0.35, 0.60),
+    mat("skin_cloth", [0.35, 0.28, 0.24], 0.9, 0.98, [34.0, 34.0, 33.0], 1.4, 0.03, 0.40),
+    mat("wood", [0.40, 0.28, 0.16], 0.8, 0.94, [42.0, 30.0, 22.0], 1.5, 0.05, 0.40),
+    mat("plastic", [0.15, 0.30, 0.15], 0.5, 0.94, [46.0, 31.0, 23.0], 1.46, 0.15, 0.45),
+    mat("roof_tile", [0.30, 0.12, 0.08], 0.8, 0.93, [55.0, 33.0, 24.0], 1.55, 0.06, 0.30),
+    Material {
+        night_emission_rgb: [1.6, 1.3, 0.8],
+        ..mat("lit_window", [0.10, 0.13, 0.15], 0.05, 0.93, [38.0, 30.0, 26.0], 1.52, 0.90, 0.08)
+    },
+    Material {
+        night_emission_rgb: [6.0, 5.2, 3.8],
+        ..mat("lamp_head", [0.8, 0.8, 0.75], 0.3, 0.90, [40.0, 32.0, 45.0], 1.5, 0.20, 0.50)
+    },
+];
+
+/// The material of an id; panics on an id outside the table (ids come from [`ids`]).
+pub fn material(id: MaterialId) -> &'static Material {
+    &MATERIALS[id as usize]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_values_are_physical() {
+        for m in MATERIALS.iter() {
+            assert!((0.0..=1.0).contains(&m.emissivity), "{}", m.name);
+            assert!(m.refractive_index > 1.0, "{}", m.name);
+            assert!((0.0..=1.0).contains(&m.lidar_reflectivity), "{}", m.name);
+            assert!(m.albedo_rgb.iter().all(|a| (0.0..=1.0).contains(a)), "{}", m.name);
+        }
+        // RIG.md: skin 0.98, asphalt 0.93.
+        assert_eq!(material(ids::SKIN_CLOTH).emissivity, 0.98);
+        assert_eq!(material(ids::ASPHALT).emissivity, 0.93);
+        assert_eq!(material(ids::LAMP_HEAD).name, "lamp_head");
+    }
+}

@@ -1,0 +1,162 @@
+//! Protocol-emulated labels: the SurroundOcc procedure on the simulated LiDAR.
+//!
+//! Static points of the whole sequence are aggregated in the world frame
+//! (deduplicated on a fine lattice), then for each frame moved into the grid
+//! frame, the ego range removed, voxelized (a voxel is occupied when a point
+//! falls in it) and labelled with the class of the point nearest to the voxel
+//! centre. Unobserved space counts as free, as in SurroundOcc. Moving actors
+//! and Poisson meshing are not part of this version (docs/ARCHITECTURE.md).
+
+use super::grid::GridSpec;
+use crate::class::FREE;
+use glam::{Affine3A, Vec3};
+use std::collections::{BTreeMap, HashMap};
+
+/// Lattice used to deduplicate aggregated points (m).
+pub const DEDUP_M: f32 = 0.05;
+/// Side of the world tiles used to fetch the points near a frame (m).
+const TILE_M: f32 = 8.0;
+
+/// The ego range removed from the labels, in the grid frame (m): the robot's
+/// body and legs below the LiDAR (Go2 base 0.376 x 0.094 m, legs +-0.15 m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EgoBox {
+    pub min_m: Vec3,
+    pub max_m: Vec3,
+}
+
+impl Default for EgoBox {
+    fn default() -> Self {
+        EgoBox { min_m: Vec3::new(-0.45, -0.3, -0.75), max_m: Vec3::new(0.45, 0.3, 0.1) }
+    }
+}
+
+/// Labelled points of a whole sequence in the world frame.
+#[derive(Debug, Default)]
+pub struct AggregatedCloud {
+    points_m: Vec<Vec3>,
+    labels: Vec<u8>,
+    seen: HashMap<[i32; 3], ()>,
+    tiles: BTreeMap<(i32, i32), Vec<u32>>,
+}
+
+impl AggregatedCloud {
+    /// Adds one frame's labelled world points; call in frame order for determinism.
+    pub fn add(&mut self, points_m: &[Vec3], labels: &[u8]) {
+        for (p, &l) in points_m.iter().zip(labels) {
+            let key = [(p.x / DEDUP_M).floor() as i32, (p.y / DEDUP_M).floor() as i32, (p.z / DEDUP_M).floor() as i32];
+            if self.seen.insert(key, ()).is_some() {
+                continue;
+            }
+            let idx = self.points_m.len() as u32;
+            self.points_m.push(*p);
+            self.labels.push(l);
+            let tile = ((p.x / TILE_M).floor() as i32, (p.y / TILE_M).floor() as i32);
+            self.tiles.entry(tile).or_default().push(idx);
+        }
+    }
+
+    /// Number of aggregated points.
+    pub fn len(&self) -> usize {
+        self.points_m.len()
+    }
+
+    /// True when no point was added.
+    pub fn is_empty(&self) -> bool {
+        self.points_m.is_empty()
+    }
+
+    /// Dense C-order labels of one frame (0 free, 1..12).
+    pub fn labels_for_frame(&self, grid_from_world: &Affine3A, grid: &GridSpec, ego: &EgoBox) -> Vec<u8> {
+        let mut labels = vec![FREE; grid.len()];
+        let mut best_d2 = vec![f32::INFINITY; grid.len()];
+        let world_from_grid = grid_from_world.inverse();
+        let c = world_from_grid.transform_point3((grid.min() + grid.max()) * 0.5);
+        let r = (grid.max() - grid.min()).length() * 0.5 + TILE_M;
+        let (tx0, tx1) = (((c.x - r) / TILE_M).floor() as i32, ((c.x + r) / TILE_M).floor() as i32);
+        let (ty0, ty1) = (((c.y - r) / TILE_M).floor() as i32, ((c.y + r) / TILE_M).floor() as i32);
+        for tx in tx0..=tx1 {
+            for (_, idxs) in self.tiles.range((tx, ty0)..=(tx, ty1)) {
+                for &i in idxs {
+                    let p = grid_from_world.transform_point3(self.points_m[i as usize]);
+                    if p.cmpge(ego.min_m).all() && p.cmple(ego.max_m).all() {
+                        continue;
+                    }
+                    let Some(v) = grid.index_of(p) else { continue };
+                    let f = grid.flat(v);
+                    let d2 = p.distance_squared(grid.center_m(v));
+                    if d2 < best_d2[f] {
+                        best_d2[f] = d2;
+                        labels[f] = self.labels[i as usize];
+                    }
+                }
+            }
+        }
+        labels
+    }
+}
+
+/// The occupied voxels of a dense label array as SurroundOcc rows [x, y, z, label].
+pub fn sparse_rows(labels: &[u8], grid: &GridSpec) -> Vec<[i64; 4]> {
+    labels
+        .iter()
+        .enumerate()
+        .filter(|(_, &l)| l != FREE && l != crate::class::IGNORE)
+        .map(|(f, &l)| {
+            let i = grid.unflat(f);
+            [i[0] as i64, i[1] as i64, i[2] as i64, l as i64]
+        })
+        .collect()
+}
+
+/// Intersection over union of the occupied voxels of two label arrays, and
+/// the fraction of commonly occupied voxels whose labels agree.
+pub fn agreement(a: &[u8], b: &[u8]) -> (f64, f64) {
+    let (mut inter, mut union, mut same) = (0usize, 0usize, 0usize);
+    for (&x, &y) in a.iter().zip(b) {
+        let (ox, oy) = (x != FREE && x != 255, y != FREE && y != 255);
+        if ox || oy {
+            union += 1;
+        }
+        if ox && oy {
+            inter += 1;
+            if x == y {
+                same += 1;
+            }
+        }
+    }
+    let iou = if union == 0 { 1.0 } else { inter as f64 / union as f64 };
+    let sem = if inter == 0 { 1.0 } else { same as f64 / inter as f64 };
+    (iou, sem)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearest_point_labels_the_voxel_and_ego_is_removed() {
+        let g = GridSpec::default();
+        let mut cloud = AggregatedCloud::default();
+        // two points in voxel (32, 32, 6) (centre 0.2, 0.2, 0.2): label 7 is nearer
+        // the centre; one point inside the ego box; one duplicate on the lattice.
+        let pts = [Vec3::new(1.21, 0.21, 0.19) - Vec3::X, Vec3::new(0.02, 0.02, 0.02) + Vec3::X * 0.01, Vec3::new(0.0, 0.0, -0.3), Vec3::new(0.211, 0.211, 0.191)];
+        cloud.add(&pts, &[7, 5, 1, 9]);
+        assert_eq!(cloud.len(), 3);
+        let l = cloud.labels_for_frame(&Affine3A::IDENTITY, &g, &EgoBox::default());
+        assert_eq!(l[g.flat([32, 32, 6])], 7);
+        assert_eq!(l[g.flat([32, 32, 5])], 0);
+        let rows = sparse_rows(&l, &g);
+        assert_eq!(rows, vec![[32, 32, 6, 7]]);
+        // moving the grid 0.4 m forward moves the label one cell back in x
+        let l2 = cloud.labels_for_frame(&Affine3A::from_translation(Vec3::new(-0.4, 0.0, 0.0)), &g, &EgoBox::default());
+        assert_eq!(sparse_rows(&l2, &g)[0][0], 31);
+    }
+
+    #[test]
+    fn agreement_of_identical_and_disjoint() {
+        assert_eq!(agreement(&[0, 1, 2], &[0, 1, 2]), (1.0, 1.0));
+        assert_eq!(agreement(&[1, 0], &[0, 1]).0, 0.0);
+        assert_eq!(agreement(&[1, 3], &[1, 4]), (1.0, 0.5));
+    }
+}

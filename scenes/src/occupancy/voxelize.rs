@@ -1,0 +1,188 @@
+//! Oracle labels: exact voxelization of the scene's surfaces into the grid.
+//!
+//! A voxel is the half-open cube [corner, corner + voxel) (the floor rule of
+//! [`GridSpec::index_of`]), so a surface lying exactly on a cell boundary
+//! belongs to the upper cell only. When surfaces of several classes pass
+//! through one voxel, the class with the highest [`class_priority`] wins:
+//! thin and small objects before large structures before ground, so a pole
+//! or a pedestrian is never swallowed by the road it stands on.
+
+use super::grid::GridSpec;
+use super::tri_box::triangle_overlaps_box;
+use crate::class::{Class, FREE};
+use crate::mesh::Mesh;
+use glam::{Affine3A, Vec3};
+
+/// Shrink of the upper box faces that makes voxels half-open (m).
+const HALF_OPEN_EPS_M: f32 = 1e-5;
+
+/// Priority of a class when several share a voxel (higher wins).
+pub fn class_priority(c: Class) -> u8 {
+    match c {
+        Class::Pedestrian => 12,
+        Class::Bicycle => 11,
+        Class::Motorcycle => 10,
+        Class::Car => 9,
+        Class::Pillar => 8,
+        Class::Barrier => 7,
+        Class::Manmade => 6,
+        Class::Vegetation => 5,
+        Class::Building => 4,
+        Class::Sidewalk => 3,
+        Class::DriveableSurface => 2,
+        Class::Terrain => 1,
+    }
+}
+
+/// Voxelizes the mesh into a dense C-order label array (0 free, 1..12).
+/// `grid_from_world` places the mesh into the grid frame.
+pub fn voxelize_mesh(mesh: &Mesh, grid_from_world: &Affine3A, grid: &GridSpec) -> Vec<u8> {
+    let mut labels = vec![FREE; grid.len()];
+    let (gmin, gmax) = (grid.min(), grid.max());
+    // cull in the world frame: the grid's bounding sphere
+    let world_from_grid = grid_from_world.inverse();
+    let center_w = world_from_grid.transform_point3((gmin + gmax) * 0.5);
+    let radius = (gmax - gmin).length() * 0.5;
+    for (ti, tri) in mesh.triangles.iter().enumerate() {
+        let w = [mesh.vertices_m[tri[0] as usize], mesh.vertices_m[tri[1] as usize], mesh.vertices_m[tri[2] as usize]];
+        let (lo_w, hi_w) = (w[0].min(w[1]).min(w[2]), w[0].max(w[1]).max(w[2]));
+        if center_w.clamp(lo_w, hi_w).distance(center_w) > radius {
+            continue;
+        }
+        let g = w.map(|p| grid_from_world.transform_point3(p));
+        let class = mesh.surfaces[ti].class;
+        rasterize_triangle(g, class, grid, &mut labels);
+    }
+    labels
+}
+
+/// Marks every voxel the triangle (in the grid frame) passes through.
+pub fn rasterize_triangle(g: [Vec3; 3], class: Class, grid: &GridSpec, labels: &mut [u8]) {
+    let (gmin, v) = (grid.min(), grid.voxel_m);
+    let lo = g[0].min(g[1]).min(g[2]);
+    let hi = g[0].max(g[1]).max(g[2]);
+    let mut range = [(0usize, 0usize); 3];
+    for a in 0..3 {
+        let i0 = ((lo[a] - gmin[a]) / v).floor();
+        let i1 = ((hi[a] - gmin[a]) / v).floor();
+        if i1 < 0.0 || i0 >= grid.dims[a] as f32 {
+            return;
+        }
+        range[a] = (i0.max(0.0) as usize, (i1 as usize).min(grid.dims[a] - 1));
+    }
+    let prio = class_priority(class);
+    for x in range[0].0..=range[0].1 {
+        for y in range[1].0..=range[1].1 {
+            for z in range[2].0..=range[2].1 {
+                let idx = [x, y, z];
+                let c_lo = grid.corner_m(idx);
+                let c_hi = c_lo + Vec3::splat(v - HALF_OPEN_EPS_M);
+                if !triangle_overlaps_box(g[0], g[1], g[2], c_lo, c_hi) {
+                    continue;
+                }
+                let f = grid.flat(idx);
+                let old = Class::from_id(labels[f]);
+                if old.is_none_or(|o| class_priority(o) < prio) {
+                    labels[f] = class.id();
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::ids;
+    use crate::mesh::Surface;
+
+    fn surf(c: Class) -> Surface {
+        Surface { class: c, material: ids::CONCRETE, instance: 1 }
+    }
+
+    fn occupied(labels: &[u8], g: &GridSpec) -> Vec<[usize; 3]> {
+        (0..labels.len()).filter(|&f| labels[f] != 0).map(|f| g.unflat(f)).collect()
+    }
+
+    #[test]
+    fn axis_aligned_box_gives_its_shell() {
+        let g = GridSpec::default();
+        let mut m = Mesh::default();
+        // box from (0.1, 0.1, 0.1) to (1.3, 0.9, 0.9): cells x 32..=35, y 32..=34, z 6..=8;
+        // of those 36, the two cells (33..=34, 33, 7) lie strictly inside and stay free.
+        m.add_box(Vec3::new(0.7, 0.5, 0.5), Vec3::new(1.2, 0.8, 0.8), 0.0, surf(Class::Building));
+        let l = voxelize_mesh(&m, &Affine3A::IDENTITY, &g);
+        let occ = occupied(&l, &g);
+        assert_eq!(occ.len(), 34);
+        assert!(occ.iter().all(|i| (32..=35).contains(&i[0]) && (32..=34).contains(&i[1]) && (6..=8).contains(&i[2])));
+        assert_eq!(l[g.flat([33, 33, 7])], 0);
+        assert_eq!(l[g.flat([34, 33, 7])], 0);
+        assert!(occ.iter().all(|&i| l[g.flat(i)] == Class::Building.id()));
+    }
+
+    #[test]
+    fn horizontal_plane_on_and_off_a_boundary() {
+        let g = GridSpec::default();
+        for (z, layer) in [(0.0f32, 6usize), (0.1, 6), (-0.0001, 5), (-2.4, 0)] {
+            let mut m = Mesh::default();
+            let s = surf(Class::Terrain);
+            m.add_quad(Vec3::new(-30., -30., z), Vec3::new(30., -30., z), Vec3::new(30., 30., z), Vec3::new(-30., 30., z), s);
+            let l = voxelize_mesh(&m, &Affine3A::IDENTITY, &g);
+            let occ = occupied(&l, &g);
+            assert_eq!(occ.len(), 64 * 64, "z = {z}");
+            assert!(occ.iter().all(|i| i[2] == layer), "z = {z}");
+        }
+    }
+
+    #[test]
+    fn sloped_plane_marks_a_staircase() {
+        let g = GridSpec::default();
+        let mut m = Mesh::default();
+        // z = 0.1 x + 0.2 (slope 5.7 deg): within each x column z spans 0.04 m, so one
+        // or two layers per column; every column x is marked at layer floor((z + 2.4) / 0.4)
+        let f = |x: f32| 0.1 * x + 0.2;
+        m.add_quad(Vec3::new(-12.8, -20., f(-12.8)), Vec3::new(12.8, -20., f(12.8)), Vec3::new(12.8, 20., f(12.8)), Vec3::new(-12.8, 20., f(-12.8)), surf(Class::Terrain));
+        let l = voxelize_mesh(&m, &Affine3A::IDENTITY, &g);
+        for xi in 0..64 {
+            let x0 = -12.8 + xi as f32 * 0.4;
+            let (z_lo, z_hi) = (f(x0), f(x0 + 0.4));
+            let k_lo = ((z_lo + 2.4) / 0.4).floor() as usize;
+            let k_hi = (((z_hi + 2.4) / 0.4) - 1e-4).floor() as usize;
+            for k in 0..16 {
+                let want = (k_lo..=k_hi).contains(&k);
+                assert_eq!(l[g.flat([xi, 10, k])] != 0, want, "x {xi} z {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn thin_pole_fills_one_column_and_wins_over_ground() {
+        let g = GridSpec::default();
+        let mut m = Mesh::default();
+        m.add_quad(Vec3::new(-30., -30., 0.05), Vec3::new(30., -30., 0.05), Vec3::new(30., 30., 0.05), Vec3::new(-30., 30., 0.05), surf(Class::DriveableSurface));
+        m.add_cylinder(Vec3::new(1.0, 1.0, -0.5), Vec3::new(1.0, 1.0, 3.0), 0.05, 8, surf(Class::Pillar));
+        let l = voxelize_mesh(&m, &Affine3A::IDENTITY, &g);
+        // (1.0, 1.0) lies in cell (34, 34); z from -0.5 to 3.0 spans layers 4..=13
+        for k in 4..=13 {
+            assert_eq!(l[g.flat([34, 34, k])], Class::Pillar.id(), "layer {k}");
+        }
+        assert_eq!(l[g.flat([34, 34, 14])], 0);
+        assert_eq!(l[g.flat([33, 34, 6])], Class::DriveableSurface.id());
+    }
+
+    #[test]
+    fn shapes_straddling_the_grid_edge_are_clipped() {
+        let g = GridSpec::default();
+        let mut m = Mesh::default();
+        m.add_box(Vec3::new(12.8, 0.2, 0.2), Vec3::new(2.0, 0.4, 0.4), 0.0, surf(Class::Car));
+        let l = voxelize_mesh(&m, &Affine3A::IDENTITY, &g);
+        let occ = occupied(&l, &g);
+        // inside: x in [11.8, 12.8) -> cells 61..=63, y [0, 0.4] -> 32..=33, z [0, 0.4] -> 6..=7
+        assert!(!occ.is_empty());
+        assert!(occ.iter().all(|i| i[0] >= 61 && i[0] <= 63));
+        // the grid-frame transform moves the box: shifted 0.4 m down, it starts one layer lower
+        let t = Affine3A::from_translation(Vec3::new(0.0, 0.0, -0.4));
+        let l2 = voxelize_mesh(&m, &t, &g);
+        assert!(occupied(&l2, &g).iter().all(|i| i[2] <= 6));
+    }
+}

@@ -1,0 +1,199 @@
+//! The scene: the static world in one BVH, its lighting and its walking route.
+
+use crate::layout::{self, HALF_EXTENT_M};
+use crate::lighting::SceneLighting;
+use crate::mesh::{Mesh, Surface};
+use crate::rng;
+use crate::scene_type::{Lighting, SceneType};
+use glam::{Vec2, Vec3};
+use parry3d::query::{Ray, RayCast};
+use parry3d::shape::TriMesh;
+
+/// Errors of scene construction.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("scene mesh is invalid: {0}")]
+    Mesh(String),
+}
+
+/// A ray hit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Distance along the (unit) ray (m).
+    pub range_m: f32,
+    /// Hit point in the world frame (m).
+    pub point_m: Vec3,
+    /// Unit surface normal in the world frame, facing the ray's origin.
+    pub normal: Vec3,
+    /// What was hit.
+    pub surface: Surface,
+}
+
+/// A generated scene: a pure function of (type, lighting, seed).
+#[derive(Debug)]
+pub struct Scene {
+    pub scene_type: SceneType,
+    pub lighting_kind: Lighting,
+    pub seed: u64,
+    /// All static triangles with their semantics.
+    pub mesh: Mesh,
+    pub lighting: SceneLighting,
+    /// The walking route in the world x-y plane.
+    pub route_m: Vec<Vec2>,
+    /// Half width of the obstacle-free corridor around the route (m).
+    pub corridor_half_width_m: f32,
+    bvh: TriMesh,
+}
+
+impl Scene {
+    /// Builds the scene of (type, lighting, seed).
+    pub fn generate(scene_type: SceneType, lighting: Lighting, seed: u64) -> Result<Scene, SceneError> {
+        let mut r = rng::stream(seed, &[rng::purpose("scene"), rng::purpose(scene_type.name()), lighting as u64]);
+        let out = layout::build(scene_type, lighting, &mut r);
+        Self::from_mesh(scene_type, lighting, seed, out.mesh, out.lighting, out.route_m, out.corridor_half_width_m)
+    }
+
+    /// Wraps an existing mesh (used by tests and asset import).
+    pub fn from_mesh(
+        scene_type: SceneType,
+        lighting_kind: Lighting,
+        seed: u64,
+        mesh: Mesh,
+        lighting: SceneLighting,
+        route_m: Vec<Vec2>,
+        corridor_half_width_m: f32,
+    ) -> Result<Scene, SceneError> {
+        let bvh = TriMesh::new(mesh.vertices_m.clone(), mesh.triangles.clone()).map_err(|e| SceneError::Mesh(format!("{e:?}")))?;
+        Ok(Scene { scene_type, lighting_kind, seed, mesh, lighting, route_m, corridor_half_width_m, bvh })
+    }
+
+    /// Half the side of the square scene (m).
+    pub fn half_extent_m(&self) -> f32 {
+        HALF_EXTENT_M
+    }
+
+    /// Casts a ray (unit `dir`) from `origin_m` up to `max_range_m`; both faces of a triangle count.
+    pub fn cast_ray(&self, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> Option<Hit> {
+        let ray = Ray::new(origin_m, dir);
+        let hit = self.bvh.cast_local_ray_and_get_normal(&ray, max_range_m, true)?;
+        let tri = hit.subshape as usize;
+        let [a, b, c] = self.mesh.triangle_m(tri);
+        let mut n = (b - a).cross(c - a).normalize_or_zero();
+        if n.dot(dir) > 0.0 {
+            n = -n;
+        }
+        Some(Hit {
+            range_m: hit.time_of_impact,
+            point_m: origin_m + dir * hit.time_of_impact,
+            normal: n,
+            surface: self.mesh.surfaces[tri],
+        })
+    }
+
+    /// True when the segment from `a_m` to `b_m` is blocked (shadow and visibility tests).
+    pub fn occluded(&self, a_m: Vec3, b_m: Vec3) -> bool {
+        let d = b_m - a_m;
+        let len = d.length();
+        if len <= 1e-4 {
+            return false;
+        }
+        let ray = Ray::new(a_m, d / len);
+        self.bvh.cast_local_ray(&ray, len, true).is_some()
+    }
+
+    /// Height of the walkable ground under (x, y), found by a ray cast down from
+    /// `from_z_m` (so canopies above the robot are ignored). Falls back to the terrain.
+    pub fn ground_height_m(&self, x: f32, y: f32, from_z_m: f32) -> f32 {
+        match self.cast_ray(Vec3::new(x, y, from_z_m), Vec3::NEG_Z, 30.0) {
+            Some(h) => h.point_m.z,
+            None => from_z_m - 30.0,
+        }
+    }
+
+    /// A stable digest of the scene's geometry and labels (FNV-1a over the bytes).
+    pub fn digest(&self) -> u64 {
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let mut eat = |bytes: &[u8]| {
+            for &b in bytes {
+                h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for v in &self.mesh.vertices_m {
+            for c in v.to_array() {
+                eat(&c.to_le_bytes());
+            }
+        }
+        for (t, s) in self.mesh.triangles.iter().zip(&self.mesh.surfaces) {
+            for i in t {
+                eat(&i.to_le_bytes());
+            }
+            eat(&[s.class.id()]);
+            eat(&s.material.to_le_bytes());
+            eat(&s.instance.to_le_bytes());
+        }
+        h
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::class::Class;
+    use std::collections::BTreeSet;
+
+    #[test]
+    fn same_seed_same_scene_other_seed_other_scene() {
+        let a = Scene::generate(SceneType::Forest, Lighting::Day, 3).unwrap();
+        let b = Scene::generate(SceneType::Forest, Lighting::Day, 3).unwrap();
+        let c = Scene::generate(SceneType::Forest, Lighting::Day, 4).unwrap();
+        assert_eq!(a.digest(), b.digest());
+        assert_ne!(a.digest(), c.digest());
+    }
+
+    #[test]
+    fn every_type_has_its_classes_and_all_twelve_appear() {
+        use Class::*;
+        let expected: [(SceneType, &[Class]); 6] = [
+            (SceneType::Campus, &[Sidewalk, Terrain, Building, Bicycle, Vegetation, Manmade, Pillar, Car, DriveableSurface, Pedestrian]),
+            (SceneType::UrbanStreet, &[DriveableSurface, Sidewalk, Car, Motorcycle, Barrier, Pillar, Building, Pedestrian, Bicycle, Manmade]),
+            (SceneType::Residential, &[Building, Vegetation, Car, Manmade, Sidewalk, DriveableSurface, Terrain]),
+            (SceneType::GreenSpace, &[Terrain, Vegetation, Sidewalk, Manmade, Pedestrian]),
+            (SceneType::Rural, &[Terrain, Building, Barrier, DriveableSurface, Pillar]),
+            (SceneType::Forest, &[Terrain, Vegetation]),
+        ];
+        let mut all = BTreeSet::new();
+        for (t, classes) in expected {
+            let s = Scene::generate(t, Lighting::Day, 11).unwrap();
+            let present: BTreeSet<Class> = s.mesh.surfaces.iter().map(|x| x.class).collect();
+            for c in classes {
+                assert!(present.contains(c), "{t}: missing {}", c.name());
+            }
+            all.extend(present);
+        }
+        assert_eq!(all.len(), 12);
+    }
+
+    #[test]
+    fn route_corridor_is_walkable_ground() {
+        for t in SceneType::ALL {
+            let s = Scene::generate(t, Lighting::Night, 5).unwrap();
+            for p in &s.route_m {
+                let hit = s.cast_ray(Vec3::new(p.x, p.y, 3.0), Vec3::NEG_Z, 10.0).unwrap();
+                assert!(
+                    matches!(hit.surface.class, Class::DriveableSurface | Class::Sidewalk | Class::Terrain),
+                    "{t}: route point {p} stands on {}",
+                    hit.surface.class.name()
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn ray_hits_ground_at_exact_range() {
+        let s = Scene::generate(SceneType::UrbanStreet, Lighting::Day, 1).unwrap();
+        // the road is flat at z = 0 between the sidewalks
+        let h = s.cast_ray(Vec3::new(0.5, 0.3, 2.0), Vec3::NEG_Z, 10.0).unwrap();
+        assert!((h.range_m - 2.0).abs() < 1e-4 || h.surface.class == Class::Car);
+        assert!(h.normal.z > 0.99);
+    }
+}

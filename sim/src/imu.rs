@@ -1,0 +1,82 @@
+//! IMU samples from the pose trace: gyro (body angular velocity) and
+//! accelerometer (specific force in the base frame), with white noise.
+
+use glam::{Quat, Vec3};
+use kennel_scenes::rng::hash_normal;
+
+/// Standard gravity (m/s^2).
+pub const GRAVITY_MPS2: f32 = 9.80665;
+/// Gyro white noise, 1 sigma (rad/s): a consumer MEMS IMU (estimate).
+pub const GYRO_NOISE_RADPS: f32 = 0.002;
+/// Accelerometer white noise, 1 sigma (m/s^2) (estimate).
+pub const ACCEL_NOISE_MPS2: f32 = 0.02;
+
+/// One IMU reading in the base frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImuSample {
+    pub t_s: f64,
+    pub gyro_radps: Vec3,
+    pub accel_mps2: Vec3,
+}
+
+/// IMU readings from uniformly sampled poses (central differences; `seed` for the noise).
+pub fn imu_from_poses(t_s: &[f64], pos_m: &[Vec3], rot: &[Quat], seed: u64) -> Vec<ImuSample> {
+    let n = t_s.len();
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+        let dt = (t_s[b] - t_s[a]) as f32;
+        let gyro = if dt > 0.0 {
+            let dq = rot[a].conjugate() * rot[b];
+            let (axis, angle) = dq.to_axis_angle();
+            // body-frame rate, expressed in the frame of sample k (differences are tiny)
+            axis * angle / dt
+        } else {
+            Vec3::ZERO
+        };
+        let accel_world = if k > 0 && k + 1 < n {
+            let h = ((t_s[b] - t_s[a]) * 0.5) as f32;
+            (pos_m[b] - 2.0 * pos_m[k] + pos_m[a]) / (h * h)
+        } else {
+            Vec3::ZERO
+        };
+        let specific_world = accel_world + Vec3::Z * GRAVITY_MPS2;
+        let accel = rot[k].conjugate() * specific_world;
+        let key = seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let noise = |c: u64, s: f32| hash_normal(key.wrapping_add(c)) * s;
+        out.push(ImuSample {
+            t_s: t_s[k],
+            gyro_radps: gyro + Vec3::new(noise(1, GYRO_NOISE_RADPS), noise(2, GYRO_NOISE_RADPS), noise(3, GYRO_NOISE_RADPS)),
+            accel_mps2: accel + Vec3::new(noise(4, ACCEL_NOISE_MPS2), noise(5, ACCEL_NOISE_MPS2), noise(6, ACCEL_NOISE_MPS2)),
+        });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn at_rest_the_accelerometer_reads_gravity_and_the_gyro_zero() {
+        let t: Vec<f64> = (0..400).map(|k| k as f64 / 200.0).collect();
+        let p = vec![Vec3::new(1.0, 2.0, 0.3); 400];
+        let r = vec![Quat::IDENTITY; 400];
+        let imu = imu_from_poses(&t, &p, &r, 1);
+        let mean_z: f32 = imu[1..399].iter().map(|s| s.accel_mps2.z).sum::<f32>() / 398.0;
+        // noise 0.02 / sqrt(398) = 0.001
+        assert!((mean_z - GRAVITY_MPS2).abs() < 0.005, "{mean_z}");
+        let mean_gx: f32 = imu.iter().map(|s| s.gyro_radps.x).sum::<f32>() / 400.0;
+        assert!(mean_gx.abs() < 0.0005);
+    }
+
+    #[test]
+    fn constant_yaw_rate_is_measured() {
+        let t: Vec<f64> = (0..200).map(|k| k as f64 / 200.0).collect();
+        let p = vec![Vec3::ZERO; 200];
+        let r: Vec<Quat> = t.iter().map(|&t| Quat::from_rotation_z(0.5 * t as f32)).collect();
+        let imu = imu_from_poses(&t, &p, &r, 2);
+        let mean: f32 = imu.iter().map(|s| s.gyro_radps.z).sum::<f32>() / 200.0;
+        assert!((mean - 0.5).abs() < 0.001, "{mean}");
+    }
+}
