@@ -1,1 +1,104 @@
+//! kennel-render: the PanoMMOcc rig's sensors.
+//!
+//! Camera models (OCam PAL with the ERP strip, Brown-Conrady pinholes),
+//! visible, thermal and polarization shading, and the MID-360 LiDAR. This
+//! version renders by casting one ray per pixel against the scene's parry3d
+//! BVH on the CPU (rayon); the wgpu rasterizer of the sensors issue will
+//! replace the G-buffer stage behind the same outputs (docs/ARCHITECTURE.md).
 
+pub mod erp;
+pub mod gbuffer;
+pub mod lidar;
+pub mod ocam;
+pub mod pal;
+pub mod pinhole;
+pub mod planck;
+pub mod polar;
+pub mod rig;
+pub mod shading;
+pub mod thermal;
+
+use gbuffer::{CameraRays, GBuffer};
+use glam::{Affine3A, Vec3};
+use kennel_scenes::Scene;
+use pinhole::PinholeModel;
+
+/// All renderers of the rig at one resolution, built once and reused per frame.
+#[derive(Debug)]
+pub struct SensorSuite {
+    pub divisor: u32,
+    pub pal: pal::PalRenderer,
+    pub thermal: PinholeModel,
+    pub polar: PinholeModel,
+    thermal_rays: CameraRays,
+    polar_rays: CameraRays,
+    radiance: planck::RadianceTable,
+    pub lidar_pattern: lidar::ScanPattern,
+}
+
+/// Everything the cameras saw in one frame.
+#[derive(Debug)]
+pub struct CameraFrame {
+    pub pal: pal::PalImages,
+    pub thermal: thermal::ThermalImages,
+    pub thermal_gbuffer: GBuffer,
+    /// PolarizedAngles_0d_45d_90d_135d_BayerRG8, RGBA8.
+    pub polar_rgba: Vec<u8>,
+    pub polar_gbuffer: GBuffer,
+}
+
+fn pinhole_rays(m: &PinholeModel) -> CameraRays {
+    let mut dirs = Vec::with_capacity((m.width * m.height) as usize);
+    for v in 0..m.height {
+        for u in 0..m.width {
+            dirs.push(Some(m.unproject(u as f64, v as f64).as_vec3()));
+        }
+    }
+    CameraRays { width: m.width, height: m.height, dirs }
+}
+
+/// Poses of the sensors at their capture times, in the world frame.
+#[derive(Clone, Copy, Debug)]
+pub struct CameraPoses {
+    pub world_from_pal: Affine3A,
+    pub world_from_thermal: Affine3A,
+    pub world_from_polar: Affine3A,
+}
+
+impl SensorSuite {
+    /// Renderers for images `1/divisor` of the full size (1, 2, 4 or 8).
+    pub fn new(divisor: u32, lidar_pattern: lidar::ScanPattern) -> SensorSuite {
+        let thermal = PinholeModel::thermal(divisor);
+        let polar = PinholeModel::polar(divisor);
+        SensorSuite {
+            divisor,
+            pal: pal::PalRenderer::new(divisor),
+            thermal_rays: pinhole_rays(&thermal),
+            polar_rays: pinhole_rays(&polar),
+            thermal,
+            polar,
+            radiance: planck::RadianceTable::default(),
+            lidar_pattern,
+        }
+    }
+
+    /// Renders the three cameras. `sensor_seed` keys fixed-pattern noise, `frame_key` temporal noise.
+    pub fn render_cameras(&self, scene: &Scene, poses: &CameraPoses, sensor_seed: u64, frame_key: u64) -> CameraFrame {
+        let pal = self.pal.render(scene, &poses.world_from_pal, frame_key ^ 0x1);
+        let tg = GBuffer::render(scene, &poses.world_from_thermal, &self.thermal_rays);
+        let thermal = thermal::thermal_images(&self.radiance, &scene.lighting, &tg.samples, tg.origin_world_m, tg.width, tg.height, sensor_seed, frame_key ^ 0x2);
+        let pg = GBuffer::render(scene, &poses.world_from_polar, &self.polar_rays);
+        let polar_rgba = polar::polar_mosaic(&scene.lighting, &pg.samples, pg.origin_world_m, &poses.world_from_polar.inverse(), pg.width, frame_key ^ 0x3);
+        CameraFrame { pal, thermal, thermal_gbuffer: tg, polar_rgba, polar_gbuffer: pg }
+    }
+
+    /// The LiDAR sweep ending at `frame_time_s`.
+    pub fn scan_lidar(&self, scene: &Scene, frame: u64, frame_time_s: f64, world_from_lidar_at: &(dyn Fn(f64) -> Affine3A + Sync), noise_key: u64) -> Vec<lidar::LidarPoint> {
+        lidar::scan_frame(scene, &self.lidar_pattern, frame, frame_time_s, world_from_lidar_at, noise_key)
+    }
+}
+
+/// The world-frame optical axis of a pinhole camera (its +z), for z-depth images.
+pub fn pinhole_axis_world(world_from_camera: &Affine3A) -> Vec3 {
+    world_from_camera.transform_vector3(Vec3::Z).normalize()
+}

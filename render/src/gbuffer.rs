@@ -1,0 +1,98 @@
+//! Per-pixel rays and the G-buffer: what each pixel of a camera sees.
+
+use glam::{Affine3A, Vec3};
+use kennel_scenes::mesh::Surface;
+use kennel_scenes::Scene;
+use rayon::prelude::*;
+
+/// Longest camera ray (m).
+pub const MAX_CAMERA_RANGE_M: f32 = 200.0;
+
+/// Unit rays of every pixel in the camera frame, row-major; `None` outside the valid image.
+#[derive(Clone, Debug)]
+pub struct CameraRays {
+    pub width: u32,
+    pub height: u32,
+    pub dirs: Vec<Option<Vec3>>,
+}
+
+/// What one pixel sees.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GSample {
+    /// Range along the ray (m), infinite for sky, NaN outside the valid image.
+    pub range_m: f32,
+    /// Unit ray in the world frame.
+    pub dir_world: Vec3,
+    /// Unit normal in the world frame facing the camera (zero for sky).
+    pub normal_world: Vec3,
+    /// The surface hit, `None` for sky or invalid pixels.
+    pub surface: Option<Surface>,
+}
+
+impl GSample {
+    /// True for pixels outside the valid image.
+    pub fn is_invalid(&self) -> bool {
+        self.range_m.is_nan()
+    }
+}
+
+/// A camera's G-buffer at one instant.
+#[derive(Clone, Debug)]
+pub struct GBuffer {
+    pub width: u32,
+    pub height: u32,
+    /// Camera origin in the world frame.
+    pub origin_world_m: Vec3,
+    pub samples: Vec<GSample>,
+}
+
+impl GBuffer {
+    /// Casts every pixel ray of `rays` from the camera pose into the scene.
+    pub fn render(scene: &Scene, world_from_camera: &Affine3A, rays: &CameraRays) -> GBuffer {
+        let origin = world_from_camera.translation.into();
+        let samples = rays
+            .dirs
+            .par_iter()
+            .with_min_len(1024)
+            .map(|d| match d {
+                None => GSample { range_m: f32::NAN, dir_world: Vec3::ZERO, normal_world: Vec3::ZERO, surface: None },
+                Some(d) => {
+                    let dir_world = world_from_camera.transform_vector3(*d).normalize();
+                    match scene.cast_ray(origin, dir_world, MAX_CAMERA_RANGE_M) {
+                        Some(h) => GSample { range_m: h.range_m, dir_world, normal_world: h.normal, surface: Some(h.surface) },
+                        None => GSample { range_m: f32::INFINITY, dir_world, normal_world: Vec3::ZERO, surface: None },
+                    }
+                }
+            })
+            .collect();
+        GBuffer { width: rays.width, height: rays.height, origin_world_m: origin, samples }
+    }
+
+    /// Per-pixel class ids (0 for sky and invalid pixels).
+    pub fn class_image(&self) -> Vec<u8> {
+        self.samples.iter().map(|s| s.surface.map_or(0, |x| x.class.id())).collect()
+    }
+
+    /// Per-pixel instance ids (0 for stuff, sky and invalid pixels).
+    pub fn instance_image(&self) -> Vec<u16> {
+        self.samples.iter().map(|s| s.surface.map_or(0, |x| x.instance)).collect()
+    }
+
+    /// Per-pixel depth in millimetres (0 = no return), clamped to u16; `along`
+    /// gives the world axis to measure along (`None`: the range along the ray).
+    pub fn depth_mm_image(&self, along: Option<Vec3>) -> Vec<u16> {
+        self.samples
+            .iter()
+            .map(|s| {
+                if s.surface.is_none() {
+                    return 0;
+                }
+                let d = match along {
+                    Some(axis) => s.range_m * s.dir_world.dot(axis),
+                    None => s.range_m,
+                };
+                (d * 1000.0).round().clamp(0.0, 65535.0) as u16
+            })
+            .collect()
+    }
+}

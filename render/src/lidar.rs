@@ -1,0 +1,273 @@
+//! The Livox MID-360: 200,000 points/s on 4 lines in a non-repetitive,
+//! rosette-like pattern over 360 x (-7, +52) deg; each point cast at its own
+//! time from the sensor pose at that time (motion distortion), with range and
+//! angular noise, blind zone, reflectivity-dependent range and dropout.
+
+use glam::{Affine3A, Vec3};
+use kennel_scenes::material::material;
+use kennel_scenes::rng::{hash_normal, hash_unit};
+use kennel_scenes::Scene;
+use std::path::Path;
+
+/// Points per second (RIG.md).
+pub const POINT_RATE_HZ: f64 = 200_000.0;
+/// Frame period (s).
+pub const FRAME_PERIOD_S: f64 = 0.1;
+/// Field of view in elevation (deg).
+pub const ELEVATION_RANGE_DEG: (f64, f64) = (-7.0, 52.0);
+/// Blind zone (m).
+pub const BLIND_ZONE_M: f32 = 0.1;
+/// Angular noise, 1 sigma (deg): RIG.md "< 0.15 deg" taken as a 3-sigma bound.
+pub const ANGULAR_NOISE_DEG: f32 = 0.05;
+/// Horizontal sweep rate of each line (Hz) and elevation scan rate (Hz); their
+/// ratio is irrational-ish so the pattern never repeats and fills in over time.
+const AZIMUTH_HZ: f64 = 9.8731;
+const ELEVATION_HZ: f64 = AZIMUTH_HZ * (145.0 + GOLDEN_FRACTION);
+/// The fractional part of the golden ratio: the most evenly spreading phase step.
+const GOLDEN_FRACTION: f64 = 0.618_033_988_749_895;
+
+/// Range noise, 1 sigma (m): RIG.md 3 cm at 0.2 m, 2 cm at 10 m (linear between, flat beyond).
+pub fn range_sigma_m(range_m: f32) -> f32 {
+    let u = ((range_m - 0.2) / 9.8).clamp(0.0, 1.0);
+    0.03 - 0.01 * u
+}
+
+/// Maximum range (m) at a reflectivity (0..1): RIG.md 40 m at 10 %, 70 m at 80 %,
+/// log-linear between and beyond.
+pub fn max_range_m(reflectivity: f32) -> f32 {
+    let r = reflectivity.max(0.005);
+    (40.0 + 30.0 * (r / 0.1).ln() / 8f32.ln()).clamp(3.0, 90.0)
+}
+
+/// Where the scan directions come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ScanPattern {
+    /// The built-in rosette-like pattern.
+    Synthetic,
+    /// The maker's table: (azimuth deg, zenith deg) per point at 200 kHz, replayed cyclically.
+    Table(Vec<(f32, f32)>),
+}
+
+impl ScanPattern {
+    /// Reads a CSV table `index, azimuth_deg, zenith_deg` (a header line is allowed).
+    pub fn from_csv(path: &Path) -> Result<ScanPattern, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut rows = Vec::new();
+        for (n, line) in text.lines().enumerate() {
+            let cols: Vec<&str> = line.split(',').map(str::trim).collect();
+            if cols.len() < 3 {
+                return Err(format!("{}:{}: expected index, azimuth_deg, zenith_deg", path.display(), n + 1));
+            }
+            match (cols[1].parse::<f32>(), cols[2].parse::<f32>()) {
+                (Ok(a), Ok(z)) => rows.push((a, z)),
+                _ if n == 0 => continue,
+                _ => return Err(format!("{}:{}: not a number", path.display(), n + 1)),
+            }
+        }
+        if rows.is_empty() {
+            return Err(format!("{}: no rows", path.display()));
+        }
+        Ok(ScanPattern::Table(rows))
+    }
+
+    /// Unit direction in the LiDAR frame of global point index `g`.
+    pub fn direction(&self, g: u64) -> Vec3 {
+        let (az, el) = match self {
+            ScanPattern::Synthetic => {
+                let t = g as f64 / POINT_RATE_HZ;
+                let line = (g % 4) as f64;
+                let az = 360.0 * (AZIMUTH_HZ * t + line * 0.25).fract();
+                let u = (ELEVATION_HZ * t + line * GOLDEN_FRACTION * 0.5).fract();
+                let tri = 1.0 - (2.0 * u - 1.0).abs();
+                (az, ELEVATION_RANGE_DEG.0 + (ELEVATION_RANGE_DEG.1 - ELEVATION_RANGE_DEG.0) * tri)
+            }
+            ScanPattern::Table(rows) => {
+                let (a, z) = rows[(g % rows.len() as u64) as usize];
+                (a as f64, 90.0 - z as f64)
+            }
+        };
+        let (az, el) = (az.to_radians(), el.to_radians());
+        Vec3::new((el.cos() * az.cos()) as f32, (el.cos() * az.sin()) as f32, el.sin() as f32)
+    }
+}
+
+/// One LiDAR return.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LidarPoint {
+    /// Position in the LiDAR frame at the point's own capture time (m).
+    pub xyz_m: Vec3,
+    /// Reflectivity-based intensity (0..255).
+    pub intensity: f32,
+    /// Point time minus frame time (s), in [-0.1, 0].
+    pub dt_s: f32,
+    /// Line 0..3.
+    pub line: u8,
+    /// Ideal (noise-free) hit in the world frame, for labels and masks.
+    pub world_hit_m: Vec3,
+    /// Sensor origin in the world frame at the point's time.
+    pub world_origin_m: Vec3,
+    /// Class of the surface hit.
+    pub class: u8,
+}
+
+/// Simulates frame `frame` (at `frame_time_s`): points at times
+/// frame_time - 0.1 + (i + 1) / 200 kHz. `world_from_lidar_at` gives the pose.
+pub fn scan_frame(scene: &Scene, pattern: &ScanPattern, frame: u64, frame_time_s: f64, world_from_lidar_at: &(dyn Fn(f64) -> Affine3A + Sync), noise_key: u64) -> Vec<LidarPoint> {
+    let n = (POINT_RATE_HZ * FRAME_PERIOD_S).round() as u64;
+    let mut out = Vec::with_capacity(n as usize);
+    // poses change slowly: evaluate every 100 points (0.5 ms) and interpolate nothing finer
+    let mut pose = world_from_lidar_at(frame_time_s - FRAME_PERIOD_S);
+    for i in 0..n {
+        let dt = -FRAME_PERIOD_S + (i + 1) as f64 / POINT_RATE_HZ;
+        if i % 100 == 0 {
+            pose = world_from_lidar_at(frame_time_s + dt);
+        }
+        let g = frame * n + i;
+        let key = noise_key ^ g.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let ideal = pattern.direction(g);
+        let (u, v) = ideal.any_orthonormal_pair();
+        let ang = ANGULAR_NOISE_DEG.to_radians();
+        let dir = (ideal + u * ang * hash_normal(key ^ 1) + v * ang * hash_normal(key ^ 2)).normalize();
+        let origin: Vec3 = pose.translation.into();
+        let dir_world = pose.transform_vector3(dir);
+        let Some(hit) = scene.cast_ray(origin, dir_world, 90.0) else { continue };
+        let refl = material(hit.surface.material).lidar_reflectivity;
+        let r_max = max_range_m(refl);
+        if hit.range_m < BLIND_ZONE_M || hit.range_m > r_max {
+            continue;
+        }
+        // dropout rises over the last 20 % of the reachable range, plus 0.5 % everywhere
+        let near_max = ((hit.range_m / r_max - 0.8) / 0.2).clamp(0.0, 1.0);
+        if hash_unit(key ^ 3) < 0.005 + 0.9 * near_max {
+            continue;
+        }
+        let cos_inc = hit.normal.dot(-dir_world).clamp(0.0, 1.0);
+        let range = hit.range_m + range_sigma_m(hit.range_m) * hash_normal(key ^ 4);
+        let intensity = (refl * 255.0 * (0.55 + 0.45 * cos_inc) * (1.0 - hit.range_m / 300.0) + 2.0 * hash_normal(key ^ 5)).clamp(0.0, 255.0);
+        out.push(LidarPoint {
+            xyz_m: dir * range,
+            intensity,
+            dt_s: dt as f32,
+            line: (g % 4) as u8,
+            world_hit_m: hit.point_m,
+            world_origin_m: origin,
+            class: hit.surface.class.id(),
+        });
+    }
+    out
+}
+
+/// Fraction of a (azimuth x elevation) grid of `cell_deg` cells hit by the
+/// pattern's first `points` directions: coverage of the field of view.
+pub fn coverage(pattern: &ScanPattern, points: u64, cell_deg: f64) -> f64 {
+    let na = (360.0 / cell_deg) as usize;
+    let ne = ((ELEVATION_RANGE_DEG.1 - ELEVATION_RANGE_DEG.0) / cell_deg) as usize;
+    let mut hit = vec![false; na * ne];
+    for g in 0..points {
+        let d = pattern.direction(g);
+        let az = (d.y.atan2(d.x) as f64).to_degrees().rem_euclid(360.0);
+        let el = (d.z as f64).asin().to_degrees();
+        let a = ((az / cell_deg) as usize).min(na - 1);
+        let e = (((el - ELEVATION_RANGE_DEG.0) / cell_deg) as usize).min(ne - 1);
+        hit[e * na + a] = true;
+    }
+    hit.iter().filter(|&&h| h).count() as f64 / hit.len() as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use kennel_scenes::mesh::{Mesh, Surface};
+    use kennel_scenes::{Class, Lighting, SceneType};
+
+    fn wall_scene(dist_m: f32) -> Scene {
+        let mut m = Mesh::default();
+        let s = Surface { class: Class::Building, material: kennel_scenes::material::ids::PLASTER, instance: 1 };
+        // a cylinder-like ring of walls: a box around the sensor, inner faces at dist_m
+        let big = 2.0 * dist_m + 2.0;
+        m.add_box(Vec3::new(dist_m + 1.0, 0.0, 0.0), Vec3::new(2.0, big, big), 0.0, s);
+        m.add_box(Vec3::new(-dist_m - 1.0, 0.0, 0.0), Vec3::new(2.0, big, big), 0.0, s);
+        m.add_box(Vec3::new(0.0, dist_m + 1.0, 0.0), Vec3::new(big, 2.0, big), 0.0, s);
+        m.add_box(Vec3::new(0.0, -dist_m - 1.0, 0.0), Vec3::new(big, 2.0, big), 0.0, s);
+        m.add_box(Vec3::new(0.0, 0.0, dist_m + 1.0), Vec3::new(big, big, 2.0), 0.0, s);
+        m.add_box(Vec3::new(0.0, 0.0, -dist_m - 1.0), Vec3::new(big, big, 2.0), 0.0, s);
+        let l = kennel_scenes::lighting::SceneLighting::new(Lighting::Day, 0.0);
+        Scene::from_mesh(SceneType::Campus, Lighting::Day, 0, m, l, vec![], 1.0).unwrap()
+    }
+
+    #[test]
+    fn point_count_fov_and_timing() {
+        let scene = wall_scene(10.0);
+        let pts = scan_frame(&scene, &ScanPattern::Synthetic, 3, 0.3, &|_| Affine3A::IDENTITY, 1);
+        // 20,000 rays, 0.5 % random dropout
+        assert!((19_800..=20_000).contains(&pts.len()), "{}", pts.len());
+        for p in &pts {
+            let el = (p.xyz_m.z / p.xyz_m.length()).asin().to_degrees();
+            assert!((-7.5..=52.5).contains(&el), "{el}");
+            assert!((-0.1..=0.0).contains(&p.dt_s));
+        }
+        let lines: Vec<usize> = (0..4).map(|l| pts.iter().filter(|p| p.line == l).count()).collect();
+        assert!(lines.iter().all(|&n| n > 4_900), "{lines:?}");
+    }
+
+    #[test]
+    fn range_noise_is_about_2_cm_at_10_m() {
+        let scene = wall_scene(10.0);
+        // rays hitting the +x wall near its centre: true range 10 / cos(angle)
+        let pts = scan_frame(&scene, &ScanPattern::Synthetic, 0, 0.0, &|_| Affine3A::IDENTITY, 7);
+        let errs: Vec<f32> = pts
+            .iter()
+            .filter(|p| p.world_hit_m.x > 9.99 && p.world_hit_m.y.abs() < 2.0 && p.world_hit_m.z.abs() < 2.0)
+            .map(|p| p.xyz_m.length() - (p.world_hit_m - p.world_origin_m).length())
+            .collect();
+        assert!(errs.len() > 300, "{}", errs.len());
+        let n = errs.len() as f32;
+        let mean = errs.iter().sum::<f32>() / n;
+        let sd = (errs.iter().map(|e| (e - mean).powi(2)).sum::<f32>() / n).sqrt();
+        // sigma 0.0200-0.0202 at 10.0-10.3 m; standard error of the estimate ~ sd / sqrt(2n) < 0.001
+        assert!((sd - 0.02).abs() < 0.0025, "sd {sd} over {n}");
+        assert!(mean.abs() < 0.003, "mean {mean}");
+    }
+
+    #[test]
+    fn coverage_rises_with_integration_time() {
+        let p = ScanPattern::Synthetic;
+        let c01 = coverage(&p, 20_000, 1.0);
+        let c05 = coverage(&p, 100_000, 1.0);
+        let c1 = coverage(&p, 200_000, 1.0);
+        assert!(c01 < c05 && c05 < c1, "{c01} {c05} {c1}");
+        assert!(c1 > 0.9, "{c1}");
+        assert!(c01 < 0.6, "{c01}");
+    }
+
+    #[test]
+    fn motion_distorts_points_as_the_sensor_moves() {
+        let scene = wall_scene(10.0);
+        // sensor moving along +x at 5 m/s: points at dt = -0.1 s were taken 0.5 m further back
+        let moving = |t: f64| Affine3A::from_translation(Vec3::new(5.0 * t as f32, 0.0, 0.0));
+        let pts = scan_frame(&scene, &ScanPattern::Synthetic, 0, 0.0, &moving, 3);
+        let front: Vec<&LidarPoint> = pts.iter().filter(|p| p.world_hit_m.x > 9.99 && p.xyz_m.y.abs() < 2.0 && p.xyz_m.z.abs() < 2.0).collect();
+        let early: Vec<f32> = front.iter().filter(|p| p.dt_s < -0.09).map(|p| p.xyz_m.x).collect();
+        let late: Vec<f32> = front.iter().filter(|p| p.dt_s > -0.01).map(|p| p.xyz_m.x).collect();
+        let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
+        assert!(!early.is_empty() && !late.is_empty());
+        // early points see the wall ~0.45 m further away than late ones
+        let d = mean(&early) - mean(&late);
+        assert!((d - 0.45).abs() < 0.08, "{d}");
+    }
+
+    #[test]
+    fn table_pattern_is_read_and_bad_tables_are_rejected() {
+        let dir = std::env::temp_dir().join(format!("kennel-lidar-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = dir.join("good.csv");
+        std::fs::write(&good, "index,azimuth,zenith\n0,0.0,90.0\n1,90.0,60.0\n").unwrap();
+        let p = ScanPattern::from_csv(&good).unwrap();
+        assert!((p.direction(0) - Vec3::X).length() < 1e-6);
+        let d1 = p.direction(1);
+        assert!((d1.z - 0.5).abs() < 1e-6 && d1.x.abs() < 1e-6);
+        let bad = dir.join("bad.csv");
+        std::fs::write(&bad, "0,1,2\n1,x,3\n").unwrap();
+        assert!(ScanPattern::from_csv(&bad).unwrap_err().contains("bad.csv:2"));
+    }
+}

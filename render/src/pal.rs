@@ -1,0 +1,141 @@
+//! The PAL camera: one panoramic rendering over the valid band, from which
+//! the ERP strip is cut exactly and the raw annular image remapped through
+//! the OCam model.
+
+use crate::erp::ErpStrip;
+use crate::gbuffer::{CameraRays, GBuffer};
+use crate::ocam::{OcamModel, VALID_THETA_DEG};
+use crate::shading::{sky_radiance, surface_radiance, Exposure};
+use glam::{DVec3, Vec3};
+use kennel_scenes::lighting::SceneLighting;
+use rayon::prelude::*;
+
+/// The PAL renderer: rays and remap tables, built once per resolution.
+#[derive(Debug)]
+pub struct PalRenderer {
+    pub ocam: OcamModel,
+    pub strip: ErpStrip,
+    /// The panorama has the strip's columns and row spacing, extended by
+    /// `rows_above` rows upwards and more rows downwards to cover the valid band.
+    pub rows_above: u32,
+    pub pano_rays: CameraRays,
+    /// For each raw pixel, the fractional panorama (x, y) it samples.
+    raw_lut: Vec<Option<(f32, f32)>>,
+}
+
+/// One PAL capture.
+#[derive(Debug)]
+pub struct PalImages {
+    /// Raw annular image, RGB8, ocam.width x ocam.height.
+    pub raw_rgb: Vec<u8>,
+    /// ERP strip, RGB8.
+    pub erp_rgb: Vec<u8>,
+    /// The strip's G-buffer (for ground truth images and masks).
+    pub erp_gbuffer: GBuffer,
+}
+
+impl PalRenderer {
+    /// Builds rays and remap tables for images `1/divisor` of the full size.
+    pub fn new(divisor: u32) -> PalRenderer {
+        let ocam = OcamModel::pal(divisor);
+        let strip = ErpStrip::new(divisor);
+        let dpr = strip.deg_per_row();
+        // ERP latitude -39 at row 0; the band reaches theta -45 (up) and +10 (down)
+        let rows_above = ((VALID_THETA_DEG.0 - crate::erp::ERP_LAT0_DEG).abs() / dpr).ceil() as u32;
+        let lat_bottom = crate::erp::ERP_LAT0_DEG + crate::erp::ERP_LAT_SPAN_DEG;
+        let rows_below = ((VALID_THETA_DEG.1 - lat_bottom) / dpr).ceil() as u32 + 1;
+        let rows = rows_above + strip.height + rows_below;
+        let w = strip.width;
+        let mut dirs = Vec::with_capacity((w * rows) as usize);
+        for m in 0..rows {
+            for x in 0..w {
+                let y = m as f64 - rows_above as f64 + 0.5;
+                dirs.push(Some(strip.direction(x as f64 + 0.5, y).as_vec3()));
+            }
+        }
+        let pano_rays = CameraRays { width: w, height: rows, dirs };
+        let raw_lut = (0..ocam.height as usize * ocam.width as usize)
+            .into_par_iter()
+            .map(|i| {
+                let (row, col) = ((i / ocam.width as usize) as f64, (i % ocam.width as usize) as f64);
+                let dir = ocam.cam2world(row, col)?;
+                let (x, y) = strip.pixel(dir);
+                // pixel centres of the panorama sit at +0.5
+                Some(((x - 0.5) as f32, (y + rows_above as f64 - 0.5) as f32))
+            })
+            .collect();
+        PalRenderer { ocam, strip, rows_above, pano_rays, raw_lut }
+    }
+
+    /// Renders the panorama G-buffer from `world_from_pal` (the OCam frame).
+    pub fn render(&self, scene: &kennel_scenes::Scene, world_from_pal: &glam::Affine3A, frame_key: u64) -> PalImages {
+        let g = GBuffer::render(scene, world_from_pal, &self.pano_rays);
+        let l = &scene.lighting;
+        let exposure = Exposure::for_lighting(l);
+        let radiance: Vec<Vec3> = g.samples.par_iter().map(|s| shade(l, s, g.origin_world_m)).collect();
+        let (w, rows) = (self.pano_rays.width as usize, self.pano_rays.height as usize);
+        // ERP strip: rows_above .. rows_above + H of the panorama
+        let h = self.strip.height as usize;
+        let r0 = self.rows_above as usize;
+        let erp_rgb: Vec<u8> = (0..w * h)
+            .into_par_iter()
+            .flat_map_iter(|i| exposure.encode(radiance[r0 * w + i], frame_key ^ (i as u64) << 1))
+            .collect();
+        let raw_rgb: Vec<u8> = self
+            .raw_lut
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(i, lut)| match lut {
+                None => [0u8; 3],
+                Some((x, y)) => exposure.encode(bilinear_wrap(&radiance, w, rows, *x, *y), frame_key ^ ((i as u64) << 1 | 1)),
+            })
+            .collect();
+        let erp_gbuffer = GBuffer { width: self.strip.width, height: self.strip.height, origin_world_m: g.origin_world_m, samples: g.samples[r0 * w..(r0 + h) * w].to_vec() };
+        PalImages { raw_rgb, erp_rgb, erp_gbuffer }
+    }
+
+    /// The OCam-frame direction of an ERP pixel centre (for masks and tests).
+    pub fn erp_direction(&self, x: u32, y: u32) -> DVec3 {
+        self.strip.direction(x as f64 + 0.5, y as f64 + 0.5)
+    }
+}
+
+fn shade(l: &SceneLighting, s: &crate::gbuffer::GSample, origin: Vec3) -> Vec3 {
+    if s.surface.is_none() {
+        return sky_radiance(l, s.dir_world);
+    }
+    let (d, sp) = surface_radiance(l, s, origin);
+    d + sp
+}
+
+/// Bilinear sample of a row-major image, wrapping in x, clamping in y.
+fn bilinear_wrap(img: &[Vec3], w: usize, h: usize, x: f32, y: f32) -> Vec3 {
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = (x - x0, y - y0);
+    let xi = |k: f32| (k as i64).rem_euclid(w as i64) as usize;
+    let yi = |k: f32| (k as i64).clamp(0, h as i64 - 1) as usize;
+    let p = |xx: f32, yy: f32| img[yi(yy) * w + xi(xx)];
+    let top = p(x0, y0).lerp(p(x0 + 1.0, y0), fx);
+    let bot = p(x0, y0 + 1.0).lerp(p(x0 + 1.0, y0 + 1.0), fx);
+    top.lerp(bot, fy)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn raw_band_is_a_ring_and_lut_points_into_the_panorama() {
+        let r = PalRenderer::new(8);
+        let valid = r.raw_lut.iter().filter(|x| x.is_some()).count();
+        let (w, h) = (r.ocam.width as usize, r.ocam.height as usize);
+        // ring between rho(-45 deg) ~ 459 and rho(10 deg) ~ 951 full-res px: area pi (951^2 - 459^2) / 64
+        let want = std::f64::consts::PI * (951.1f64.powi(2) - 459.0f64.powi(2)) / 64.0;
+        assert!(((valid as f64) - want).abs() / want < 0.03, "{valid} vs {want}");
+        assert!(r.raw_lut[(h / 2) * w + w / 2].is_none());
+        for (x, y) in r.raw_lut.iter().flatten() {
+            assert!(*x >= -0.5 && *x < r.strip.width as f32);
+            assert!(*y >= -0.5 && *y < r.pano_rays.height as f32, "{y}");
+        }
+    }
+}

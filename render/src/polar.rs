@@ -1,0 +1,165 @@
+//! The polarization camera: a Stokes vector per pixel from the Fresnel model,
+//! then the four polarizer angles, each as a BayerRG mosaic
+//! (PolarizedAngles_0d_45d_90d_135d_BayerRG8).
+//!
+//! Angles are measured in the image from the +x (right) axis towards -y (up).
+
+use crate::gbuffer::GSample;
+use crate::shading::{sky_radiance, surface_radiance};
+use glam::{Affine3A, Vec3};
+use kennel_scenes::lighting::SceneLighting;
+use kennel_scenes::material::material;
+use kennel_scenes::rng::hash_normal;
+
+/// RIG.md: degree of linear polarization of specular reflection.
+pub fn specular_dolp(n: f64, theta: f64) -> f64 {
+    let (s, c) = (theta.sin(), theta.cos());
+    let s2 = s * s;
+    let root = (n * n - s2).sqrt();
+    2.0 * s2 * c * root / (n * n - s2 - n * n * s2 + 2.0 * s2 * s2)
+}
+
+/// RIG.md: degree of linear polarization of diffuse reflection.
+pub fn diffuse_dolp(n: f64, theta: f64) -> f64 {
+    let (s, c) = (theta.sin(), theta.cos());
+    let s2 = s * s;
+    let root = (n * n - s2).sqrt();
+    (n - 1.0 / n).powi(2) * s2 / (2.0 + 2.0 * n * n - (n + 1.0 / n).powi(2) * s2 + 4.0 * c * root)
+}
+
+/// Linear Stokes vector (S0, S1, S2) per colour channel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stokes {
+    pub s0: Vec3,
+    pub s1: Vec3,
+    pub s2: Vec3,
+}
+
+impl Stokes {
+    /// Intensity behind a polarizer at `angle_rad`: (S0 + S1 cos 2a + S2 sin 2a) / 2.
+    pub fn intensity(&self, angle_rad: f32) -> Vec3 {
+        (self.s0 + self.s1 * (2.0 * angle_rad).cos() + self.s2 * (2.0 * angle_rad).sin()) * 0.5
+    }
+}
+
+/// The Stokes vector of a sample; `camera_from_world` gives the image axes.
+pub fn stokes(l: &SceneLighting, s: &GSample, origin: Vec3, camera_from_world: &Affine3A) -> Stokes {
+    let Some(surf) = s.surface else {
+        let sky = sky_radiance(l, s.dir_world);
+        return Stokes { s0: sky, s1: Vec3::ZERO, s2: Vec3::ZERO };
+    };
+    let m = material(surf.material);
+    let (diffuse, specular) = surface_radiance(l, s, origin);
+    let theta = s.normal_world.dot(-s.dir_world).clamp(-1.0, 1.0).acos() as f64;
+    let n = m.refractive_index as f64;
+    let (rho_d, rho_s) = (diffuse_dolp(n, theta) as f32, specular_dolp(n, theta).clamp(0.0, 1.0) as f32);
+    // AoLP: diffuse along the azimuth of the normal projected into the image, specular + 90 deg
+    let nc = camera_from_world.transform_vector3(s.normal_world);
+    let phi_d = (-nc.y).atan2(nc.x);
+    let (c2, s2) = ((2.0 * phi_d).cos(), (2.0 * phi_d).sin());
+    // specular AoLP = phi_d + 90 deg flips the sign of both cos 2phi and sin 2phi
+    let pol = diffuse * rho_d - specular * rho_s;
+    Stokes { s0: diffuse + specular, s1: pol * c2, s2: pol * s2 }
+}
+
+/// Polarizer angles of the output channels, in channel order (RIG.md).
+pub const CHANNEL_ANGLES_DEG: [f32; 4] = [0.0, 45.0, 90.0, 135.0];
+
+/// The BayerRG colour of pixel (x, y): 0 red, 1 green, 2 blue.
+pub fn bayer_rg_channel(x: u32, y: u32) -> usize {
+    match (y % 2, x % 2) {
+        (0, 0) => 0,
+        (1, 1) => 2,
+        _ => 1,
+    }
+}
+
+/// Linear gain from radiance to the 8-bit code (polarization raw data is linear).
+pub fn polar_gain(l: &SceneLighting) -> f32 {
+    match l.lighting {
+        kennel_scenes::Lighting::Day => 1.6,
+        kennel_scenes::Lighting::Night => 10.0,
+    }
+}
+
+/// The RGBA8 buffer: per pixel the four angles' intensity of its Bayer colour.
+pub fn polar_mosaic(l: &SceneLighting, samples: &[GSample], origin: Vec3, camera_from_world: &Affine3A, width: u32, frame_key: u64) -> Vec<u8> {
+    let gain = polar_gain(l);
+    let mut out = Vec::with_capacity(samples.len() * 4);
+    for (i, s) in samples.iter().enumerate() {
+        let (x, y) = (i as u32 % width, i as u32 / width);
+        let ch = bayer_rg_channel(x, y);
+        let st = stokes(l, s, origin, camera_from_world);
+        for (k, a) in CHANNEL_ANGLES_DEG.iter().enumerate() {
+            let v = st.intensity(a.to_radians())[ch] * gain * 255.0;
+            let sigma = (1.0 + 0.25 * v.max(0.0)).sqrt();
+            let noisy = v + sigma * hash_normal(frame_key ^ ((i as u64) << 2 | k as u64));
+            out.push(noisy.round().clamp(0.0, 255.0) as u8);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn brewster_angle_gives_full_specular_polarization() {
+        let n = 1.5f64;
+        let brewster = n.atan();
+        assert!((brewster.to_degrees() - 56.31).abs() < 0.01);
+        assert!((specular_dolp(n, brewster) - 1.0).abs() < 1e-9);
+        assert!(specular_dolp(n, 0.3) < 0.5);
+        // diffuse DoLP per the formula at 60 deg
+        let t = 60f64.to_radians();
+        let (s2, c) = (t.sin().powi(2), t.cos());
+        let want = (n - 1.0 / n).powi(2) * s2 / (2.0 + 2.0 * n * n - (n + 1.0 / n).powi(2) * s2 + 4.0 * c * (n * n - s2).sqrt());
+        assert_eq!(diffuse_dolp(n, t), want);
+        assert!(diffuse_dolp(n, 0.0).abs() < 1e-12);
+        assert!(diffuse_dolp(n, 1.4) > diffuse_dolp(n, 0.7));
+    }
+
+    #[test]
+    fn stokes_round_trip_through_four_angles() {
+        let st = Stokes { s0: Vec3::splat(0.8), s1: Vec3::splat(0.12), s2: Vec3::splat(-0.2) };
+        let i: Vec<Vec3> = CHANNEL_ANGLES_DEG.iter().map(|a| st.intensity(a.to_radians())).collect();
+        let s0 = (i[0] + i[1] + i[2] + i[3]) * 0.5;
+        let s1 = i[0] - i[2];
+        let s2 = i[1] - i[3];
+        assert!((s0 - st.s0).length() < 1e-6 && (s1 - st.s1).length() < 1e-6 && (s2 - st.s2).length() < 1e-6);
+        let dolp = (s1.x * s1.x + s2.x * s2.x).sqrt() / s0.x;
+        let aolp = s2.x.atan2(s1.x) / 2.0;
+        let forward = st.intensity(0.3);
+        assert!((forward.x - s0.x / 2.0 * (1.0 + dolp * (2.0 * (0.3 - aolp)).cos())).abs() < 1e-6);
+    }
+
+    #[test]
+    fn aolp_follows_the_normal_azimuth() {
+        use kennel_scenes::class::Class;
+        use kennel_scenes::material::ids;
+        use kennel_scenes::mesh::Surface;
+        let mut l = SceneLighting::new(kennel_scenes::Lighting::Day, 0.0);
+        // the sun behind the camera lights the surface: diffuse polarization dominates concrete
+        l.sun_direction = Vec3::NEG_X;
+        // camera at the origin looking along world +x with OpenCV axes: c_x = -w_y, c_y = -w_z, c_z = w_x
+        let cam_from_world = Affine3A::from_mat3(glam::Mat3::from_cols(Vec3::new(0.0, 0.0, 1.0), Vec3::new(-1.0, 0.0, 0.0), Vec3::new(0.0, -1.0, 0.0)));
+        for az_deg in [0.0f32, 30.0, 60.0, 120.0] {
+            let az = az_deg.to_radians();
+            // normal tilted 60 deg from the view axis towards image direction az (x right, up)
+            let img = Vec3::new(az.cos(), az.sin(), 0.0); // (right, up) in image terms
+            let n_world = (Vec3::NEG_X * 0.5 + (Vec3::NEG_Y * img.x + Vec3::Z * img.y) * 0.866).normalize();
+            let s = GSample { range_m: 3.0, dir_world: Vec3::X, normal_world: n_world, surface: Some(Surface { class: Class::Building, material: ids::CONCRETE, instance: 0 }) };
+            let st = stokes(&l, &s, Vec3::ZERO, &cam_from_world);
+            let aolp = (st.s2.x.atan2(st.s1.x) / 2.0).to_degrees();
+            let diff = ((aolp - az_deg).rem_euclid(180.0) + 90.0).rem_euclid(180.0) - 90.0;
+            assert!(diff.abs() < 0.5, "az {az_deg}: aolp {aolp}");
+            // glass is dominated by the specular sky reflection: AoLP turns by 90 deg
+            let g = GSample { surface: Some(Surface { class: Class::Building, material: ids::GLASS, instance: 0 }), ..s };
+            let st = stokes(&l, &g, Vec3::ZERO, &cam_from_world);
+            let aolp = (st.s2.x.atan2(st.s1.x) / 2.0).to_degrees();
+            let diff = ((aolp - az_deg - 90.0).rem_euclid(180.0) + 90.0).rem_euclid(180.0) - 90.0;
+            assert!(diff.abs() < 0.5, "glass az {az_deg}: aolp {aolp}");
+        }
+    }
+}

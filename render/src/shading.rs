@@ -1,0 +1,79 @@
+//! Visible-light shading shared by the PAL and polarization cameras: sun and
+//! sky by day, lamps and emissive surfaces by night; exposure and noise.
+
+use crate::gbuffer::GSample;
+use glam::Vec3;
+use kennel_scenes::lighting::SceneLighting;
+use kennel_scenes::material::material;
+use kennel_scenes::rng::{hash_normal, mix64};
+
+/// Linear RGB radiance of the sky seen along `dir_world`.
+pub fn sky_radiance(l: &SceneLighting, dir_world: Vec3) -> Vec3 {
+    let up = dir_world.z.clamp(-1.0, 1.0);
+    let horizon = l.sky_radiance_rgb * Vec3::new(1.25, 1.1, 0.95);
+    horizon.lerp(l.sky_radiance_rgb, up.max(0.0).sqrt())
+}
+
+/// A deterministic texture value in [-1, 1] for a world point (value noise on a 0.25 m lattice).
+pub fn texture(p: Vec3) -> f32 {
+    let q = (p * 4.0).floor();
+    let key = mix64(((q.x as i64 as u64).wrapping_mul(73_856_093)) ^ ((q.y as i64 as u64).wrapping_mul(19_349_663)) ^ ((q.z as i64 as u64).wrapping_mul(83_492_791)));
+    (key >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+}
+
+/// Diffuse and specular radiance (linear RGB) leaving a surface towards the camera.
+/// Returns (diffuse, specular); both zero for sky.
+pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> (Vec3, Vec3) {
+    let Some(surf) = s.surface else { return (Vec3::ZERO, Vec3::ZERO) };
+    let m = material(surf.material);
+    let p = origin_m + s.dir_world * s.range_m;
+    let n = s.normal_world;
+    let albedo = Vec3::from_array(m.albedo_rgb) * (1.0 + m.texture_amplitude * texture(p));
+    let mut irradiance = l.sky_irradiance_rgb * (0.6 + 0.4 * n.z);
+    irradiance += l.sun_irradiance_rgb * n.dot(l.sun_direction).max(0.0);
+    for lamp in &l.lamps {
+        let d = lamp.position_m - p;
+        let r2 = d.length_squared().max(0.25);
+        let cos = n.dot(d / r2.sqrt()).max(0.0);
+        irradiance += lamp.intensity_rgb * cos / r2;
+    }
+    let diffuse = albedo * irradiance * (1.0 - m.specular_fraction);
+    let mirror = s.dir_world - 2.0 * s.dir_world.dot(n) * n;
+    let mut specular = sky_radiance(l, mirror) * m.specular_fraction * 0.5;
+    if l.lighting == kennel_scenes::Lighting::Night {
+        specular += Vec3::from_array(m.night_emission_rgb) * 0.25;
+    }
+    (diffuse, specular + Vec3::from_array(m.night_emission_rgb))
+}
+
+/// Camera exposure: linear radiance to [0, 1] before the tone curve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Exposure {
+    pub gain: f32,
+    /// Read noise, 1 sigma, in 8-bit codes.
+    pub read_noise: f32,
+    /// Shot-noise factor: sigma^2 = shot * code.
+    pub shot: f32,
+}
+
+impl Exposure {
+    /// Auto-exposure setting of a lighting condition.
+    pub fn for_lighting(l: &SceneLighting) -> Exposure {
+        match l.lighting {
+            kennel_scenes::Lighting::Day => Exposure { gain: 1.4, read_noise: 1.0, shot: 0.25 },
+            kennel_scenes::Lighting::Night => Exposure { gain: 9.0, read_noise: 2.5, shot: 0.5 },
+        }
+    }
+
+    /// Linear radiance to an sRGB-like 8-bit code with noise keyed by `key`.
+    pub fn encode(&self, radiance: Vec3, key: u64) -> [u8; 3] {
+        let mut out = [0u8; 3];
+        for c in 0..3 {
+            let v = (radiance[c] * self.gain).clamp(0.0, 1.0).powf(1.0 / 2.2) * 255.0;
+            let sigma = (self.read_noise * self.read_noise + self.shot * v).sqrt();
+            let noisy = v + sigma * hash_normal(key.wrapping_mul(3).wrapping_add(c as u64));
+            out[c] = noisy.round().clamp(0.0, 255.0) as u8;
+        }
+        out
+    }
+}

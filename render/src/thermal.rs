@@ -1,0 +1,116 @@
+//! The radiometric thermal camera: surface temperature from the material
+//! model, emissivity and reflected sky, band radiance, NETD and fixed-pattern
+//! noise, vignetting; 16-bit brightness temperature and 8-bit AGC.
+
+use crate::gbuffer::GSample;
+use crate::planck::RadianceTable;
+use glam::Vec3;
+use kennel_scenes::lighting::SceneLighting;
+use kennel_scenes::material::material;
+use kennel_scenes::rng::hash_normal;
+use kennel_scenes::Lighting;
+
+/// NETD, 1 sigma (K): RIG.md 40-50 mK.
+pub const NETD_K: f64 = 0.045;
+/// Fixed-pattern noise, 1 sigma (K), constant per sensor.
+pub const FPN_K: f64 = 0.08;
+/// Radiance loss at the image corner from vignetting (fraction).
+pub const VIGNETTING_AT_CORNER: f64 = 0.03;
+
+/// Surface temperature (K) of a sample: sun-lit vs shaded by the sun's incidence.
+pub fn surface_temperature_k(l: &SceneLighting, s: &GSample, origin: Vec3) -> f64 {
+    let Some(surf) = s.surface else { return l.sky_temperature_c as f64 + 273.15 };
+    let m = material(surf.material);
+    let t = &m.temperature;
+    let c = match l.lighting {
+        Lighting::Day => {
+            let sun = s.normal_world.dot(l.sun_direction).max(0.0);
+            t.day_shaded_c + (t.day_sunlit_c - t.day_shaded_c) * sun
+        }
+        Lighting::Night => t.night_c,
+    };
+    let p = origin + s.dir_world * s.range_m;
+    (c + 0.6 * crate::shading::texture(p * 0.5)) as f64 + 273.15
+}
+
+/// At-sensor radiance: eps L(T_s) + (1 - eps) L_reflected (sky for up-facing surfaces).
+pub fn at_sensor_radiance(table: &RadianceTable, l: &SceneLighting, s: &GSample, origin: Vec3) -> f64 {
+    let t_s = surface_temperature_k(l, s, origin);
+    let Some(surf) = s.surface else { return table.radiance(t_s) };
+    let eps = material(surf.material).emissivity as f64;
+    let up = s.normal_world.z.max(0.0) as f64;
+    let l_refl = up * table.radiance(l.sky_temperature_c as f64 + 273.15) + (1.0 - up) * table.radiance(l.air_temperature_c as f64 + 273.15);
+    eps * table.radiance(t_s) + (1.0 - eps) * l_refl
+}
+
+/// The thermal images of one frame.
+#[derive(Debug)]
+pub struct ThermalImages {
+    /// Brightness temperature in centi-kelvin.
+    pub raw_ck: Vec<u16>,
+    /// 8-bit AGC image.
+    pub agc: Vec<u8>,
+}
+
+/// Renders the radiometric images from a G-buffer. `sensor_seed` keys the
+/// fixed pattern (constant per sensor), `frame_key` the temporal noise.
+pub fn thermal_images(table: &RadianceTable, l: &SceneLighting, samples: &[GSample], origin: Vec3, width: u32, height: u32, sensor_seed: u64, frame_key: u64) -> ThermalImages {
+    let (w, h) = (width as f64, height as f64);
+    let raw_k: Vec<f64> = samples
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let (u, v) = ((i % width as usize) as f64 + 0.5, (i / width as usize) as f64 + 0.5);
+            let r2 = ((u - w * 0.5) / (w * 0.5)).powi(2) * 0.5 + ((v - h * 0.5) / (h * 0.5)).powi(2) * 0.5;
+            let vignette = 1.0 - VIGNETTING_AT_CORNER * r2;
+            let t = table.brightness_temperature_k(at_sensor_radiance(table, l, s, origin) * vignette);
+            t + NETD_K * hash_normal(frame_key ^ (i as u64) << 8) as f64 + FPN_K * hash_normal(sensor_seed ^ (i as u64) << 8) as f64
+        })
+        .collect();
+    let raw_ck = raw_k.iter().map(|t| (t * 100.0).round().clamp(0.0, 65535.0) as u16).collect();
+    ThermalImages { agc: agc(&raw_k), raw_ck }
+}
+
+/// Automatic gain control: the 1st..99th percentile mapped linearly to 0..255.
+pub fn agc(t_k: &[f64]) -> Vec<u8> {
+    let mut sorted: Vec<f64> = t_k.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let lo = sorted[(sorted.len() - 1) / 100];
+    let hi = sorted[(sorted.len() - 1) * 99 / 100];
+    let span = (hi - lo).max(0.5);
+    t_k.iter().map(|t| ((t - lo) / span * 255.0).round().clamp(0.0, 255.0) as u8).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use kennel_scenes::class::Class;
+    use kennel_scenes::material::ids;
+    use kennel_scenes::mesh::Surface;
+
+    fn sample(material: u16, normal: Vec3) -> GSample {
+        GSample { range_m: 5.0, dir_world: Vec3::X, normal_world: normal, surface: Some(Surface { class: Class::Building, material, instance: 0 }) }
+    }
+
+    #[test]
+    fn hotter_and_more_emissive_read_warmer_and_agc_is_monotone() {
+        let table = RadianceTable::default();
+        let l = SceneLighting::new(Lighting::Day, 0.0);
+        let sunlit = sample(ids::ASPHALT, l.sun_direction);
+        let shaded = sample(ids::ASPHALT, -l.sun_direction);
+        let bt = |s: &GSample| table.brightness_temperature_k(at_sensor_radiance(&table, &l, s, Vec3::ZERO));
+        assert!(bt(&sunlit) > bt(&shaded) + 5.0);
+        // same temperature model, low emissivity metal mirrors the cooler surroundings
+        let metal = sample(ids::METAL_POLE, l.sun_direction);
+        assert!(bt(&metal) < surface_temperature_k(&l, &metal, Vec3::ZERO) - 3.0);
+        let t = [290.0, 300.0, 295.0, 310.0, 305.0];
+        let a = agc(&t);
+        for i in 0..5 {
+            for j in 0..5 {
+                if t[i] < t[j] {
+                    assert!(a[i] <= a[j]);
+                }
+            }
+        }
+    }
+}
