@@ -82,14 +82,31 @@ impl SensorSuite {
         }
     }
 
-    /// Renders the three cameras. `sensor_seed` keys fixed-pattern noise, `frame_key` temporal noise.
+    /// Renders the PAL camera (raw annular image and ERP strip).
+    pub fn render_pal(&self, scene: &Scene, world_from_pal: &Affine3A, frame_key: u64) -> pal::PalImages {
+        self.pal.render(scene, world_from_pal, frame_key ^ 0x1)
+    }
+
+    /// Renders the thermal camera; `sensor_seed` keys the fixed-pattern noise.
+    pub fn render_thermal(&self, scene: &Scene, world_from_thermal: &Affine3A, sensor_seed: u64, frame_key: u64) -> (thermal::ThermalImages, GBuffer) {
+        let g = GBuffer::render(scene, world_from_thermal, &self.thermal_rays);
+        let img = thermal::thermal_images(&self.radiance, &scene.lighting, &g.samples, g.origin_world_m, g.width, g.height, sensor_seed, frame_key ^ 0x2);
+        (img, g)
+    }
+
+    /// Renders the polarization camera: the RGBA8 angle mosaic and its G-buffer.
+    pub fn render_polar(&self, scene: &Scene, world_from_polar: &Affine3A, frame_key: u64) -> (Vec<u8>, GBuffer) {
+        let g = GBuffer::render(scene, world_from_polar, &self.polar_rays);
+        let rgba = polar::polar_mosaic(&scene.lighting, &g.samples, g.origin_world_m, &world_from_polar.inverse(), g.width, frame_key ^ 0x3);
+        (rgba, g)
+    }
+
+    /// Renders the three cameras.
     pub fn render_cameras(&self, scene: &Scene, poses: &CameraPoses, sensor_seed: u64, frame_key: u64) -> CameraFrame {
-        let pal = self.pal.render(scene, &poses.world_from_pal, frame_key ^ 0x1);
-        let tg = GBuffer::render(scene, &poses.world_from_thermal, &self.thermal_rays);
-        let thermal = thermal::thermal_images(&self.radiance, &scene.lighting, &tg.samples, tg.origin_world_m, tg.width, tg.height, sensor_seed, frame_key ^ 0x2);
-        let pg = GBuffer::render(scene, &poses.world_from_polar, &self.polar_rays);
-        let polar_rgba = polar::polar_mosaic(&scene.lighting, &pg.samples, pg.origin_world_m, &poses.world_from_polar.inverse(), pg.width, frame_key ^ 0x3);
-        CameraFrame { pal, thermal, thermal_gbuffer: tg, polar_rgba, polar_gbuffer: pg }
+        let pal = self.render_pal(scene, &poses.world_from_pal, frame_key);
+        let (thermal, thermal_gbuffer) = self.render_thermal(scene, &poses.world_from_thermal, sensor_seed, frame_key);
+        let (polar_rgba, polar_gbuffer) = self.render_polar(scene, &poses.world_from_polar, frame_key);
+        CameraFrame { pal, thermal, thermal_gbuffer, polar_rgba, polar_gbuffer }
     }
 
     /// The LiDAR sweep ending at `frame_time_s`.

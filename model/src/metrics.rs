@@ -1,0 +1,96 @@
+//! Per-class IoU, mIoU over classes 1..12 and geometry IoU, SurroundOcc style
+//! (every voxel whose ground truth is not 255) or inside a visibility mask.
+
+use serde::Serialize;
+
+/// Number of label ids (0 free .. 12).
+pub const NUM_CLASSES: usize = 13;
+/// The ignore label.
+pub const IGNORE: u8 = 255;
+
+/// A confusion matrix over label ids 0..12 (rows: truth, columns: prediction).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Confusion {
+    pub counts: [[u64; NUM_CLASSES]; NUM_CLASSES],
+}
+
+/// Scores of a confusion matrix.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Scores {
+    /// IoU of classes 0..12 (index 0 is free space); `None` where a class never occurs.
+    pub iou_per_class: Vec<Option<f64>>,
+    /// Mean IoU over classes 1..12 that occur (fraction 0..1).
+    pub miou: f64,
+    /// Occupied-vs-free IoU (fraction 0..1).
+    pub iou_geometry: f64,
+}
+
+impl Confusion {
+    /// Adds voxels; `mask` (if given) keeps only voxels where it is non-zero.
+    /// Ground-truth 255 is skipped; predictions of 255 count as free.
+    pub fn add(&mut self, truth: &[u8], pred: &[u8], mask: Option<&[u8]>) {
+        for i in 0..truth.len() {
+            if mask.is_some_and(|m| m[i] == 0) || truth[i] == IGNORE {
+                continue;
+            }
+            let p = if pred[i] as usize >= NUM_CLASSES { 0 } else { pred[i] as usize };
+            self.counts[truth[i] as usize][p] += 1;
+        }
+    }
+
+    /// IoU per class, mIoU and geometry IoU.
+    pub fn scores(&self) -> Scores {
+        let c = &self.counts;
+        let mut iou = Vec::with_capacity(NUM_CLASSES);
+        for k in 0..NUM_CLASSES {
+            let tp = c[k][k];
+            let fp: u64 = (0..NUM_CLASSES).map(|t| c[t][k]).sum::<u64>() - tp;
+            let fn_: u64 = c[k].iter().sum::<u64>() - tp;
+            let denom = tp + fp + fn_;
+            iou.push(if denom == 0 { None } else { Some(tp as f64 / denom as f64) });
+        }
+        let present: Vec<f64> = iou[1..].iter().flatten().copied().collect();
+        let miou = if present.is_empty() { 0.0 } else { present.iter().sum::<f64>() / present.len() as f64 };
+        let (mut tp, mut fp, mut fn_) = (0u64, 0u64, 0u64);
+        for (t, row) in c.iter().enumerate() {
+            for (p, &n) in row.iter().enumerate() {
+                match (t != 0, p != 0) {
+                    (true, true) => tp += n,
+                    (false, true) => fp += n,
+                    (true, false) => fn_ += n,
+                    _ => {}
+                }
+            }
+        }
+        let iou_geometry = if tp + fp + fn_ == 0 { 1.0 } else { tp as f64 / (tp + fp + fn_) as f64 };
+        Scores { iou_per_class: iou, miou, iou_geometry }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hand_computed_confusion() {
+        // truth:  0 1 1 2 2 255
+        // pred:   0 1 2 2 0 1
+        let mut c = Confusion::default();
+        c.add(&[0, 1, 1, 2, 2, 255], &[0, 1, 2, 2, 0, 1], None);
+        let s = c.scores();
+        // class 1: tp 1, fp 0, fn 1 -> 1/2; class 2: tp 1, fp 1, fn 1 -> 1/3
+        assert_eq!(s.iou_per_class[1], Some(0.5));
+        assert!((s.iou_per_class[2].unwrap() - 1.0 / 3.0).abs() < 1e-12);
+        assert!((s.miou - (0.5 + 1.0 / 3.0) / 2.0).abs() < 1e-12);
+        // geometry: occupied truth {1,1,2,2} vs pred {1,2,2,0}: tp 3, fp 0, fn 1 -> 3/4
+        assert!((s.iou_geometry - 0.75).abs() < 1e-12);
+        assert_eq!(s.iou_per_class[5], None);
+    }
+
+    #[test]
+    fn mask_restricts_the_voxels() {
+        let mut c = Confusion::default();
+        c.add(&[1, 1], &[1, 0], Some(&[1, 0]));
+        assert_eq!(c.scores().iou_per_class[1], Some(1.0));
+    }
+}

@@ -1,0 +1,302 @@
+//! The typed configuration: TOML with unknown keys rejected, every value
+//! range-checked, every error naming the file and the key.
+
+use anyhow::{bail, Result};
+use kennel_scenes::{Lighting, SceneType};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The embedded default configuration (configs/default.toml).
+pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
+
+/// Whole configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub dataset: DatasetConfig,
+    pub scenes: ScenesConfig,
+    pub robot: RobotConfig,
+    pub rig: RigConfig,
+}
+
+/// `[dataset]`: what is generated and how it is written.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetConfig {
+    /// Master seed (default 42); every random stream derives from it.
+    pub seed: u64,
+    /// Number of sequences (default 6), 1..=10000.
+    pub sequences: u32,
+    /// Frames per sequence at 10 Hz (default 400 = 40 s), 1..=36000.
+    pub frames: u32,
+    /// Every n-th frame is a keyframe listed in the info files (default 5), 1..=100.
+    pub keyframe_stride: u32,
+    /// Sequence i goes to val when i % val_every == val_every - 1 (default 3); 0 = all train.
+    pub val_every: u32,
+    /// Grid frame of the labels: "lidar" or "gravity" (yaw-only, gravity-aligned at the LiDAR).
+    pub grid_frame: GridFrame,
+    /// PAL image format: "jpg" (default) or "png".
+    pub pal_format: ImageFormat,
+    /// JPEG quality 1..=100 (default 92).
+    pub jpeg_quality: u8,
+}
+
+/// Label grid frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GridFrame {
+    Lidar,
+    Gravity,
+}
+
+/// Image container of the PAL images.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ImageFormat {
+    Jpg,
+    Png,
+}
+
+impl ImageFormat {
+    /// File extension.
+    pub fn ext(self) -> &'static str {
+        match self {
+            ImageFormat::Jpg => "jpg",
+            ImageFormat::Png => "png",
+        }
+    }
+}
+
+/// `[scenes]`: which worlds the sequences walk through.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenesConfig {
+    /// Scene types cycled across sequences (default: all six).
+    pub types: Vec<SceneType>,
+    /// "day", "night" or "alternate" (default; even sequences by day, odd by night).
+    pub lighting: LightingChoice,
+}
+
+/// Lighting of the sequences.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LightingChoice {
+    Day,
+    Night,
+    Alternate,
+}
+
+/// `[robot]`: the walk.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// Commanded forward speed (m/s, default 1.0), 0.3..=1.5.
+    pub speed_mps: f32,
+    /// Trot frequency (Hz, default 2.5), 2..=4.
+    pub gait_hz: f32,
+    /// Jitter scale (default 1.0): 0 smooth, 1 nominal trot, up to 4.
+    pub jitter: f32,
+    /// Nominal base height above ground (m, default 0.31), 0.2..=0.4.
+    pub base_height_m: f32,
+    /// Pose trace and IMU rate (Hz, default 200), 200..=2000.
+    pub trace_rate_hz: f64,
+}
+
+/// `[rig]`: the sensors.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigConfig {
+    /// Image sizes are the real sensors' divided by this: 1 (default, full resolution), 2, 4 or 8.
+    pub resolution_divisor: u32,
+    /// Yaw of the LiDAR on the body (deg, default 0: robot forward = LiDAR +x), -180..=180.
+    pub lidar_mount_yaw_deg: f64,
+    /// Camera capture time minus LiDAR frame time (s, default 0), 0..=0.1.
+    pub camera_latency_s: f64,
+    /// Optional MID-360 pattern table (CSV: index, azimuth_deg, zenith_deg); "" = built-in pattern.
+    pub lidar_pattern_file: String,
+}
+
+/// Command-line overrides of `kennel generate`.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    pub sequences: Option<u32>,
+    pub frames: Option<u32>,
+    pub seed: Option<u64>,
+    pub scene: Option<SceneType>,
+    pub lighting: Option<Lighting>,
+    pub jitter: Option<f32>,
+}
+
+impl Config {
+    /// Parses TOML text; `origin` names the file in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Config> {
+        let cfg: Config = toml::from_str(text).map_err(|e| anyhow::anyhow!(one_line_toml_error(&e, text, origin)))?;
+        cfg.validate(origin)?;
+        Ok(cfg)
+    }
+
+    /// The embedded default.
+    pub fn default_config() -> Config {
+        Config::from_toml(DEFAULT_TOML, "<embedded default>").expect("the embedded default config is valid")
+    }
+
+    /// Reads a config file, or the embedded default for `None`.
+    pub fn load(path: Option<&Path>) -> Result<Config> {
+        match path {
+            None => Ok(Config::default_config()),
+            Some(p) => {
+                let text = std::fs::read_to_string(p).map_err(|e| anyhow::anyhow!("cannot read config file {}: {e}", p.display()))?;
+                Config::from_toml(&text, &p.display().to_string())
+            }
+        }
+    }
+
+    /// Applies command-line overrides and re-validates.
+    pub fn with_overrides(mut self, o: &Overrides) -> Result<Config> {
+        if let Some(v) = o.sequences {
+            self.dataset.sequences = v;
+        }
+        if let Some(v) = o.frames {
+            self.dataset.frames = v;
+        }
+        if let Some(v) = o.seed {
+            self.dataset.seed = v;
+        }
+        if let Some(v) = o.scene {
+            self.scenes.types = vec![v];
+        }
+        if let Some(v) = o.lighting {
+            self.scenes.lighting = match v {
+                Lighting::Day => LightingChoice::Day,
+                Lighting::Night => LightingChoice::Night,
+            };
+        }
+        if let Some(v) = o.jitter {
+            self.robot.jitter = v;
+        }
+        self.validate("command line")?;
+        Ok(self)
+    }
+
+    /// The TOML text of this configuration (what OUT/config.toml holds).
+    pub fn to_toml(&self) -> String {
+        let body = toml::to_string(self).expect("config serializes");
+        format!("# kennel {} effective configuration; `kennel generate --config` of this file reproduces the dataset.\n\n{body}", env!("CARGO_PKG_VERSION"))
+    }
+
+    /// Range checks; errors read "ORIGIN: key = value: rule".
+    pub fn validate(&self, origin: &str) -> Result<()> {
+        fn check(ok: bool, origin: &str, key: &str, value: String, rule: &str) -> Result<()> {
+            if !ok {
+                bail!("{origin}: {key} = {value}: {rule}");
+            }
+            Ok(())
+        }
+        let d = &self.dataset;
+        check((1..=10_000).contains(&d.sequences), origin, "dataset.sequences", d.sequences.to_string(), "must be in 1..=10000")?;
+        check((1..=36_000).contains(&d.frames), origin, "dataset.frames", d.frames.to_string(), "must be in 1..=36000")?;
+        check((1..=100).contains(&d.keyframe_stride), origin, "dataset.keyframe_stride", d.keyframe_stride.to_string(), "must be in 1..=100")?;
+        check(d.val_every <= 10_000, origin, "dataset.val_every", d.val_every.to_string(), "must be in 0..=10000")?;
+        check((1..=100).contains(&d.jpeg_quality), origin, "dataset.jpeg_quality", d.jpeg_quality.to_string(), "must be in 1..=100")?;
+        check(!self.scenes.types.is_empty(), origin, "scenes.types", "[]".into(), "needs at least one scene type")?;
+        let r = &self.robot;
+        check((0.3..=1.5).contains(&r.speed_mps), origin, "robot.speed_mps", r.speed_mps.to_string(), "must be in 0.3..=1.5")?;
+        check((2.0..=4.0).contains(&r.gait_hz), origin, "robot.gait_hz", r.gait_hz.to_string(), "must be in 2..=4")?;
+        check((0.0..=4.0).contains(&r.jitter), origin, "robot.jitter", r.jitter.to_string(), "must be in 0..=4")?;
+        check((0.2..=0.4).contains(&r.base_height_m), origin, "robot.base_height_m", r.base_height_m.to_string(), "must be in 0.2..=0.4")?;
+        check((200.0..=2000.0).contains(&r.trace_rate_hz), origin, "robot.trace_rate_hz", r.trace_rate_hz.to_string(), "must be in 200..=2000")?;
+        let g = &self.rig;
+        check([1, 2, 4, 8].contains(&g.resolution_divisor), origin, "rig.resolution_divisor", g.resolution_divisor.to_string(), "must be 1, 2, 4 or 8")?;
+        check((-180.0..=180.0).contains(&g.lidar_mount_yaw_deg), origin, "rig.lidar_mount_yaw_deg", g.lidar_mount_yaw_deg.to_string(), "must be in -180..=180")?;
+        check((0.0..=0.1).contains(&g.camera_latency_s), origin, "rig.camera_latency_s", g.camera_latency_s.to_string(), "must be in 0..=0.1")?;
+        Ok(())
+    }
+
+    /// Scene type of sequence `i`.
+    pub fn scene_of(&self, i: u32) -> SceneType {
+        self.scenes.types[i as usize % self.scenes.types.len()]
+    }
+
+    /// Lighting of sequence `i`.
+    pub fn lighting_of(&self, i: u32) -> Lighting {
+        match self.scenes.lighting {
+            LightingChoice::Day => Lighting::Day,
+            LightingChoice::Night => Lighting::Night,
+            LightingChoice::Alternate if i % 2 == 0 => Lighting::Day,
+            LightingChoice::Alternate => Lighting::Night,
+        }
+    }
+
+    /// Directory name of sequence `i`: "{index:04}_{scene}_{day|night}".
+    pub fn sequence_name(&self, i: u32) -> String {
+        format!("{i:04}_{}_{}", self.scene_of(i).name(), self.lighting_of(i).name())
+    }
+
+    /// True when sequence `i` belongs to the validation split.
+    pub fn is_val(&self, i: u32) -> bool {
+        self.dataset.val_every > 0 && i % self.dataset.val_every == self.dataset.val_every - 1
+    }
+}
+
+/// Turns a multi-line toml error into "FILE:LINE: message (key `a.b`)".
+fn one_line_toml_error(e: &toml::de::Error, text: &str, origin: &str) -> String {
+    let msg = e.message().replace('\n', " ");
+    let Some(span) = e.span() else { return format!("{origin}: {msg}") };
+    let line_no = text[..span.start.min(text.len())].matches('\n').count() + 1;
+    let mut section = String::new();
+    let mut key = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if t.starts_with('[') && i < line_no {
+            section = t.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+        }
+        if i + 1 == line_no {
+            key = t.split('=').next().unwrap_or("").trim().to_string();
+            if t.starts_with('[') {
+                key.clear();
+            }
+        }
+    }
+    let dotted = match (section.is_empty(), key.is_empty()) {
+        (_, true) => section,
+        (true, false) => key,
+        (false, false) => format!("{section}.{key}"),
+    };
+    if dotted.is_empty() || msg.contains(&format!("`{dotted}`")) {
+        format!("{origin}:{line_no}: {msg}")
+    } else {
+        format!("{origin}:{line_no}: key `{dotted}`: {msg}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_round_trips_through_toml() {
+        let c = Config::default_config();
+        assert_eq!(c.dataset.frames, 400);
+        assert_eq!(c.dataset.sequences, 6);
+        assert_eq!(c.rig.resolution_divisor, 1);
+        let back = Config::from_toml(&c.to_toml(), "x").unwrap();
+        assert_eq!(back, c);
+        assert_eq!(c.sequence_name(3), "0003_green-space_night");
+        assert!(c.is_val(2) && !c.is_val(3));
+    }
+
+    #[test]
+    fn errors_name_the_file_and_the_key() {
+        let unknown = DEFAULT_TOML.replace("jitter = 1.0", "jitter = 1.0\nwobble = 2");
+        let e = Config::from_toml(&unknown, "a.toml").unwrap_err().to_string();
+        assert!(e.starts_with("a.toml:") && e.contains("wobble") && !e.contains('\n'), "{e}");
+        let wrong_type = DEFAULT_TOML.replace("frames = 400", "frames = \"many\"");
+        let e = Config::from_toml(&wrong_type, "b.toml").unwrap_err().to_string();
+        assert!(e.contains("dataset.frames") && !e.contains('\n'), "{e}");
+        let range = DEFAULT_TOML.replace("jitter = 1.0", "jitter = 9.0");
+        let e = Config::from_toml(&range, "c.toml").unwrap_err().to_string();
+        assert_eq!(e, "c.toml: robot.jitter = 9: must be in 0..=4");
+        let e = Config::load(Some(Path::new("/nonexistent/k.toml"))).unwrap_err().to_string();
+        assert!(e.contains("/nonexistent/k.toml"), "{e}");
+    }
+}

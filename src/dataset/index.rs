@@ -1,0 +1,164 @@
+//! The index step: info files and manifest.jsonl, built from the sequences'
+//! journals once every sequence is complete (after one run, or after all shards).
+
+use super::atomic::{sha256_hex, write_atomic, FileRecord};
+use super::infos::{info_document, timestamp_us, to_pickle};
+use super::journal::read_records;
+use super::layout::{frame_file, sequence_files, CONFIG_TOML, DATASET_JSON, INFO_FILES, MANIFEST};
+use super::tables::parse_csv;
+use crate::config::Config;
+use crate::pipeline::frame::{frame_paths, FRAME_PERIOD_S};
+use anyhow::{bail, Context, Result};
+use glam::{Affine3A, Mat3, Quat, Vec3};
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Every file a complete sequence has (relative to OUT).
+pub fn expected_files(cfg: &Config, seq: &str) -> Vec<String> {
+    let mut v = sequence_files(seq);
+    for k in 0..cfg.dataset.frames {
+        v.extend(frame_paths(cfg, seq, k));
+    }
+    v
+}
+
+/// The first file of sequence `seq` that is not journaled with its size on disk.
+fn first_missing(out: &Path, cfg: &Config, seq: &str) -> Option<String> {
+    let recs = read_records(out, seq);
+    expected_files(cfg, seq).into_iter().find(|p| match recs.get(p) {
+        Some(r) => std::fs::metadata(out.join(p)).map(|m| m.len() != r.bytes).unwrap_or(true),
+        None => true,
+    })
+}
+
+/// True when every sequence of the dataset is complete.
+pub fn all_complete(out: &Path, cfg: &Config) -> bool {
+    (0..cfg.dataset.sequences).all(|i| first_missing(out, cfg, &cfg.sequence_name(i)).is_none())
+}
+
+/// Reads OUT/config.toml.
+pub fn dataset_config(out: &Path) -> Result<Config> {
+    let p = out.join(CONFIG_TOML);
+    let text = std::fs::read_to_string(&p).with_context(|| format!("{} is not a kennel dataset: cannot read {}", out.display(), p.display()))?;
+    Config::from_toml(&text, &p.display().to_string())
+}
+
+/// Builds the info files and the manifest (`kennel index`).
+pub fn build(out: &Path) -> Result<()> {
+    let cfg = dataset_config(out)?;
+    for i in 0..cfg.dataset.sequences {
+        let seq = cfg.sequence_name(i);
+        if let Some(p) = first_missing(out, &cfg, &seq) {
+            bail!("sequence {seq} is not complete ({p} missing); finish every shard (generate --resume) before indexing");
+        }
+    }
+    let (mut train, mut val) = (Vec::new(), Vec::new());
+    for i in 0..cfg.dataset.sequences {
+        let infos = sequence_infos(out, &cfg, i)?;
+        if cfg.is_val(i) { val.extend(infos) } else { train.extend(infos) }
+    }
+    let mut manifest: BTreeMap<String, FileRecord> = BTreeMap::new();
+    for (split, infos) in [("train", train), ("val", val)] {
+        let doc = info_document(infos);
+        let pkl = write_atomic(out, &format!("infos/kennel_infos_{split}.pkl"), &to_pickle(&doc)?)?;
+        let js = write_atomic(out, &format!("infos/kennel_infos_{split}.json"), serde_json::to_string(&doc)?.as_bytes())?;
+        manifest.insert(pkl.path.clone(), pkl);
+        manifest.insert(js.path.clone(), js);
+    }
+    for f in [DATASET_JSON, CONFIG_TOML] {
+        let data = std::fs::read(out.join(f)).with_context(|| format!("cannot read {}", out.join(f).display()))?;
+        manifest.insert(f.to_string(), FileRecord { path: f.to_string(), bytes: data.len() as u64, sha256: sha256_hex(&data) });
+    }
+    for i in 0..cfg.dataset.sequences {
+        let seq = cfg.sequence_name(i);
+        let recs = read_records(out, &seq);
+        for p in expected_files(&cfg, &seq) {
+            let r = recs.get(&p).expect("checked complete").clone();
+            manifest.insert(p, r);
+        }
+    }
+    debug_assert!(INFO_FILES.iter().all(|f| manifest.contains_key(*f)));
+    let mut text = String::new();
+    for r in manifest.values() {
+        text.push_str(&serde_json::to_string(r)?);
+        text.push('\n');
+    }
+    write_atomic(out, MANIFEST, text.as_bytes())?;
+    Ok(())
+}
+
+fn mat_rows(m: Mat3) -> Value {
+    json!([m.row(0).to_array(), m.row(1).to_array(), m.row(2).to_array()])
+}
+
+fn wxyz(q: Quat) -> Value {
+    json!([q.w, q.x, q.y, q.z])
+}
+
+/// The infos of the keyframes of sequence `i`, from its poses.csv and calib.json.
+fn sequence_infos(out: &Path, cfg: &Config, i: u32) -> Result<Vec<Value>> {
+    let seq = cfg.sequence_name(i);
+    let dir = out.join("sequences").join(&seq);
+    let poses_text = std::fs::read_to_string(dir.join("poses.csv")).with_context(|| format!("cannot read {}", dir.join("poses.csv").display()))?;
+    let (_, rows) = parse_csv(&poses_text).map_err(|e| anyhow::anyhow!("{}: {e}", dir.join("poses.csv").display()))?;
+    let calib: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("calib/calib.json"))?)?;
+    let v3 = |v: &Value| -> Vec3 { Vec3::new(v[0].as_f64().unwrap_or(0.0) as f32, v[1].as_f64().unwrap_or(0.0) as f32, v[2].as_f64().unwrap_or(0.0) as f32) };
+    let m3 = |v: &Value| -> Mat3 { Mat3::from_cols(v3(&v[0]), v3(&v[1]), v3(&v[2])).transpose() };
+    let bl = &calib["base_from_lidar"];
+    let base_from_lidar = Affine3A::from_mat3_translation(m3(&bl["matrix3"]), v3(&bl["translation_m"]));
+    let lidar_from_base = base_from_lidar.inverse();
+    let pal_ext = cfg.dataset.pal_format.ext();
+    let latency = cfg.rig.camera_latency_s;
+    let mut infos = Vec::new();
+    for k in (0..cfg.dataset.frames).step_by(cfg.dataset.keyframe_stride as usize) {
+        let r = &rows[k as usize];
+        let t = k as f64 * FRAME_PERIOD_S;
+        let world_from_lidar = Affine3A::from_rotation_translation(Quat::from_xyzw(r[6] as f32, r[7] as f32, r[8] as f32, r[5] as f32).normalize(), Vec3::new(r[2] as f32, r[3] as f32, r[4] as f32));
+        let world_from_base = world_from_lidar * lidar_from_base;
+        let ego_q = Quat::from_mat3(&Mat3::from(world_from_base.matrix3)).normalize();
+        let lidar2ego_q = Quat::from_mat3(&Mat3::from(base_from_lidar.matrix3)).normalize();
+        let cam = |key: &str, dir: &str, ext: &str, typ: &str| -> Value {
+            let c = &calib[key];
+            let e = &c["extrinsic"];
+            let mut v = json!({
+                "data_path": frame_file(&seq, dir, k, ext),
+                "type": typ,
+                "timestamp": timestamp_us(i, t + latency),
+                "sensor2lidar_rotation": mat_rows(m3(&e["sensor2lidar_rotation"])),
+                "sensor2lidar_translation": e["sensor2lidar_translation_m"].clone(),
+            });
+            if key == "pal" {
+                v["ocam"] = json!({"invpol_highest_first": c["invpol_highest_first"], "ss": c["ss"], "center_row": c["center_row"], "center_col": c["center_col"], "affine_cde": c["affine_cde"], "width": c["width"], "height": c["height"]});
+                v["raw_path"] = json!(frame_file(&seq, "pal", k, pal_ext));
+                v["cam_intrinsic"] = Value::Null;
+                v["distortion"] = json!([]);
+            } else {
+                v["cam_intrinsic"] = c["camera"]["intrinsic"].clone();
+                v["distortion"] = c["camera"]["distortion"].clone();
+            }
+            v
+        };
+        infos.push(json!({
+            "token": format!("{seq}_{k:06}"),
+            "scene_token": seq,
+            "frame_idx": k,
+            "timestamp": timestamp_us(i, t),
+            "scene_type": cfg.scene_of(i).name(),
+            "lighting": cfg.lighting_of(i).name(),
+            "lidar_path": frame_file(&seq, "lidar", k, "bin"),
+            "occ_path": frame_file(&seq, "occ", k, "npy"),
+            "occ3d_path": frame_file(&seq, "occ3d", k, "npz"),
+            "lidar2ego_translation": glam::Vec3::from(base_from_lidar.translation).to_array(),
+            "lidar2ego_rotation": wxyz(lidar2ego_q),
+            "ego2global_translation": glam::Vec3::from(world_from_base.translation).to_array(),
+            "ego2global_rotation": wxyz(ego_q),
+            "cams": {
+                "PAL": cam("pal", "pal_erp", pal_ext, "PAL"),
+                "THERMAL": cam("thermal", "thermal", "png", "THERMAL"),
+                "POLAR": cam("polar", "polar", "png", "POLAR"),
+            },
+        }));
+    }
+    Ok(infos)
+}

@@ -1,0 +1,13 @@
+//! The dataset contract (docs/FORMAT.md): writers, the manifest, the info
+//! files, validation and the preview sheet. Only this crate knows the layout.
+
+pub mod atomic;
+pub mod calib;
+pub mod encode;
+pub mod index;
+pub mod infos;
+pub mod journal;
+pub mod layout;
+pub mod preview;
+pub mod tables;
+pub mod validate;

@@ -1,0 +1,196 @@
+//! `kennel preview`: one contact sheet of a frame: PAL raw, ERP strip, thermal,
+//! polarization (S0, DoLP, AoLP), LiDAR and occupancy bird's-eye views with
+//! the class legend, and the sequence's jitter trace.
+
+use super::index::dataset_config;
+use super::layout::frame_file;
+use super::tables::parse_csv;
+use anyhow::{bail, Context, Result};
+use image::{imageops, Rgb, RgbImage};
+use kennel_scenes::class::{label_color_rgb, Class};
+use std::io::Read;
+use std::path::Path;
+
+const W: u32 = 2048;
+const TEXT: Rgb<u8> = Rgb([235, 235, 235]);
+
+fn draw_text(img: &mut RgbImage, x: u32, y: u32, s: &str, color: Rgb<u8>, scale: u32) {
+    use font8x8::UnicodeFonts;
+    for (i, ch) in s.chars().enumerate() {
+        let Some(glyph) = font8x8::BASIC_FONTS.get(ch) else { continue };
+        for (gy, bits) in glyph.iter().enumerate() {
+            for gx in 0..8 {
+                if bits >> gx & 1 == 1 {
+                    for sy in 0..scale {
+                        for sx in 0..scale {
+                            let (px, py) = (x + (i as u32 * 8 + gx) * scale + sx, y + gy as u32 * scale + sy);
+                            if px < img.width() && py < img.height() {
+                                img.put_pixel(px, py, color);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn paste(canvas: &mut RgbImage, tile: &RgbImage, x: u32, y: u32, w: u32, h: u32, title: &str) {
+    let scaled = imageops::resize(tile, w, h, imageops::FilterType::Triangle);
+    imageops::replace(canvas, &scaled, x as i64, y as i64);
+    draw_text(canvas, x + 6, y + 6, title, TEXT, 2);
+}
+
+fn load_rgb(path: &Path) -> Result<RgbImage> {
+    Ok(image::open(path).with_context(|| format!("cannot read {}", path.display()))?.into_rgb8())
+}
+
+/// S0, DoLP and AoLP images (half size) from the PolarizedAngles RGBA mosaic.
+fn polar_tiles(path: &Path) -> Result<[RgbImage; 3]> {
+    let im = image::open(path).with_context(|| format!("cannot read {}", path.display()))?.into_rgba8();
+    let (w, h) = (im.width() / 2, im.height() / 2);
+    let mut out = [RgbImage::new(w, h), RgbImage::new(w, h), RgbImage::new(w, h)];
+    for y in 0..h {
+        for x in 0..w {
+            let mut i = [0f32; 4];
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                let p = im.get_pixel(2 * x + dx, 2 * y + dy).0;
+                for a in 0..4 {
+                    i[a] += p[a] as f32;
+                }
+            }
+            let s0 = (i[0] + i[1] + i[2] + i[3]) / 2.0;
+            let (s1, s2) = (i[0] - i[2], i[1] - i[3]);
+            let dolp = if s0 > 1.0 { (s1 * s1 + s2 * s2).sqrt() / s0 } else { 0.0 };
+            let aolp = s2.atan2(s1) / 2.0; // -pi/2 .. pi/2
+            let g = (s0 / 8.0).clamp(0.0, 255.0) as u8;
+            out[0].put_pixel(x, y, Rgb([g, g, g]));
+            let d = (dolp * 4.0 * 255.0).clamp(0.0, 255.0) as u8;
+            out[1].put_pixel(x, y, Rgb([d, d, d]));
+            let hue = (aolp / std::f32::consts::PI + 0.5) * 6.0;
+            let v = (dolp * 8.0).clamp(0.15, 1.0) * 255.0;
+            let c = |k: f32| ((((hue + k) % 6.0) - 3.0).abs() - 1.0).clamp(0.0, 1.0) * v;
+            out[2].put_pixel(x, y, Rgb([c(0.0) as u8, c(4.0) as u8, c(2.0) as u8]));
+        }
+    }
+    Ok(out)
+}
+
+fn lidar_bev(path: &Path, size: u32) -> Result<RgbImage> {
+    let data = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut img = RgbImage::from_pixel(size, size, Rgb([10, 10, 14]));
+    let m_per_px = 51.2 / size as f32;
+    for row in data.chunks_exact(20) {
+        let f = |i: usize| f32::from_le_bytes([row[i * 4], row[i * 4 + 1], row[i * 4 + 2], row[i * 4 + 3]]);
+        let (x, y, z) = (f(0), f(1), f(2));
+        let (px, py) = ((size as f32 / 2.0 - y / m_per_px) as i64, (size as f32 / 2.0 - x / m_per_px) as i64);
+        if px >= 0 && py >= 0 && (px as u32) < size && (py as u32) < size {
+            let t = ((z + 2.0) / 6.0).clamp(0.0, 1.0);
+            img.put_pixel(px as u32, py as u32, Rgb([(255.0 * t) as u8, (255.0 * (1.0 - (2.0 * t - 1.0).abs())) as u8, (255.0 * (1.0 - t)) as u8]));
+        }
+    }
+    Ok(img)
+}
+
+fn occupancy_bev(path: &Path, cell_px: u32) -> Result<RgbImage> {
+    let data = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut z = zip::ZipArchive::new(std::io::Cursor::new(data))?;
+    let mut buf = Vec::new();
+    z.by_name("semantics.npy")?.read_to_end(&mut buf)?;
+    let labels: Vec<u8> = npyz::NpyFile::new(&buf[..])?.into_vec()?;
+    let mut img = RgbImage::from_pixel(64 * cell_px, 64 * cell_px, Rgb([0, 0, 0]));
+    for xi in 0..64usize {
+        for yi in 0..64usize {
+            let top = (0..16).rev().map(|zi| labels[(xi * 64 + yi) * 16 + zi]).find(|&l| l != 0 && l != 255);
+            if let Some(l) = top {
+                let c = Rgb(label_color_rgb(l));
+                for dy in 0..cell_px {
+                    for dx in 0..cell_px {
+                        img.put_pixel((63 - yi as u32) * cell_px + dx, (63 - xi as u32) * cell_px + dy, c);
+                    }
+                }
+            }
+        }
+    }
+    Ok(img)
+}
+
+fn jitter_plot(path: &Path, w: u32, h: u32) -> Result<RgbImage> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let (_, rows) = parse_csv(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let mut img = RgbImage::from_pixel(w, h, Rgb([18, 18, 24]));
+    let span = rows.iter().flat_map(|r| [r[1].abs(), r[2].abs()]).fold(0.5f64, f64::max);
+    for x in 0..w {
+        img.put_pixel(x, h / 2, Rgb([70, 70, 70]));
+    }
+    let n = rows.len().max(2);
+    for (col, color) in [(1usize, Rgb([255u8, 120, 80])), (2, Rgb([90, 200, 255]))] {
+        let mut prev: Option<(i64, i64)> = None;
+        for (i, r) in rows.iter().enumerate() {
+            let x = (i as f64 / (n - 1) as f64 * (w - 1) as f64) as i64;
+            let y = (h as f64 / 2.0 - r[col] / span * (h as f64 * 0.42)) as i64;
+            if let Some((px, py)) = prev {
+                let steps = (x - px).abs().max((y - py).abs()).max(1);
+                for s in 0..=steps {
+                    let (xx, yy) = (px + (x - px) * s / steps, py + (y - py) * s / steps);
+                    if xx >= 0 && yy >= 0 && (xx as u32) < w && (yy as u32) < h {
+                        img.put_pixel(xx as u32, yy as u32, color);
+                    }
+                }
+            }
+            prev = Some((x, y));
+        }
+    }
+    draw_text(&mut img, 8, 28, &format!("roll (orange) and pitch (blue) jitter, +-{span:.2} deg, {} frames", rows.len()), TEXT, 2);
+    Ok(img)
+}
+
+/// Writes the contact sheet of `sequence` (name or index) frame `frame` to `png`.
+pub fn preview(out: &Path, sequence: Option<&str>, frame: u32, png: &Path) -> Result<()> {
+    let cfg = dataset_config(out)?;
+    let seq = match sequence {
+        None => cfg.sequence_name(0),
+        Some(s) => match s.parse::<u32>() {
+            Ok(i) if i < cfg.dataset.sequences => cfg.sequence_name(i),
+            _ if (0..cfg.dataset.sequences).any(|i| cfg.sequence_name(i) == s) => s.to_string(),
+            _ => bail!("no sequence '{s}' in {}", out.display()),
+        },
+    };
+    if frame >= cfg.dataset.frames {
+        bail!("frame {frame} out of range: sequence {seq} has {} frames", cfg.dataset.frames);
+    }
+    let ext = cfg.dataset.pal_format.ext();
+    let f = |dir: &str, e: &str| out.join(frame_file(&seq, dir, frame, e));
+    let mut canvas = RgbImage::from_pixel(W, 512 + 256 + 512 + 512 + 40, Rgb([0, 0, 0]));
+    draw_text(&mut canvas, 8, 8, &format!("kennel {} / {seq} / frame {frame}", out.display()), TEXT, 3);
+    let y0 = 40;
+    paste(&mut canvas, &load_rgb(&f("pal", ext))?, 0, y0, 612, 512, "PAL raw");
+    paste(&mut canvas, &load_rgb(&f("thermal", "png"))?, 616, y0, 640, 512, "thermal AGC");
+    let occ = occupancy_bev(&f("occ3d", "npz"), 7)?;
+    paste(&mut canvas, &occ, 1260, y0, 448, 448, "occupancy BEV");
+    for (i, c) in Class::ALL.iter().enumerate() {
+        let (x, y) = (1714, y0 + 8 + i as u32 * 40);
+        for dy in 0..24 {
+            for dx in 0..24 {
+                canvas.put_pixel(x + dx, y + dy, Rgb(c.color_rgb()));
+            }
+        }
+        draw_text(&mut canvas, x + 30, y + 4, c.name(), TEXT, 2);
+    }
+    let y1 = y0 + 512;
+    paste(&mut canvas, &load_rgb(&f("pal_erp", ext))?, 0, y1, W, 256, "PAL ERP strip");
+    let y2 = y1 + 256;
+    let [s0, dolp, aolp] = polar_tiles(&f("polar", "png"))?;
+    paste(&mut canvas, &s0, 0, y2, 612, 512, "polar S0");
+    paste(&mut canvas, &dolp, 616, y2, 612, 512, "DoLP x4");
+    paste(&mut canvas, &aolp, 1232, y2, 612, 512, "AoLP (hue)");
+    let y3 = y2 + 512;
+    paste(&mut canvas, &lidar_bev(&f("lidar", "bin"), 512)?, 0, y3, 512, 512, "LiDAR BEV 51 m");
+    let jp = jitter_plot(&out.join(format!("sequences/{seq}/jitter.csv")), W - 520, 512)?;
+    imageops::replace(&mut canvas, &jp, 520, y3 as i64);
+    if let Some(dir) = png.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    canvas.save(png).with_context(|| format!("cannot write {}", png.display()))?;
+    Ok(())
+}

@@ -1,0 +1,270 @@
+//! `kennel validate`: checks every file of the contract against the dataset's
+//! own config: presence, manifest sizes and hashes, dtypes, shapes, ranges,
+//! and the info files against the files they point to.
+
+use super::atomic::{sha256_hex, FileRecord};
+use super::index::{dataset_config, expected_files};
+use super::layout::{CONFIG_TOML, DATASET_JSON, INFO_FILES, MANIFEST};
+use super::tables::parse_csv;
+use crate::config::Config;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::io::{Cursor, Read};
+use std::path::Path;
+
+/// Validates OUT; returns the list of problems (empty = valid).
+pub fn validate(out: &Path) -> Vec<String> {
+    let cfg = match dataset_config(out) {
+        Ok(c) => c,
+        Err(e) => return vec![format!("{e:#}")],
+    };
+    let mut problems = Vec::new();
+    if let Err(e) = std::fs::read_to_string(out.join(DATASET_JSON)).map_err(|e| e.to_string()).and_then(|t| serde_json::from_str::<serde_json::Value>(&t).map_err(|e| e.to_string())) {
+        problems.push(format!("{DATASET_JSON}: {e}"));
+    }
+    let manifest = match std::fs::read_to_string(out.join(MANIFEST)) {
+        Ok(t) => {
+            let mut m = BTreeMap::new();
+            for (n, line) in t.lines().enumerate() {
+                match serde_json::from_str::<FileRecord>(line) {
+                    Ok(r) => {
+                        m.insert(r.path.clone(), r);
+                    }
+                    Err(e) => problems.push(format!("{MANIFEST}:{}: {e}", n + 1)),
+                }
+            }
+            m
+        }
+        Err(e) => {
+            problems.push(format!("{MANIFEST}: {e} (run `kennel index` once every shard has finished)"));
+            BTreeMap::new()
+        }
+    };
+    let mut expected: Vec<String> = vec![DATASET_JSON.into(), CONFIG_TOML.into()];
+    expected.extend(INFO_FILES.iter().map(|s| s.to_string()));
+    for i in 0..cfg.dataset.sequences {
+        expected.extend(expected_files(&cfg, &cfg.sequence_name(i)));
+    }
+    for p in &expected {
+        if !manifest.contains_key(p) && !problems.iter().any(|x| x.starts_with(MANIFEST)) {
+            problems.push(format!("{p}: not listed in {MANIFEST}"));
+        }
+    }
+    let mut file_problems: Vec<String> = expected
+        .par_iter()
+        .flat_map_iter(|p| check_file(out, &cfg, p, manifest.get(p)))
+        .collect();
+    problems.append(&mut file_problems);
+    problems.extend(check_infos(out, &cfg));
+    problems
+}
+
+fn check_file(out: &Path, cfg: &Config, rel: &str, rec: Option<&FileRecord>) -> Vec<String> {
+    let data = match std::fs::read(out.join(rel)) {
+        Ok(d) => d,
+        Err(e) => return vec![format!("{rel}: missing ({e})")],
+    };
+    let mut p = Vec::new();
+    if let Some(r) = rec {
+        if r.bytes != data.len() as u64 {
+            p.push(format!("{rel}: size {} but the manifest says {}", data.len(), r.bytes));
+        } else if r.sha256 != sha256_hex(&data) {
+            p.push(format!("{rel}: sha256 does not match the manifest"));
+        }
+    }
+    if let Err(e) = check_content(cfg, rel, &data) {
+        p.push(format!("{rel}: {e}"));
+    }
+    p
+}
+
+fn dir_of(rel: &str) -> &str {
+    // sequences/SEQ/DIR/FILE or sequences/SEQ/gt/DIR/FILE
+    let parts: Vec<&str> = rel.split('/').collect();
+    if parts.len() >= 4 && parts[0] == "sequences" {
+        let start = "sequences/".len() + parts[1].len() + 1;
+        let end = rel.rfind('/').unwrap_or(rel.len());
+        &rel[start..end]
+    } else {
+        ""
+    }
+}
+
+fn check_content(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
+    let d = cfg.rig.resolution_divisor;
+    let dims = |w: u32, h: u32| (w / d, h / d);
+    let img = |want: (u32, u32), color: image::ColorType| -> Result<(), String> {
+        let im = image::load_from_memory(data).map_err(|e| format!("cannot decode image: {e}"))?;
+        if (im.width(), im.height()) != want {
+            return Err(format!("image is {}x{}, expected {}x{}", im.width(), im.height(), want.0, want.1));
+        }
+        if im.color() != color {
+            return Err(format!("pixel type {:?}, expected {:?}", im.color(), color));
+        }
+        Ok(())
+    };
+    use image::ColorType::*;
+    match dir_of(rel) {
+        "pal" => img(dims(2448, 2048), Rgb8),
+        "pal_erp" => img(dims(4096, 512), Rgb8),
+        "thermal" => img(dims(640, 512), L8),
+        "thermal_raw" => img(dims(640, 512), L16),
+        "polar" => img(dims(1224, 1024), Rgba8),
+        "gt/pal_erp_semantic" => img(dims(4096, 512), L8),
+        "gt/pal_erp_depth" | "gt/pal_erp_instance" => img(dims(4096, 512), L16),
+        "gt/thermal_semantic" => img(dims(640, 512), L8),
+        "gt/thermal_depth" | "gt/thermal_instance" => img(dims(640, 512), L16),
+        "gt/polar_semantic" => img(dims(1224, 1024), L8),
+        "gt/polar_depth" | "gt/polar_instance" => img(dims(1224, 1024), L16),
+        "lidar" => check_lidar(data),
+        "occ" => check_occ(data),
+        "occ3d" => check_occ3d(data),
+        _ => check_other(cfg, rel, data),
+    }
+}
+
+fn check_lidar(data: &[u8]) -> Result<(), String> {
+    if data.len() % 20 != 0 {
+        return Err(format!("{} bytes is not a whole number of 5 x float32 rows", data.len()));
+    }
+    for (i, row) in data.chunks_exact(20).enumerate() {
+        let v: Vec<f32> = row.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(format!("row {i}: non-finite value"));
+        }
+        if !(0.0..=255.0).contains(&v[3]) {
+            return Err(format!("row {i}: intensity {} outside 0..255", v[3]));
+        }
+        if !(-0.1001..=0.0).contains(&v[4]) {
+            return Err(format!("row {i}: dt {} outside [-0.1, 0]", v[4]));
+        }
+    }
+    Ok(())
+}
+
+fn read_npy(data: &[u8]) -> Result<npyz::NpyFile<&[u8]>, String> {
+    npyz::NpyFile::new(data).map_err(|e| format!("not an npy file: {e}"))
+}
+
+fn check_occ(data: &[u8]) -> Result<(), String> {
+    let f = read_npy(data)?;
+    let descr = f.dtype().descr();
+    if descr != "'<i8'" {
+        return Err(format!("dtype {descr}, expected '<i8' (int64)"));
+    }
+    let shape = f.shape().to_vec();
+    if shape.len() != 2 || shape[1] != 4 {
+        return Err(format!("shape {shape:?}, expected (N, 4)"));
+    }
+    let v: Vec<i64> = f.into_vec().map_err(|e| e.to_string())?;
+    for r in v.chunks_exact(4) {
+        if !(0..64).contains(&r[0]) || !(0..64).contains(&r[1]) || !(0..16).contains(&r[2]) {
+            return Err(format!("voxel index {:?} outside the 64 x 64 x 16 grid", &r[..3]));
+        }
+        if !(1..=12).contains(&r[3]) {
+            return Err(format!("label {} outside 1..12", r[3]));
+        }
+    }
+    Ok(())
+}
+
+fn check_occ3d(data: &[u8]) -> Result<(), String> {
+    let mut z = zip::ZipArchive::new(Cursor::new(data)).map_err(|e| format!("not an npz file: {e}"))?;
+    for key in ["semantics", "semantics_oracle", "mask_lidar", "mask_camera", "mask_thermal", "mask_polar"] {
+        let mut buf = Vec::new();
+        z.by_name(&format!("{key}.npy")).map_err(|_| format!("key {key} missing"))?.read_to_end(&mut buf).map_err(|e| e.to_string())?;
+        let f = read_npy(&buf)?;
+        let descr = f.dtype().descr();
+        if descr != "'|u1'" {
+            return Err(format!("{key}: dtype {descr}, expected uint8"));
+        }
+        if f.shape() != [64, 64, 16] {
+            return Err(format!("{key}: shape {:?}, expected (64, 64, 16)", f.shape()));
+        }
+        let v: Vec<u8> = f.into_vec().map_err(|e| e.to_string())?;
+        let ok = if key.starts_with("mask") { v.iter().all(|&x| x <= 1) } else { v.iter().all(|&x| x <= 12 || x == 255) };
+        if !ok {
+            return Err(format!("{key}: values out of range"));
+        }
+    }
+    Ok(())
+}
+
+fn check_other(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
+    let text = || std::str::from_utf8(data).map_err(|e| e.to_string());
+    let frames = cfg.dataset.frames as usize;
+    let csv = |header: &str, min_rows: usize| -> Result<(), String> {
+        let t = text()?;
+        let (h, rows) = parse_csv(t)?;
+        if h.join(",") != header {
+            return Err(format!("header '{}', expected '{header}'", h.join(",")));
+        }
+        if rows.len() < min_rows {
+            return Err(format!("{} rows, expected at least {min_rows}", rows.len()));
+        }
+        Ok(())
+    };
+    if rel.ends_with("/poses.csv") {
+        csv("frame,t_s,tx,ty,tz,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg,base_height_m", frames)
+    } else if rel.ends_with("/jitter.csv") {
+        csv("frame,d_roll_deg,d_pitch_deg,d_heave_m,pal_erp_row_shift_px", frames)
+    } else if rel.ends_with("/imu.csv") {
+        // >= 200 Hz over the sequence
+        csv("t_s,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z", (frames - 1) * 20)
+    } else if rel.ends_with(".json") {
+        serde_json::from_slice::<serde_json::Value>(data).map(|_| ()).map_err(|e| e.to_string())
+    } else if rel.ends_with(".pkl") {
+        serde_pickle::from_slice::<serde_json::Value>(data, Default::default()).map(|_| ()).map_err(|e| format!("not a pickle: {e}"))
+    } else if rel.ends_with("pal_ocam.txt") {
+        let t = text()?;
+        t.contains("#polynomial coefficients for the inverse mapping function").then_some(()).ok_or_else(|| "not an OCamCalib file".into())
+    } else if rel.ends_with("intrinsic.txt") {
+        text()?.starts_with("intrinsic\n").then_some(()).ok_or_else(|| "does not start with 'intrinsic'".into())
+    } else if rel.contains("/extrinsic_") {
+        text()?.starts_with("extrinsic\n").then_some(()).ok_or_else(|| "does not start with 'extrinsic'".into())
+    } else {
+        Ok(())
+    }
+}
+
+fn check_infos(out: &Path, cfg: &Config) -> Vec<String> {
+    let mut p = Vec::new();
+    let mut total = 0usize;
+    for split in ["train", "val"] {
+        let pkl = format!("infos/kennel_infos_{split}.pkl");
+        let js = format!("infos/kennel_infos_{split}.json");
+        let (Ok(a), Ok(b)) = (std::fs::read(out.join(&pkl)), std::fs::read(out.join(&js))) else { continue };
+        let (Ok(vp), Ok(vj)) = (serde_pickle::from_slice::<serde_json::Value>(&a, Default::default()), serde_json::from_slice::<serde_json::Value>(&b)) else { continue };
+        if vp != vj {
+            p.push(format!("{pkl}: content differs from its JSON twin {js}"));
+        }
+        let infos = vj["infos"].as_array().cloned().unwrap_or_default();
+        let mut last = i64::MIN;
+        for info in &infos {
+            let ts = info["timestamp"].as_i64().unwrap_or(i64::MIN);
+            if ts < last {
+                p.push(format!("{js}: infos not sorted by timestamp at {}", info["token"]));
+            }
+            last = ts;
+            for key in ["lidar_path", "occ_path", "occ3d_path"] {
+                match info[key].as_str() {
+                    Some(rel) if out.join(rel).is_file() => {}
+                    _ => p.push(format!("{js}: {} {key} points to no file", info["token"])),
+                }
+            }
+            for cam in ["PAL", "THERMAL", "POLAR"] {
+                match info["cams"][cam]["data_path"].as_str() {
+                    Some(rel) if out.join(rel).is_file() => {}
+                    _ => p.push(format!("{js}: {} cams.{cam}.data_path points to no file", info["token"])),
+                }
+            }
+        }
+        total += infos.len();
+    }
+    let per_seq = (cfg.dataset.frames as usize).div_ceil(cfg.dataset.keyframe_stride as usize);
+    let want = per_seq * cfg.dataset.sequences as usize;
+    if total != want {
+        p.push(format!("infos: {total} keyframes listed, expected {want}"));
+    }
+    p
+}

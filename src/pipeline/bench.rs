@@ -1,0 +1,55 @@
+//! `kennel bench`: the pipeline on a fixed config (one sequence, full
+//! resolution unless the config says otherwise) with per-stage timings.
+
+use super::generate::{generate, GenerateOptions};
+use super::timing::median;
+use crate::config::{Config, Overrides};
+use anyhow::Result;
+use serde_json::json;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Runs the benchmark and returns its JSON report.
+pub fn bench(config: Option<PathBuf>, frames: u32, keep: Option<PathBuf>) -> Result<serde_json::Value> {
+    let base = Config::load(config.as_deref())?;
+    let dir = keep.unwrap_or_else(|| std::env::temp_dir().join(format!("kennel-bench-{}", std::process::id())));
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir)?;
+    }
+    let overrides = Overrides { sequences: Some(1), frames: Some(frames), ..Default::default() };
+    let cfg = base.clone().with_overrides(&overrides)?;
+    let cfg_path = dir.with_extension("toml");
+    std::fs::write(&cfg_path, base.to_toml())?;
+    let opts = GenerateOptions { config: Some(cfg_path.clone()), out: dir.clone(), overrides, progress: false, ..Default::default() };
+    let t_suite = Instant::now();
+    let _ = super::generate::suite_of(&cfg)?;
+    let suite_ms = t_suite.elapsed().as_secs_f64() * 1e3;
+    let t0 = Instant::now();
+    let rep = generate(&opts)?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    let (_, seq) = &rep.sequences[0];
+    let col = |f: fn(&super::timing::StageTimes) -> f64| median(seq.frame_times.iter().map(f).collect());
+    let n = frames as f64;
+    let report = json!({
+        "config": {"resolution_divisor": cfg.rig.resolution_divisor, "frames": frames, "scene": cfg.scene_of(0).name(), "lighting": cfg.lighting_of(0).name(), "threads": rayon::current_num_threads()},
+        "stages_ms": {
+            "scene": seq.scene_ms / n,
+            "physics": seq.physics_ms / n,
+            "lidar_protocol_prepass": seq.aggregate_ms / n,
+            "lidar": col(|t| t.lidar_ms),
+            "pal": col(|t| t.pal_ms),
+            "thermal": col(|t| t.thermal_ms),
+            "polar": col(|t| t.polar_ms),
+            "occupancy": col(|t| t.occupancy_ms),
+            "encode_write": col(|t| t.encode_write_ms),
+        },
+        "stages_note": "median per frame over the run's frames (wall time on the frame's thread; frames run in parallel); scene, physics and the protocol pre-pass are per sequence, divided by its frames",
+        "scene_build_ms": seq.scene_ms,
+        "sensor_tables_build_ms": suite_ms,
+        "wall_s": wall_s,
+        "frames_per_s": n / wall_s,
+    });
+    std::fs::remove_file(&cfg_path).ok();
+    std::fs::remove_dir_all(&dir).ok();
+    Ok(report)
+}

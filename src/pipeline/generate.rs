@@ -1,0 +1,171 @@
+//! `kennel generate`: a config into a complete dataset (or one shard of it).
+
+use super::sequence::{run_sequence, SequenceReport};
+use crate::config::{Config, Overrides};
+use crate::dataset::atomic::write_atomic;
+use crate::dataset::layout::{CONFIG_TOML, DATASET_JSON, STATE_DIR};
+use crate::dataset::{index, infos};
+use anyhow::{bail, Context, Result};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use kennel_render::lidar::ScanPattern;
+use kennel_render::SensorSuite;
+use kennel_scenes::occupancy::GridSpec;
+use kennel_scenes::Class;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+/// `--shard I/N`: this process writes sequences i with i % N == I.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u32,
+    pub count: u32,
+}
+
+impl Default for Shard {
+    fn default() -> Self {
+        Shard { index: 0, count: 1 }
+    }
+}
+
+impl FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Shard, String> {
+        let bad = || format!("malformed shard '{s}': expected I/N with 0 <= I < N, e.g. 0/4");
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count) = (i.trim().parse::<u32>().map_err(|_| bad())?, n.trim().parse::<u32>().map_err(|_| bad())?);
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl Shard {
+    /// True when sequence `i` is this shard's.
+    pub fn owns(&self, i: u32) -> bool {
+        i % self.count == self.index
+    }
+}
+
+/// Options of one generate run.
+#[derive(Clone, Debug, Default)]
+pub struct GenerateOptions {
+    pub config: Option<PathBuf>,
+    pub out: PathBuf,
+    pub overrides: Overrides,
+    pub shard: Shard,
+    pub resume: bool,
+    /// Show progress bars on stderr.
+    pub progress: bool,
+}
+
+/// What a run did.
+#[derive(Debug, Default)]
+pub struct GenerateReport {
+    pub sequences: Vec<(String, SequenceReport)>,
+    pub indexed: bool,
+    pub interrupted: bool,
+}
+
+/// The effective config of a run.
+pub fn effective_config(opts: &GenerateOptions) -> Result<Config> {
+    Config::load(opts.config.as_deref())?.with_overrides(&opts.overrides)
+}
+
+/// Checks that OUT may receive this dataset; creates it.
+fn prepare_out(out: &Path, cfg_toml: &str) -> Result<()> {
+    if out.exists() && !out.is_dir() {
+        bail!("output {} exists and is not a directory", out.display());
+    }
+    let existing = out.join(CONFIG_TOML);
+    if existing.exists() {
+        let old = std::fs::read_to_string(&existing).with_context(|| format!("cannot read {}", existing.display()))?;
+        if old != cfg_toml {
+            bail!("output {} holds a different dataset (its config.toml differs in config or seed); choose another --out", out.display());
+        }
+    } else if out.is_dir() && std::fs::read_dir(out).with_context(|| format!("cannot read {}", out.display()))?.next().is_some() {
+        bail!("output {} is not empty and holds no kennel dataset; choose an empty or new directory", out.display());
+    }
+    std::fs::create_dir_all(out.join(STATE_DIR)).with_context(|| format!("cannot create output directory {}", out.display()))?;
+    Ok(())
+}
+
+/// dataset.json: version, effective config, seed, classes, grid, sensors, sequences.
+pub fn dataset_json(cfg: &Config, suite: &SensorSuite) -> serde_json::Value {
+    let classes: Vec<_> = std::iter::once(json!({"id": 0, "name": "free", "rgb": [0, 0, 0]}))
+        .chain(Class::ALL.iter().map(|c| json!({"id": c.id(), "name": c.name(), "rgb": c.color_rgb()})))
+        .chain(std::iter::once(json!({"id": 255, "name": "ignore", "rgb": [255, 255, 255]})))
+        .collect();
+    let sequences: Vec<_> = (0..cfg.dataset.sequences)
+        .map(|i| json!({"index": i, "name": cfg.sequence_name(i), "scene_type": cfg.scene_of(i).name(), "lighting": cfg.lighting_of(i).name(), "frames": cfg.dataset.frames, "split": if cfg.is_val(i) { "val" } else { "train" }}))
+        .collect();
+    let g = GridSpec::default();
+    json!({
+        "kennel_version": env!("CARGO_PKG_VERSION"),
+        "seed": cfg.dataset.seed,
+        "config": serde_json::to_value(cfg).expect("config to json"),
+        "classes": classes,
+        "grid": {"dims": g.dims, "voxel_m": g.voxel_m, "min_m": g.min_m, "max_m": g.max().to_array(), "order": "C (x, y, z)"},
+        "grid_frame": cfg.dataset.grid_frame,
+        "lidar_forward": format!("robot forward = LiDAR +x rotated by {} deg about z", cfg.rig.lidar_mount_yaw_deg),
+        "frame_rate_hz": 10,
+        "sensors": {
+            "pal": {"raw_size": [suite.pal.ocam.width, suite.pal.ocam.height], "erp_size": [suite.pal.strip.width, suite.pal.strip.height], "format": cfg.dataset.pal_format.ext()},
+            "thermal": {"size": [suite.thermal.width, suite.thermal.height], "raw_unit": "centi-kelvin brightness temperature"},
+            "polar": {"size": [suite.polar.width, suite.polar.height], "pixel_format": "PolarizedAngles_0d_45d_90d_135d_BayerRG8"},
+            "lidar": {"model": "Livox MID-360 (simulated)", "points_per_frame": 20000, "columns": ["x", "y", "z", "intensity", "dt"]},
+        },
+        "sequences": sequences,
+    })
+}
+
+/// Builds the sensor suite of a config (lookup tables for the cameras, LiDAR pattern).
+pub fn suite_of(cfg: &Config) -> Result<SensorSuite> {
+    let pattern = if cfg.rig.lidar_pattern_file.is_empty() {
+        ScanPattern::Synthetic
+    } else {
+        ScanPattern::from_csv(Path::new(&cfg.rig.lidar_pattern_file)).map_err(|e| anyhow::anyhow!("rig.lidar_pattern_file: {e}"))?
+    };
+    Ok(SensorSuite::new(cfg.rig.resolution_divisor, pattern))
+}
+
+/// Runs `kennel generate`.
+pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
+    let cfg = effective_config(opts)?;
+    let cfg_toml = cfg.to_toml();
+    let suite = suite_of(&cfg)?;
+    let out = &opts.out;
+    prepare_out(out, &cfg_toml)?;
+    write_atomic(out, CONFIG_TOML, cfg_toml.as_bytes())?;
+    write_atomic(out, DATASET_JSON, serde_json::to_string_pretty(&dataset_json(&cfg, &suite))?.as_bytes())?;
+
+    let mine: Vec<u32> = (0..cfg.dataset.sequences).filter(|&i| opts.shard.owns(i)).collect();
+    let multi = MultiProgress::with_draw_target(if opts.progress { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() });
+    let style = ProgressStyle::with_template("{prefix:>28} [{bar:30}] {pos}/{len} frames {per_sec} eta {eta}").expect("template").progress_chars("=> ");
+    let total = multi.add(ProgressBar::new(mine.len() as u64 * cfg.dataset.frames as u64).with_style(style.clone()).with_prefix("all sequences"));
+    let mut report = GenerateReport::default();
+    for &i in &mine {
+        let name = cfg.sequence_name(i);
+        let bar = multi.add(ProgressBar::new(cfg.dataset.frames as u64).with_style(style.clone()).with_prefix(name.clone()));
+        let r = run_sequence(&cfg, out, i, &suite, opts.resume, &bar)?;
+        total.inc(r.frames_written as u64 + r.frames_skipped as u64);
+        bar.finish();
+        let interrupted = r.interrupted;
+        report.sequences.push((name, r));
+        if interrupted {
+            report.interrupted = true;
+            return Ok(report);
+        }
+    }
+    total.finish();
+    // the info files and manifest are built once every sequence is complete (any shard)
+    if index::all_complete(out, &cfg) {
+        index::build(out)?;
+        report.indexed = true;
+    }
+    Ok(report)
+}
+
+/// Info-file timestamp helper re-exported for the index.
+pub use infos::timestamp_us;

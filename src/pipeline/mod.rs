@@ -1,0 +1,19 @@
+//! The pipeline of one dataset: config -> seed -> scene -> simulate -> render
+//! -> occupancy -> write (docs/ARCHITECTURE.md, "data flow of one frame").
+
+pub mod bench;
+pub mod frame;
+pub mod generate;
+pub mod poses;
+pub mod sequence;
+pub mod timing;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set by Ctrl-C: no new frame starts; frames in flight finish and are journaled.
+pub static STOP: AtomicBool = AtomicBool::new(false);
+
+/// True once an interrupt was requested.
+pub fn stop_requested() -> bool {
+    STOP.load(Ordering::SeqCst)
+}

@@ -1,0 +1,177 @@
+//! One sequence: scene, walk, the protocol's LiDAR aggregation over the whole
+//! sequence, per-sequence files, then the frames (in parallel).
+
+use super::frame::{frame_paths, labelled_world_points, lidar_of, write_frame, SequenceShared, FRAME_PERIOD_S};
+use super::poses::{rotation_of, PoseSource};
+use super::timing::StageTimes;
+use crate::config::Config;
+use crate::dataset::atomic::{write_atomic, FileRecord};
+use crate::dataset::journal::{self, Journal};
+use crate::dataset::layout::sequence_files;
+use crate::dataset::tables::{imu_csv, jitter_csv, poses_csv, JitterRow, PoseRow};
+use crate::dataset::{atomic, calib};
+use anyhow::{anyhow, Context, Result};
+use glam::EulerRot;
+use indicatif::ProgressBar;
+use kennel_render::rig::Rig;
+use kennel_render::SensorSuite;
+use kennel_scenes::occupancy::protocol::AggregatedCloud;
+use kennel_scenes::occupancy::GridSpec;
+use kennel_scenes::rng::{derive_seed, purpose};
+use kennel_scenes::Scene;
+use kennel_sim::{Episode, EpisodeConfig};
+use rayon::prelude::*;
+use std::path::Path;
+use std::time::Instant;
+
+/// What running a sequence did.
+#[derive(Debug, Default)]
+pub struct SequenceReport {
+    pub frames_written: u32,
+    pub frames_skipped: u32,
+    pub interrupted: bool,
+    pub scene_ms: f64,
+    pub physics_ms: f64,
+    /// LiDAR pre-pass of the protocol labels (whole sequence).
+    pub aggregate_ms: f64,
+    pub frame_times: Vec<StageTimes>,
+}
+
+/// The rig of a config.
+pub fn rig_of(cfg: &Config) -> Rig {
+    Rig::panommocc(cfg.rig.lidar_mount_yaw_deg, cfg.rig.camera_latency_s)
+}
+
+/// The episode parameters of a config.
+pub fn episode_config(cfg: &Config) -> EpisodeConfig {
+    EpisodeConfig {
+        duration_s: cfg.dataset.frames as f64 * FRAME_PERIOD_S,
+        speed_mps: cfg.robot.speed_mps,
+        gait_hz: cfg.robot.gait_hz,
+        jitter: cfg.robot.jitter,
+        trace_rate_hz: cfg.robot.trace_rate_hz,
+        base_height_m: cfg.robot.base_height_m,
+    }
+}
+
+/// The scene of sequence `i` (independent of the jitter, so sweeps share it).
+pub fn scene_of(cfg: &Config, i: u32) -> Result<Scene> {
+    let seed = derive_seed(cfg.dataset.seed, &[i as u64, purpose("scene")]);
+    Scene::generate(cfg.scene_of(i), cfg.lighting_of(i), seed).map_err(|e| anyhow!("sequence {}: {e}", cfg.sequence_name(i)))
+}
+
+/// Runs sequence `i` into `out`. With `resume`, frames whose files are all
+/// journaled and intact are skipped.
+pub fn run_sequence(cfg: &Config, out: &Path, i: u32, suite: &SensorSuite, resume: bool, bar: &ProgressBar) -> Result<SequenceReport> {
+    let name = cfg.sequence_name(i);
+    let mut rep = SequenceReport::default();
+    let t0 = Instant::now();
+    let scene = scene_of(cfg, i)?;
+    rep.scene_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let t0 = Instant::now();
+    let episode = Episode::simulate(&scene, &episode_config(cfg), cfg.dataset.seed, i as u64).with_context(|| format!("sequence {name}"))?;
+    rep.physics_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let rig = rig_of(cfg);
+    let poses = PoseSource { episode: &episode, rig: &rig };
+
+    atomic::remove_temp_files(&out.join("sequences").join(&name)).with_context(|| format!("cannot clean {}", out.join("sequences").join(&name).display()))?;
+    let records = if resume { journal::read_records(out, &name) } else { Default::default() };
+    let journal = Journal::open(out, &name, !resume)?;
+
+    // per-sequence files
+    let seq_paths = sequence_files(&name);
+    if journal::complete(out, &records, &seq_paths).is_none() {
+        let recs = write_sequence_files(cfg, out, &name, suite, &poses)?;
+        journal.append(&recs)?;
+    }
+
+    // protocol labels need the LiDAR of the whole sequence, aggregated in frame order
+    let t0 = Instant::now();
+    let grid = GridSpec::default();
+    let mut cloud = AggregatedCloud::default();
+    let frames: Vec<u32> = (0..cfg.dataset.frames).collect();
+    {
+        let empty = AggregatedCloud::default();
+        let sh = SequenceShared { cfg, out, seq_index: i, seq_name: &name, scene: &scene, poses: PoseSource { episode: &episode, rig: &rig }, suite, grid, cloud: &empty };
+        let mut chunks: Vec<(Vec<glam::Vec3>, Vec<u8>)> = Vec::new();
+        for chunk in frames.chunks(32) {
+            chunks.clear();
+            chunks.par_extend(chunk.par_iter().map(|&k| labelled_world_points(&lidar_of(&sh, k))));
+            for (p, l) in &chunks {
+                cloud.add(p, l);
+            }
+        }
+    }
+    rep.aggregate_ms = t0.elapsed().as_secs_f64() * 1e3;
+
+    let todo: Vec<u32> = frames.iter().copied().filter(|&k| journal::complete(out, &records, &frame_paths(cfg, &name, k)).is_none()).collect();
+    rep.frames_skipped = cfg.dataset.frames - todo.len() as u32;
+    bar.set_length(cfg.dataset.frames as u64);
+    bar.set_position(rep.frames_skipped as u64);
+    let sh = SequenceShared { cfg, out, seq_index: i, seq_name: &name, scene: &scene, poses, suite, grid, cloud: &cloud };
+    let width = rayon::current_num_threads().max(1);
+    for chunk in todo.chunks(width) {
+        if super::stop_requested() {
+            rep.interrupted = true;
+            break;
+        }
+        let results: Vec<Result<(Vec<FileRecord>, StageTimes)>> = chunk.par_iter().map(|&k| write_frame(&sh, k)).collect();
+        for r in results {
+            let (recs, tm) = r?;
+            journal.append(&recs)?;
+            rep.frame_times.push(tm);
+            rep.frames_written += 1;
+            bar.inc(1);
+        }
+    }
+    drop(journal);
+    if !rep.interrupted {
+        journal::finalize(out, &name)?;
+    }
+    Ok(rep)
+}
+
+/// calib/*, poses.csv, imu.csv, jitter.csv.
+fn write_sequence_files(cfg: &Config, out: &Path, name: &str, suite: &SensorSuite, poses: &PoseSource) -> Result<Vec<FileRecord>> {
+    let rig = poses.rig;
+    let dir = format!("sequences/{name}/calib");
+    let mut recs = vec![
+        write_atomic(out, &format!("{dir}/pal_ocam.txt"), calib::pal_ocam_txt(&suite.pal.ocam).as_bytes())?,
+        write_atomic(out, &format!("{dir}/thermal_intrinsic.txt"), calib::intrinsic_txt(&suite.thermal).as_bytes())?,
+        write_atomic(out, &format!("{dir}/polar_intrinsic.txt"), calib::intrinsic_txt(&suite.polar).as_bytes())?,
+        write_atomic(out, &format!("{dir}/extrinsic_pal.txt"), calib::extrinsic_txt(&rig.pal).as_bytes())?,
+        write_atomic(out, &format!("{dir}/extrinsic_thermal.txt"), calib::extrinsic_txt(&rig.thermal).as_bytes())?,
+        write_atomic(out, &format!("{dir}/extrinsic_polar.txt"), calib::extrinsic_txt(&rig.polar).as_bytes())?,
+    ];
+    let cj = calib::calib_json(&suite.pal.ocam, &suite.thermal, &suite.polar, rig);
+    recs.push(write_atomic(out, &format!("{dir}/calib.json"), serde_json::to_string_pretty(&cj)?.as_bytes())?);
+    let mut pose_rows = Vec::new();
+    let mut jitter_rows = Vec::new();
+    for k in 0..cfg.dataset.frames {
+        let t = k as f64 * FRAME_PERIOD_S;
+        let wl = poses.world_from_lidar(t);
+        let s = poses.episode.sample_at(t);
+        let (yaw, pitch, roll) = s.rotation.to_euler(EulerRot::ZYX);
+        pose_rows.push(PoseRow {
+            frame: k,
+            t_s: t,
+            translation_m: wl.translation.into(),
+            rotation: rotation_of(&wl),
+            roll_deg: roll.to_degrees(),
+            pitch_deg: pitch.to_degrees(),
+            yaw_deg: yaw.to_degrees(),
+            base_height_m: s.base_height_m,
+        });
+        jitter_rows.push(JitterRow {
+            frame: k,
+            d_roll_deg: s.jitter.roll_rad.to_degrees(),
+            d_pitch_deg: s.jitter.pitch_rad.to_degrees(),
+            d_heave_m: s.jitter.heave_m,
+            pal_erp_row_shift_px: poses.erp_row_shift_px(t + cfg.rig.camera_latency_s, &suite.pal.strip),
+        });
+    }
+    recs.push(write_atomic(out, &format!("sequences/{name}/poses.csv"), poses_csv(&pose_rows).as_bytes())?);
+    recs.push(write_atomic(out, &format!("sequences/{name}/imu.csv"), imu_csv(&poses.episode.imu).as_bytes())?);
+    recs.push(write_atomic(out, &format!("sequences/{name}/jitter.csv"), jitter_csv(&jitter_rows).as_bytes())?);
+    Ok(recs)
+}
