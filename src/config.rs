@@ -130,14 +130,16 @@ pub struct Overrides {
 impl Config {
     /// Parses TOML text; `origin` names the file in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Config> {
-        let cfg: Config = toml::from_str(text).map_err(|e| anyhow::anyhow!(one_line_toml_error(&e, text, origin)))?;
+        let cfg: Config = toml::from_str(text)
+            .map_err(|e| anyhow::anyhow!(one_line_toml_error(&e, text, origin)))?;
         cfg.validate(origin)?;
         Ok(cfg)
     }
 
     /// The embedded default.
     pub fn default_config() -> Config {
-        Config::from_toml(DEFAULT_TOML, "<embedded default>").expect("the embedded default config is valid")
+        Config::from_toml(DEFAULT_TOML, "<embedded default>")
+            .expect("the embedded default config is valid")
     }
 
     /// Reads a config file, or the embedded default for `None`.
@@ -145,7 +147,8 @@ impl Config {
         match path {
             None => Ok(Config::default_config()),
             Some(p) => {
-                let text = std::fs::read_to_string(p).map_err(|e| anyhow::anyhow!("cannot read config file {}: {e}", p.display()))?;
+                let text = std::fs::read_to_string(p)
+                    .map_err(|e| anyhow::anyhow!("cannot read config file {}: {e}", p.display()))?;
                 Config::from_toml(&text, &p.display().to_string())
             }
         }
@@ -193,22 +196,106 @@ impl Config {
             Ok(())
         }
         let d = &self.dataset;
-        check((1..=10_000).contains(&d.sequences), origin, "dataset.sequences", d.sequences.to_string(), "must be in 1..=10000")?;
-        check((1..=36_000).contains(&d.frames), origin, "dataset.frames", d.frames.to_string(), "must be in 1..=36000")?;
-        check((1..=100).contains(&d.keyframe_stride), origin, "dataset.keyframe_stride", d.keyframe_stride.to_string(), "must be in 1..=100")?;
-        check(d.val_every <= 10_000, origin, "dataset.val_every", d.val_every.to_string(), "must be in 0..=10000")?;
-        check((1..=100).contains(&d.jpeg_quality), origin, "dataset.jpeg_quality", d.jpeg_quality.to_string(), "must be in 1..=100")?;
-        check(!self.scenes.types.is_empty(), origin, "scenes.types", "[]".into(), "needs at least one scene type")?;
+        check(
+            (1..=10_000).contains(&d.sequences),
+            origin,
+            "dataset.sequences",
+            d.sequences.to_string(),
+            "must be in 1..=10000",
+        )?;
+        check(
+            (1..=36_000).contains(&d.frames),
+            origin,
+            "dataset.frames",
+            d.frames.to_string(),
+            "must be in 1..=36000",
+        )?;
+        check(
+            (1..=100).contains(&d.keyframe_stride),
+            origin,
+            "dataset.keyframe_stride",
+            d.keyframe_stride.to_string(),
+            "must be in 1..=100",
+        )?;
+        check(
+            d.val_every <= 10_000,
+            origin,
+            "dataset.val_every",
+            d.val_every.to_string(),
+            "must be in 0..=10000",
+        )?;
+        check(
+            (1..=100).contains(&d.jpeg_quality),
+            origin,
+            "dataset.jpeg_quality",
+            d.jpeg_quality.to_string(),
+            "must be in 1..=100",
+        )?;
+        check(
+            !self.scenes.types.is_empty(),
+            origin,
+            "scenes.types",
+            "[]".into(),
+            "needs at least one scene type",
+        )?;
         let r = &self.robot;
-        check((0.3..=1.5).contains(&r.speed_mps), origin, "robot.speed_mps", r.speed_mps.to_string(), "must be in 0.3..=1.5")?;
-        check((2.0..=4.0).contains(&r.gait_hz), origin, "robot.gait_hz", r.gait_hz.to_string(), "must be in 2..=4")?;
-        check((0.0..=4.0).contains(&r.jitter), origin, "robot.jitter", r.jitter.to_string(), "must be in 0..=4")?;
-        check((0.2..=0.4).contains(&r.base_height_m), origin, "robot.base_height_m", r.base_height_m.to_string(), "must be in 0.2..=0.4")?;
-        check((200.0..=2000.0).contains(&r.trace_rate_hz), origin, "robot.trace_rate_hz", r.trace_rate_hz.to_string(), "must be in 200..=2000")?;
+        check(
+            (0.3..=1.5).contains(&r.speed_mps),
+            origin,
+            "robot.speed_mps",
+            r.speed_mps.to_string(),
+            "must be in 0.3..=1.5",
+        )?;
+        check(
+            (2.0..=4.0).contains(&r.gait_hz),
+            origin,
+            "robot.gait_hz",
+            r.gait_hz.to_string(),
+            "must be in 2..=4",
+        )?;
+        check(
+            (0.0..=4.0).contains(&r.jitter),
+            origin,
+            "robot.jitter",
+            r.jitter.to_string(),
+            "must be in 0..=4",
+        )?;
+        check(
+            (0.2..=0.4).contains(&r.base_height_m),
+            origin,
+            "robot.base_height_m",
+            r.base_height_m.to_string(),
+            "must be in 0.2..=0.4",
+        )?;
+        check(
+            (200.0..=2000.0).contains(&r.trace_rate_hz),
+            origin,
+            "robot.trace_rate_hz",
+            r.trace_rate_hz.to_string(),
+            "must be in 200..=2000",
+        )?;
         let g = &self.rig;
-        check([1, 2, 4, 8].contains(&g.resolution_divisor), origin, "rig.resolution_divisor", g.resolution_divisor.to_string(), "must be 1, 2, 4 or 8")?;
-        check((-180.0..=180.0).contains(&g.lidar_mount_yaw_deg), origin, "rig.lidar_mount_yaw_deg", g.lidar_mount_yaw_deg.to_string(), "must be in -180..=180")?;
-        check((0.0..=0.1).contains(&g.camera_latency_s), origin, "rig.camera_latency_s", g.camera_latency_s.to_string(), "must be in 0..=0.1")?;
+        check(
+            [1, 2, 4, 8].contains(&g.resolution_divisor),
+            origin,
+            "rig.resolution_divisor",
+            g.resolution_divisor.to_string(),
+            "must be 1, 2, 4 or 8",
+        )?;
+        check(
+            (-180.0..=180.0).contains(&g.lidar_mount_yaw_deg),
+            origin,
+            "rig.lidar_mount_yaw_deg",
+            g.lidar_mount_yaw_deg.to_string(),
+            "must be in -180..=180",
+        )?;
+        check(
+            (0.0..=0.1).contains(&g.camera_latency_s),
+            origin,
+            "rig.camera_latency_s",
+            g.camera_latency_s.to_string(),
+            "must be in 0..=0.1",
+        )?;
         Ok(())
     }
 
@@ -229,7 +316,11 @@ impl Config {
 
     /// Directory name of sequence `i`: "{index:04}_{scene}_{day|night}".
     pub fn sequence_name(&self, i: u32) -> String {
-        format!("{i:04}_{}_{}", self.scene_of(i).name(), self.lighting_of(i).name())
+        format!(
+            "{i:04}_{}_{}",
+            self.scene_of(i).name(),
+            self.lighting_of(i).name()
+        )
     }
 
     /// True when sequence `i` belongs to the validation split.
@@ -241,7 +332,9 @@ impl Config {
 /// Turns a multi-line toml error into "FILE:LINE: message (key `a.b`)".
 fn one_line_toml_error(e: &toml::de::Error, text: &str, origin: &str) -> String {
     let msg = e.message().replace('\n', " ");
-    let Some(span) = e.span() else { return format!("{origin}: {msg}") };
+    let Some(span) = e.span() else {
+        return format!("{origin}: {msg}");
+    };
     let line_no = text[..span.start.min(text.len())].matches('\n').count() + 1;
     let mut section = String::new();
     let mut key = String::new();
@@ -288,15 +381,24 @@ mod tests {
     #[test]
     fn errors_name_the_file_and_the_key() {
         let unknown = DEFAULT_TOML.replace("jitter = 1.0", "jitter = 1.0\nwobble = 2");
-        let e = Config::from_toml(&unknown, "a.toml").unwrap_err().to_string();
-        assert!(e.starts_with("a.toml:") && e.contains("wobble") && !e.contains('\n'), "{e}");
+        let e = Config::from_toml(&unknown, "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("a.toml:") && e.contains("wobble") && !e.contains('\n'),
+            "{e}"
+        );
         let wrong_type = DEFAULT_TOML.replace("frames = 400", "frames = \"many\"");
-        let e = Config::from_toml(&wrong_type, "b.toml").unwrap_err().to_string();
+        let e = Config::from_toml(&wrong_type, "b.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("dataset.frames") && !e.contains('\n'), "{e}");
         let range = DEFAULT_TOML.replace("jitter = 1.0", "jitter = 9.0");
         let e = Config::from_toml(&range, "c.toml").unwrap_err().to_string();
         assert_eq!(e, "c.toml: robot.jitter = 9: must be in 0..=4");
-        let e = Config::load(Some(Path::new("/nonexistent/k.toml"))).unwrap_err().to_string();
+        let e = Config::load(Some(Path::new("/nonexistent/k.toml")))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("/nonexistent/k.toml"), "{e}");
     }
 }

@@ -108,21 +108,52 @@ enum ConfigCommand {
 fn set_threads(n: Option<usize>) -> Result<()> {
     if let Some(n) = n {
         anyhow::ensure!(n >= 1, "--threads must be at least 1");
-        rayon::ThreadPoolBuilder::new().num_threads(n).build_global().context("cannot set up the thread pool")?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("cannot set up the thread pool")?;
     }
     Ok(())
 }
 
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
-        Command::Generate { config, out, sequences, frames, seed, scene, lighting, jitter, shard, resume, threads } => {
+        Command::Generate {
+            config,
+            out,
+            sequences,
+            frames,
+            seed,
+            scene,
+            lighting,
+            jitter,
+            shard,
+            resume,
+            threads,
+        } => {
             set_threads(threads)?;
             ctrlc::set_handler(|| {
                 kennel::pipeline::STOP.store(true, std::sync::atomic::Ordering::SeqCst);
-                eprintln!("\ninterrupt: finishing the frames in flight; rerun with --resume to continue");
+                eprintln!(
+                    "\ninterrupt: finishing the frames in flight; rerun with --resume to continue"
+                );
             })
             .context("cannot install the Ctrl-C handler")?;
-            let opts = GenerateOptions { config, out: out.clone(), overrides: Overrides { sequences, frames, seed, scene, lighting, jitter }, shard, resume, progress: std::io::IsTerminal::is_terminal(&std::io::stderr()) };
+            let opts = GenerateOptions {
+                config,
+                out: out.clone(),
+                overrides: Overrides {
+                    sequences,
+                    frames,
+                    seed,
+                    scene,
+                    lighting,
+                    jitter,
+                },
+                shard,
+                resume,
+                progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            };
             let rep = generate(&opts)?;
             let written: u32 = rep.sequences.iter().map(|(_, r)| r.frames_written).sum();
             let skipped: u32 = rep.sequences.iter().map(|(_, r)| r.frames_skipped).sum();
@@ -130,8 +161,18 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 eprintln!("interrupted after {written} frames; `kennel generate ... --resume --out {}` continues", out.display());
                 return Ok(ExitCode::from(130));
             }
-            let tail = if rep.indexed { "dataset complete and indexed".to_string() } else { format!("shard done; run `kennel index {}` once every shard has finished", out.display()) };
-            eprintln!("{written} frames written, {skipped} already complete, {} sequences; {tail}", rep.sequences.len());
+            let tail = if rep.indexed {
+                "dataset complete and indexed".to_string()
+            } else {
+                format!(
+                    "shard done; run `kennel index {}` once every shard has finished",
+                    out.display()
+                )
+            };
+            eprintln!(
+                "{written} frames written, {skipped} already complete, {} sequences; {tail}",
+                rep.sequences.len()
+            );
             Ok(ExitCode::SUCCESS)
         }
         Command::Validate { dir } => {
@@ -147,12 +188,21 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 Ok(ExitCode::from(1))
             }
         }
-        Command::Preview { dir, sequence, frame, output } => {
+        Command::Preview {
+            dir,
+            sequence,
+            frame,
+            output,
+        } => {
             kennel::dataset::preview::preview(&dir, sequence.as_deref(), frame, &output)?;
             eprintln!("wrote {}", output.display());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Bench { config, frames, threads } => {
+        Command::Bench {
+            config,
+            frames,
+            threads,
+        } => {
             set_threads(threads)?;
             let report = kennel::pipeline::bench::bench(config, frames, None)?;
             println!("{}", serde_json::to_string_pretty(&report)?);
@@ -163,7 +213,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             eprintln!("{}: info files and manifest written", dir.display());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Config { what: ConfigCommand::Default } => {
+        Command::Config {
+            what: ConfigCommand::Default,
+        } => {
             print!("{}", kennel::config::DEFAULT_TOML);
             let _ = Config::default_config();
             Ok(ExitCode::SUCCESS)
@@ -172,7 +224,32 @@ fn run(cli: Cli) -> Result<ExitCode> {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e)
+            if matches!(
+                e.kind(),
+                clap::error::ErrorKind::DisplayHelp
+                    | clap::error::ErrorKind::DisplayVersion
+                    | clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) =>
+        {
+            e.exit()
+        }
+        Err(e) => {
+            // one line: clap's first line names the argument and the cause
+            let text = e.render().to_string();
+            eprintln!(
+                "kennel: {}",
+                text.lines()
+                    .next()
+                    .unwrap_or("invalid arguments")
+                    .trim_start_matches("error: ")
+            );
+            return ExitCode::from(2);
+        }
+    };
+    match run(cli) {
         Ok(code) => code,
         Err(e) => {
             // one line: the chain of causes joined

@@ -33,7 +33,11 @@ impl Confusion {
             if mask.is_some_and(|m| m[i] == 0) || truth[i] == IGNORE {
                 continue;
             }
-            let p = if pred[i] as usize >= NUM_CLASSES { 0 } else { pred[i] as usize };
+            let p = if pred[i] as usize >= NUM_CLASSES {
+                0
+            } else {
+                pred[i] as usize
+            };
             self.counts[truth[i] as usize][p] += 1;
         }
     }
@@ -47,10 +51,18 @@ impl Confusion {
             let fp: u64 = (0..NUM_CLASSES).map(|t| c[t][k]).sum::<u64>() - tp;
             let fn_: u64 = c[k].iter().sum::<u64>() - tp;
             let denom = tp + fp + fn_;
-            iou.push(if denom == 0 { None } else { Some(tp as f64 / denom as f64) });
+            iou.push(if denom == 0 {
+                None
+            } else {
+                Some(tp as f64 / denom as f64)
+            });
         }
         let present: Vec<f64> = iou[1..].iter().flatten().copied().collect();
-        let miou = if present.is_empty() { 0.0 } else { present.iter().sum::<f64>() / present.len() as f64 };
+        let miou = if present.is_empty() {
+            0.0
+        } else {
+            present.iter().sum::<f64>() / present.len() as f64
+        };
         let (mut tp, mut fp, mut fn_) = (0u64, 0u64, 0u64);
         for (t, row) in c.iter().enumerate() {
             for (p, &n) in row.iter().enumerate() {
@@ -62,8 +74,16 @@ impl Confusion {
                 }
             }
         }
-        let iou_geometry = if tp + fp + fn_ == 0 { 1.0 } else { tp as f64 / (tp + fp + fn_) as f64 };
-        Scores { iou_per_class: iou, miou, iou_geometry }
+        let iou_geometry = if tp + fp + fn_ == 0 {
+            1.0
+        } else {
+            tp as f64 / (tp + fp + fn_) as f64
+        };
+        Scores {
+            iou_per_class: iou,
+            miou,
+            iou_geometry,
+        }
     }
 }
 

@@ -20,7 +20,10 @@ pub struct ErpStrip {
 impl ErpStrip {
     /// The strip at `1/divisor` of the full size.
     pub fn new(divisor: u32) -> ErpStrip {
-        ErpStrip { width: ERP_SIZE.0 / divisor, height: ERP_SIZE.1 / divisor }
+        ErpStrip {
+            width: ERP_SIZE.0 / divisor,
+            height: ERP_SIZE.1 / divisor,
+        }
     }
 
     /// Degrees of latitude per row.
@@ -31,7 +34,10 @@ impl ErpStrip {
     /// RIG.md: `lat = -39 + 45 y / H`, `lon = 180 - 360 x / W` (deg), for pixel
     /// coordinates (x, y) (which may be fractional or outside the strip).
     pub fn lat_lon_deg(&self, x: f64, y: f64) -> (f64, f64) {
-        (ERP_LAT0_DEG + ERP_LAT_SPAN_DEG * y / self.height as f64, 180.0 - 360.0 * x / self.width as f64)
+        (
+            ERP_LAT0_DEG + ERP_LAT_SPAN_DEG * y / self.height as f64,
+            180.0 - 360.0 * x / self.width as f64,
+        )
     }
 
     /// The OCam-frame unit direction of pixel (x, y): (cos lat cos lon, cos lat sin lon, sin lat).
@@ -43,7 +49,10 @@ impl ErpStrip {
 
     /// Inverse of [`ErpStrip::direction`]: fractional (x, y), x in [0, W).
     pub fn pixel(&self, dir: DVec3) -> (f64, f64) {
-        let lat = dir.z.atan2((dir.x * dir.x + dir.y * dir.y).sqrt()).to_degrees();
+        let lat = dir
+            .z
+            .atan2((dir.x * dir.x + dir.y * dir.y).sqrt())
+            .to_degrees();
         let lon = dir.y.atan2(dir.x).to_degrees();
         let x = ((180.0 - lon) / 360.0 * self.width as f64).rem_euclid(self.width as f64);
         let y = (lat - ERP_LAT0_DEG) / ERP_LAT_SPAN_DEG * self.height as f64;
@@ -67,7 +76,10 @@ mod tests {
         assert!((d - DVec3::Y).length() < 1e-12);
         for (x, y) in [(0.5, 0.5), (100.25, 300.0), (4095.5, 511.5)] {
             let (x2, y2) = s.pixel(s.direction(x, y));
-            assert!((x - x2).abs() < 1e-9 && (y - y2).abs() < 1e-9, "{x},{y} -> {x2},{y2}");
+            assert!(
+                (x - x2).abs() < 1e-9 && (y - y2).abs() < 1e-9,
+                "{x},{y} -> {x2},{y2}"
+            );
         }
     }
 }

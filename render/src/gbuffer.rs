@@ -55,27 +55,53 @@ impl GBuffer {
             .par_iter()
             .with_min_len(1024)
             .map(|d| match d {
-                None => GSample { range_m: f32::NAN, dir_world: Vec3::ZERO, normal_world: Vec3::ZERO, surface: None },
+                None => GSample {
+                    range_m: f32::NAN,
+                    dir_world: Vec3::ZERO,
+                    normal_world: Vec3::ZERO,
+                    surface: None,
+                },
                 Some(d) => {
                     let dir_world = world_from_camera.transform_vector3(*d).normalize();
                     match scene.cast_ray(origin, dir_world, MAX_CAMERA_RANGE_M) {
-                        Some(h) => GSample { range_m: h.range_m, dir_world, normal_world: h.normal, surface: Some(h.surface) },
-                        None => GSample { range_m: f32::INFINITY, dir_world, normal_world: Vec3::ZERO, surface: None },
+                        Some(h) => GSample {
+                            range_m: h.range_m,
+                            dir_world,
+                            normal_world: h.normal,
+                            surface: Some(h.surface),
+                        },
+                        None => GSample {
+                            range_m: f32::INFINITY,
+                            dir_world,
+                            normal_world: Vec3::ZERO,
+                            surface: None,
+                        },
                     }
                 }
             })
             .collect();
-        GBuffer { width: rays.width, height: rays.height, origin_world_m: origin, samples }
+        GBuffer {
+            width: rays.width,
+            height: rays.height,
+            origin_world_m: origin,
+            samples,
+        }
     }
 
     /// Per-pixel class ids (0 for sky and invalid pixels).
     pub fn class_image(&self) -> Vec<u8> {
-        self.samples.iter().map(|s| s.surface.map_or(0, |x| x.class.id())).collect()
+        self.samples
+            .iter()
+            .map(|s| s.surface.map_or(0, |x| x.class.id()))
+            .collect()
     }
 
     /// Per-pixel instance ids (0 for stuff, sky and invalid pixels).
     pub fn instance_image(&self) -> Vec<u16> {
-        self.samples.iter().map(|s| s.surface.map_or(0, |x| x.instance)).collect()
+        self.samples
+            .iter()
+            .map(|s| s.surface.map_or(0, |x| x.instance))
+            .collect()
     }
 
     /// Per-pixel depth in millimetres (0 = no return), clamped to u16; `along`

@@ -54,7 +54,11 @@ fn pinhole_rays(m: &PinholeModel) -> CameraRays {
             dirs.push(Some(m.unproject(u as f64, v as f64).as_vec3()));
         }
     }
-    CameraRays { width: m.width, height: m.height, dirs }
+    CameraRays {
+        width: m.width,
+        height: m.height,
+        dirs,
+    }
 }
 
 /// Poses of the sensors at their capture times, in the world frame.
@@ -83,35 +87,92 @@ impl SensorSuite {
     }
 
     /// Renders the PAL camera (raw annular image and ERP strip).
-    pub fn render_pal(&self, scene: &Scene, world_from_pal: &Affine3A, frame_key: u64) -> pal::PalImages {
+    pub fn render_pal(
+        &self,
+        scene: &Scene,
+        world_from_pal: &Affine3A,
+        frame_key: u64,
+    ) -> pal::PalImages {
         self.pal.render(scene, world_from_pal, frame_key ^ 0x1)
     }
 
     /// Renders the thermal camera; `sensor_seed` keys the fixed-pattern noise.
-    pub fn render_thermal(&self, scene: &Scene, world_from_thermal: &Affine3A, sensor_seed: u64, frame_key: u64) -> (thermal::ThermalImages, GBuffer) {
+    pub fn render_thermal(
+        &self,
+        scene: &Scene,
+        world_from_thermal: &Affine3A,
+        sensor_seed: u64,
+        frame_key: u64,
+    ) -> (thermal::ThermalImages, GBuffer) {
         let g = GBuffer::render(scene, world_from_thermal, &self.thermal_rays);
-        let img = thermal::thermal_images(&self.radiance, &scene.lighting, &g.samples, g.origin_world_m, g.width, g.height, sensor_seed, frame_key ^ 0x2);
+        let img = thermal::thermal_images(
+            &self.radiance,
+            &scene.lighting,
+            &g,
+            sensor_seed,
+            frame_key ^ 0x2,
+        );
         (img, g)
     }
 
     /// Renders the polarization camera: the RGBA8 angle mosaic and its G-buffer.
-    pub fn render_polar(&self, scene: &Scene, world_from_polar: &Affine3A, frame_key: u64) -> (Vec<u8>, GBuffer) {
+    pub fn render_polar(
+        &self,
+        scene: &Scene,
+        world_from_polar: &Affine3A,
+        frame_key: u64,
+    ) -> (Vec<u8>, GBuffer) {
         let g = GBuffer::render(scene, world_from_polar, &self.polar_rays);
-        let rgba = polar::polar_mosaic(&scene.lighting, &g.samples, g.origin_world_m, &world_from_polar.inverse(), g.width, frame_key ^ 0x3);
+        let rgba = polar::polar_mosaic(
+            &scene.lighting,
+            &g.samples,
+            g.origin_world_m,
+            &world_from_polar.inverse(),
+            g.width,
+            frame_key ^ 0x3,
+        );
         (rgba, g)
     }
 
     /// Renders the three cameras.
-    pub fn render_cameras(&self, scene: &Scene, poses: &CameraPoses, sensor_seed: u64, frame_key: u64) -> CameraFrame {
+    pub fn render_cameras(
+        &self,
+        scene: &Scene,
+        poses: &CameraPoses,
+        sensor_seed: u64,
+        frame_key: u64,
+    ) -> CameraFrame {
         let pal = self.render_pal(scene, &poses.world_from_pal, frame_key);
-        let (thermal, thermal_gbuffer) = self.render_thermal(scene, &poses.world_from_thermal, sensor_seed, frame_key);
-        let (polar_rgba, polar_gbuffer) = self.render_polar(scene, &poses.world_from_polar, frame_key);
-        CameraFrame { pal, thermal, thermal_gbuffer, polar_rgba, polar_gbuffer }
+        let (thermal, thermal_gbuffer) =
+            self.render_thermal(scene, &poses.world_from_thermal, sensor_seed, frame_key);
+        let (polar_rgba, polar_gbuffer) =
+            self.render_polar(scene, &poses.world_from_polar, frame_key);
+        CameraFrame {
+            pal,
+            thermal,
+            thermal_gbuffer,
+            polar_rgba,
+            polar_gbuffer,
+        }
     }
 
     /// The LiDAR sweep ending at `frame_time_s`.
-    pub fn scan_lidar(&self, scene: &Scene, frame: u64, frame_time_s: f64, world_from_lidar_at: &(dyn Fn(f64) -> Affine3A + Sync), noise_key: u64) -> Vec<lidar::LidarPoint> {
-        lidar::scan_frame(scene, &self.lidar_pattern, frame, frame_time_s, world_from_lidar_at, noise_key)
+    pub fn scan_lidar(
+        &self,
+        scene: &Scene,
+        frame: u64,
+        frame_time_s: f64,
+        world_from_lidar_at: &(dyn Fn(f64) -> Affine3A + Sync),
+        noise_key: u64,
+    ) -> Vec<lidar::LidarPoint> {
+        lidar::scan_frame(
+            scene,
+            &self.lidar_pattern,
+            frame,
+            frame_time_s,
+            world_from_lidar_at,
+            noise_key,
+        )
     }
 }
 

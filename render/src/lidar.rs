@@ -56,7 +56,11 @@ impl ScanPattern {
         for (n, line) in text.lines().enumerate() {
             let cols: Vec<&str> = line.split(',').map(str::trim).collect();
             if cols.len() < 3 {
-                return Err(format!("{}:{}: expected index, azimuth_deg, zenith_deg", path.display(), n + 1));
+                return Err(format!(
+                    "{}:{}: expected index, azimuth_deg, zenith_deg",
+                    path.display(),
+                    n + 1
+                ));
             }
             match (cols[1].parse::<f32>(), cols[2].parse::<f32>()) {
                 (Ok(a), Ok(z)) => rows.push((a, z)),
@@ -79,7 +83,10 @@ impl ScanPattern {
                 let az = 360.0 * (AZIMUTH_HZ * t + line * 0.25).fract();
                 let u = (ELEVATION_HZ * t + line * GOLDEN_FRACTION * 0.5).fract();
                 let tri = 1.0 - (2.0 * u - 1.0).abs();
-                (az, ELEVATION_RANGE_DEG.0 + (ELEVATION_RANGE_DEG.1 - ELEVATION_RANGE_DEG.0) * tri)
+                (
+                    az,
+                    ELEVATION_RANGE_DEG.0 + (ELEVATION_RANGE_DEG.1 - ELEVATION_RANGE_DEG.0) * tri,
+                )
             }
             ScanPattern::Table(rows) => {
                 let (a, z) = rows[(g % rows.len() as u64) as usize];
@@ -87,7 +94,11 @@ impl ScanPattern {
             }
         };
         let (az, el) = (az.to_radians(), el.to_radians());
-        Vec3::new((el.cos() * az.cos()) as f32, (el.cos() * az.sin()) as f32, el.sin() as f32)
+        Vec3::new(
+            (el.cos() * az.cos()) as f32,
+            (el.cos() * az.sin()) as f32,
+            el.sin() as f32,
+        )
     }
 }
 
@@ -112,7 +123,14 @@ pub struct LidarPoint {
 
 /// Simulates frame `frame` (at `frame_time_s`): points at times
 /// frame_time - 0.1 + (i + 1) / 200 kHz. `world_from_lidar_at` gives the pose.
-pub fn scan_frame(scene: &Scene, pattern: &ScanPattern, frame: u64, frame_time_s: f64, world_from_lidar_at: &(dyn Fn(f64) -> Affine3A + Sync), noise_key: u64) -> Vec<LidarPoint> {
+pub fn scan_frame(
+    scene: &Scene,
+    pattern: &ScanPattern,
+    frame: u64,
+    frame_time_s: f64,
+    world_from_lidar_at: &(dyn Fn(f64) -> Affine3A + Sync),
+    noise_key: u64,
+) -> Vec<LidarPoint> {
     let n = (POINT_RATE_HZ * FRAME_PERIOD_S).round() as u64;
     let mut out = Vec::with_capacity(n as usize);
     // poses change slowly: evaluate every 100 points (0.5 ms) and interpolate nothing finer
@@ -127,10 +145,13 @@ pub fn scan_frame(scene: &Scene, pattern: &ScanPattern, frame: u64, frame_time_s
         let ideal = pattern.direction(g);
         let (u, v) = ideal.any_orthonormal_pair();
         let ang = ANGULAR_NOISE_DEG.to_radians();
-        let dir = (ideal + u * ang * hash_normal(key ^ 1) + v * ang * hash_normal(key ^ 2)).normalize();
+        let dir =
+            (ideal + u * ang * hash_normal(key ^ 1) + v * ang * hash_normal(key ^ 2)).normalize();
         let origin: Vec3 = pose.translation.into();
         let dir_world = pose.transform_vector3(dir);
-        let Some(hit) = scene.cast_ray(origin, dir_world, 90.0) else { continue };
+        let Some(hit) = scene.cast_ray(origin, dir_world, 90.0) else {
+            continue;
+        };
         let refl = material(hit.surface.material).lidar_reflectivity;
         let r_max = max_range_m(refl);
         if hit.range_m < BLIND_ZONE_M || hit.range_m > r_max {
@@ -143,7 +164,9 @@ pub fn scan_frame(scene: &Scene, pattern: &ScanPattern, frame: u64, frame_time_s
         }
         let cos_inc = hit.normal.dot(-dir_world).clamp(0.0, 1.0);
         let range = hit.range_m + range_sigma_m(hit.range_m) * hash_normal(key ^ 4);
-        let intensity = (refl * 255.0 * (0.55 + 0.45 * cos_inc) * (1.0 - hit.range_m / 300.0) + 2.0 * hash_normal(key ^ 5)).clamp(0.0, 255.0);
+        let intensity = (refl * 255.0 * (0.55 + 0.45 * cos_inc) * (1.0 - hit.range_m / 300.0)
+            + 2.0 * hash_normal(key ^ 5))
+        .clamp(0.0, 255.0);
         out.push(LidarPoint {
             xyz_m: dir * range,
             intensity,
@@ -182,15 +205,49 @@ mod tests {
 
     fn wall_scene(dist_m: f32) -> Scene {
         let mut m = Mesh::default();
-        let s = Surface { class: Class::Building, material: kennel_scenes::material::ids::PLASTER, instance: 1 };
+        let s = Surface {
+            class: Class::Building,
+            material: kennel_scenes::material::ids::PLASTER,
+            instance: 1,
+        };
         // a cylinder-like ring of walls: a box around the sensor, inner faces at dist_m
         let big = 2.0 * dist_m + 2.0;
-        m.add_box(Vec3::new(dist_m + 1.0, 0.0, 0.0), Vec3::new(2.0, big, big), 0.0, s);
-        m.add_box(Vec3::new(-dist_m - 1.0, 0.0, 0.0), Vec3::new(2.0, big, big), 0.0, s);
-        m.add_box(Vec3::new(0.0, dist_m + 1.0, 0.0), Vec3::new(big, 2.0, big), 0.0, s);
-        m.add_box(Vec3::new(0.0, -dist_m - 1.0, 0.0), Vec3::new(big, 2.0, big), 0.0, s);
-        m.add_box(Vec3::new(0.0, 0.0, dist_m + 1.0), Vec3::new(big, big, 2.0), 0.0, s);
-        m.add_box(Vec3::new(0.0, 0.0, -dist_m - 1.0), Vec3::new(big, big, 2.0), 0.0, s);
+        m.add_box(
+            Vec3::new(dist_m + 1.0, 0.0, 0.0),
+            Vec3::new(2.0, big, big),
+            0.0,
+            s,
+        );
+        m.add_box(
+            Vec3::new(-dist_m - 1.0, 0.0, 0.0),
+            Vec3::new(2.0, big, big),
+            0.0,
+            s,
+        );
+        m.add_box(
+            Vec3::new(0.0, dist_m + 1.0, 0.0),
+            Vec3::new(big, 2.0, big),
+            0.0,
+            s,
+        );
+        m.add_box(
+            Vec3::new(0.0, -dist_m - 1.0, 0.0),
+            Vec3::new(big, 2.0, big),
+            0.0,
+            s,
+        );
+        m.add_box(
+            Vec3::new(0.0, 0.0, dist_m + 1.0),
+            Vec3::new(big, big, 2.0),
+            0.0,
+            s,
+        );
+        m.add_box(
+            Vec3::new(0.0, 0.0, -dist_m - 1.0),
+            Vec3::new(big, big, 2.0),
+            0.0,
+            s,
+        );
         let l = kennel_scenes::lighting::SceneLighting::new(Lighting::Day, 0.0);
         Scene::from_mesh(SceneType::Campus, Lighting::Day, 0, m, l, vec![], 1.0).unwrap()
     }
@@ -198,7 +255,14 @@ mod tests {
     #[test]
     fn point_count_fov_and_timing() {
         let scene = wall_scene(10.0);
-        let pts = scan_frame(&scene, &ScanPattern::Synthetic, 3, 0.3, &|_| Affine3A::IDENTITY, 1);
+        let pts = scan_frame(
+            &scene,
+            &ScanPattern::Synthetic,
+            3,
+            0.3,
+            &|_| Affine3A::IDENTITY,
+            1,
+        );
         // 20,000 rays, 0.5 % random dropout
         assert!((19_800..=20_000).contains(&pts.len()), "{}", pts.len());
         for p in &pts {
@@ -206,7 +270,9 @@ mod tests {
             assert!((-7.5..=52.5).contains(&el), "{el}");
             assert!((-0.1..=0.0).contains(&p.dt_s));
         }
-        let lines: Vec<usize> = (0..4).map(|l| pts.iter().filter(|p| p.line == l).count()).collect();
+        let lines: Vec<usize> = (0..4)
+            .map(|l| pts.iter().filter(|p| p.line == l).count())
+            .collect();
         assert!(lines.iter().all(|&n| n > 4_900), "{lines:?}");
     }
 
@@ -214,10 +280,19 @@ mod tests {
     fn range_noise_is_about_2_cm_at_10_m() {
         let scene = wall_scene(10.0);
         // rays hitting the +x wall near its centre: true range 10 / cos(angle)
-        let pts = scan_frame(&scene, &ScanPattern::Synthetic, 0, 0.0, &|_| Affine3A::IDENTITY, 7);
+        let pts = scan_frame(
+            &scene,
+            &ScanPattern::Synthetic,
+            0,
+            0.0,
+            &|_| Affine3A::IDENTITY,
+            7,
+        );
         let errs: Vec<f32> = pts
             .iter()
-            .filter(|p| p.world_hit_m.x > 9.99 && p.world_hit_m.y.abs() < 2.0 && p.world_hit_m.z.abs() < 2.0)
+            .filter(|p| {
+                p.world_hit_m.x > 9.99 && p.world_hit_m.y.abs() < 2.0 && p.world_hit_m.z.abs() < 2.0
+            })
             .map(|p| p.xyz_m.length() - (p.world_hit_m - p.world_origin_m).length())
             .collect();
         assert!(errs.len() > 300, "{}", errs.len());
@@ -246,9 +321,20 @@ mod tests {
         // sensor moving along +x at 5 m/s: points at dt = -0.1 s were taken 0.5 m further back
         let moving = |t: f64| Affine3A::from_translation(Vec3::new(5.0 * t as f32, 0.0, 0.0));
         let pts = scan_frame(&scene, &ScanPattern::Synthetic, 0, 0.0, &moving, 3);
-        let front: Vec<&LidarPoint> = pts.iter().filter(|p| p.world_hit_m.x > 9.99 && p.xyz_m.y.abs() < 2.0 && p.xyz_m.z.abs() < 2.0).collect();
-        let early: Vec<f32> = front.iter().filter(|p| p.dt_s < -0.09).map(|p| p.xyz_m.x).collect();
-        let late: Vec<f32> = front.iter().filter(|p| p.dt_s > -0.01).map(|p| p.xyz_m.x).collect();
+        let front: Vec<&LidarPoint> = pts
+            .iter()
+            .filter(|p| p.world_hit_m.x > 9.99 && p.xyz_m.y.abs() < 2.0 && p.xyz_m.z.abs() < 2.0)
+            .collect();
+        let early: Vec<f32> = front
+            .iter()
+            .filter(|p| p.dt_s < -0.09)
+            .map(|p| p.xyz_m.x)
+            .collect();
+        let late: Vec<f32> = front
+            .iter()
+            .filter(|p| p.dt_s > -0.01)
+            .map(|p| p.xyz_m.x)
+            .collect();
         let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
         assert!(!early.is_empty() && !late.is_empty());
         // early points see the wall ~0.45 m further away than late ones
@@ -268,6 +354,8 @@ mod tests {
         assert!((d1.z - 0.5).abs() < 1e-6 && d1.x.abs() < 1e-6);
         let bad = dir.join("bad.csv");
         std::fs::write(&bad, "0,1,2\n1,x,3\n").unwrap();
-        assert!(ScanPattern::from_csv(&bad).unwrap_err().contains("bad.csv:2"));
+        assert!(ScanPattern::from_csv(&bad)
+            .unwrap_err()
+            .contains("bad.csv:2"));
     }
 }

@@ -23,7 +23,8 @@ pub const PAL_INVPOL: [f64; 14] = [
 /// RIG.md: distortion centre (row, col) in pixels of the 2448 x 2048 image.
 pub const PAL_CENTER_ROW_COL: (f64, f64) = (1008.940698648777, 1222.822317971941);
 /// RIG.md: affine (c, d, e).
-pub const PAL_AFFINE_CDE: (f64, f64, f64) = (0.999589708352095, -0.03192391913028807, 0.02985798523335143);
+pub const PAL_AFFINE_CDE: (f64, f64, f64) =
+    (0.999589708352095, -0.03192391913028807, 0.02985798523335143);
 /// Full-resolution raw image size (width, height).
 pub const PAL_RAW_SIZE: (u32, u32) = (2448, 2048);
 
@@ -71,7 +72,11 @@ impl OcamModel {
 
     fn drho(&self, theta: f64) -> f64 {
         let n = self.invpol.len();
-        self.invpol.iter().take(n - 1).enumerate().fold(0.0, |acc, (i, &p)| acc * theta + p * (n - 1 - i) as f64)
+        self.invpol
+            .iter()
+            .take(n - 1)
+            .enumerate()
+            .fold(0.0, |acc, (i, &p)| acc * theta + p * (n - 1 - i) as f64)
     }
 
     /// world2cam: a direction in the camera frame to (row, col); RIG.md's formulas.
@@ -98,7 +103,10 @@ impl OcamModel {
         let x = (u - self.d * v) / det;
         let y = (self.c * v - self.e * u) / det;
         let r = (x * x + y * y).sqrt();
-        let (lo, hi) = (VALID_THETA_DEG.0.to_radians(), VALID_THETA_DEG.1.to_radians());
+        let (lo, hi) = (
+            VALID_THETA_DEG.0.to_radians(),
+            VALID_THETA_DEG.1.to_radians(),
+        );
         if r < self.rho(lo) || r > self.rho(hi) {
             return None;
         }
@@ -116,10 +124,18 @@ impl OcamModel {
                 a = t;
             }
             let step = t - f / self.drho(t);
-            t = if step > a && step < b { step } else { 0.5 * (a + b) };
+            t = if step > a && step < b {
+                step
+            } else {
+                0.5 * (a + b)
+            };
         }
         let (ct, st) = (t.cos(), t.sin());
-        let (ex, ey) = if r > 1e-12 { (x / r, y / r) } else { (1.0, 0.0) };
+        let (ex, ey) = if r > 1e-12 {
+            (x / r, y / r)
+        } else {
+            (1.0, 0.0)
+        };
         Some(DVec3::new(ex * ct, ey * ct, st))
     }
 }
@@ -155,7 +171,8 @@ mod tests {
                 let theta = (-44.5 + ti as f64).to_radians();
                 for ai in 0..36 {
                     let az = (ai as f64 * 10.0).to_radians();
-                    let dir = DVec3::new(theta.cos() * az.cos(), theta.cos() * az.sin(), theta.sin());
+                    let dir =
+                        DVec3::new(theta.cos() * az.cos(), theta.cos() * az.sin(), theta.sin());
                     let (row, col) = m.world2cam(dir);
                     let back = m.cam2world(row, col).expect("inside the band");
                     let (r2, c2) = m.world2cam(back);

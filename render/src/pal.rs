@@ -53,27 +53,52 @@ impl PalRenderer {
                 dirs.push(Some(strip.direction(x as f64 + 0.5, y).as_vec3()));
             }
         }
-        let pano_rays = CameraRays { width: w, height: rows, dirs };
+        let pano_rays = CameraRays {
+            width: w,
+            height: rows,
+            dirs,
+        };
         let raw_lut = (0..ocam.height as usize * ocam.width as usize)
             .into_par_iter()
             .map(|i| {
-                let (row, col) = ((i / ocam.width as usize) as f64, (i % ocam.width as usize) as f64);
+                let (row, col) = (
+                    (i / ocam.width as usize) as f64,
+                    (i % ocam.width as usize) as f64,
+                );
                 let dir = ocam.cam2world(row, col)?;
                 let (x, y) = strip.pixel(dir);
                 // pixel centres of the panorama sit at +0.5
                 Some(((x - 0.5) as f32, (y + rows_above as f64 - 0.5) as f32))
             })
             .collect();
-        PalRenderer { ocam, strip, rows_above, pano_rays, raw_lut }
+        PalRenderer {
+            ocam,
+            strip,
+            rows_above,
+            pano_rays,
+            raw_lut,
+        }
     }
 
     /// Renders the panorama G-buffer from `world_from_pal` (the OCam frame).
-    pub fn render(&self, scene: &kennel_scenes::Scene, world_from_pal: &glam::Affine3A, frame_key: u64) -> PalImages {
+    pub fn render(
+        &self,
+        scene: &kennel_scenes::Scene,
+        world_from_pal: &glam::Affine3A,
+        frame_key: u64,
+    ) -> PalImages {
         let g = GBuffer::render(scene, world_from_pal, &self.pano_rays);
         let l = &scene.lighting;
         let exposure = Exposure::for_lighting(l);
-        let radiance: Vec<Vec3> = g.samples.par_iter().map(|s| shade(l, s, g.origin_world_m)).collect();
-        let (w, rows) = (self.pano_rays.width as usize, self.pano_rays.height as usize);
+        let radiance: Vec<Vec3> = g
+            .samples
+            .par_iter()
+            .map(|s| shade(l, s, g.origin_world_m))
+            .collect();
+        let (w, rows) = (
+            self.pano_rays.width as usize,
+            self.pano_rays.height as usize,
+        );
         // ERP strip: rows_above .. rows_above + H of the panorama
         let h = self.strip.height as usize;
         let r0 = self.rows_above as usize;
@@ -87,11 +112,23 @@ impl PalRenderer {
             .enumerate()
             .flat_map_iter(|(i, lut)| match lut {
                 None => [0u8; 3],
-                Some((x, y)) => exposure.encode(bilinear_wrap(&radiance, w, rows, *x, *y), frame_key ^ ((i as u64) << 1 | 1)),
+                Some((x, y)) => exposure.encode(
+                    bilinear_wrap(&radiance, w, rows, *x, *y),
+                    frame_key ^ ((i as u64) << 1 | 1),
+                ),
             })
             .collect();
-        let erp_gbuffer = GBuffer { width: self.strip.width, height: self.strip.height, origin_world_m: g.origin_world_m, samples: g.samples[r0 * w..(r0 + h) * w].to_vec() };
-        PalImages { raw_rgb, erp_rgb, erp_gbuffer }
+        let erp_gbuffer = GBuffer {
+            width: self.strip.width,
+            height: self.strip.height,
+            origin_world_m: g.origin_world_m,
+            samples: g.samples[r0 * w..(r0 + h) * w].to_vec(),
+        };
+        PalImages {
+            raw_rgb,
+            erp_rgb,
+            erp_gbuffer,
+        }
     }
 
     /// The OCam-frame direction of an ERP pixel centre (for masks and tests).
@@ -131,7 +168,10 @@ mod tests {
         let (w, h) = (r.ocam.width as usize, r.ocam.height as usize);
         // ring between rho(-45 deg) ~ 459 and rho(10 deg) ~ 951 full-res px: area pi (951^2 - 459^2) / 64
         let want = std::f64::consts::PI * (951.1f64.powi(2) - 459.0f64.powi(2)) / 64.0;
-        assert!(((valid as f64) - want).abs() / want < 0.03, "{valid} vs {want}");
+        assert!(
+            ((valid as f64) - want).abs() / want < 0.03,
+            "{valid} vs {want}"
+        );
         assert!(r.raw_lut[(h / 2) * w + w / 2].is_none());
         for (x, y) in r.raw_lut.iter().flatten() {
             assert!(*x >= -0.5 && *x < r.strip.width as f32);

@@ -19,12 +19,36 @@ pub struct PinholeModel {
 impl PinholeModel {
     /// RIG.md: Guide N-Driver P302B, 640 x 512.
     pub fn thermal(divisor: u32) -> PinholeModel {
-        PinholeModel { fx: 763.6211, fy: 763.2983, cx: 325.1241, cy: 252.8738, dist: [-0.37244517, 0.27642550, -0.00012060, 0.00020928, -0.37919069], width: 640, height: 512 }.scaled(divisor)
+        PinholeModel {
+            fx: 763.6211,
+            fy: 763.2983,
+            cx: 325.1241,
+            cy: 252.8738,
+            dist: [
+                -0.37244517,
+                0.27642550,
+                -0.00012060,
+                0.00020928,
+                -0.37919069,
+            ],
+            width: 640,
+            height: 512,
+        }
+        .scaled(divisor)
     }
 
     /// RIG.md: LUCID TRI050S-QC, 1224 x 1024 per polarizer angle.
     pub fn polar(divisor: u32) -> PinholeModel {
-        PinholeModel { fx: 1194.22936, fy: 1195.22751, cx: 611.380487, cy: 515.374575, dist: [-0.19910687, 0.12378909, 0.0, 0.0, 0.04618786], width: 1224, height: 1024 }.scaled(divisor)
+        PinholeModel {
+            fx: 1194.22936,
+            fy: 1195.22751,
+            cx: 611.380487,
+            cy: 515.374575,
+            dist: [-0.19910687, 0.12378909, 0.0, 0.0, 0.04618786],
+            width: 1224,
+            height: 1024,
+        }
+        .scaled(divisor)
     }
 
     /// The same camera with an image `1/divisor` the size (pixel centres kept aligned).
@@ -47,7 +71,10 @@ impl PinholeModel {
         let (x, y) = (p.x, p.y);
         let r2 = x * x + y * y;
         let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-        DVec2::new(x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x), y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y)
+        DVec2::new(
+            x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
+            y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y,
+        )
     }
 
     /// Projects a camera-frame point to pixel (u, v); `None` behind the camera.
@@ -105,14 +132,21 @@ mod tests {
 
     #[test]
     fn unproject_inverts_project_over_the_image() {
-        for m in [PinholeModel::thermal(1), PinholeModel::polar(1), PinholeModel::polar(8)] {
+        for m in [
+            PinholeModel::thermal(1),
+            PinholeModel::polar(1),
+            PinholeModel::polar(8),
+        ] {
             for j in 0..=8 {
                 for i in 0..=8 {
                     let u = i as f64 / 8.0 * (m.width - 1) as f64;
                     let v = j as f64 / 8.0 * (m.height - 1) as f64;
                     let ray = m.unproject(u, v);
                     let uv = m.project(ray).unwrap();
-                    assert!((uv.x - u).abs() < 1e-6 && (uv.y - v).abs() < 1e-6, "({u},{v}) -> {uv}");
+                    assert!(
+                        (uv.x - u).abs() < 1e-6 && (uv.y - v).abs() < 1e-6,
+                        "({u},{v}) -> {uv}"
+                    );
                 }
             }
         }

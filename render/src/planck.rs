@@ -29,7 +29,13 @@ pub struct RadianceTable {
 impl Default for RadianceTable {
     fn default() -> Self {
         let (t0_k, step_k, n) = (150.0, 0.05, 6001);
-        RadianceTable { t0_k, step_k, radiance: (0..n).map(|i| band_radiance(t0_k + i as f64 * step_k)).collect() }
+        RadianceTable {
+            t0_k,
+            step_k,
+            radiance: (0..n)
+                .map(|i| band_radiance(t0_k + i as f64 * step_k))
+                .collect(),
+        }
     }
 }
 
@@ -47,7 +53,11 @@ impl RadianceTable {
         let r = &self.radiance;
         let i = r.partition_point(|&x| x < l).clamp(1, r.len() - 1);
         let (a, b) = (r[i - 1], r[i]);
-        let f = if b > a { ((l - a) / (b - a)).clamp(0.0, 1.0) } else { 0.0 };
+        let f = if b > a {
+            ((l - a) / (b - a)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         self.t0_k + (i as f64 - 1.0 + f) * self.step_k
     }
 }
@@ -59,7 +69,13 @@ mod tests {
     #[test]
     fn band_radiance_matches_rig_values() {
         // RIG.md: 35.15 at 0 C, 49.37 at 20 C, 57.61 at 30 C, 66.61 at 40 C, 76.39 at 50 C
-        for (c, want) in [(0.0, 35.15), (20.0, 49.37), (30.0, 57.61), (40.0, 66.61), (50.0, 76.39)] {
+        for (c, want) in [
+            (0.0, 35.15),
+            (20.0, 49.37),
+            (30.0, 57.61),
+            (40.0, 66.61),
+            (50.0, 76.39),
+        ] {
             let got = band_radiance(273.15 + c);
             assert!((got - want).abs() < 0.05, "{c} C: {got} vs {want}");
         }

@@ -43,23 +43,39 @@ impl Stokes {
 }
 
 /// The Stokes vector of a sample; `camera_from_world` gives the image axes.
-pub fn stokes(l: &SceneLighting, s: &GSample, origin: Vec3, camera_from_world: &Affine3A) -> Stokes {
+pub fn stokes(
+    l: &SceneLighting,
+    s: &GSample,
+    origin: Vec3,
+    camera_from_world: &Affine3A,
+) -> Stokes {
     let Some(surf) = s.surface else {
         let sky = sky_radiance(l, s.dir_world);
-        return Stokes { s0: sky, s1: Vec3::ZERO, s2: Vec3::ZERO };
+        return Stokes {
+            s0: sky,
+            s1: Vec3::ZERO,
+            s2: Vec3::ZERO,
+        };
     };
     let m = material(surf.material);
     let (diffuse, specular) = surface_radiance(l, s, origin);
     let theta = s.normal_world.dot(-s.dir_world).clamp(-1.0, 1.0).acos() as f64;
     let n = m.refractive_index as f64;
-    let (rho_d, rho_s) = (diffuse_dolp(n, theta) as f32, specular_dolp(n, theta).clamp(0.0, 1.0) as f32);
+    let (rho_d, rho_s) = (
+        diffuse_dolp(n, theta) as f32,
+        specular_dolp(n, theta).clamp(0.0, 1.0) as f32,
+    );
     // AoLP: diffuse along the azimuth of the normal projected into the image, specular + 90 deg
     let nc = camera_from_world.transform_vector3(s.normal_world);
     let phi_d = (-nc.y).atan2(nc.x);
     let (c2, s2) = ((2.0 * phi_d).cos(), (2.0 * phi_d).sin());
     // specular AoLP = phi_d + 90 deg flips the sign of both cos 2phi and sin 2phi
     let pol = diffuse * rho_d - specular * rho_s;
-    Stokes { s0: diffuse + specular, s1: pol * c2, s2: pol * s2 }
+    Stokes {
+        s0: diffuse + specular,
+        s1: pol * c2,
+        s2: pol * s2,
+    }
 }
 
 /// Polarizer angles of the output channels, in channel order (RIG.md).
@@ -83,7 +99,14 @@ pub fn polar_gain(l: &SceneLighting) -> f32 {
 }
 
 /// The RGBA8 buffer: per pixel the four angles' intensity of its Bayer colour.
-pub fn polar_mosaic(l: &SceneLighting, samples: &[GSample], origin: Vec3, camera_from_world: &Affine3A, width: u32, frame_key: u64) -> Vec<u8> {
+pub fn polar_mosaic(
+    l: &SceneLighting,
+    samples: &[GSample],
+    origin: Vec3,
+    camera_from_world: &Affine3A,
+    width: u32,
+    frame_key: u64,
+) -> Vec<u8> {
     let gain = polar_gain(l);
     let mut out = Vec::with_capacity(samples.len() * 4);
     for (i, s) in samples.iter().enumerate() {
@@ -114,7 +137,8 @@ mod tests {
         // diffuse DoLP per the formula at 60 deg
         let t = 60f64.to_radians();
         let (s2, c) = (t.sin().powi(2), t.cos());
-        let want = (n - 1.0 / n).powi(2) * s2 / (2.0 + 2.0 * n * n - (n + 1.0 / n).powi(2) * s2 + 4.0 * c * (n * n - s2).sqrt());
+        let want = (n - 1.0 / n).powi(2) * s2
+            / (2.0 + 2.0 * n * n - (n + 1.0 / n).powi(2) * s2 + 4.0 * c * (n * n - s2).sqrt());
         assert_eq!(diffuse_dolp(n, t), want);
         assert!(diffuse_dolp(n, 0.0).abs() < 1e-12);
         assert!(diffuse_dolp(n, 1.4) > diffuse_dolp(n, 0.7));
@@ -122,12 +146,23 @@ mod tests {
 
     #[test]
     fn stokes_round_trip_through_four_angles() {
-        let st = Stokes { s0: Vec3::splat(0.8), s1: Vec3::splat(0.12), s2: Vec3::splat(-0.2) };
-        let i: Vec<Vec3> = CHANNEL_ANGLES_DEG.iter().map(|a| st.intensity(a.to_radians())).collect();
+        let st = Stokes {
+            s0: Vec3::splat(0.8),
+            s1: Vec3::splat(0.12),
+            s2: Vec3::splat(-0.2),
+        };
+        let i: Vec<Vec3> = CHANNEL_ANGLES_DEG
+            .iter()
+            .map(|a| st.intensity(a.to_radians()))
+            .collect();
         let s0 = (i[0] + i[1] + i[2] + i[3]) * 0.5;
         let s1 = i[0] - i[2];
         let s2 = i[1] - i[3];
-        assert!((s0 - st.s0).length() < 1e-6 && (s1 - st.s1).length() < 1e-6 && (s2 - st.s2).length() < 1e-6);
+        assert!(
+            (s0 - st.s0).length() < 1e-6
+                && (s1 - st.s1).length() < 1e-6
+                && (s2 - st.s2).length() < 1e-6
+        );
         let dolp = (s1.x * s1.x + s2.x * s2.x).sqrt() / s0.x;
         let aolp = s2.x.atan2(s1.x) / 2.0;
         let forward = st.intensity(0.3);
@@ -143,19 +178,40 @@ mod tests {
         // the sun behind the camera lights the surface: diffuse polarization dominates concrete
         l.sun_direction = Vec3::NEG_X;
         // camera at the origin looking along world +x with OpenCV axes: c_x = -w_y, c_y = -w_z, c_z = w_x
-        let cam_from_world = Affine3A::from_mat3(glam::Mat3::from_cols(Vec3::new(0.0, 0.0, 1.0), Vec3::new(-1.0, 0.0, 0.0), Vec3::new(0.0, -1.0, 0.0)));
+        let cam_from_world = Affine3A::from_mat3(glam::Mat3::from_cols(
+            Vec3::new(0.0, 0.0, 1.0),
+            Vec3::new(-1.0, 0.0, 0.0),
+            Vec3::new(0.0, -1.0, 0.0),
+        ));
         for az_deg in [0.0f32, 30.0, 60.0, 120.0] {
             let az = az_deg.to_radians();
             // normal tilted 60 deg from the view axis towards image direction az (x right, up)
             let img = Vec3::new(az.cos(), az.sin(), 0.0); // (right, up) in image terms
-            let n_world = (Vec3::NEG_X * 0.5 + (Vec3::NEG_Y * img.x + Vec3::Z * img.y) * 0.866).normalize();
-            let s = GSample { range_m: 3.0, dir_world: Vec3::X, normal_world: n_world, surface: Some(Surface { class: Class::Building, material: ids::CONCRETE, instance: 0 }) };
+            let n_world =
+                (Vec3::NEG_X * 0.5 + (Vec3::NEG_Y * img.x + Vec3::Z * img.y) * 0.866).normalize();
+            let s = GSample {
+                range_m: 3.0,
+                dir_world: Vec3::X,
+                normal_world: n_world,
+                surface: Some(Surface {
+                    class: Class::Building,
+                    material: ids::CONCRETE,
+                    instance: 0,
+                }),
+            };
             let st = stokes(&l, &s, Vec3::ZERO, &cam_from_world);
             let aolp = (st.s2.x.atan2(st.s1.x) / 2.0).to_degrees();
             let diff = ((aolp - az_deg).rem_euclid(180.0) + 90.0).rem_euclid(180.0) - 90.0;
             assert!(diff.abs() < 0.5, "az {az_deg}: aolp {aolp}");
             // glass is dominated by the specular sky reflection: AoLP turns by 90 deg
-            let g = GSample { surface: Some(Surface { class: Class::Building, material: ids::GLASS, instance: 0 }), ..s };
+            let g = GSample {
+                surface: Some(Surface {
+                    class: Class::Building,
+                    material: ids::GLASS,
+                    instance: 0,
+                }),
+                ..s
+            };
             let st = stokes(&l, &g, Vec3::ZERO, &cam_from_world);
             let aolp = (st.s2.x.atan2(st.s1.x) / 2.0).to_degrees();
             let diff = ((aolp - az_deg - 90.0).rem_euclid(180.0) + 90.0).rem_euclid(180.0) - 90.0;

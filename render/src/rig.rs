@@ -32,8 +32,15 @@ impl Extrinsic {
     /// A forward-looking OpenCV camera (x right, y down, z along LiDAR +x) at `center_m`.
     pub fn forward_looking(center_in_lidar_m: DVec3) -> Extrinsic {
         // rows: c_x = -L_y, c_y = -L_z, c_z = L_x
-        let r = DMat3::from_cols(DVec3::new(0.0, 0.0, 1.0), DVec3::new(-1.0, 0.0, 0.0), DVec3::new(0.0, -1.0, 0.0));
-        Extrinsic { rotation: r, translation_m: -(r * center_in_lidar_m) }
+        let r = DMat3::from_cols(
+            DVec3::new(0.0, 0.0, 1.0),
+            DVec3::new(-1.0, 0.0, 0.0),
+            DVec3::new(0.0, -1.0, 0.0),
+        );
+        Extrinsic {
+            rotation: r,
+            translation_m: -(r * center_in_lidar_m),
+        }
     }
 }
 
@@ -57,15 +64,27 @@ impl Rig {
     /// The PanoMMOcc rig. `lidar_mount_yaw_deg` rotates the LiDAR on the body
     /// (0: robot forward = LiDAR +x, the default of RIG.md).
     pub fn panommocc(lidar_mount_yaw_deg: f64, camera_latency_s: f64) -> Rig {
-        let base_from_lidar = Affine3A::from_mat3_translation(Mat3::from_rotation_z(lidar_mount_yaw_deg.to_radians() as f32), Vec3::new(0.02, 0.0, LIDAR_ABOVE_BASE_M));
+        let base_from_lidar = Affine3A::from_mat3_translation(
+            Mat3::from_rotation_z(lidar_mount_yaw_deg.to_radians() as f32),
+            Vec3::new(0.02, 0.0, LIDAR_ABOVE_BASE_M),
+        );
         // RIG.md: PAL camera_from_lidar = Rz(~0.9 deg) * diag(1, 1, -1), t = (-7.1, 17.3, 276.5) mm.
         let yaw = 0.9f64.to_radians();
         let pal_r = DMat3::from_rotation_z(yaw) * DMat3::from_diagonal(DVec3::new(1.0, 1.0, -1.0));
-        let pal = Extrinsic { rotation: pal_r, translation_m: DVec3::new(-7.1, 17.3, 276.5) * 1e-3 };
+        let pal = Extrinsic {
+            rotation: pal_r,
+            translation_m: DVec3::new(-7.1, 17.3, 276.5) * 1e-3,
+        };
         // polarization 0.11 m above the LiDAR looking forward; thermal beside it (RIG.md).
         let polar = Extrinsic::forward_looking(DVec3::new(0.03, 0.035, 0.11));
         let thermal = Extrinsic::forward_looking(DVec3::new(0.03, -0.035, 0.11));
-        Rig { base_from_lidar, pal, thermal, polar, camera_latency_s }
+        Rig {
+            base_from_lidar,
+            pal,
+            thermal,
+            polar,
+            camera_latency_s,
+        }
     }
 }
 
@@ -78,7 +97,10 @@ mod tests {
         let rig = Rig::panommocc(0.0, 0.0);
         let c = rig.pal.center_in_lidar_m();
         // RIG.md: (7.1, -17.3, 276.5) mm up to the 0.9 deg yaw
-        assert!((c - DVec3::new(7.1e-3, -17.3e-3, 0.2765)).length() < 0.001, "{c}");
+        assert!(
+            (c - DVec3::new(7.1e-3, -17.3e-3, 0.2765)).length() < 0.001,
+            "{c}"
+        );
         // optical axis is camera -z: in the LiDAR frame it points up
         let axis = rig.pal.lidar_from_camera().transform_vector3(Vec3::NEG_Z);
         assert!(axis.z > 0.999);

@@ -17,14 +17,20 @@ pub fn sky_radiance(l: &SceneLighting, dir_world: Vec3) -> Vec3 {
 /// A deterministic texture value in [-1, 1] for a world point (value noise on a 0.25 m lattice).
 pub fn texture(p: Vec3) -> f32 {
     let q = (p * 4.0).floor();
-    let key = mix64(((q.x as i64 as u64).wrapping_mul(73_856_093)) ^ ((q.y as i64 as u64).wrapping_mul(19_349_663)) ^ ((q.z as i64 as u64).wrapping_mul(83_492_791)));
+    let key = mix64(
+        ((q.x as i64 as u64).wrapping_mul(73_856_093))
+            ^ ((q.y as i64 as u64).wrapping_mul(19_349_663))
+            ^ ((q.z as i64 as u64).wrapping_mul(83_492_791)),
+    );
     (key >> 40) as f32 / (1u64 << 23) as f32 - 1.0
 }
 
 /// Diffuse and specular radiance (linear RGB) leaving a surface towards the camera.
 /// Returns (diffuse, specular); both zero for sky.
 pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> (Vec3, Vec3) {
-    let Some(surf) = s.surface else { return (Vec3::ZERO, Vec3::ZERO) };
+    let Some(surf) = s.surface else {
+        return (Vec3::ZERO, Vec3::ZERO);
+    };
     let m = material(surf.material);
     let p = origin_m + s.dir_world * s.range_m;
     let n = s.normal_world;
@@ -60,8 +66,16 @@ impl Exposure {
     /// Auto-exposure setting of a lighting condition.
     pub fn for_lighting(l: &SceneLighting) -> Exposure {
         match l.lighting {
-            kennel_scenes::Lighting::Day => Exposure { gain: 1.4, read_noise: 1.0, shot: 0.25 },
-            kennel_scenes::Lighting::Night => Exposure { gain: 9.0, read_noise: 2.5, shot: 0.5 },
+            kennel_scenes::Lighting::Day => Exposure {
+                gain: 1.4,
+                read_noise: 1.0,
+                shot: 0.25,
+            },
+            kennel_scenes::Lighting::Night => Exposure {
+                gain: 9.0,
+                read_noise: 2.5,
+                shot: 0.5,
+            },
         }
     }
 

@@ -19,7 +19,9 @@ pub const VIGNETTING_AT_CORNER: f64 = 0.03;
 
 /// Surface temperature (K) of a sample: sun-lit vs shaded by the sun's incidence.
 pub fn surface_temperature_k(l: &SceneLighting, s: &GSample, origin: Vec3) -> f64 {
-    let Some(surf) = s.surface else { return l.sky_temperature_c as f64 + 273.15 };
+    let Some(surf) = s.surface else {
+        return l.sky_temperature_c as f64 + 273.15;
+    };
     let m = material(surf.material);
     let t = &m.temperature;
     let c = match l.lighting {
@@ -34,12 +36,20 @@ pub fn surface_temperature_k(l: &SceneLighting, s: &GSample, origin: Vec3) -> f6
 }
 
 /// At-sensor radiance: eps L(T_s) + (1 - eps) L_reflected (sky for up-facing surfaces).
-pub fn at_sensor_radiance(table: &RadianceTable, l: &SceneLighting, s: &GSample, origin: Vec3) -> f64 {
+pub fn at_sensor_radiance(
+    table: &RadianceTable,
+    l: &SceneLighting,
+    s: &GSample,
+    origin: Vec3,
+) -> f64 {
     let t_s = surface_temperature_k(l, s, origin);
-    let Some(surf) = s.surface else { return table.radiance(t_s) };
+    let Some(surf) = s.surface else {
+        return table.radiance(t_s);
+    };
     let eps = material(surf.material).emissivity as f64;
     let up = s.normal_world.z.max(0.0) as f64;
-    let l_refl = up * table.radiance(l.sky_temperature_c as f64 + 273.15) + (1.0 - up) * table.radiance(l.air_temperature_c as f64 + 273.15);
+    let l_refl = up * table.radiance(l.sky_temperature_c as f64 + 273.15)
+        + (1.0 - up) * table.radiance(l.air_temperature_c as f64 + 273.15);
     eps * table.radiance(t_s) + (1.0 - eps) * l_refl
 }
 
@@ -54,21 +64,40 @@ pub struct ThermalImages {
 
 /// Renders the radiometric images from a G-buffer. `sensor_seed` keys the
 /// fixed pattern (constant per sensor), `frame_key` the temporal noise.
-pub fn thermal_images(table: &RadianceTable, l: &SceneLighting, samples: &[GSample], origin: Vec3, width: u32, height: u32, sensor_seed: u64, frame_key: u64) -> ThermalImages {
-    let (w, h) = (width as f64, height as f64);
+pub fn thermal_images(
+    table: &RadianceTable,
+    l: &SceneLighting,
+    g: &crate::gbuffer::GBuffer,
+    sensor_seed: u64,
+    frame_key: u64,
+) -> ThermalImages {
+    let (samples, origin, width) = (&g.samples, g.origin_world_m, g.width);
+    let (w, h) = (g.width as f64, g.height as f64);
     let raw_k: Vec<f64> = samples
         .iter()
         .enumerate()
         .map(|(i, s)| {
-            let (u, v) = ((i % width as usize) as f64 + 0.5, (i / width as usize) as f64 + 0.5);
-            let r2 = ((u - w * 0.5) / (w * 0.5)).powi(2) * 0.5 + ((v - h * 0.5) / (h * 0.5)).powi(2) * 0.5;
+            let (u, v) = (
+                (i % width as usize) as f64 + 0.5,
+                (i / width as usize) as f64 + 0.5,
+            );
+            let r2 = ((u - w * 0.5) / (w * 0.5)).powi(2) * 0.5
+                + ((v - h * 0.5) / (h * 0.5)).powi(2) * 0.5;
             let vignette = 1.0 - VIGNETTING_AT_CORNER * r2;
-            let t = table.brightness_temperature_k(at_sensor_radiance(table, l, s, origin) * vignette);
-            t + NETD_K * hash_normal(frame_key ^ (i as u64) << 8) as f64 + FPN_K * hash_normal(sensor_seed ^ (i as u64) << 8) as f64
+            let t =
+                table.brightness_temperature_k(at_sensor_radiance(table, l, s, origin) * vignette);
+            t + NETD_K * hash_normal(frame_key ^ (i as u64) << 8) as f64
+                + FPN_K * hash_normal(sensor_seed ^ (i as u64) << 8) as f64
         })
         .collect();
-    let raw_ck = raw_k.iter().map(|t| (t * 100.0).round().clamp(0.0, 65535.0) as u16).collect();
-    ThermalImages { agc: agc(&raw_k), raw_ck }
+    let raw_ck = raw_k
+        .iter()
+        .map(|t| (t * 100.0).round().clamp(0.0, 65535.0) as u16)
+        .collect();
+    ThermalImages {
+        agc: agc(&raw_k),
+        raw_ck,
+    }
 }
 
 /// Automatic gain control: the 1st..99th percentile mapped linearly to 0..255.
@@ -78,7 +107,9 @@ pub fn agc(t_k: &[f64]) -> Vec<u8> {
     let lo = sorted[(sorted.len() - 1) / 100];
     let hi = sorted[(sorted.len() - 1) * 99 / 100];
     let span = (hi - lo).max(0.5);
-    t_k.iter().map(|t| ((t - lo) / span * 255.0).round().clamp(0.0, 255.0) as u8).collect()
+    t_k.iter()
+        .map(|t| ((t - lo) / span * 255.0).round().clamp(0.0, 255.0) as u8)
+        .collect()
 }
 
 #[cfg(test)]
@@ -89,7 +120,16 @@ mod tests {
     use kennel_scenes::mesh::Surface;
 
     fn sample(material: u16, normal: Vec3) -> GSample {
-        GSample { range_m: 5.0, dir_world: Vec3::X, normal_world: normal, surface: Some(Surface { class: Class::Building, material, instance: 0 }) }
+        GSample {
+            range_m: 5.0,
+            dir_world: Vec3::X,
+            normal_world: normal,
+            surface: Some(Surface {
+                class: Class::Building,
+                material,
+                instance: 0,
+            }),
+        }
     }
 
     #[test]
@@ -98,7 +138,9 @@ mod tests {
         let l = SceneLighting::new(Lighting::Day, 0.0);
         let sunlit = sample(ids::ASPHALT, l.sun_direction);
         let shaded = sample(ids::ASPHALT, -l.sun_direction);
-        let bt = |s: &GSample| table.brightness_temperature_k(at_sensor_radiance(&table, &l, s, Vec3::ZERO));
+        let bt = |s: &GSample| {
+            table.brightness_temperature_k(at_sensor_radiance(&table, &l, s, Vec3::ZERO))
+        };
         assert!(bt(&sunlit) > bt(&shaded) + 5.0);
         // same temperature model, low emissivity metal mirrors the cooler surroundings
         let metal = sample(ids::METAL_POLE, l.sun_direction);

@@ -39,7 +39,8 @@ fn relief_m(t: SceneType) -> f32 {
 /// Terrain height at (x, y): a smooth, seeded sum of sines.
 pub fn terrain_height_m(t: SceneType, phases: [f32; 3], x: f32, y: f32) -> f32 {
     let a = relief_m(t);
-    a * ((0.21 * x + phases[0]).sin() * (0.17 * y + phases[1]).cos() + 0.5 * (0.53 * x + 0.41 * y + phases[2]).sin())
+    a * ((0.21 * x + phases[0]).sin() * (0.17 * y + phases[1]).cos()
+        + 0.5 * (0.53 * x + 0.41 * y + phases[2]).sin())
 }
 
 struct Ctx<'a> {
@@ -69,7 +70,8 @@ impl Ctx<'_> {
         (y - self.route_y).abs() > self.corridor + r
     }
     fn rand_x(&mut self) -> f32 {
-        self.rng.random_range(-HALF_EXTENT_M + 2.0..HALF_EXTENT_M - 2.0)
+        self.rng
+            .random_range(-HALF_EXTENT_M + 2.0..HALF_EXTENT_M - 2.0)
     }
     fn night(&self) -> bool {
         self.lighting.lighting == Lighting::Night
@@ -92,8 +94,17 @@ impl Ctx<'_> {
                 let y0 = -HALF_EXTENT_M + j as f32 * TILE_M;
                 let (x1, y1) = (x0 + TILE_M, y0 + TILE_M);
                 let (class, material) = region(x0 + TILE_M * 0.5, y0 + TILE_M * 0.5);
-                let sf = Surface { class, material, instance: 0 };
-                let (a, b, c, d) = (self.ground(x0, y0), self.ground(x1, y0), self.ground(x1, y1), self.ground(x0, y1));
+                let sf = Surface {
+                    class,
+                    material,
+                    instance: 0,
+                };
+                let (a, b, c, d) = (
+                    self.ground(x0, y0),
+                    self.ground(x1, y0),
+                    self.ground(x1, y1),
+                    self.ground(x0, y1),
+                );
                 self.mesh.add_quad(a, b, c, d, sf);
             }
         }
@@ -101,17 +112,35 @@ impl Ctx<'_> {
 
     /// A raised sidewalk strip along x between y0 and y1 (curb height in m).
     fn sidewalk_strip(&mut self, y0: f32, y1: f32, curb_m: f32) {
-        let sf = Surface { class: Class::Sidewalk, material: ids::CONCRETE, instance: 0 };
+        let sf = Surface {
+            class: Class::Sidewalk,
+            material: ids::CONCRETE,
+            instance: 0,
+        };
         let len = 2.0 * HALF_EXTENT_M;
-        self.mesh.add_box(Vec3::new(0.0, (y0 + y1) * 0.5, curb_m * 0.5 - 0.05), Vec3::new(len, (y1 - y0).abs(), curb_m + 0.1), 0.0, sf);
+        self.mesh.add_box(
+            Vec3::new(0.0, (y0 + y1) * 0.5, curb_m * 0.5 - 0.05),
+            Vec3::new(len, (y1 - y0).abs(), curb_m + 0.1),
+            0.0,
+            sf,
+        );
     }
 
     /// Lane markings: dashes along y = `y`.
     fn lane_dashes(&mut self, y: f32) {
-        let sf = Surface { class: Class::DriveableSurface, material: ids::LANE_PAINT, instance: 0 };
+        let sf = Surface {
+            class: Class::DriveableSurface,
+            material: ids::LANE_PAINT,
+            instance: 0,
+        };
         let mut x = -HALF_EXTENT_M + 1.0;
         while x < HALF_EXTENT_M - 3.0 {
-            self.mesh.add_box(Vec3::new(x + 1.5, y, 0.005), Vec3::new(3.0, 0.15, 0.01), 0.0, sf);
+            self.mesh.add_box(
+                Vec3::new(x + 1.5, y, 0.005),
+                Vec3::new(3.0, 0.15, 0.01),
+                0.0,
+                sf,
+            );
             x += 6.0;
         }
     }
@@ -150,7 +179,11 @@ fn car_paint(rng: &mut ChaCha8Rng) -> MaterialId {
 
 /// Builds the layout of a scene type.
 pub fn build(t: SceneType, lighting: Lighting, rng: &mut ChaCha8Rng) -> LayoutOutput {
-    let phases = [rng.random_range(0.0..6.28f32), rng.random_range(0.0..6.28f32), rng.random_range(0.0..6.28f32)];
+    let phases = [
+        rng.random_range(0.0..std::f32::consts::TAU),
+        rng.random_range(0.0..std::f32::consts::TAU),
+        rng.random_range(0.0..std::f32::consts::TAU),
+    ];
     let sun_az = rng.random_range(0.0..std::f32::consts::TAU);
     let (route_y, corridor) = match t {
         SceneType::UrbanStreet => (5.8, 1.0),
@@ -175,8 +208,15 @@ pub fn build(t: SceneType, lighting: Lighting, rng: &mut ChaCha8Rng) -> LayoutOu
         SceneType::Rural => rural(&mut c),
         SceneType::Forest => forest(&mut c),
     }
-    let route_m = (0..=8).map(|k| Vec2::new(-26.0 + k as f32 * 6.5, route_y)).collect();
-    LayoutOutput { mesh: c.mesh, lighting: c.lighting, route_m, corridor_half_width_m: corridor }
+    let route_m = (0..=8)
+        .map(|k| Vec2::new(-26.0 + k as f32 * 6.5, route_y))
+        .collect();
+    LayoutOutput {
+        mesh: c.mesh,
+        lighting: c.lighting,
+        route_m,
+        corridor_half_width_m: corridor,
+    }
 }
 
 fn urban_street(c: &mut Ctx) {
@@ -196,10 +236,24 @@ fn urban_street(c: &mut Ctx) {
         while x < HALF_EXTENT_M - 4.0 {
             let len = c.rng.random_range(8.0..18.0f32).min(HALF_EXTENT_M - x);
             let height = c.rng.random_range(8.0..22.0);
-            let wall = if c.rng.random_bool(0.5) { ids::BRICK } else { ids::PLASTER };
+            let wall = if c.rng.random_bool(0.5) {
+                ids::BRICK
+            } else {
+                ids::PLASTER
+            };
             let i = c.inst();
             let night = c.night();
-            o::building(&mut c.mesh, Vec3::new(x + len * 0.5, y, 0.0), Vec3::new(len - 0.5, 14.0, height), 0.0, wall, false, night, c.rng, i);
+            o::building(
+                &mut c.mesh,
+                Vec3::new(x + len * 0.5, y, 0.0),
+                Vec3::new(len - 0.5, 14.0, height),
+                0.0,
+                wall,
+                false,
+                night,
+                c.rng,
+                i,
+            );
             x += len + c.rng.random_range(0.0..1.5);
         }
     }
@@ -214,7 +268,17 @@ fn urban_street(c: &mut Ctx) {
         let x = c.rand_x();
         let i = c.inst();
         let paint = car_paint(c.rng);
-        o::car(&mut c.mesh, Vec3::new(x, lane, 0.0), if lane > 0.0 { std::f32::consts::PI } else { 0.0 }, paint, i);
+        o::car(
+            &mut c.mesh,
+            Vec3::new(x, lane, 0.0),
+            if lane > 0.0 {
+                std::f32::consts::PI
+            } else {
+                0.0
+            },
+            paint,
+            i,
+        );
     }
     c.row_of((10.0, 20.0), |c, x| {
         let i = c.inst();
@@ -234,7 +298,11 @@ fn urban_street(c: &mut Ctx) {
     c.row_of((5.0, 10.0), |c, x| {
         let i = c.inst();
         let ph = c.rng.random::<f32>();
-        let yaw = if c.rng.random_bool(0.5) { 0.0 } else { std::f32::consts::PI };
+        let yaw = if c.rng.random_bool(0.5) {
+            0.0
+        } else {
+            std::f32::consts::PI
+        };
         o::pedestrian(&mut c.mesh, Vec3::new(x, -6.0, 0.12), yaw, ph, i);
     });
     c.row_of((14.0, 24.0), |c, x| {
@@ -264,20 +332,45 @@ fn campus(c: &mut Ctx) {
             let i = c.inst();
             let night = c.night();
             let y = side * c.rng.random_range(19.0..23.0);
-            o::building(&mut c.mesh, Vec3::new(x + len * 0.5, y, 0.0), Vec3::new(len, 14.0, c.rng.random_range(10.0..16.0)), 0.0, ids::PLASTER, false, night, c.rng, i);
+            o::building(
+                &mut c.mesh,
+                Vec3::new(x + len * 0.5, y, 0.0),
+                Vec3::new(len, 14.0, c.rng.random_range(10.0..16.0)),
+                0.0,
+                ids::PLASTER,
+                false,
+                night,
+                c.rng,
+                i,
+            );
             x += len + c.rng.random_range(4.0..10.0);
         }
     }
     c.row_of((1.0, 1.4), |c, x| {
         if x.rem_euclid(20.0) < 6.0 {
             let i = c.inst();
-            o::bicycle(&mut c.mesh, Vec3::new(x, 10.5, 0.0), std::f32::consts::FRAC_PI_2, i);
+            o::bicycle(
+                &mut c.mesh,
+                Vec3::new(x, 10.5, 0.0),
+                std::f32::consts::FRAC_PI_2,
+                i,
+            );
         }
     });
     c.row_of((8.0, 16.0), |c, x| {
         let i = c.inst();
         let paint = car_paint(c.rng);
-        o::car(&mut c.mesh, Vec3::new(x, -8.0 + if c.rng.random_bool(0.5) { 1.4 } else { -1.4 }, 0.0), 0.0, paint, i);
+        o::car(
+            &mut c.mesh,
+            Vec3::new(
+                x,
+                -8.0 + if c.rng.random_bool(0.5) { 1.4 } else { -1.4 },
+                0.0,
+            ),
+            0.0,
+            paint,
+            i,
+        );
     });
     c.row_of((10.0, 15.0), |c, x| c.lamp(x, 2.6));
     c.row_of((9.0, 14.0), |c, x| {
@@ -287,7 +380,13 @@ fn campus(c: &mut Ctx) {
     c.row_of((6.0, 12.0), |c, x| {
         let i = c.inst();
         let ph = c.rng.random::<f32>();
-        o::pedestrian(&mut c.mesh, Vec3::new(x, c.rng.random_range(3.0..6.0), 0.0), 0.0, ph, i);
+        o::pedestrian(
+            &mut c.mesh,
+            Vec3::new(x, c.rng.random_range(3.0..6.0), 0.0),
+            0.0,
+            ph,
+            i,
+        );
     });
     c.trees_scattered(18, (-16.0, 16.0));
     c.row_of((12.0, 20.0), |c, x| {
@@ -317,14 +416,41 @@ fn residential(c: &mut Ctx) {
         while x < HALF_EXTENT_M - 10.0 {
             let i = c.inst();
             let night = c.night();
-            let wall = if c.rng.random_bool(0.5) { ids::BRICK } else { ids::PLASTER };
-            o::building(&mut c.mesh, Vec3::new(x + 5.0, side * 13.0, 0.0), Vec3::new(10.0, 8.0, 5.5), 0.0, wall, true, night, c.rng, i);
+            let wall = if c.rng.random_bool(0.5) {
+                ids::BRICK
+            } else {
+                ids::PLASTER
+            };
+            o::building(
+                &mut c.mesh,
+                Vec3::new(x + 5.0, side * 13.0, 0.0),
+                Vec3::new(10.0, 8.0, 5.5),
+                0.0,
+                wall,
+                true,
+                night,
+                c.rng,
+                i,
+            );
             // front boundary: hedge or fence with a gap for the path
             let i = c.inst();
             if c.rng.random_bool(0.5) {
-                o::hedge(&mut c.mesh, Vec3::new(x + 3.0, side * 6.4, 0.0), 5.0, 0.0, i);
+                o::hedge(
+                    &mut c.mesh,
+                    Vec3::new(x + 3.0, side * 6.4, 0.0),
+                    5.0,
+                    0.0,
+                    i,
+                );
             } else {
-                o::fence(&mut c.mesh, Vec3::new(x + 3.0, side * 6.4, 0.0), 5.0, 0.0, ids::WOOD, i);
+                o::fence(
+                    &mut c.mesh,
+                    Vec3::new(x + 3.0, side * 6.4, 0.0),
+                    5.0,
+                    0.0,
+                    ids::WOOD,
+                    i,
+                );
             }
             let i = c.inst();
             o::bin(&mut c.mesh, Vec3::new(x + 7.5, side * 6.3, 0.0), i);
@@ -348,7 +474,13 @@ fn residential(c: &mut Ctx) {
 }
 
 fn green_space(c: &mut Ctx) {
-    c.ground_tiles(|_, y| if y.abs() < 1.6 { (Class::Sidewalk, ids::CONCRETE) } else { (Class::Terrain, ids::GRASS) });
+    c.ground_tiles(|_, y| {
+        if y.abs() < 1.6 {
+            (Class::Sidewalk, ids::CONCRETE)
+        } else {
+            (Class::Terrain, ids::GRASS)
+        }
+    });
     c.trees_scattered(45, (-HALF_EXTENT_M + 2.0, HALF_EXTENT_M - 2.0));
     for _ in 0..25 {
         let x = c.rand_x();
@@ -381,7 +513,17 @@ fn green_space(c: &mut Ctx) {
     let i = c.inst();
     let night = c.night();
     let g = c.ground(8.0, 14.0);
-    o::building(&mut c.mesh, g, Vec3::new(6.0, 4.0, 3.5), 0.2, ids::WOOD, true, night, c.rng, i);
+    o::building(
+        &mut c.mesh,
+        g,
+        Vec3::new(6.0, 4.0, 3.5),
+        0.2,
+        ids::WOOD,
+        true,
+        night,
+        c.rng,
+        i,
+    );
     let i = c.inst();
     let g = c.ground(-12.0, 4.5);
     o::sign(&mut c.mesh, g, 0.0, i);
@@ -414,7 +556,17 @@ fn rural(c: &mut Ctx) {
         let night = c.night();
         let g = c.ground(x, side * 18.0);
         let wall = if k == 1 { ids::WOOD } else { ids::BRICK };
-        o::building(&mut c.mesh, g, Vec3::new(12.0, 9.0, 5.0), 0.0, wall, true, night, c.rng, i);
+        o::building(
+            &mut c.mesh,
+            g,
+            Vec3::new(12.0, 9.0, 5.0),
+            0.0,
+            wall,
+            true,
+            night,
+            c.rng,
+            i,
+        );
     }
     c.row_of((20.0, 30.0), |c, x| {
         let i = c.inst();
@@ -436,7 +588,9 @@ fn forest(c: &mut Ctx) {
     c.trees_scattered(260, (-HALF_EXTENT_M + 2.0, HALF_EXTENT_M - 2.0));
     for _ in 0..160 {
         let x = c.rand_x();
-        let y = c.rng.random_range(-HALF_EXTENT_M + 2.0..HALF_EXTENT_M - 2.0);
+        let y = c
+            .rng
+            .random_range(-HALF_EXTENT_M + 2.0..HALF_EXTENT_M - 2.0);
         if c.clear(y, 1.0) {
             let i = c.inst();
             let g = c.ground(x, y);

@@ -118,7 +118,12 @@ impl Mesh {
         let rot = Quat::from_rotation_z(yaw_rad);
         let h = size_m * 0.5;
         let p = |x: f32, y: f32, z: f32| center_m + rot * Vec3::new(x, y, z);
-        let (a, b, c, d) = (p(-h.x, -h.y, 0.), p(h.x, -h.y, 0.), p(h.x, h.y, 0.), p(-h.x, h.y, 0.));
+        let (a, b, c, d) = (
+            p(-h.x, -h.y, 0.),
+            p(h.x, -h.y, 0.),
+            p(h.x, h.y, 0.),
+            p(-h.x, h.y, 0.),
+        );
         let (r0, r1) = (p(-h.x, 0., size_m.z), p(h.x, 0., size_m.z));
         self.add_quad(a, b, r1, r0, s);
         self.add_quad(c, d, r0, r1, s);
@@ -131,15 +136,23 @@ impl Mesh {
     pub fn append(&mut self, other: &Mesh) {
         let base = self.vertices_m.len() as u32;
         self.vertices_m.extend_from_slice(&other.vertices_m);
-        self.triangles
-            .extend(other.triangles.iter().map(|t| [t[0] + base, t[1] + base, t[2] + base]));
+        self.triangles.extend(
+            other
+                .triangles
+                .iter()
+                .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
+        );
         self.surfaces.extend_from_slice(&other.surfaces);
     }
 
     /// The three corners of triangle `i`.
     pub fn triangle_m(&self, i: usize) -> [Vec3; 3] {
         let t = self.triangles[i];
-        [self.vertices_m[t[0] as usize], self.vertices_m[t[1] as usize], self.vertices_m[t[2] as usize]]
+        [
+            self.vertices_m[t[0] as usize],
+            self.vertices_m[t[1] as usize],
+            self.vertices_m[t[2] as usize],
+        ]
     }
 }
 
@@ -151,7 +164,11 @@ mod tests {
     #[test]
     fn box_is_closed_and_outward() {
         let mut m = Mesh::default();
-        let s = Surface { class: Class::Building, material: ids::BRICK, instance: 1 };
+        let s = Surface {
+            class: Class::Building,
+            material: ids::BRICK,
+            instance: 1,
+        };
         m.add_box(Vec3::new(1.0, 2.0, 3.0), Vec3::new(2.0, 4.0, 6.0), 0.0, s);
         assert_eq!(m.triangles.len(), 12);
         // every face normal points away from the centre

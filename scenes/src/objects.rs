@@ -10,7 +10,11 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 fn s(class: Class, material: MaterialId, instance: u16) -> Surface {
-    Surface { class, material, instance }
+    Surface {
+        class,
+        material,
+        instance,
+    }
 }
 
 /// Rotates a local offset by yaw and adds it to a base point.
@@ -20,8 +24,18 @@ fn at(base: Vec3, yaw_rad: f32, local: Vec3) -> Vec3 {
 
 /// A car: body, cabin with glass, four wheels. `base` is the ground point under its centre.
 pub fn car(m: &mut Mesh, base: Vec3, yaw_rad: f32, paint: MaterialId, inst: u16) {
-    m.add_box(at(base, yaw_rad, Vec3::new(0.0, 0.0, 0.65)), Vec3::new(4.3, 1.8, 0.7), yaw_rad, s(Class::Car, paint, inst));
-    m.add_box(at(base, yaw_rad, Vec3::new(-0.2, 0.0, 1.25)), Vec3::new(2.3, 1.6, 0.5), yaw_rad, s(Class::Car, ids::GLASS, inst));
+    m.add_box(
+        at(base, yaw_rad, Vec3::new(0.0, 0.0, 0.65)),
+        Vec3::new(4.3, 1.8, 0.7),
+        yaw_rad,
+        s(Class::Car, paint, inst),
+    );
+    m.add_box(
+        at(base, yaw_rad, Vec3::new(-0.2, 0.0, 1.25)),
+        Vec3::new(2.3, 1.6, 0.5),
+        yaw_rad,
+        s(Class::Car, ids::GLASS, inst),
+    );
     for (dx, dy) in [(1.35, 0.82), (1.35, -0.82), (-1.35, 0.82), (-1.35, -0.82)] {
         let c = at(base, yaw_rad, Vec3::new(dx, dy, 0.33));
         let axis = Quat::from_rotation_z(yaw_rad) * Vec3::Y * 0.11;
@@ -34,10 +48,26 @@ pub fn motorcycle(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
     for dx in [0.72, -0.72] {
         let c = at(base, yaw_rad, Vec3::new(dx, 0.0, 0.31));
         let axis = Quat::from_rotation_z(yaw_rad) * Vec3::Y * 0.06;
-        m.add_cylinder(c - axis, c + axis, 0.31, 10, s(Class::Motorcycle, ids::TYRE, inst));
+        m.add_cylinder(
+            c - axis,
+            c + axis,
+            0.31,
+            10,
+            s(Class::Motorcycle, ids::TYRE, inst),
+        );
     }
-    m.add_box(at(base, yaw_rad, Vec3::new(0.0, 0.0, 0.62)), Vec3::new(1.2, 0.32, 0.42), yaw_rad, s(Class::Motorcycle, ids::CAR_PAINT, inst));
-    m.add_box(at(base, yaw_rad, Vec3::new(0.65, 0.0, 1.0)), Vec3::new(0.08, 0.7, 0.06), yaw_rad, s(Class::Motorcycle, ids::METAL_POLE, inst));
+    m.add_box(
+        at(base, yaw_rad, Vec3::new(0.0, 0.0, 0.62)),
+        Vec3::new(1.2, 0.32, 0.42),
+        yaw_rad,
+        s(Class::Motorcycle, ids::CAR_PAINT, inst),
+    );
+    m.add_box(
+        at(base, yaw_rad, Vec3::new(0.65, 0.0, 1.0)),
+        Vec3::new(0.08, 0.7, 0.06),
+        yaw_rad,
+        s(Class::Motorcycle, ids::METAL_POLE, inst),
+    );
 }
 
 /// A bicycle: thin wheels and a thin frame.
@@ -46,7 +76,13 @@ pub fn bicycle(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
     for dx in [0.52, -0.52] {
         let c = at(base, yaw_rad, Vec3::new(dx, 0.0, 0.34));
         let axis = Quat::from_rotation_z(yaw_rad) * Vec3::Y * 0.02;
-        m.add_cylinder(c - axis, c + axis, 0.34, 12, s(Class::Bicycle, ids::TYRE, inst));
+        m.add_cylinder(
+            c - axis,
+            c + axis,
+            0.34,
+            12,
+            s(Class::Bicycle, ids::TYRE, inst),
+        );
     }
     let p = |x: f32, z: f32| at(base, yaw_rad, Vec3::new(x, 0.0, z));
     m.add_cylinder(p(-0.52, 0.34), p(0.0, 0.75), 0.02, 4, sf);
@@ -64,11 +100,24 @@ pub fn pedestrian(m: &mut Mesh, base: Vec3, yaw_rad: f32, phase: f32, inst: u16)
         let foot = at(base, yaw_rad, Vec3::new(sign * swing * 0.6, side, 0.05));
         m.add_cylinder(foot, hip, 0.075, 6, sf);
         let shoulder = at(base, yaw_rad, Vec3::new(0.0, side * 2.2, 1.42));
-        let hand = at(base, yaw_rad, Vec3::new(-sign * swing * 0.5, side * 2.4, 0.85));
+        let hand = at(
+            base,
+            yaw_rad,
+            Vec3::new(-sign * swing * 0.5, side * 2.4, 0.85),
+        );
         m.add_cylinder(hand, shoulder, 0.045, 5, sf);
     }
-    m.add_box(at(base, yaw_rad, Vec3::new(0.0, 0.0, 1.18)), Vec3::new(0.24, 0.4, 0.56), yaw_rad, sf);
-    m.add_ellipsoid(at(base, yaw_rad, Vec3::new(0.0, 0.0, 1.62)), Vec3::new(0.1, 0.09, 0.12), sf);
+    m.add_box(
+        at(base, yaw_rad, Vec3::new(0.0, 0.0, 1.18)),
+        Vec3::new(0.24, 0.4, 0.56),
+        yaw_rad,
+        sf,
+    );
+    m.add_ellipsoid(
+        at(base, yaw_rad, Vec3::new(0.0, 0.0, 1.62)),
+        Vec3::new(0.1, 0.09, 0.12),
+        sf,
+    );
 }
 
 /// A tree: trunk and canopy.
@@ -77,18 +126,37 @@ pub fn tree(m: &mut Mesh, base: Vec3, rng: &mut ChaCha8Rng, inst: u16) {
     let trunk_r = rng.random_range(0.12..0.3f32);
     let canopy_r = rng.random_range(1.5..3.0f32);
     let trunk_top = base + Vec3::Z * (height - canopy_r * 0.8);
-    m.add_cylinder(base - Vec3::Z * 0.2, trunk_top + Vec3::Z * 0.5, trunk_r, 8, s(Class::Vegetation, ids::BARK, inst));
-    m.add_ellipsoid(trunk_top + Vec3::Z * canopy_r * 0.6, Vec3::new(canopy_r, canopy_r, canopy_r * 0.85), s(Class::Vegetation, ids::FOLIAGE, inst));
+    m.add_cylinder(
+        base - Vec3::Z * 0.2,
+        trunk_top + Vec3::Z * 0.5,
+        trunk_r,
+        8,
+        s(Class::Vegetation, ids::BARK, inst),
+    );
+    m.add_ellipsoid(
+        trunk_top + Vec3::Z * canopy_r * 0.6,
+        Vec3::new(canopy_r, canopy_r, canopy_r * 0.85),
+        s(Class::Vegetation, ids::FOLIAGE, inst),
+    );
 }
 
 /// A bush (undergrowth).
 pub fn bush(m: &mut Mesh, base: Vec3, radius_m: f32, inst: u16) {
-    m.add_ellipsoid(base + Vec3::Z * radius_m * 0.6, Vec3::new(radius_m, radius_m, radius_m * 0.8), s(Class::Vegetation, ids::FOLIAGE, inst));
+    m.add_ellipsoid(
+        base + Vec3::Z * radius_m * 0.6,
+        Vec3::new(radius_m, radius_m, radius_m * 0.8),
+        s(Class::Vegetation, ids::FOLIAGE, inst),
+    );
 }
 
 /// A hedge along the local x axis.
 pub fn hedge(m: &mut Mesh, base: Vec3, length_m: f32, yaw_rad: f32, inst: u16) {
-    m.add_box(base + Vec3::Z * 0.6, Vec3::new(length_m, 0.8, 1.2), yaw_rad, s(Class::Vegetation, ids::FOLIAGE, inst));
+    m.add_box(
+        base + Vec3::Z * 0.6,
+        Vec3::new(length_m, 0.8, 1.2),
+        yaw_rad,
+        s(Class::Vegetation, ids::FOLIAGE, inst),
+    );
 }
 
 /// A building: walls, a flat or gable roof, windows in a grid (some lit at night).
@@ -105,9 +173,19 @@ pub fn building(
     inst: u16,
 ) {
     let wall_s = s(Class::Building, wall, inst);
-    m.add_box(base + Vec3::Z * (size_m.z * 0.5 - 0.3), Vec3::new(size_m.x, size_m.y, size_m.z + 0.6), yaw_rad, wall_s);
+    m.add_box(
+        base + Vec3::Z * (size_m.z * 0.5 - 0.3),
+        Vec3::new(size_m.x, size_m.y, size_m.z + 0.6),
+        yaw_rad,
+        wall_s,
+    );
     if gable {
-        m.add_gable_roof(base + Vec3::Z * size_m.z, Vec3::new(size_m.x + 0.6, size_m.y + 0.6, 2.5), yaw_rad, s(Class::Building, ids::ROOF_TILE, inst));
+        m.add_gable_roof(
+            base + Vec3::Z * size_m.z,
+            Vec3::new(size_m.x + 0.6, size_m.y + 0.6, 2.5),
+            yaw_rad,
+            s(Class::Building, ids::ROOF_TILE, inst),
+        );
     }
     // windows on the two long facades, 3 m storeys
     let storeys = ((size_m.z - 0.8) / 3.0).floor().max(1.0) as i32;
@@ -119,61 +197,145 @@ pub fn building(
                 let z = 1.6 + st as f32 * 3.0;
                 let lit = night && rng.random_bool(0.35);
                 let mat = if lit { ids::LIT_WINDOW } else { ids::GLASS };
-                let c_m = at(base, yaw_rad, Vec3::new(x, side * (size_m.y * 0.5 + 0.02), z));
-                m.add_box(c_m, Vec3::new(1.2, 0.08, 1.4), yaw_rad, s(Class::Building, mat, inst));
+                let c_m = at(
+                    base,
+                    yaw_rad,
+                    Vec3::new(x, side * (size_m.y * 0.5 + 0.02), z),
+                );
+                m.add_box(
+                    c_m,
+                    Vec3::new(1.2, 0.08, 1.4),
+                    yaw_rad,
+                    s(Class::Building, mat, inst),
+                );
             }
         }
     }
 }
 
 /// A fence along the local x axis: posts and two rails.
-pub fn fence(m: &mut Mesh, base: Vec3, length_m: f32, yaw_rad: f32, material: MaterialId, inst: u16) {
+pub fn fence(
+    m: &mut Mesh,
+    base: Vec3,
+    length_m: f32,
+    yaw_rad: f32,
+    material: MaterialId,
+    inst: u16,
+) {
     let sf = s(Class::Barrier, material, inst);
     let n = (length_m / 2.0).ceil().max(1.0) as i32;
     for i in 0..=n {
         let x = -length_m * 0.5 + i as f32 * length_m / n as f32;
-        m.add_box(at(base, yaw_rad, Vec3::new(x, 0.0, 0.55)), Vec3::new(0.1, 0.1, 1.1), yaw_rad, sf);
+        m.add_box(
+            at(base, yaw_rad, Vec3::new(x, 0.0, 0.55)),
+            Vec3::new(0.1, 0.1, 1.1),
+            yaw_rad,
+            sf,
+        );
     }
     for z in [0.45, 0.95] {
-        m.add_box(at(base, yaw_rad, Vec3::new(0.0, 0.0, z)), Vec3::new(length_m, 0.05, 0.08), yaw_rad, sf);
+        m.add_box(
+            at(base, yaw_rad, Vec3::new(0.0, 0.0, z)),
+            Vec3::new(length_m, 0.05, 0.08),
+            yaw_rad,
+            sf,
+        );
     }
 }
 
 /// A bollard (barrier).
 pub fn bollard(m: &mut Mesh, base: Vec3, inst: u16) {
-    m.add_cylinder(base - Vec3::Z * 0.1, base + Vec3::Z * 0.9, 0.1, 8, s(Class::Barrier, ids::METAL_POLE, inst));
+    m.add_cylinder(
+        base - Vec3::Z * 0.1,
+        base + Vec3::Z * 0.9,
+        0.1,
+        8,
+        s(Class::Barrier, ids::METAL_POLE, inst),
+    );
 }
 
 /// A bench: seat, back and legs.
 pub fn bench(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
     let sf = s(Class::Manmade, ids::WOOD, inst);
-    m.add_box(at(base, yaw_rad, Vec3::new(0.0, 0.0, 0.45)), Vec3::new(1.8, 0.45, 0.06), yaw_rad, sf);
-    m.add_box(at(base, yaw_rad, Vec3::new(0.0, 0.22, 0.75)), Vec3::new(1.8, 0.05, 0.4), yaw_rad, sf);
+    m.add_box(
+        at(base, yaw_rad, Vec3::new(0.0, 0.0, 0.45)),
+        Vec3::new(1.8, 0.45, 0.06),
+        yaw_rad,
+        sf,
+    );
+    m.add_box(
+        at(base, yaw_rad, Vec3::new(0.0, 0.22, 0.75)),
+        Vec3::new(1.8, 0.05, 0.4),
+        yaw_rad,
+        sf,
+    );
     for dx in [-0.8, 0.8] {
-        m.add_box(at(base, yaw_rad, Vec3::new(dx, 0.0, 0.22)), Vec3::new(0.06, 0.45, 0.45), yaw_rad, s(Class::Manmade, ids::METAL_POLE, inst));
+        m.add_box(
+            at(base, yaw_rad, Vec3::new(dx, 0.0, 0.22)),
+            Vec3::new(0.06, 0.45, 0.45),
+            yaw_rad,
+            s(Class::Manmade, ids::METAL_POLE, inst),
+        );
     }
 }
 
 /// A waste bin.
 pub fn bin(m: &mut Mesh, base: Vec3, inst: u16) {
-    m.add_cylinder(base, base + Vec3::Z * 1.0, 0.3, 10, s(Class::Manmade, ids::PLASTIC, inst));
+    m.add_cylinder(
+        base,
+        base + Vec3::Z * 1.0,
+        0.3,
+        10,
+        s(Class::Manmade, ids::PLASTIC, inst),
+    );
 }
 
 /// A sign: a thin post (pillar) and a plate (manmade).
 pub fn sign(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
-    m.add_cylinder(base - Vec3::Z * 0.1, base + Vec3::Z * 2.4, 0.04, 6, s(Class::Pillar, ids::METAL_POLE, inst));
-    m.add_box(base + Vec3::Z * 2.2, Vec3::new(0.05, 0.6, 0.6), yaw_rad, s(Class::Manmade, ids::PLASTER, inst));
+    m.add_cylinder(
+        base - Vec3::Z * 0.1,
+        base + Vec3::Z * 2.4,
+        0.04,
+        6,
+        s(Class::Pillar, ids::METAL_POLE, inst),
+    );
+    m.add_box(
+        base + Vec3::Z * 2.2,
+        Vec3::new(0.05, 0.6, 0.6),
+        yaw_rad,
+        s(Class::Manmade, ids::PLASTER, inst),
+    );
 }
 
 /// A street lamp: pole (pillar) and head (manmade); returns its light.
 pub fn street_lamp(m: &mut Mesh, base: Vec3, inst: u16) -> PointLight {
     let top = base + Vec3::Z * 5.5;
-    m.add_cylinder(base - Vec3::Z * 0.1, top, 0.09, 8, s(Class::Pillar, ids::METAL_POLE, inst));
-    m.add_box(top + Vec3::Z * 0.1, Vec3::new(0.6, 0.3, 0.2), 0.0, s(Class::Manmade, ids::LAMP_HEAD, inst));
-    PointLight { position_m: top - Vec3::Z * 0.1, intensity_rgb: Vec3::new(9.0, 7.8, 5.6) }
+    m.add_cylinder(
+        base - Vec3::Z * 0.1,
+        top,
+        0.09,
+        8,
+        s(Class::Pillar, ids::METAL_POLE, inst),
+    );
+    m.add_box(
+        top + Vec3::Z * 0.1,
+        Vec3::new(0.6, 0.3, 0.2),
+        0.0,
+        s(Class::Manmade, ids::LAMP_HEAD, inst),
+    );
+    PointLight {
+        position_m: top - Vec3::Z * 0.1,
+        intensity_rgb: Vec3::new(9.0, 7.8, 5.6),
+    }
 }
 
 /// A column or utility pole (pillar).
 pub fn pole(m: &mut Mesh, base: Vec3, height_m: f32, radius_m: f32, inst: u16) {
-    m.add_cylinder(base - Vec3::Z * 0.1, base + Vec3::Z * height_m, radius_m, 8, s(Class::Pillar, ids::METAL_POLE, inst));
+    m.add_cylinder(
+        base - Vec3::Z * 0.1,
+        base + Vec3::Z * height_m,
+        radius_m,
+        8,
+        s(Class::Pillar, ids::METAL_POLE, inst),
+    );
 }

@@ -14,12 +14,15 @@ pub fn mix64(mut z: u64) -> u64 {
 
 /// A seed derived from a master seed and a path of stream labels.
 pub fn derive_seed(master: u64, path: &[u64]) -> u64 {
-    path.iter().fold(mix64(master), |acc, &p| mix64(acc ^ mix64(p)))
+    path.iter()
+        .fold(mix64(master), |acc, &p| mix64(acc ^ mix64(p)))
 }
 
 /// A stable 64-bit label for a purpose string (FNV-1a), for use in [`derive_seed`].
 pub fn purpose(name: &str) -> u64 {
-    name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
+    name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
 }
 
 /// A generator for (master, path).

@@ -47,10 +47,29 @@ pub struct Scene {
 
 impl Scene {
     /// Builds the scene of (type, lighting, seed).
-    pub fn generate(scene_type: SceneType, lighting: Lighting, seed: u64) -> Result<Scene, SceneError> {
-        let mut r = rng::stream(seed, &[rng::purpose("scene"), rng::purpose(scene_type.name()), lighting as u64]);
+    pub fn generate(
+        scene_type: SceneType,
+        lighting: Lighting,
+        seed: u64,
+    ) -> Result<Scene, SceneError> {
+        let mut r = rng::stream(
+            seed,
+            &[
+                rng::purpose("scene"),
+                rng::purpose(scene_type.name()),
+                lighting as u64,
+            ],
+        );
         let out = layout::build(scene_type, lighting, &mut r);
-        Self::from_mesh(scene_type, lighting, seed, out.mesh, out.lighting, out.route_m, out.corridor_half_width_m)
+        Self::from_mesh(
+            scene_type,
+            lighting,
+            seed,
+            out.mesh,
+            out.lighting,
+            out.route_m,
+            out.corridor_half_width_m,
+        )
     }
 
     /// Wraps an existing mesh (used by tests and asset import).
@@ -63,8 +82,18 @@ impl Scene {
         route_m: Vec<Vec2>,
         corridor_half_width_m: f32,
     ) -> Result<Scene, SceneError> {
-        let bvh = TriMesh::new(mesh.vertices_m.clone(), mesh.triangles.clone()).map_err(|e| SceneError::Mesh(format!("{e:?}")))?;
-        Ok(Scene { scene_type, lighting_kind, seed, mesh, lighting, route_m, corridor_half_width_m, bvh })
+        let bvh = TriMesh::new(mesh.vertices_m.clone(), mesh.triangles.clone())
+            .map_err(|e| SceneError::Mesh(format!("{e:?}")))?;
+        Ok(Scene {
+            scene_type,
+            lighting_kind,
+            seed,
+            mesh,
+            lighting,
+            route_m,
+            corridor_half_width_m,
+            bvh,
+        })
     }
 
     /// Half the side of the square scene (m).
@@ -75,7 +104,9 @@ impl Scene {
     /// Casts a ray (unit `dir`) from `origin_m` up to `max_range_m`; both faces of a triangle count.
     pub fn cast_ray(&self, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> Option<Hit> {
         let ray = Ray::new(origin_m, dir);
-        let hit = self.bvh.cast_local_ray_and_get_normal(&ray, max_range_m, true)?;
+        let hit = self
+            .bvh
+            .cast_local_ray_and_get_normal(&ray, max_range_m, true)?;
         let tri = hit.subshape as usize;
         let [a, b, c] = self.mesh.triangle_m(tri);
         let mut n = (b - a).cross(c - a).normalize_or_zero();
@@ -154,11 +185,56 @@ mod tests {
     fn every_type_has_its_classes_and_all_twelve_appear() {
         use Class::*;
         let expected: [(SceneType, &[Class]); 6] = [
-            (SceneType::Campus, &[Sidewalk, Terrain, Building, Bicycle, Vegetation, Manmade, Pillar, Car, DriveableSurface, Pedestrian]),
-            (SceneType::UrbanStreet, &[DriveableSurface, Sidewalk, Car, Motorcycle, Barrier, Pillar, Building, Pedestrian, Bicycle, Manmade]),
-            (SceneType::Residential, &[Building, Vegetation, Car, Manmade, Sidewalk, DriveableSurface, Terrain]),
-            (SceneType::GreenSpace, &[Terrain, Vegetation, Sidewalk, Manmade, Pedestrian]),
-            (SceneType::Rural, &[Terrain, Building, Barrier, DriveableSurface, Pillar]),
+            (
+                SceneType::Campus,
+                &[
+                    Sidewalk,
+                    Terrain,
+                    Building,
+                    Bicycle,
+                    Vegetation,
+                    Manmade,
+                    Pillar,
+                    Car,
+                    DriveableSurface,
+                    Pedestrian,
+                ],
+            ),
+            (
+                SceneType::UrbanStreet,
+                &[
+                    DriveableSurface,
+                    Sidewalk,
+                    Car,
+                    Motorcycle,
+                    Barrier,
+                    Pillar,
+                    Building,
+                    Pedestrian,
+                    Bicycle,
+                    Manmade,
+                ],
+            ),
+            (
+                SceneType::Residential,
+                &[
+                    Building,
+                    Vegetation,
+                    Car,
+                    Manmade,
+                    Sidewalk,
+                    DriveableSurface,
+                    Terrain,
+                ],
+            ),
+            (
+                SceneType::GreenSpace,
+                &[Terrain, Vegetation, Sidewalk, Manmade, Pedestrian],
+            ),
+            (
+                SceneType::Rural,
+                &[Terrain, Building, Barrier, DriveableSurface, Pillar],
+            ),
             (SceneType::Forest, &[Terrain, Vegetation]),
         ];
         let mut all = BTreeSet::new();
@@ -178,9 +254,14 @@ mod tests {
         for t in SceneType::ALL {
             let s = Scene::generate(t, Lighting::Night, 5).unwrap();
             for p in &s.route_m {
-                let hit = s.cast_ray(Vec3::new(p.x, p.y, 3.0), Vec3::NEG_Z, 10.0).unwrap();
+                let hit = s
+                    .cast_ray(Vec3::new(p.x, p.y, 3.0), Vec3::NEG_Z, 10.0)
+                    .unwrap();
                 assert!(
-                    matches!(hit.surface.class, Class::DriveableSurface | Class::Sidewalk | Class::Terrain),
+                    matches!(
+                        hit.surface.class,
+                        Class::DriveableSurface | Class::Sidewalk | Class::Terrain
+                    ),
                     "{t}: route point {p} stands on {}",
                     hit.surface.class.name()
                 );
@@ -192,7 +273,9 @@ mod tests {
     fn ray_hits_ground_at_exact_range() {
         let s = Scene::generate(SceneType::UrbanStreet, Lighting::Day, 1).unwrap();
         // the road is flat at z = 0 between the sidewalks
-        let h = s.cast_ray(Vec3::new(0.5, 0.3, 2.0), Vec3::NEG_Z, 10.0).unwrap();
+        let h = s
+            .cast_ray(Vec3::new(0.5, 0.3, 2.0), Vec3::NEG_Z, 10.0)
+            .unwrap();
         assert!((h.range_m - 2.0).abs() < 1e-4 || h.surface.class == Class::Car);
         assert!(h.normal.z > 0.99);
     }

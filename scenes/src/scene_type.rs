@@ -55,7 +55,10 @@ impl FromStr for SceneType {
             .find(|t| t.name() == s)
             .ok_or_else(|| {
                 let names: Vec<&str> = SceneType::ALL.iter().map(|t| t.name()).collect();
-                format!("unknown scene type '{s}' (expected one of {})", names.join(", "))
+                format!(
+                    "unknown scene type '{s}' (expected one of {})",
+                    names.join(", ")
+                )
             })
     }
 }

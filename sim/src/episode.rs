@@ -13,7 +13,11 @@ pub enum SimError {
     #[error("the scene has no usable route (needs at least two points)")]
     NoRoute,
     #[error("invalid episode parameter {name} = {value}: {why}")]
-    BadParameter { name: &'static str, value: f64, why: &'static str },
+    BadParameter {
+        name: &'static str,
+        value: f64,
+        why: &'static str,
+    },
     #[error("non-finite body state at t = {t_s:.3} s")]
     NonFinite { t_s: f64 },
     #[error("the robot fell at t = {t_s:.3} s: {why}")]
@@ -40,7 +44,14 @@ pub struct EpisodeConfig {
 
 impl Default for EpisodeConfig {
     fn default() -> Self {
-        EpisodeConfig { duration_s: 40.0, speed_mps: 1.0, gait_hz: 2.5, jitter: 1.0, trace_rate_hz: 200.0, base_height_m: 0.31 }
+        EpisodeConfig {
+            duration_s: 40.0,
+            speed_mps: 1.0,
+            gait_hz: 2.5,
+            jitter: 1.0,
+            trace_rate_hz: 200.0,
+            base_height_m: 0.31,
+        }
     }
 }
 
@@ -76,11 +87,22 @@ pub struct Episode {
 
 impl Episode {
     /// Walks the route of `scene` for `config.duration_s`.
-    pub fn simulate(scene: &Scene, config: &EpisodeConfig, seed: u64, sequence: u64) -> Result<Episode, SimError> {
+    pub fn simulate(
+        scene: &Scene,
+        config: &EpisodeConfig,
+        seed: u64,
+        sequence: u64,
+    ) -> Result<Episode, SimError> {
         validate(config)?;
         let route = Route::new(scene.route_m.clone()).ok_or(SimError::NoRoute)?;
         let mut r = rng::stream(seed, &[sequence, rng::purpose("jitter")]);
-        let jitter = JitterModel::new(config.jitter, config.gait_hz, -LEAD_S as f32, (config.duration_s + LEAD_S) as f32, &mut r);
+        let jitter = JitterModel::new(
+            config.jitter,
+            config.gait_hz,
+            -LEAD_S as f32,
+            (config.duration_s + LEAD_S) as f32,
+            &mut r,
+        );
         let dt = 1.0 / config.trace_rate_hz;
         let n = ((config.duration_s + LEAD_S) / dt).round() as usize + 1;
         // start so that the walk is centred on the route
@@ -105,7 +127,12 @@ impl Episode {
             let nominal_rotation = Quat::from_euler(EulerRot::ZYX, yaw, nominal_pitch, 0.0);
             let j = jitter.at(t as f32);
             let position_m = nominal_position_m + Vec3::Z * j.heave_m;
-            let rotation = Quat::from_euler(EulerRot::ZYX, yaw + j.yaw_rad, nominal_pitch + j.pitch_rad, j.roll_rad);
+            let rotation = Quat::from_euler(
+                EulerRot::ZYX,
+                yaw + j.yaw_rad,
+                nominal_pitch + j.pitch_rad,
+                j.roll_rad,
+            );
             let phase = (config.gait_hz as f64 * t.max(0.0)).fract();
             let pair_a = t < 0.0 || phase < 0.5;
             let sample = PoseSample {
@@ -124,8 +151,17 @@ impl Episode {
         let ts: Vec<f64> = trace.iter().map(|p| p.t_s).collect();
         let ps: Vec<Vec3> = trace.iter().map(|p| p.position_m).collect();
         let rs: Vec<Quat> = trace.iter().map(|p| p.rotation).collect();
-        let imu = imu_from_poses(&ts, &ps, &rs, rng::derive_seed(seed, &[sequence, rng::purpose("imu")]));
-        Ok(Episode { config: config.clone(), trace, imu })
+        let imu = imu_from_poses(
+            &ts,
+            &ps,
+            &rs,
+            rng::derive_seed(seed, &[sequence, rng::purpose("imu")]),
+        );
+        Ok(Episode {
+            config: config.clone(),
+            trace,
+            imu,
+        })
     }
 
     /// Interpolated (actual, nominal) world_from_base at `t_s`.
@@ -146,7 +182,9 @@ impl Episode {
     /// The trace sample nearest to `t_s`.
     pub fn sample_at(&self, t_s: f64) -> &PoseSample {
         let dt = 1.0 / self.config.trace_rate_hz;
-        let i = ((t_s + LEAD_S) / dt).round().clamp(0.0, (self.trace.len() - 1) as f64) as usize;
+        let i = ((t_s + LEAD_S) / dt)
+            .round()
+            .clamp(0.0, (self.trace.len() - 1) as f64) as usize;
         &self.trace[i]
     }
 }
@@ -169,7 +207,11 @@ fn validate(c: &EpisodeConfig) -> Result<(), SimError> {
         return bad("trace_rate_hz", c.trace_rate_hz, "must be in [200, 2000]");
     }
     if !(0.2..=0.4).contains(&c.base_height_m) {
-        return bad("base_height_m", c.base_height_m as f64, "must be in [0.2, 0.4]");
+        return bad(
+            "base_height_m",
+            c.base_height_m as f64,
+            "must be in [0.2, 0.4]",
+        );
     }
     Ok(())
 }
@@ -179,11 +221,20 @@ fn check(s: &PoseSample) -> Result<(), SimError> {
         return Err(SimError::NonFinite { t_s: s.t_s });
     }
     if !(0.1..=0.6).contains(&s.base_height_m) {
-        return Err(SimError::Fell { t_s: s.t_s, why: format!("base height {:.3} m out of [0.1, 0.6]", s.base_height_m) });
+        return Err(SimError::Fell {
+            t_s: s.t_s,
+            why: format!("base height {:.3} m out of [0.1, 0.6]", s.base_height_m),
+        });
     }
     let (_, pitch, roll) = s.rotation.to_euler(EulerRot::ZYX);
     if pitch.abs() > 0.6 || roll.abs() > 0.6 {
-        return Err(SimError::Fell { t_s: s.t_s, why: format!("attitude roll {:.2} pitch {:.2} rad out of bounds", roll, pitch) });
+        return Err(SimError::Fell {
+            t_s: s.t_s,
+            why: format!(
+                "attitude roll {:.2} pitch {:.2} rad out of bounds",
+                roll, pitch
+            ),
+        });
     }
     Ok(())
 }
@@ -197,12 +248,21 @@ mod tests {
     fn walks_every_scene_type_and_is_deterministic() {
         for t in SceneType::ALL {
             let scene = Scene::generate(t, Lighting::Day, 2).unwrap();
-            let cfg = EpisodeConfig { duration_s: 4.0, ..Default::default() };
+            let cfg = EpisodeConfig {
+                duration_s: 4.0,
+                ..Default::default()
+            };
             let a = Episode::simulate(&scene, &cfg, 9, 0).unwrap();
             let b = Episode::simulate(&scene, &cfg, 9, 0).unwrap();
             assert_eq!(a.trace, b.trace);
             assert_eq!(a.trace.len(), 841);
-            let dist = a.trace.last().unwrap().nominal_position_m.truncate().distance(a.sample_at(0.0).nominal_position_m.truncate());
+            let dist = a
+                .trace
+                .last()
+                .unwrap()
+                .nominal_position_m
+                .truncate()
+                .distance(a.sample_at(0.0).nominal_position_m.truncate());
             assert!((dist - 4.0).abs() < 0.01, "{t}: walked {dist} m");
         }
     }
@@ -210,8 +270,15 @@ mod tests {
     #[test]
     fn jitter_zero_keeps_the_route_and_only_the_body_moves() {
         let scene = Scene::generate(SceneType::UrbanStreet, Lighting::Day, 2).unwrap();
-        let c0 = EpisodeConfig { duration_s: 3.0, jitter: 0.0, ..Default::default() };
-        let c2 = EpisodeConfig { jitter: 2.0, ..c0.clone() };
+        let c0 = EpisodeConfig {
+            duration_s: 3.0,
+            jitter: 0.0,
+            ..Default::default()
+        };
+        let c2 = EpisodeConfig {
+            jitter: 2.0,
+            ..c0.clone()
+        };
         let a = Episode::simulate(&scene, &c0, 1, 0).unwrap();
         let b = Episode::simulate(&scene, &c2, 1, 0).unwrap();
         for (x, y) in a.trace.iter().zip(&b.trace) {
@@ -223,7 +290,10 @@ mod tests {
     #[test]
     fn bad_parameters_are_rejected() {
         let scene = Scene::generate(SceneType::Forest, Lighting::Day, 2).unwrap();
-        let cfg = EpisodeConfig { gait_hz: 9.0, ..Default::default() };
+        let cfg = EpisodeConfig {
+            gait_hz: 9.0,
+            ..Default::default()
+        };
         let e = Episode::simulate(&scene, &cfg, 1, 0).unwrap_err();
         assert!(e.to_string().contains("gait_hz"), "{e}");
     }

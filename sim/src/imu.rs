@@ -46,8 +46,18 @@ pub fn imu_from_poses(t_s: &[f64], pos_m: &[Vec3], rot: &[Quat], seed: u64) -> V
         let noise = |c: u64, s: f32| hash_normal(key.wrapping_add(c)) * s;
         out.push(ImuSample {
             t_s: t_s[k],
-            gyro_radps: gyro + Vec3::new(noise(1, GYRO_NOISE_RADPS), noise(2, GYRO_NOISE_RADPS), noise(3, GYRO_NOISE_RADPS)),
-            accel_mps2: accel + Vec3::new(noise(4, ACCEL_NOISE_MPS2), noise(5, ACCEL_NOISE_MPS2), noise(6, ACCEL_NOISE_MPS2)),
+            gyro_radps: gyro
+                + Vec3::new(
+                    noise(1, GYRO_NOISE_RADPS),
+                    noise(2, GYRO_NOISE_RADPS),
+                    noise(3, GYRO_NOISE_RADPS),
+                ),
+            accel_mps2: accel
+                + Vec3::new(
+                    noise(4, ACCEL_NOISE_MPS2),
+                    noise(5, ACCEL_NOISE_MPS2),
+                    noise(6, ACCEL_NOISE_MPS2),
+                ),
         });
     }
     out
@@ -74,7 +84,10 @@ mod tests {
     fn constant_yaw_rate_is_measured() {
         let t: Vec<f64> = (0..200).map(|k| k as f64 / 200.0).collect();
         let p = vec![Vec3::ZERO; 200];
-        let r: Vec<Quat> = t.iter().map(|&t| Quat::from_rotation_z(0.5 * t as f32)).collect();
+        let r: Vec<Quat> = t
+            .iter()
+            .map(|&t| Quat::from_rotation_z(0.5 * t as f32))
+            .collect();
         let imu = imu_from_poses(&t, &p, &r, 2);
         let mean: f32 = imu.iter().map(|s| s.gyro_radps.z).sum::<f32>() / 200.0;
         assert!((mean - 0.5).abs() < 0.001, "{mean}");

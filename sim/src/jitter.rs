@@ -48,12 +48,39 @@ pub struct JitterModel {
 
 impl JitterModel {
     /// A model for times from `t0_s` over `duration_s`.
-    pub fn new(scale: f32, gait_hz: f32, t0_s: f32, duration_s: f32, rng: &mut ChaCha8Rng) -> JitterModel {
-        let phases = [rng.random_range(0.0..TAU), rng.random_range(0.0..TAU), rng.random_range(0.0..TAU), rng.random_range(0.0..TAU)];
-        let terrain = [0.3f32, 0.65, 1.2].map(|f| (f * rng.random_range(0.9..1.1), rng.random_range(0.0..TAU), rng.random_range(0.0..TAU), rng.random_range(0.6..1.0)));
+    pub fn new(
+        scale: f32,
+        gait_hz: f32,
+        t0_s: f32,
+        duration_s: f32,
+        rng: &mut ChaCha8Rng,
+    ) -> JitterModel {
+        let phases = [
+            rng.random_range(0.0..TAU),
+            rng.random_range(0.0..TAU),
+            rng.random_range(0.0..TAU),
+            rng.random_range(0.0..TAU),
+        ];
+        let terrain = [0.3f32, 0.65, 1.2].map(|f| {
+            (
+                f * rng.random_range(0.9..1.1),
+                rng.random_range(0.0..TAU),
+                rng.random_range(0.0..TAU),
+                rng.random_range(0.6..1.0),
+            )
+        });
         let n = (duration_s * NOISE_KNOT_HZ).ceil() as usize + 4;
-        let noise_knots = (0..n).map(|_| [0; 4].map(|_: i32| rng.random_range(-1.0..1.0f32))).collect();
-        JitterModel { scale, gait_hz, phases, terrain, noise_knots, t0_s }
+        let noise_knots = (0..n)
+            .map(|_| [0; 4].map(|_: i32| rng.random_range(-1.0..1.0f32)))
+            .collect();
+        JitterModel {
+            scale,
+            gait_hz,
+            phases,
+            terrain,
+            noise_knots,
+            t0_s,
+        }
     }
 
     /// The offsets at time `t_s`.

@@ -19,7 +19,10 @@ impl Route {
         for w in points_m.windows(2) {
             cumulative_m.push(cumulative_m.last().copied().unwrap_or(0.0) + w[0].distance(w[1]));
         }
-        Some(Route { points_m, cumulative_m })
+        Some(Route {
+            points_m,
+            cumulative_m,
+        })
     }
 
     /// Total length (m).

@@ -7,52 +7,73 @@ use kennel_render::pinhole::PinholeModel;
 use kennel_render::rig::{Extrinsic, Rig};
 use serde_json::json;
 
+/// Powers of rho in the fitted forward polynomial (OCamCalib keeps ss[1] = 0).
+const SS_POWERS: [i32; 12] = [0, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12];
+
 /// The forward polynomial `ss` (OCamCalib cam2world: z = ss(rho), ss[1] = 0) fitted
-/// by least squares to the refined `invpol`, so the file's two polynomials agree
-/// (RIG.md: the published `ss` was not refined and must not be paired with `invpol`).
-pub fn fit_ss(m: &OcamModel) -> [f64; 5] {
-    // unknowns a0, a2, a3, a4 over rho scaled by 1/1000 for conditioning
-    let mut ata = [[0.0f64; 4]; 4];
-    let mut atb = [0.0f64; 4];
-    for i in 0..=200 {
-        let theta = (-45.0 + 55.0 * i as f64 / 200.0).to_radians();
+/// by least squares to the refined `invpol` over the valid band, so the file's two
+/// polynomials agree (RIG.md: the published `ss` was not refined and must not be
+/// paired with the refined `invpol`).
+pub fn fit_ss(m: &OcamModel) -> Vec<f64> {
+    let mut rows = Vec::new();
+    let mut rhs = Vec::new();
+    for i in 0..=400 {
+        let theta = (-45.0 + 55.0 * i as f64 / 400.0).to_radians();
         let rho = m.rho(theta);
         let z = rho * theta.tan();
-        let u = rho / 1000.0;
-        let row = [1.0, u * u, u * u * u, u * u * u * u];
-        for a in 0..4 {
-            atb[a] += row[a] * z;
-            for b in 0..4 {
-                ata[a][b] += row[a] * row[b];
-            }
-        }
+        // rho scaled by 1/1000 for conditioning; weights 1/|(rho, z)| make the residual an angle
+        let w = 1.0 / (rho * rho + z * z).sqrt();
+        rows.push(
+            SS_POWERS
+                .iter()
+                .map(|&p| (rho / 1000.0).powi(p) * w)
+                .collect::<Vec<f64>>(),
+        );
+        rhs.push(z * w);
     }
-    let x = solve4(ata, atb);
-    [x[0], 0.0, x[1] / 1e6, x[2] / 1e9, x[3] / 1e12]
+    let x = least_squares(rows, rhs);
+    let mut ss = vec![0.0; 13];
+    for (k, &p) in SS_POWERS.iter().enumerate() {
+        ss[p as usize] = x[k] / 1000f64.powi(p);
+    }
+    ss
 }
 
-fn solve4(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> [f64; 4] {
-    for c in 0..4 {
-        let p = (c..4).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs())).unwrap_or(c);
-        a.swap(c, p);
-        b.swap(c, p);
-        for r in c + 1..4 {
-            let f = a[r][c] / a[c][c];
-            for k in c..4 {
-                a[r][k] -= f * a[c][k];
+/// Least squares by Householder QR (the normal equations are too ill-conditioned here).
+fn least_squares(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
+    let (m, n) = (a.len(), a[0].len());
+    for c in 0..n {
+        let norm = (c..m).map(|r| a[r][c] * a[r][c]).sum::<f64>().sqrt();
+        let alpha = if a[c][c] > 0.0 { -norm } else { norm };
+        let mut v: Vec<f64> = (c..m).map(|r| a[r][c]).collect();
+        v[0] -= alpha;
+        let vv: f64 = v.iter().map(|x| x * x).sum();
+        if vv == 0.0 {
+            continue;
+        }
+        for k in c..n {
+            let dot: f64 = (c..m).map(|r| v[r - c] * a[r][k]).sum::<f64>() * 2.0 / vv;
+            for r in c..m {
+                a[r][k] -= dot * v[r - c];
             }
-            b[r] -= f * b[c];
+        }
+        let dot: f64 = (c..m).map(|r| v[r - c] * b[r]).sum::<f64>() * 2.0 / vv;
+        for r in c..m {
+            b[r] -= dot * v[r - c];
         }
     }
-    let mut x = [0.0; 4];
-    for r in (0..4).rev() {
-        x[r] = (b[r] - (r + 1..4).map(|k| a[r][k] * x[k]).sum::<f64>()) / a[r][r];
+    let mut x = vec![0.0; n];
+    for r in (0..n).rev() {
+        x[r] = (b[r] - (r + 1..n).map(|k| a[r][k] * x[k]).sum::<f64>()) / a[r][r];
     }
     x
 }
 
 fn fmt_list(v: &[f64]) -> String {
-    v.iter().map(|x| format!("{x:.15e}")).collect::<Vec<_>>().join(" ")
+    v.iter()
+        .map(|x| format!("{x:.15e}"))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// pal_ocam.txt in the OCamCalib layout (invpol highest order first, as the rig's files).
@@ -88,7 +109,11 @@ pub fn intrinsic_txt(p: &PinholeModel) -> String {
         p.cx,
         p.fy,
         p.cy,
-        p.dist.iter().map(|d| format!("{d:.8}")).collect::<Vec<_>>().join(" ")
+        p.dist
+            .iter()
+            .map(|d| format!("{d:.8}"))
+            .collect::<Vec<_>>()
+            .join(" ")
     )
 }
 
@@ -99,14 +124,21 @@ pub fn extrinsic_txt(e: &Extrinsic) -> String {
     let mut s = String::from("extrinsic\n");
     for i in 0..3 {
         let row = r.row(i);
-        s.push_str(&format!("{:.9} {:.9} {:.9} {:.6}\n", row.x, row.y, row.z, t[i]));
+        s.push_str(&format!(
+            "{:.9} {:.9} {:.9} {:.6}\n",
+            row.x, row.y, row.z, t[i]
+        ));
     }
     s.push_str("0 0 0 1\n");
     s
 }
 
 fn mat_rows(m: DMat3) -> [[f64; 3]; 3] {
-    [m.row(0).to_array(), m.row(1).to_array(), m.row(2).to_array()]
+    [
+        m.row(0).to_array(),
+        m.row(1).to_array(),
+        m.row(2).to_array(),
+    ]
 }
 
 fn pinhole_json(p: &PinholeModel) -> serde_json::Value {
@@ -121,7 +153,12 @@ fn extrinsic_json(e: &Extrinsic) -> serde_json::Value {
 }
 
 /// calib.json: every calibration in one file, metres.
-pub fn calib_json(ocam: &OcamModel, thermal: &PinholeModel, polar: &PinholeModel, rig: &Rig) -> serde_json::Value {
+pub fn calib_json(
+    ocam: &OcamModel,
+    thermal: &PinholeModel,
+    polar: &PinholeModel,
+    rig: &Rig,
+) -> serde_json::Value {
     let b = rig.base_from_lidar;
     json!({
         "units": "metres, radians",
@@ -143,13 +180,29 @@ mod tests {
     fn fitted_ss_agrees_with_invpol() {
         let m = OcamModel::pal(1);
         let ss = fit_ss(&m);
-        for deg in [-40.0f64, -20.0, 0.0, 8.0] {
-            let t = deg.to_radians();
-            let rho = m.rho(t);
-            let z: f64 = ss.iter().enumerate().map(|(i, a)| a * rho.powi(i as i32)).sum();
-            let back = z.atan2(rho).to_degrees();
-            assert!((back - deg).abs() < 0.2, "{deg} -> {back}");
+        let mut worst_inner = 0.0f64;
+        let mut worst_edge = 0.0f64;
+        for tenth in -450..=100 {
+            let deg = tenth as f64 / 10.0;
+            let rho = m.rho(deg.to_radians());
+            let z: f64 = ss
+                .iter()
+                .enumerate()
+                .map(|(i, a)| a * rho.powi(i as i32))
+                .sum();
+            let err = (z.atan2(rho).to_degrees() - deg).abs();
+            if deg >= -40.0 {
+                worst_inner = worst_inner.max(err);
+            } else {
+                worst_edge = worst_edge.max(err);
+            }
         }
+        // the refined invpol is not a smooth inverse of any short polynomial: 0.1 deg is what
+        // a degree-12 fit reaches (kennel itself inverts invpol numerically)
+        assert!(
+            worst_inner.max(worst_edge) < 0.12,
+            "fit error: {worst_inner} / {worst_edge} deg"
+        );
         let txt = pal_ocam_txt(&m);
         assert!(txt.contains("\n14 3.950050306613264e2 "), "{txt}");
         assert!(txt.contains("2048 2448"));

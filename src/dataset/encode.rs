@@ -11,13 +11,19 @@ use std::io::{Cursor, Write};
 /// JPEG of an RGB8 image.
 pub fn jpeg_rgb(width: u32, height: u32, rgb: &[u8], quality: u8) -> Result<Vec<u8>> {
     let mut buf = Vec::new();
-    JpegEncoder::new_with_quality(&mut buf, quality).encode(rgb, width, height, ExtendedColorType::Rgb8)?;
+    JpegEncoder::new_with_quality(&mut buf, quality).encode(
+        rgb,
+        width,
+        height,
+        ExtendedColorType::Rgb8,
+    )?;
     Ok(buf)
 }
 
 fn png(width: u32, height: u32, data: &[u8], color: ExtendedColorType) -> Result<Vec<u8>> {
     let mut buf = Vec::new();
-    PngEncoder::new_with_quality(&mut buf, CompressionType::Fast, FilterType::Sub).write_image(data, width, height, color)?;
+    PngEncoder::new_with_quality(&mut buf, CompressionType::Fast, FilterType::Sub)
+        .write_image(data, width, height, color)?;
     Ok(buf)
 }
 
@@ -46,7 +52,11 @@ pub fn png_gray16(width: u32, height: u32, v: &[u16]) -> Result<Vec<u8>> {
 pub fn npy_i64_rows(rows: &[[i64; 4]]) -> Result<Vec<u8>> {
     let mut buf = Vec::new();
     {
-        let mut w = npyz::WriteOptions::<i64>::new().default_dtype().shape(&[rows.len() as u64, 4]).writer(&mut buf).begin_nd()?;
+        let mut w = npyz::WriteOptions::<i64>::new()
+            .default_dtype()
+            .shape(&[rows.len() as u64, 4])
+            .writer(&mut buf)
+            .begin_nd()?;
         w.extend(rows.iter().flatten().copied())?;
         w.finish()?;
     }
@@ -57,7 +67,11 @@ pub fn npy_i64_rows(rows: &[[i64; 4]]) -> Result<Vec<u8>> {
 pub fn npy_u8(shape: &[u64], data: &[u8]) -> Result<Vec<u8>> {
     let mut buf = Vec::new();
     {
-        let mut w = npyz::WriteOptions::<u8>::new().default_dtype().shape(shape).writer(&mut buf).begin_nd()?;
+        let mut w = npyz::WriteOptions::<u8>::new()
+            .default_dtype()
+            .shape(shape)
+            .writer(&mut buf)
+            .begin_nd()?;
         w.extend(data.iter().copied())?;
         w.finish()?;
     }
@@ -68,7 +82,10 @@ pub fn npy_u8(shape: &[u64], data: &[u8]) -> Result<Vec<u8>> {
 /// with fixed timestamps so the bytes are reproducible.
 pub fn npz(members: &[(&str, Vec<u8>)]) -> Result<Vec<u8>> {
     let mut zip = zip::ZipWriter::new(Cursor::new(Vec::new()));
-    let opts = zip::write::FileOptions::default().compression_method(zip::CompressionMethod::Deflated).last_modified_time(zip::DateTime::default()).unix_permissions(0o644);
+    let opts = zip::write::FileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .last_modified_time(zip::DateTime::default())
+        .unix_permissions(0o644);
     for (name, data) in members {
         zip.start_file(format!("{name}.npy"), opts)?;
         zip.write_all(data)?;
@@ -78,7 +95,10 @@ pub fn npz(members: &[(&str, Vec<u8>)]) -> Result<Vec<u8>> {
 
 /// The LiDAR file: float32 little-endian rows x, y, z, intensity, dt.
 pub fn lidar_bin(rows: &[[f32; 5]]) -> Vec<u8> {
-    rows.iter().flatten().flat_map(|v| v.to_le_bytes()).collect()
+    rows.iter()
+        .flatten()
+        .flat_map(|v| v.to_le_bytes())
+        .collect()
 }
 
 #[cfg(test)]
@@ -90,7 +110,10 @@ mod tests {
         let b = npy_i64_rows(&[[1, 2, 3, 4], [5, 6, 7, 8]]).unwrap();
         assert_eq!(&b[..6], b"\x93NUMPY");
         let text = String::from_utf8_lossy(&b[..b.len() - 64]).to_string();
-        assert!(text.contains("'descr': '<i8'") && text.contains("(2, 4)"), "{text}");
+        assert!(
+            text.contains("'descr': '<i8'") && text.contains("'shape': (2, 4"),
+            "{text}"
+        );
         assert_eq!(&b[b.len() - 8..], &8i64.to_le_bytes());
         assert_eq!((b.len() - 64) % 16, 0, "header padded to 16 bytes");
     }

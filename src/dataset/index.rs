@@ -26,10 +26,14 @@ pub fn expected_files(cfg: &Config, seq: &str) -> Vec<String> {
 /// The first file of sequence `seq` that is not journaled with its size on disk.
 fn first_missing(out: &Path, cfg: &Config, seq: &str) -> Option<String> {
     let recs = read_records(out, seq);
-    expected_files(cfg, seq).into_iter().find(|p| match recs.get(p) {
-        Some(r) => std::fs::metadata(out.join(p)).map(|m| m.len() != r.bytes).unwrap_or(true),
-        None => true,
-    })
+    expected_files(cfg, seq)
+        .into_iter()
+        .find(|p| match recs.get(p) {
+            Some(r) => std::fs::metadata(out.join(p))
+                .map(|m| m.len() != r.bytes)
+                .unwrap_or(true),
+            None => true,
+        })
 }
 
 /// True when every sequence of the dataset is complete.
@@ -40,7 +44,13 @@ pub fn all_complete(out: &Path, cfg: &Config) -> bool {
 /// Reads OUT/config.toml.
 pub fn dataset_config(out: &Path) -> Result<Config> {
     let p = out.join(CONFIG_TOML);
-    let text = std::fs::read_to_string(&p).with_context(|| format!("{} is not a kennel dataset: cannot read {}", out.display(), p.display()))?;
+    let text = std::fs::read_to_string(&p).with_context(|| {
+        format!(
+            "{} is not a kennel dataset: cannot read {}",
+            out.display(),
+            p.display()
+        )
+    })?;
     Config::from_toml(&text, &p.display().to_string())
 }
 
@@ -56,19 +66,39 @@ pub fn build(out: &Path) -> Result<()> {
     let (mut train, mut val) = (Vec::new(), Vec::new());
     for i in 0..cfg.dataset.sequences {
         let infos = sequence_infos(out, &cfg, i)?;
-        if cfg.is_val(i) { val.extend(infos) } else { train.extend(infos) }
+        if cfg.is_val(i) {
+            val.extend(infos)
+        } else {
+            train.extend(infos)
+        }
     }
     let mut manifest: BTreeMap<String, FileRecord> = BTreeMap::new();
     for (split, infos) in [("train", train), ("val", val)] {
         let doc = info_document(infos);
-        let pkl = write_atomic(out, &format!("infos/kennel_infos_{split}.pkl"), &to_pickle(&doc)?)?;
-        let js = write_atomic(out, &format!("infos/kennel_infos_{split}.json"), serde_json::to_string(&doc)?.as_bytes())?;
+        let pkl = write_atomic(
+            out,
+            &format!("infos/kennel_infos_{split}.pkl"),
+            &to_pickle(&doc)?,
+        )?;
+        let js = write_atomic(
+            out,
+            &format!("infos/kennel_infos_{split}.json"),
+            serde_json::to_string(&doc)?.as_bytes(),
+        )?;
         manifest.insert(pkl.path.clone(), pkl);
         manifest.insert(js.path.clone(), js);
     }
     for f in [DATASET_JSON, CONFIG_TOML] {
-        let data = std::fs::read(out.join(f)).with_context(|| format!("cannot read {}", out.join(f).display()))?;
-        manifest.insert(f.to_string(), FileRecord { path: f.to_string(), bytes: data.len() as u64, sha256: sha256_hex(&data) });
+        let data = std::fs::read(out.join(f))
+            .with_context(|| format!("cannot read {}", out.join(f).display()))?;
+        manifest.insert(
+            f.to_string(),
+            FileRecord {
+                path: f.to_string(),
+                bytes: data.len() as u64,
+                sha256: sha256_hex(&data),
+            },
+        );
     }
     for i in 0..cfg.dataset.sequences {
         let seq = cfg.sequence_name(i);
@@ -89,7 +119,11 @@ pub fn build(out: &Path) -> Result<()> {
 }
 
 fn mat_rows(m: Mat3) -> Value {
-    json!([m.row(0).to_array(), m.row(1).to_array(), m.row(2).to_array()])
+    json!([
+        m.row(0).to_array(),
+        m.row(1).to_array(),
+        m.row(2).to_array()
+    ])
 }
 
 fn wxyz(q: Quat) -> Value {
@@ -100,13 +134,23 @@ fn wxyz(q: Quat) -> Value {
 fn sequence_infos(out: &Path, cfg: &Config, i: u32) -> Result<Vec<Value>> {
     let seq = cfg.sequence_name(i);
     let dir = out.join("sequences").join(&seq);
-    let poses_text = std::fs::read_to_string(dir.join("poses.csv")).with_context(|| format!("cannot read {}", dir.join("poses.csv").display()))?;
-    let (_, rows) = parse_csv(&poses_text).map_err(|e| anyhow::anyhow!("{}: {e}", dir.join("poses.csv").display()))?;
-    let calib: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("calib/calib.json"))?)?;
-    let v3 = |v: &Value| -> Vec3 { Vec3::new(v[0].as_f64().unwrap_or(0.0) as f32, v[1].as_f64().unwrap_or(0.0) as f32, v[2].as_f64().unwrap_or(0.0) as f32) };
+    let poses_text = std::fs::read_to_string(dir.join("poses.csv"))
+        .with_context(|| format!("cannot read {}", dir.join("poses.csv").display()))?;
+    let (_, rows) = parse_csv(&poses_text)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.join("poses.csv").display()))?;
+    let calib: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("calib/calib.json"))?)?;
+    let v3 = |v: &Value| -> Vec3 {
+        Vec3::new(
+            v[0].as_f64().unwrap_or(0.0) as f32,
+            v[1].as_f64().unwrap_or(0.0) as f32,
+            v[2].as_f64().unwrap_or(0.0) as f32,
+        )
+    };
     let m3 = |v: &Value| -> Mat3 { Mat3::from_cols(v3(&v[0]), v3(&v[1]), v3(&v[2])).transpose() };
     let bl = &calib["base_from_lidar"];
-    let base_from_lidar = Affine3A::from_mat3_translation(m3(&bl["matrix3"]), v3(&bl["translation_m"]));
+    let base_from_lidar =
+        Affine3A::from_mat3_translation(m3(&bl["matrix3"]), v3(&bl["translation_m"]));
     let lidar_from_base = base_from_lidar.inverse();
     let pal_ext = cfg.dataset.pal_format.ext();
     let latency = cfg.rig.camera_latency_s;
@@ -114,7 +158,10 @@ fn sequence_infos(out: &Path, cfg: &Config, i: u32) -> Result<Vec<Value>> {
     for k in (0..cfg.dataset.frames).step_by(cfg.dataset.keyframe_stride as usize) {
         let r = &rows[k as usize];
         let t = k as f64 * FRAME_PERIOD_S;
-        let world_from_lidar = Affine3A::from_rotation_translation(Quat::from_xyzw(r[6] as f32, r[7] as f32, r[8] as f32, r[5] as f32).normalize(), Vec3::new(r[2] as f32, r[3] as f32, r[4] as f32));
+        let world_from_lidar = Affine3A::from_rotation_translation(
+            Quat::from_xyzw(r[6] as f32, r[7] as f32, r[8] as f32, r[5] as f32).normalize(),
+            Vec3::new(r[2] as f32, r[3] as f32, r[4] as f32),
+        );
         let world_from_base = world_from_lidar * lidar_from_base;
         let ego_q = Quat::from_mat3(&Mat3::from(world_from_base.matrix3)).normalize();
         let lidar2ego_q = Quat::from_mat3(&Mat3::from(base_from_lidar.matrix3)).normalize();

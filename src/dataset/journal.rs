@@ -21,12 +21,21 @@ impl Journal {
     /// Opens (creating) the journal of `seq` for appending; `truncate` starts it afresh.
     pub fn open(out: &Path, seq: &str, truncate: bool) -> Result<Journal> {
         let path = out.join(journal_file(seq));
-        std::fs::create_dir_all(path.parent().expect("parent")).with_context(|| format!("cannot create {}", path.display()))?;
-        let file = std::fs::OpenOptions::new().create(true).append(true).truncate(false).open(&path).with_context(|| format!("cannot open {}", path.display()))?;
+        std::fs::create_dir_all(path.parent().expect("parent"))
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .truncate(false)
+            .open(&path)
+            .with_context(|| format!("cannot open {}", path.display()))?;
         if truncate {
             file.set_len(0)?;
         }
-        Ok(Journal { path, file: Mutex::new(file) })
+        Ok(Journal {
+            path,
+            file: Mutex::new(file),
+        })
     }
 
     /// Appends finished files (one write per call, so lines stay whole).
@@ -37,7 +46,8 @@ impl Journal {
             buf.push('\n');
         }
         let mut f = self.file.lock().expect("journal lock");
-        f.write_all(buf.as_bytes()).with_context(|| format!("cannot append to {}", self.path.display()))
+        f.write_all(buf.as_bytes())
+            .with_context(|| format!("cannot append to {}", self.path.display()))
     }
 }
 
@@ -55,8 +65,15 @@ pub fn read_records(out: &Path, seq: &str) -> BTreeMap<String, FileRecord> {
 }
 
 /// Records of `paths` that are journaled and intact on disk; `None` if any is missing.
-pub fn complete(out: &Path, records: &BTreeMap<String, FileRecord>, paths: &[String]) -> Option<Vec<FileRecord>> {
-    paths.iter().map(|p| records.get(p).filter(|r| matches_on_disk(out, r)).cloned()).collect()
+pub fn complete(
+    out: &Path,
+    records: &BTreeMap<String, FileRecord>,
+    paths: &[String],
+) -> Option<Vec<FileRecord>> {
+    paths
+        .iter()
+        .map(|p| records.get(p).filter(|r| matches_on_disk(out, r)).cloned())
+        .collect()
 }
 
 /// Rewrites the journal sorted by path (deterministic bytes once a sequence is done).

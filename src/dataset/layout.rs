@@ -33,10 +33,21 @@ pub fn frame_file(seq: &str, dir: &str, frame: u32, ext: &str) -> String {
 
 /// Per-sequence files (relative to OUT).
 pub fn sequence_files(seq: &str) -> Vec<String> {
-    ["calib/pal_ocam.txt", "calib/thermal_intrinsic.txt", "calib/polar_intrinsic.txt", "calib/extrinsic_pal.txt", "calib/extrinsic_thermal.txt", "calib/extrinsic_polar.txt", "calib/calib.json", "poses.csv", "imu.csv", "jitter.csv"]
-        .iter()
-        .map(|f| format!("sequences/{seq}/{f}"))
-        .collect()
+    [
+        "calib/pal_ocam.txt",
+        "calib/thermal_intrinsic.txt",
+        "calib/polar_intrinsic.txt",
+        "calib/extrinsic_pal.txt",
+        "calib/extrinsic_thermal.txt",
+        "calib/extrinsic_polar.txt",
+        "calib/calib.json",
+        "poses.csv",
+        "imu.csv",
+        "jitter.csv",
+    ]
+    .iter()
+    .map(|f| format!("sequences/{seq}/{f}"))
+    .collect()
 }
 
 /// Internal bookkeeping directory (not part of the contract).
@@ -52,4 +63,9 @@ pub const DATASET_JSON: &str = "dataset.json";
 pub const CONFIG_TOML: &str = "config.toml";
 pub const MANIFEST: &str = "manifest.jsonl";
 /// Info files written by the index step.
-pub const INFO_FILES: [&str; 4] = ["infos/kennel_infos_train.pkl", "infos/kennel_infos_train.json", "infos/kennel_infos_val.pkl", "infos/kennel_infos_val.json"];
+pub const INFO_FILES: [&str; 4] = [
+    "infos/kennel_infos_train.pkl",
+    "infos/kennel_infos_train.json",
+    "infos/kennel_infos_val.pkl",
+    "infos/kennel_infos_val.json",
+];

@@ -17,13 +17,18 @@ const TEXT: Rgb<u8> = Rgb([235, 235, 235]);
 fn draw_text(img: &mut RgbImage, x: u32, y: u32, s: &str, color: Rgb<u8>, scale: u32) {
     use font8x8::UnicodeFonts;
     for (i, ch) in s.chars().enumerate() {
-        let Some(glyph) = font8x8::BASIC_FONTS.get(ch) else { continue };
+        let Some(glyph) = font8x8::BASIC_FONTS.get(ch) else {
+            continue;
+        };
         for (gy, bits) in glyph.iter().enumerate() {
             for gx in 0..8 {
                 if bits >> gx & 1 == 1 {
                     for sy in 0..scale {
                         for sx in 0..scale {
-                            let (px, py) = (x + (i as u32 * 8 + gx) * scale + sx, y + gy as u32 * scale + sy);
+                            let (px, py) = (
+                                x + (i as u32 * 8 + gx) * scale + sx,
+                                y + gy as u32 * scale + sy,
+                            );
                             if px < img.width() && py < img.height() {
                                 img.put_pixel(px, py, color);
                             }
@@ -42,14 +47,22 @@ fn paste(canvas: &mut RgbImage, tile: &RgbImage, x: u32, y: u32, w: u32, h: u32,
 }
 
 fn load_rgb(path: &Path) -> Result<RgbImage> {
-    Ok(image::open(path).with_context(|| format!("cannot read {}", path.display()))?.into_rgb8())
+    Ok(image::open(path)
+        .with_context(|| format!("cannot read {}", path.display()))?
+        .into_rgb8())
 }
 
 /// S0, DoLP and AoLP images (half size) from the PolarizedAngles RGBA mosaic.
 fn polar_tiles(path: &Path) -> Result<[RgbImage; 3]> {
-    let im = image::open(path).with_context(|| format!("cannot read {}", path.display()))?.into_rgba8();
+    let im = image::open(path)
+        .with_context(|| format!("cannot read {}", path.display()))?
+        .into_rgba8();
     let (w, h) = (im.width() / 2, im.height() / 2);
-    let mut out = [RgbImage::new(w, h), RgbImage::new(w, h), RgbImage::new(w, h)];
+    let mut out = [
+        RgbImage::new(w, h),
+        RgbImage::new(w, h),
+        RgbImage::new(w, h),
+    ];
     for y in 0..h {
         for x in 0..w {
             let mut i = [0f32; 4];
@@ -61,7 +74,11 @@ fn polar_tiles(path: &Path) -> Result<[RgbImage; 3]> {
             }
             let s0 = (i[0] + i[1] + i[2] + i[3]) / 2.0;
             let (s1, s2) = (i[0] - i[2], i[1] - i[3]);
-            let dolp = if s0 > 1.0 { (s1 * s1 + s2 * s2).sqrt() / s0 } else { 0.0 };
+            let dolp = if s0 > 1.0 {
+                (s1 * s1 + s2 * s2).sqrt() / s0
+            } else {
+                0.0
+            };
             let aolp = s2.atan2(s1) / 2.0; // -pi/2 .. pi/2
             let g = (s0 / 8.0).clamp(0.0, 255.0) as u8;
             out[0].put_pixel(x, y, Rgb([g, g, g]));
@@ -81,12 +98,25 @@ fn lidar_bev(path: &Path, size: u32) -> Result<RgbImage> {
     let mut img = RgbImage::from_pixel(size, size, Rgb([10, 10, 14]));
     let m_per_px = 51.2 / size as f32;
     for row in data.chunks_exact(20) {
-        let f = |i: usize| f32::from_le_bytes([row[i * 4], row[i * 4 + 1], row[i * 4 + 2], row[i * 4 + 3]]);
+        let f = |i: usize| {
+            f32::from_le_bytes([row[i * 4], row[i * 4 + 1], row[i * 4 + 2], row[i * 4 + 3]])
+        };
         let (x, y, z) = (f(0), f(1), f(2));
-        let (px, py) = ((size as f32 / 2.0 - y / m_per_px) as i64, (size as f32 / 2.0 - x / m_per_px) as i64);
+        let (px, py) = (
+            (size as f32 / 2.0 - y / m_per_px) as i64,
+            (size as f32 / 2.0 - x / m_per_px) as i64,
+        );
         if px >= 0 && py >= 0 && (px as u32) < size && (py as u32) < size {
             let t = ((z + 2.0) / 6.0).clamp(0.0, 1.0);
-            img.put_pixel(px as u32, py as u32, Rgb([(255.0 * t) as u8, (255.0 * (1.0 - (2.0 * t - 1.0).abs())) as u8, (255.0 * (1.0 - t)) as u8]));
+            img.put_pixel(
+                px as u32,
+                py as u32,
+                Rgb([
+                    (255.0 * t) as u8,
+                    (255.0 * (1.0 - (2.0 * t - 1.0).abs())) as u8,
+                    (255.0 * (1.0 - t)) as u8,
+                ]),
+            );
         }
     }
     Ok(img)
@@ -101,12 +131,19 @@ fn occupancy_bev(path: &Path, cell_px: u32) -> Result<RgbImage> {
     let mut img = RgbImage::from_pixel(64 * cell_px, 64 * cell_px, Rgb([0, 0, 0]));
     for xi in 0..64usize {
         for yi in 0..64usize {
-            let top = (0..16).rev().map(|zi| labels[(xi * 64 + yi) * 16 + zi]).find(|&l| l != 0 && l != 255);
+            let top = (0..16)
+                .rev()
+                .map(|zi| labels[(xi * 64 + yi) * 16 + zi])
+                .find(|&l| l != 0 && l != 255);
             if let Some(l) = top {
                 let c = Rgb(label_color_rgb(l));
                 for dy in 0..cell_px {
                     for dx in 0..cell_px {
-                        img.put_pixel((63 - yi as u32) * cell_px + dx, (63 - xi as u32) * cell_px + dy, c);
+                        img.put_pixel(
+                            (63 - yi as u32) * cell_px + dx,
+                            (63 - xi as u32) * cell_px + dy,
+                            c,
+                        );
                     }
                 }
             }
@@ -116,10 +153,14 @@ fn occupancy_bev(path: &Path, cell_px: u32) -> Result<RgbImage> {
 }
 
 fn jitter_plot(path: &Path, w: u32, h: u32) -> Result<RgbImage> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let (_, rows) = parse_csv(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     let mut img = RgbImage::from_pixel(w, h, Rgb([18, 18, 24]));
-    let span = rows.iter().flat_map(|r| [r[1].abs(), r[2].abs()]).fold(0.5f64, f64::max);
+    let span = rows
+        .iter()
+        .flat_map(|r| [r[1].abs(), r[2].abs()])
+        .fold(0.5f64, f64::max);
     for x in 0..w {
         img.put_pixel(x, h / 2, Rgb([70, 70, 70]));
     }
@@ -141,7 +182,17 @@ fn jitter_plot(path: &Path, w: u32, h: u32) -> Result<RgbImage> {
             prev = Some((x, y));
         }
     }
-    draw_text(&mut img, 8, 28, &format!("roll (orange) and pitch (blue) jitter, +-{span:.2} deg, {} frames", rows.len()), TEXT, 2);
+    draw_text(
+        &mut img,
+        8,
+        28,
+        &format!(
+            "roll (orange) and pitch (blue) jitter, +-{span:.2} deg, {} frames",
+            rows.len()
+        ),
+        TEXT,
+        2,
+    );
     Ok(img)
 }
 
@@ -157,15 +208,41 @@ pub fn preview(out: &Path, sequence: Option<&str>, frame: u32, png: &Path) -> Re
         },
     };
     if frame >= cfg.dataset.frames {
-        bail!("frame {frame} out of range: sequence {seq} has {} frames", cfg.dataset.frames);
+        bail!(
+            "frame {frame} out of range: sequence {seq} has {} frames",
+            cfg.dataset.frames
+        );
     }
     let ext = cfg.dataset.pal_format.ext();
     let f = |dir: &str, e: &str| out.join(frame_file(&seq, dir, frame, e));
     let mut canvas = RgbImage::from_pixel(W, 512 + 256 + 512 + 512 + 40, Rgb([0, 0, 0]));
-    draw_text(&mut canvas, 8, 8, &format!("kennel {} / {seq} / frame {frame}", out.display()), TEXT, 3);
+    draw_text(
+        &mut canvas,
+        8,
+        8,
+        &format!("kennel {} / {seq} / frame {frame}", out.display()),
+        TEXT,
+        3,
+    );
     let y0 = 40;
-    paste(&mut canvas, &load_rgb(&f("pal", ext))?, 0, y0, 612, 512, "PAL raw");
-    paste(&mut canvas, &load_rgb(&f("thermal", "png"))?, 616, y0, 640, 512, "thermal AGC");
+    paste(
+        &mut canvas,
+        &load_rgb(&f("pal", ext))?,
+        0,
+        y0,
+        612,
+        512,
+        "PAL raw",
+    );
+    paste(
+        &mut canvas,
+        &load_rgb(&f("thermal", "png"))?,
+        616,
+        y0,
+        640,
+        512,
+        "thermal AGC",
+    );
     let occ = occupancy_bev(&f("occ3d", "npz"), 7)?;
     paste(&mut canvas, &occ, 1260, y0, 448, 448, "occupancy BEV");
     for (i, c) in Class::ALL.iter().enumerate() {
@@ -178,19 +255,41 @@ pub fn preview(out: &Path, sequence: Option<&str>, frame: u32, png: &Path) -> Re
         draw_text(&mut canvas, x + 30, y + 4, c.name(), TEXT, 2);
     }
     let y1 = y0 + 512;
-    paste(&mut canvas, &load_rgb(&f("pal_erp", ext))?, 0, y1, W, 256, "PAL ERP strip");
+    paste(
+        &mut canvas,
+        &load_rgb(&f("pal_erp", ext))?,
+        0,
+        y1,
+        W,
+        256,
+        "PAL ERP strip",
+    );
     let y2 = y1 + 256;
     let [s0, dolp, aolp] = polar_tiles(&f("polar", "png"))?;
     paste(&mut canvas, &s0, 0, y2, 612, 512, "polar S0");
     paste(&mut canvas, &dolp, 616, y2, 612, 512, "DoLP x4");
     paste(&mut canvas, &aolp, 1232, y2, 612, 512, "AoLP (hue)");
     let y3 = y2 + 512;
-    paste(&mut canvas, &lidar_bev(&f("lidar", "bin"), 512)?, 0, y3, 512, 512, "LiDAR BEV 51 m");
-    let jp = jitter_plot(&out.join(format!("sequences/{seq}/jitter.csv")), W - 520, 512)?;
+    paste(
+        &mut canvas,
+        &lidar_bev(&f("lidar", "bin"), 512)?,
+        0,
+        y3,
+        512,
+        512,
+        "LiDAR BEV 51 m",
+    );
+    let jp = jitter_plot(
+        &out.join(format!("sequences/{seq}/jitter.csv")),
+        W - 520,
+        512,
+    )?;
     imageops::replace(&mut canvas, &jp, 520, y3 as i64);
     if let Some(dir) = png.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    canvas.save(png).with_context(|| format!("cannot write {}", png.display()))?;
+    canvas
+        .save(png)
+        .with_context(|| format!("cannot write {}", png.display()))?;
     Ok(())
 }

@@ -31,13 +31,26 @@ pub struct JitterRow {
 
 /// poses.csv text.
 pub fn poses_csv(rows: &[PoseRow]) -> String {
-    let mut s = String::from("frame,t_s,tx,ty,tz,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg,base_height_m\n");
+    let mut s =
+        String::from("frame,t_s,tx,ty,tz,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg,base_height_m\n");
     for r in rows {
         let (t, q) = (r.translation_m, r.rotation);
         let _ = writeln!(
             s,
             "{},{:.6},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},{:.6}",
-            r.frame, r.t_s, t.x, t.y, t.z, q.w, q.x, q.y, q.z, r.roll_deg, r.pitch_deg, r.yaw_deg, r.base_height_m
+            r.frame,
+            r.t_s,
+            t.x,
+            t.y,
+            t.z,
+            q.w,
+            q.x,
+            q.y,
+            q.z,
+            r.roll_deg,
+            r.pitch_deg,
+            r.yaw_deg,
+            r.base_height_m
         );
     }
     s
@@ -48,7 +61,17 @@ pub fn imu_csv(samples: &[ImuSample]) -> String {
     let mut s = String::from("t_s,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z\n");
     for m in samples.iter().filter(|m| m.t_s >= -1e-9) {
         let (g, a) = (m.gyro_radps, m.accel_mps2);
-        let _ = writeln!(s, "{:.6},{:.6},{:.6},{:.6},{:.5},{:.5},{:.5}", m.t_s.max(0.0), g.x, g.y, g.z, a.x, a.y, a.z);
+        let _ = writeln!(
+            s,
+            "{:.6},{:.6},{:.6},{:.6},{:.5},{:.5},{:.5}",
+            m.t_s.max(0.0),
+            g.x,
+            g.y,
+            g.z,
+            a.x,
+            a.y,
+            a.z
+        );
     }
     s
 }
@@ -57,7 +80,11 @@ pub fn imu_csv(samples: &[ImuSample]) -> String {
 pub fn jitter_csv(rows: &[JitterRow]) -> String {
     let mut s = String::from("frame,d_roll_deg,d_pitch_deg,d_heave_m,pal_erp_row_shift_px\n");
     for r in rows {
-        let _ = writeln!(s, "{},{:.6},{:.6},{:.6},{:.4}", r.frame, r.d_roll_deg, r.d_pitch_deg, r.d_heave_m, r.pal_erp_row_shift_px);
+        let _ = writeln!(
+            s,
+            "{},{:.6},{:.6},{:.6},{:.4}",
+            r.frame, r.d_roll_deg, r.d_pitch_deg, r.d_heave_m, r.pal_erp_row_shift_px
+        );
     }
     s
 }
@@ -65,13 +92,23 @@ pub fn jitter_csv(rows: &[JitterRow]) -> String {
 /// Parses a CSV with a header into rows of f64 (for validate and preview).
 pub fn parse_csv(text: &str) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
     let mut lines = text.lines();
-    let header: Vec<String> = lines.next().ok_or("empty file")?.split(',').map(str::to_string).collect();
+    let header: Vec<String> = lines
+        .next()
+        .ok_or("empty file")?
+        .split(',')
+        .map(str::to_string)
+        .collect();
     let mut rows = Vec::new();
     for (i, l) in lines.enumerate() {
         let row: Result<Vec<f64>, _> = l.split(',').map(str::parse::<f64>).collect();
         let row = row.map_err(|e| format!("line {}: {e}", i + 2))?;
         if row.len() != header.len() {
-            return Err(format!("line {}: {} columns, header has {}", i + 2, row.len(), header.len()));
+            return Err(format!(
+                "line {}: {} columns, header has {}",
+                i + 2,
+                row.len(),
+                header.len()
+            ));
         }
         rows.push(row);
     }

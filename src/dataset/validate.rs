@@ -19,7 +19,10 @@ pub fn validate(out: &Path) -> Vec<String> {
         Err(e) => return vec![format!("{e:#}")],
     };
     let mut problems = Vec::new();
-    if let Err(e) = std::fs::read_to_string(out.join(DATASET_JSON)).map_err(|e| e.to_string()).and_then(|t| serde_json::from_str::<serde_json::Value>(&t).map_err(|e| e.to_string())) {
+    if let Err(e) = std::fs::read_to_string(out.join(DATASET_JSON))
+        .map_err(|e| e.to_string())
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).map_err(|e| e.to_string()))
+    {
         problems.push(format!("{DATASET_JSON}: {e}"));
     }
     let manifest = match std::fs::read_to_string(out.join(MANIFEST)) {
@@ -36,7 +39,9 @@ pub fn validate(out: &Path) -> Vec<String> {
             m
         }
         Err(e) => {
-            problems.push(format!("{MANIFEST}: {e} (run `kennel index` once every shard has finished)"));
+            problems.push(format!(
+                "{MANIFEST}: {e} (run `kennel index` once every shard has finished)"
+            ));
             BTreeMap::new()
         }
     };
@@ -67,7 +72,11 @@ fn check_file(out: &Path, cfg: &Config, rel: &str, rec: Option<&FileRecord>) -> 
     let mut p = Vec::new();
     if let Some(r) = rec {
         if r.bytes != data.len() as u64 {
-            p.push(format!("{rel}: size {} but the manifest says {}", data.len(), r.bytes));
+            p.push(format!(
+                "{rel}: size {} but the manifest says {}",
+                data.len(),
+                r.bytes
+            ));
         } else if r.sha256 != sha256_hex(&data) {
             p.push(format!("{rel}: sha256 does not match the manifest"));
         }
@@ -96,7 +105,13 @@ fn check_content(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
     let img = |want: (u32, u32), color: image::ColorType| -> Result<(), String> {
         let im = image::load_from_memory(data).map_err(|e| format!("cannot decode image: {e}"))?;
         if (im.width(), im.height()) != want {
-            return Err(format!("image is {}x{}, expected {}x{}", im.width(), im.height(), want.0, want.1));
+            return Err(format!(
+                "image is {}x{}, expected {}x{}",
+                im.width(),
+                im.height(),
+                want.0,
+                want.1
+            ));
         }
         if im.color() != color {
             return Err(format!("pixel type {:?}, expected {:?}", im.color(), color));
@@ -125,10 +140,16 @@ fn check_content(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
 
 fn check_lidar(data: &[u8]) -> Result<(), String> {
     if data.len() % 20 != 0 {
-        return Err(format!("{} bytes is not a whole number of 5 x float32 rows", data.len()));
+        return Err(format!(
+            "{} bytes is not a whole number of 5 x float32 rows",
+            data.len()
+        ));
     }
     for (i, row) in data.chunks_exact(20).enumerate() {
-        let v: Vec<f32> = row.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+        let v: Vec<f32> = row
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
         if v.iter().any(|x| !x.is_finite()) {
             return Err(format!("row {i}: non-finite value"));
         }
@@ -159,7 +180,10 @@ fn check_occ(data: &[u8]) -> Result<(), String> {
     let v: Vec<i64> = f.into_vec().map_err(|e| e.to_string())?;
     for r in v.chunks_exact(4) {
         if !(0..64).contains(&r[0]) || !(0..64).contains(&r[1]) || !(0..16).contains(&r[2]) {
-            return Err(format!("voxel index {:?} outside the 64 x 64 x 16 grid", &r[..3]));
+            return Err(format!(
+                "voxel index {:?} outside the 64 x 64 x 16 grid",
+                &r[..3]
+            ));
         }
         if !(1..=12).contains(&r[3]) {
             return Err(format!("label {} outside 1..12", r[3]));
@@ -169,20 +193,38 @@ fn check_occ(data: &[u8]) -> Result<(), String> {
 }
 
 fn check_occ3d(data: &[u8]) -> Result<(), String> {
-    let mut z = zip::ZipArchive::new(Cursor::new(data)).map_err(|e| format!("not an npz file: {e}"))?;
-    for key in ["semantics", "semantics_oracle", "mask_lidar", "mask_camera", "mask_thermal", "mask_polar"] {
+    let mut z =
+        zip::ZipArchive::new(Cursor::new(data)).map_err(|e| format!("not an npz file: {e}"))?;
+    for key in [
+        "semantics",
+        "semantics_oracle",
+        "mask_lidar",
+        "mask_camera",
+        "mask_thermal",
+        "mask_polar",
+    ] {
         let mut buf = Vec::new();
-        z.by_name(&format!("{key}.npy")).map_err(|_| format!("key {key} missing"))?.read_to_end(&mut buf).map_err(|e| e.to_string())?;
+        z.by_name(&format!("{key}.npy"))
+            .map_err(|_| format!("key {key} missing"))?
+            .read_to_end(&mut buf)
+            .map_err(|e| e.to_string())?;
         let f = read_npy(&buf)?;
         let descr = f.dtype().descr();
         if descr != "'|u1'" {
             return Err(format!("{key}: dtype {descr}, expected uint8"));
         }
         if f.shape() != [64, 64, 16] {
-            return Err(format!("{key}: shape {:?}, expected (64, 64, 16)", f.shape()));
+            return Err(format!(
+                "{key}: shape {:?}, expected (64, 64, 16)",
+                f.shape()
+            ));
         }
         let v: Vec<u8> = f.into_vec().map_err(|e| e.to_string())?;
-        let ok = if key.starts_with("mask") { v.iter().all(|&x| x <= 1) } else { v.iter().all(|&x| x <= 12 || x == 255) };
+        let ok = if key.starts_with("mask") {
+            v.iter().all(|&x| x <= 1)
+        } else {
+            v.iter().all(|&x| x <= 12 || x == 255)
+        };
         if !ok {
             return Err(format!("{key}: values out of range"));
         }
@@ -205,23 +247,44 @@ fn check_other(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
         Ok(())
     };
     if rel.ends_with("/poses.csv") {
-        csv("frame,t_s,tx,ty,tz,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg,base_height_m", frames)
+        csv(
+            "frame,t_s,tx,ty,tz,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg,base_height_m",
+            frames,
+        )
     } else if rel.ends_with("/jitter.csv") {
-        csv("frame,d_roll_deg,d_pitch_deg,d_heave_m,pal_erp_row_shift_px", frames)
+        csv(
+            "frame,d_roll_deg,d_pitch_deg,d_heave_m,pal_erp_row_shift_px",
+            frames,
+        )
     } else if rel.ends_with("/imu.csv") {
         // >= 200 Hz over the sequence
-        csv("t_s,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z", (frames - 1) * 20)
+        csv(
+            "t_s,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z",
+            (frames - 1) * 20,
+        )
     } else if rel.ends_with(".json") {
-        serde_json::from_slice::<serde_json::Value>(data).map(|_| ()).map_err(|e| e.to_string())
+        serde_json::from_slice::<serde_json::Value>(data)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
     } else if rel.ends_with(".pkl") {
-        serde_pickle::from_slice::<serde_json::Value>(data, Default::default()).map(|_| ()).map_err(|e| format!("not a pickle: {e}"))
+        serde_pickle::from_slice::<serde_json::Value>(data, Default::default())
+            .map(|_| ())
+            .map_err(|e| format!("not a pickle: {e}"))
     } else if rel.ends_with("pal_ocam.txt") {
         let t = text()?;
-        t.contains("#polynomial coefficients for the inverse mapping function").then_some(()).ok_or_else(|| "not an OCamCalib file".into())
+        t.contains("#polynomial coefficients for the inverse mapping function")
+            .then_some(())
+            .ok_or_else(|| "not an OCamCalib file".into())
     } else if rel.ends_with("intrinsic.txt") {
-        text()?.starts_with("intrinsic\n").then_some(()).ok_or_else(|| "does not start with 'intrinsic'".into())
+        text()?
+            .starts_with("intrinsic\n")
+            .then_some(())
+            .ok_or_else(|| "does not start with 'intrinsic'".into())
     } else if rel.contains("/extrinsic_") {
-        text()?.starts_with("extrinsic\n").then_some(()).ok_or_else(|| "does not start with 'extrinsic'".into())
+        text()?
+            .starts_with("extrinsic\n")
+            .then_some(())
+            .ok_or_else(|| "does not start with 'extrinsic'".into())
     } else {
         Ok(())
     }
@@ -233,8 +296,15 @@ fn check_infos(out: &Path, cfg: &Config) -> Vec<String> {
     for split in ["train", "val"] {
         let pkl = format!("infos/kennel_infos_{split}.pkl");
         let js = format!("infos/kennel_infos_{split}.json");
-        let (Ok(a), Ok(b)) = (std::fs::read(out.join(&pkl)), std::fs::read(out.join(&js))) else { continue };
-        let (Ok(vp), Ok(vj)) = (serde_pickle::from_slice::<serde_json::Value>(&a, Default::default()), serde_json::from_slice::<serde_json::Value>(&b)) else { continue };
+        let (Ok(a), Ok(b)) = (std::fs::read(out.join(&pkl)), std::fs::read(out.join(&js))) else {
+            continue;
+        };
+        let (Ok(vp), Ok(vj)) = (
+            serde_pickle::from_slice::<serde_json::Value>(&a, Default::default()),
+            serde_json::from_slice::<serde_json::Value>(&b),
+        ) else {
+            continue;
+        };
         if vp != vj {
             p.push(format!("{pkl}: content differs from its JSON twin {js}"));
         }
@@ -243,7 +313,10 @@ fn check_infos(out: &Path, cfg: &Config) -> Vec<String> {
         for info in &infos {
             let ts = info["timestamp"].as_i64().unwrap_or(i64::MIN);
             if ts < last {
-                p.push(format!("{js}: infos not sorted by timestamp at {}", info["token"]));
+                p.push(format!(
+                    "{js}: infos not sorted by timestamp at {}",
+                    info["token"]
+                ));
             }
             last = ts;
             for key in ["lidar_path", "occ_path", "occ3d_path"] {
@@ -255,7 +328,10 @@ fn check_infos(out: &Path, cfg: &Config) -> Vec<String> {
             for cam in ["PAL", "THERMAL", "POLAR"] {
                 match info["cams"][cam]["data_path"].as_str() {
                     Some(rel) if out.join(rel).is_file() => {}
-                    _ => p.push(format!("{js}: {} cams.{cam}.data_path points to no file", info["token"])),
+                    _ => p.push(format!(
+                        "{js}: {} cams.{cam}.data_path points to no file",
+                        info["token"]
+                    )),
                 }
             }
         }

@@ -10,17 +10,33 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 /// Runs the benchmark and returns its JSON report.
-pub fn bench(config: Option<PathBuf>, frames: u32, keep: Option<PathBuf>) -> Result<serde_json::Value> {
+pub fn bench(
+    config: Option<PathBuf>,
+    frames: u32,
+    keep: Option<PathBuf>,
+) -> Result<serde_json::Value> {
     let base = Config::load(config.as_deref())?;
-    let dir = keep.unwrap_or_else(|| std::env::temp_dir().join(format!("kennel-bench-{}", std::process::id())));
+    let dir = keep.unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("kennel-bench-{}", std::process::id()))
+    });
     if dir.exists() {
         std::fs::remove_dir_all(&dir)?;
     }
-    let overrides = Overrides { sequences: Some(1), frames: Some(frames), ..Default::default() };
+    let overrides = Overrides {
+        sequences: Some(1),
+        frames: Some(frames),
+        ..Default::default()
+    };
     let cfg = base.clone().with_overrides(&overrides)?;
     let cfg_path = dir.with_extension("toml");
     std::fs::write(&cfg_path, base.to_toml())?;
-    let opts = GenerateOptions { config: Some(cfg_path.clone()), out: dir.clone(), overrides, progress: false, ..Default::default() };
+    let opts = GenerateOptions {
+        config: Some(cfg_path.clone()),
+        out: dir.clone(),
+        overrides,
+        progress: false,
+        ..Default::default()
+    };
     let t_suite = Instant::now();
     let _ = super::generate::suite_of(&cfg)?;
     let suite_ms = t_suite.elapsed().as_secs_f64() * 1e3;
@@ -28,7 +44,8 @@ pub fn bench(config: Option<PathBuf>, frames: u32, keep: Option<PathBuf>) -> Res
     let rep = generate(&opts)?;
     let wall_s = t0.elapsed().as_secs_f64();
     let (_, seq) = &rep.sequences[0];
-    let col = |f: fn(&super::timing::StageTimes) -> f64| median(seq.frame_times.iter().map(f).collect());
+    let col =
+        |f: fn(&super::timing::StageTimes) -> f64| median(seq.frame_times.iter().map(f).collect());
     let n = frames as f64;
     let report = json!({
         "config": {"resolution_divisor": cfg.rig.resolution_divisor, "frames": frames, "scene": cfg.scene_of(0).name(), "lighting": cfg.lighting_of(0).name(), "threads": rayon::current_num_threads()},

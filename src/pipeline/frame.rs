@@ -42,14 +42,20 @@ pub struct SequenceShared<'a> {
 /// The LiDAR sweep of frame `k`.
 pub fn lidar_of(sh: &SequenceShared, k: u32) -> Vec<LidarPoint> {
     let t = k as f64 * FRAME_PERIOD_S;
-    let key = derive_seed(sh.cfg.dataset.seed, &[sh.seq_index as u64, purpose("lidar-noise")]);
+    let key = derive_seed(
+        sh.cfg.dataset.seed,
+        &[sh.seq_index as u64, purpose("lidar-noise")],
+    );
     let pose = |tt: f64| sh.poses.world_from_lidar(tt);
     sh.suite.scan_lidar(sh.scene, k as u64, t, &pose, key)
 }
 
 /// The paths of all files of frame `k`, relative to OUT.
 pub fn frame_paths(cfg: &Config, seq: &str, k: u32) -> Vec<String> {
-    crate::dataset::layout::frame_channels(cfg.dataset.pal_format.ext()).iter().map(|(d, e)| frame_file(seq, d, k, e)).collect()
+    crate::dataset::layout::frame_channels(cfg.dataset.pal_format.ext())
+        .iter()
+        .map(|(d, e)| frame_file(seq, d, k, e))
+        .collect()
 }
 
 /// Computes, encodes and writes frame `k`; returns its file records and timings.
@@ -58,7 +64,10 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
     let cfg = sh.cfg;
     let t = k as f64 * FRAME_PERIOD_S;
     let tc = t + cfg.rig.camera_latency_s;
-    let frame_key = derive_seed(cfg.dataset.seed, &[sh.seq_index as u64, k as u64, purpose("camera-noise")]);
+    let frame_key = derive_seed(
+        cfg.dataset.seed,
+        &[sh.seq_index as u64, k as u64, purpose("camera-noise")],
+    );
     let sensor_seed = derive_seed(cfg.dataset.seed, &[purpose("thermal-fpn")]);
     let rig = sh.poses.rig;
     let wl_cam = sh.poses.world_from_lidar(tc);
@@ -67,24 +76,43 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
     let world_from_polar = wl_cam * rig.polar.lidar_from_camera();
 
     let points = timed(&mut tm.lidar_ms, || lidar_of(sh, k));
-    let pal = timed(&mut tm.pal_ms, || sh.suite.render_pal(sh.scene, &world_from_pal, frame_key));
-    let (thermal, tg) = timed(&mut tm.thermal_ms, || sh.suite.render_thermal(sh.scene, &world_from_thermal, sensor_seed, frame_key));
-    let (polar_rgba, pg) = timed(&mut tm.polar_ms, || sh.suite.render_polar(sh.scene, &world_from_polar, frame_key));
+    let pal = timed(&mut tm.pal_ms, || {
+        sh.suite.render_pal(sh.scene, &world_from_pal, frame_key)
+    });
+    let (thermal, tg) = timed(&mut tm.thermal_ms, || {
+        sh.suite
+            .render_thermal(sh.scene, &world_from_thermal, sensor_seed, frame_key)
+    });
+    let (polar_rgba, pg) = timed(&mut tm.polar_ms, || {
+        sh.suite
+            .render_polar(sh.scene, &world_from_polar, frame_key)
+    });
 
     let grid = &sh.grid;
     let grid_from_world = sh.poses.grid_from_world(t, cfg.dataset.grid_frame);
     let (protocol, oracle, masks) = timed(&mut tm.occupancy_ms, || {
-        let protocol = sh.cloud.labels_for_frame(&grid_from_world, grid, &EgoBox::default());
+        let protocol = sh
+            .cloud
+            .labels_for_frame(&grid_from_world, grid, &EgoBox::default());
         let oracle = voxelize_mesh(&sh.scene.mesh, &grid_from_world, grid);
         let mut mask_lidar = vec![0u8; grid.len()];
         for p in &points {
-            mark_segment(&mut mask_lidar, grid, grid_from_world.transform_point3(p.world_origin_m), grid_from_world.transform_point3(p.world_hit_m));
+            mark_segment(
+                &mut mask_lidar,
+                grid,
+                grid_from_world.transform_point3(p.world_origin_m),
+                grid_from_world.transform_point3(p.world_hit_m),
+            );
         }
         let stride = (4 / cfg.rig.resolution_divisor).max(1) as usize;
         let mask_camera = camera_mask(&pal.erp_gbuffer, &grid_from_world, grid, stride);
         let mask_thermal = camera_mask(&tg, &grid_from_world, grid, (stride / 2).max(1));
         let mask_polar = camera_mask(&pg, &grid_from_world, grid, stride);
-        (protocol, oracle, [mask_lidar, mask_camera, mask_thermal, mask_polar])
+        (
+            protocol,
+            oracle,
+            [mask_lidar, mask_camera, mask_thermal, mask_polar],
+        )
     });
 
     let seq = sh.seq_name;
@@ -100,8 +128,15 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
             ImageFormat::Jpg => encode::jpeg_rgb(w, h, rgb, cfg.dataset.jpeg_quality),
             ImageFormat::Png => encode::png_rgb(w, h, rgb),
         };
-        let rows: Vec<[f32; 5]> = points.iter().map(|p| [p.xyz_m.x, p.xyz_m.y, p.xyz_m.z, p.intensity, p.dt_s]).collect();
-        let dims = [grid.dims[0] as u64, grid.dims[1] as u64, grid.dims[2] as u64];
+        let rows: Vec<[f32; 5]> = points
+            .iter()
+            .map(|p| [p.xyz_m.x, p.xyz_m.y, p.xyz_m.z, p.intensity, p.dt_s])
+            .collect();
+        let dims = [
+            grid.dims[0] as u64,
+            grid.dims[1] as u64,
+            grid.dims[2] as u64,
+        ];
         let occ3d = encode::npz(&[
             ("semantics", encode::npy_u8(&dims, &protocol)?),
             ("semantics_oracle", encode::npy_u8(&dims, &oracle)?),
@@ -111,30 +146,86 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
             ("mask_polar", encode::npy_u8(&dims, &masks[3])?),
         ])?;
         // encode in parallel: the big images dominate
-        let jobs: Vec<(String, Box<dyn Fn() -> Result<Vec<u8>> + Sync + '_>)> = vec![
-            (frame_file(seq, "pal", k, pal_ext), Box::new(|| enc_rgb(ow, oh, &pal.raw_rgb))),
-            (frame_file(seq, "pal_erp", k, pal_ext), Box::new(|| enc_rgb(ew, eh, &pal.erp_rgb))),
-            (frame_file(seq, "thermal", k, "png"), Box::new(|| encode::png_gray8(tw, th, &thermal.agc))),
-            (frame_file(seq, "thermal_raw", k, "png"), Box::new(|| encode::png_gray16(tw, th, &thermal.raw_ck))),
-            (frame_file(seq, "polar", k, "png"), Box::new(|| encode::png_rgba(pw, ph, &polar_rgba))),
-            (frame_file(seq, "lidar", k, "bin"), Box::new(|| Ok(encode::lidar_bin(&rows)))),
-            (frame_file(seq, "occ", k, "npy"), Box::new(|| encode::npy_i64_rows(&sparse_rows(&protocol, grid)))),
-            (frame_file(seq, "occ3d", k, "npz"), Box::new(|| Ok(occ3d.clone()))),
-            (frame_file(seq, "gt/pal_erp_semantic", k, "png"), Box::new(|| encode::png_gray8(ew, eh, &pal.erp_gbuffer.class_image()))),
-            (frame_file(seq, "gt/pal_erp_depth", k, "png"), Box::new(|| encode::png_gray16(ew, eh, &pal.erp_gbuffer.depth_mm_image(None)))),
-            (frame_file(seq, "gt/pal_erp_instance", k, "png"), Box::new(|| encode::png_gray16(ew, eh, &pal.erp_gbuffer.instance_image()))),
-            (frame_file(seq, "gt/thermal_semantic", k, "png"), Box::new(|| encode::png_gray8(tw, th, &tg.class_image()))),
-            (frame_file(seq, "gt/thermal_depth", k, "png"), Box::new(|| encode::png_gray16(tw, th, &tg.depth_mm_image(Some(thermal_axis))))),
-            (frame_file(seq, "gt/thermal_instance", k, "png"), Box::new(|| encode::png_gray16(tw, th, &tg.instance_image()))),
-            (frame_file(seq, "gt/polar_semantic", k, "png"), Box::new(|| encode::png_gray8(pw, ph, &pg.class_image()))),
-            (frame_file(seq, "gt/polar_depth", k, "png"), Box::new(|| encode::png_gray16(pw, ph, &pg.depth_mm_image(Some(polar_axis))))),
-            (frame_file(seq, "gt/polar_instance", k, "png"), Box::new(|| encode::png_gray16(pw, ph, &pg.instance_image()))),
+        let jobs: Vec<(String, EncodeJob)> = vec![
+            (
+                frame_file(seq, "pal", k, pal_ext),
+                Box::new(|| enc_rgb(ow, oh, &pal.raw_rgb)),
+            ),
+            (
+                frame_file(seq, "pal_erp", k, pal_ext),
+                Box::new(|| enc_rgb(ew, eh, &pal.erp_rgb)),
+            ),
+            (
+                frame_file(seq, "thermal", k, "png"),
+                Box::new(|| encode::png_gray8(tw, th, &thermal.agc)),
+            ),
+            (
+                frame_file(seq, "thermal_raw", k, "png"),
+                Box::new(|| encode::png_gray16(tw, th, &thermal.raw_ck)),
+            ),
+            (
+                frame_file(seq, "polar", k, "png"),
+                Box::new(|| encode::png_rgba(pw, ph, &polar_rgba)),
+            ),
+            (
+                frame_file(seq, "lidar", k, "bin"),
+                Box::new(|| Ok(encode::lidar_bin(&rows))),
+            ),
+            (
+                frame_file(seq, "occ", k, "npy"),
+                Box::new(|| encode::npy_i64_rows(&sparse_rows(&protocol, grid))),
+            ),
+            (
+                frame_file(seq, "occ3d", k, "npz"),
+                Box::new(|| Ok(occ3d.clone())),
+            ),
+            (
+                frame_file(seq, "gt/pal_erp_semantic", k, "png"),
+                Box::new(|| encode::png_gray8(ew, eh, &pal.erp_gbuffer.class_image())),
+            ),
+            (
+                frame_file(seq, "gt/pal_erp_depth", k, "png"),
+                Box::new(|| encode::png_gray16(ew, eh, &pal.erp_gbuffer.depth_mm_image(None))),
+            ),
+            (
+                frame_file(seq, "gt/pal_erp_instance", k, "png"),
+                Box::new(|| encode::png_gray16(ew, eh, &pal.erp_gbuffer.instance_image())),
+            ),
+            (
+                frame_file(seq, "gt/thermal_semantic", k, "png"),
+                Box::new(|| encode::png_gray8(tw, th, &tg.class_image())),
+            ),
+            (
+                frame_file(seq, "gt/thermal_depth", k, "png"),
+                Box::new(|| encode::png_gray16(tw, th, &tg.depth_mm_image(Some(thermal_axis)))),
+            ),
+            (
+                frame_file(seq, "gt/thermal_instance", k, "png"),
+                Box::new(|| encode::png_gray16(tw, th, &tg.instance_image())),
+            ),
+            (
+                frame_file(seq, "gt/polar_semantic", k, "png"),
+                Box::new(|| encode::png_gray8(pw, ph, &pg.class_image())),
+            ),
+            (
+                frame_file(seq, "gt/polar_depth", k, "png"),
+                Box::new(|| encode::png_gray16(pw, ph, &pg.depth_mm_image(Some(polar_axis)))),
+            ),
+            (
+                frame_file(seq, "gt/polar_instance", k, "png"),
+                Box::new(|| encode::png_gray16(pw, ph, &pg.instance_image())),
+            ),
         ];
         use rayon::prelude::*;
-        jobs.par_iter().map(|(path, job)| write_atomic(sh.out, path, &job()?)).collect()
+        jobs.par_iter()
+            .map(|(path, job)| write_atomic(sh.out, path, &job()?))
+            .collect()
     })?;
     Ok((records, tm))
 }
+
+/// One file's encoder, run in parallel with the others.
+type EncodeJob<'a> = Box<dyn Fn() -> Result<Vec<u8>> + Sync + 'a>;
 
 /// Voxels seen by a camera: DDA along every `stride`-th pixel ray (both axes)
 /// up to its hit, or `SKY_RAY_M` for rays without one.
@@ -148,9 +239,18 @@ fn camera_mask(g: &GBuffer, grid_from_world: &Affine3A, grid: &GridSpec, stride:
             if s.is_invalid() {
                 continue;
             }
-            let len = if s.surface.is_some() { s.range_m } else { SKY_RAY_M };
+            let len = if s.surface.is_some() {
+                s.range_m
+            } else {
+                SKY_RAY_M
+            };
             let end = g.origin_world_m + s.dir_world * len.min(SKY_RAY_M * 2.0);
-            mark_segment(&mut mask, grid, origin, grid_from_world.transform_point3(end));
+            mark_segment(
+                &mut mask,
+                grid,
+                origin,
+                grid_from_world.transform_point3(end),
+            );
         }
     }
     mask
@@ -159,6 +259,12 @@ fn camera_mask(g: &GBuffer, grid_from_world: &Affine3A, grid: &GridSpec, stride:
 /// Labelled world points of a sweep (ideal hits, as annotators label real points).
 pub fn labelled_world_points(points: &[LidarPoint]) -> (Vec<Vec3>, Vec<u8>) {
     // the measured point in the world: along the ray from the sensor origin at its own time
-    let pts = points.iter().map(|p| p.world_origin_m + (p.world_hit_m - p.world_origin_m).normalize_or_zero() * p.xyz_m.length()).collect();
+    let pts = points
+        .iter()
+        .map(|p| {
+            p.world_origin_m
+                + (p.world_hit_m - p.world_origin_m).normalize_or_zero() * p.xyz_m.length()
+        })
+        .collect();
     (pts, points.iter().map(|p| p.class).collect())
 }

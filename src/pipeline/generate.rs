@@ -33,7 +33,10 @@ impl FromStr for Shard {
     fn from_str(s: &str) -> Result<Shard, String> {
         let bad = || format!("malformed shard '{s}': expected I/N with 0 <= I < N, e.g. 0/4");
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
-        let (index, count) = (i.trim().parse::<u32>().map_err(|_| bad())?, n.trim().parse::<u32>().map_err(|_| bad())?);
+        let (index, count) = (
+            i.trim().parse::<u32>().map_err(|_| bad())?,
+            n.trim().parse::<u32>().map_err(|_| bad())?,
+        );
         if count == 0 || index >= count {
             return Err(bad());
         }
@@ -80,22 +83,38 @@ fn prepare_out(out: &Path, cfg_toml: &str) -> Result<()> {
     }
     let existing = out.join(CONFIG_TOML);
     if existing.exists() {
-        let old = std::fs::read_to_string(&existing).with_context(|| format!("cannot read {}", existing.display()))?;
+        let old = std::fs::read_to_string(&existing)
+            .with_context(|| format!("cannot read {}", existing.display()))?;
         if old != cfg_toml {
             bail!("output {} holds a different dataset (its config.toml differs in config or seed); choose another --out", out.display());
         }
-    } else if out.is_dir() && std::fs::read_dir(out).with_context(|| format!("cannot read {}", out.display()))?.next().is_some() {
-        bail!("output {} is not empty and holds no kennel dataset; choose an empty or new directory", out.display());
+    } else if out.is_dir()
+        && std::fs::read_dir(out)
+            .with_context(|| format!("cannot read {}", out.display()))?
+            .next()
+            .is_some()
+    {
+        bail!(
+            "output {} is not empty and holds no kennel dataset; choose an empty or new directory",
+            out.display()
+        );
     }
-    std::fs::create_dir_all(out.join(STATE_DIR)).with_context(|| format!("cannot create output directory {}", out.display()))?;
+    std::fs::create_dir_all(out.join(STATE_DIR))
+        .with_context(|| format!("cannot create output directory {}", out.display()))?;
     Ok(())
 }
 
 /// dataset.json: version, effective config, seed, classes, grid, sensors, sequences.
 pub fn dataset_json(cfg: &Config, suite: &SensorSuite) -> serde_json::Value {
     let classes: Vec<_> = std::iter::once(json!({"id": 0, "name": "free", "rgb": [0, 0, 0]}))
-        .chain(Class::ALL.iter().map(|c| json!({"id": c.id(), "name": c.name(), "rgb": c.color_rgb()})))
-        .chain(std::iter::once(json!({"id": 255, "name": "ignore", "rgb": [255, 255, 255]})))
+        .chain(
+            Class::ALL
+                .iter()
+                .map(|c| json!({"id": c.id(), "name": c.name(), "rgb": c.color_rgb()})),
+        )
+        .chain(std::iter::once(
+            json!({"id": 255, "name": "ignore", "rgb": [255, 255, 255]}),
+        ))
         .collect();
     let sequences: Vec<_> = (0..cfg.dataset.sequences)
         .map(|i| json!({"index": i, "name": cfg.sequence_name(i), "scene_type": cfg.scene_of(i).name(), "lighting": cfg.lighting_of(i).name(), "frames": cfg.dataset.frames, "split": if cfg.is_val(i) { "val" } else { "train" }}))
@@ -125,7 +144,8 @@ pub fn suite_of(cfg: &Config) -> Result<SensorSuite> {
     let pattern = if cfg.rig.lidar_pattern_file.is_empty() {
         ScanPattern::Synthetic
     } else {
-        ScanPattern::from_csv(Path::new(&cfg.rig.lidar_pattern_file)).map_err(|e| anyhow::anyhow!("rig.lidar_pattern_file: {e}"))?
+        ScanPattern::from_csv(Path::new(&cfg.rig.lidar_pattern_file))
+            .map_err(|e| anyhow::anyhow!("rig.lidar_pattern_file: {e}"))?
     };
     Ok(SensorSuite::new(cfg.rig.resolution_divisor, pattern))
 }
@@ -138,16 +158,38 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
     let out = &opts.out;
     prepare_out(out, &cfg_toml)?;
     write_atomic(out, CONFIG_TOML, cfg_toml.as_bytes())?;
-    write_atomic(out, DATASET_JSON, serde_json::to_string_pretty(&dataset_json(&cfg, &suite))?.as_bytes())?;
+    write_atomic(
+        out,
+        DATASET_JSON,
+        serde_json::to_string_pretty(&dataset_json(&cfg, &suite))?.as_bytes(),
+    )?;
 
-    let mine: Vec<u32> = (0..cfg.dataset.sequences).filter(|&i| opts.shard.owns(i)).collect();
-    let multi = MultiProgress::with_draw_target(if opts.progress { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() });
-    let style = ProgressStyle::with_template("{prefix:>28} [{bar:30}] {pos}/{len} frames {per_sec} eta {eta}").expect("template").progress_chars("=> ");
-    let total = multi.add(ProgressBar::new(mine.len() as u64 * cfg.dataset.frames as u64).with_style(style.clone()).with_prefix("all sequences"));
+    let mine: Vec<u32> = (0..cfg.dataset.sequences)
+        .filter(|&i| opts.shard.owns(i))
+        .collect();
+    let multi = MultiProgress::with_draw_target(if opts.progress {
+        ProgressDrawTarget::stderr()
+    } else {
+        ProgressDrawTarget::hidden()
+    });
+    let style = ProgressStyle::with_template(
+        "{prefix:>28} [{bar:30}] {pos}/{len} frames {per_sec} eta {eta}",
+    )
+    .expect("template")
+    .progress_chars("=> ");
+    let total = multi.add(
+        ProgressBar::new(mine.len() as u64 * cfg.dataset.frames as u64)
+            .with_style(style.clone())
+            .with_prefix("all sequences"),
+    );
     let mut report = GenerateReport::default();
     for &i in &mine {
         let name = cfg.sequence_name(i);
-        let bar = multi.add(ProgressBar::new(cfg.dataset.frames as u64).with_style(style.clone()).with_prefix(name.clone()));
+        let bar = multi.add(
+            ProgressBar::new(cfg.dataset.frames as u64)
+                .with_style(style.clone())
+                .with_prefix(name.clone()),
+        );
         let r = run_sequence(&cfg, out, i, &suite, opts.resume, &bar)?;
         total.inc(r.frames_written as u64 + r.frames_skipped as u64);
         bar.finish();

@@ -41,7 +41,11 @@ impl PoseSource<'_> {
             GridFrame::Gravity => {
                 let fwd = wl.transform_vector3(Vec3::X);
                 let yaw = fwd.y.atan2(fwd.x);
-                Affine3A::from_rotation_translation(Quat::from_rotation_z(yaw), wl.translation.into()).inverse()
+                Affine3A::from_rotation_translation(
+                    Quat::from_rotation_z(yaw),
+                    wl.translation.into(),
+                )
+                .inverse()
             }
         }
     }
@@ -56,7 +60,14 @@ impl PoseSource<'_> {
         let dir_world = nominal_wl.transform_vector3(Vec3::X);
         let row = |wl: Affine3A| {
             let pal_from_world = (wl * lidar_from_pal).inverse();
-            strip.pixel(pal_from_world.transform_vector3(dir_world).normalize().as_dvec3()).1
+            strip
+                .pixel(
+                    pal_from_world
+                        .transform_vector3(dir_world)
+                        .normalize()
+                        .as_dvec3(),
+                )
+                .1
         };
         (row(actual_wl) - row(nominal_wl)) as f32
     }
@@ -76,9 +87,21 @@ mod tests {
     #[test]
     fn pitch_jitter_shifts_the_strip_by_its_angle() {
         let scene = Scene::generate(SceneType::UrbanStreet, Lighting::Day, 1).unwrap();
-        let ep = Episode::simulate(&scene, &EpisodeConfig { duration_s: 2.0, ..Default::default() }, 1, 0).unwrap();
+        let ep = Episode::simulate(
+            &scene,
+            &EpisodeConfig {
+                duration_s: 2.0,
+                ..Default::default()
+            },
+            1,
+            0,
+        )
+        .unwrap();
         let rig = Rig::panommocc(0.0, 0.0);
-        let src = PoseSource { episode: &ep, rig: &rig };
+        let src = PoseSource {
+            episode: &ep,
+            rig: &rig,
+        };
         let strip = ErpStrip::new(1);
         for k in 0..20 {
             let t = k as f64 * 0.1;
@@ -87,7 +110,10 @@ mod tests {
             // nose-down pitch (positive) raises the forward horizon: content moves up (negative),
             // by pitch / (45 / 512 deg per row); roll and yaw barely move the centre column
             let want = -(j.pitch_rad.to_degrees()) / (45.0 / 512.0);
-            assert!((shift - want).abs() < 0.35 + 0.05 * want.abs(), "t {t}: {shift} vs {want}");
+            assert!(
+                (shift - want).abs() < 0.35 + 0.05 * want.abs(),
+                "t {t}: {shift} vs {want}"
+            );
         }
     }
 }

@@ -1,7 +1,9 @@
 //! One sequence: scene, walk, the protocol's LiDAR aggregation over the whole
 //! sequence, per-sequence files, then the frames (in parallel).
 
-use super::frame::{frame_paths, labelled_world_points, lidar_of, write_frame, SequenceShared, FRAME_PERIOD_S};
+use super::frame::{
+    frame_paths, labelled_world_points, lidar_of, write_frame, SequenceShared, FRAME_PERIOD_S,
+};
 use super::poses::{rotation_of, PoseSource};
 use super::timing::StageTimes;
 use crate::config::Config;
@@ -57,25 +59,46 @@ pub fn episode_config(cfg: &Config) -> EpisodeConfig {
 /// The scene of sequence `i` (independent of the jitter, so sweeps share it).
 pub fn scene_of(cfg: &Config, i: u32) -> Result<Scene> {
     let seed = derive_seed(cfg.dataset.seed, &[i as u64, purpose("scene")]);
-    Scene::generate(cfg.scene_of(i), cfg.lighting_of(i), seed).map_err(|e| anyhow!("sequence {}: {e}", cfg.sequence_name(i)))
+    Scene::generate(cfg.scene_of(i), cfg.lighting_of(i), seed)
+        .map_err(|e| anyhow!("sequence {}: {e}", cfg.sequence_name(i)))
 }
 
 /// Runs sequence `i` into `out`. With `resume`, frames whose files are all
 /// journaled and intact are skipped.
-pub fn run_sequence(cfg: &Config, out: &Path, i: u32, suite: &SensorSuite, resume: bool, bar: &ProgressBar) -> Result<SequenceReport> {
+pub fn run_sequence(
+    cfg: &Config,
+    out: &Path,
+    i: u32,
+    suite: &SensorSuite,
+    resume: bool,
+    bar: &ProgressBar,
+) -> Result<SequenceReport> {
     let name = cfg.sequence_name(i);
     let mut rep = SequenceReport::default();
     let t0 = Instant::now();
     let scene = scene_of(cfg, i)?;
     rep.scene_ms = t0.elapsed().as_secs_f64() * 1e3;
     let t0 = Instant::now();
-    let episode = Episode::simulate(&scene, &episode_config(cfg), cfg.dataset.seed, i as u64).with_context(|| format!("sequence {name}"))?;
+    let episode = Episode::simulate(&scene, &episode_config(cfg), cfg.dataset.seed, i as u64)
+        .with_context(|| format!("sequence {name}"))?;
     rep.physics_ms = t0.elapsed().as_secs_f64() * 1e3;
     let rig = rig_of(cfg);
-    let poses = PoseSource { episode: &episode, rig: &rig };
+    let poses = PoseSource {
+        episode: &episode,
+        rig: &rig,
+    };
 
-    atomic::remove_temp_files(&out.join("sequences").join(&name)).with_context(|| format!("cannot clean {}", out.join("sequences").join(&name).display()))?;
-    let records = if resume { journal::read_records(out, &name) } else { Default::default() };
+    atomic::remove_temp_files(&out.join("sequences").join(&name)).with_context(|| {
+        format!(
+            "cannot clean {}",
+            out.join("sequences").join(&name).display()
+        )
+    })?;
+    let records = if resume {
+        journal::read_records(out, &name)
+    } else {
+        Default::default()
+    };
     let journal = Journal::open(out, &name, !resume)?;
 
     // per-sequence files
@@ -92,11 +115,28 @@ pub fn run_sequence(cfg: &Config, out: &Path, i: u32, suite: &SensorSuite, resum
     let frames: Vec<u32> = (0..cfg.dataset.frames).collect();
     {
         let empty = AggregatedCloud::default();
-        let sh = SequenceShared { cfg, out, seq_index: i, seq_name: &name, scene: &scene, poses: PoseSource { episode: &episode, rig: &rig }, suite, grid, cloud: &empty };
+        let sh = SequenceShared {
+            cfg,
+            out,
+            seq_index: i,
+            seq_name: &name,
+            scene: &scene,
+            poses: PoseSource {
+                episode: &episode,
+                rig: &rig,
+            },
+            suite,
+            grid,
+            cloud: &empty,
+        };
         let mut chunks: Vec<(Vec<glam::Vec3>, Vec<u8>)> = Vec::new();
         for chunk in frames.chunks(32) {
             chunks.clear();
-            chunks.par_extend(chunk.par_iter().map(|&k| labelled_world_points(&lidar_of(&sh, k))));
+            chunks.par_extend(
+                chunk
+                    .par_iter()
+                    .map(|&k| labelled_world_points(&lidar_of(&sh, k))),
+            );
             for (p, l) in &chunks {
                 cloud.add(p, l);
             }
@@ -104,18 +144,33 @@ pub fn run_sequence(cfg: &Config, out: &Path, i: u32, suite: &SensorSuite, resum
     }
     rep.aggregate_ms = t0.elapsed().as_secs_f64() * 1e3;
 
-    let todo: Vec<u32> = frames.iter().copied().filter(|&k| journal::complete(out, &records, &frame_paths(cfg, &name, k)).is_none()).collect();
+    let todo: Vec<u32> = frames
+        .iter()
+        .copied()
+        .filter(|&k| journal::complete(out, &records, &frame_paths(cfg, &name, k)).is_none())
+        .collect();
     rep.frames_skipped = cfg.dataset.frames - todo.len() as u32;
     bar.set_length(cfg.dataset.frames as u64);
     bar.set_position(rep.frames_skipped as u64);
-    let sh = SequenceShared { cfg, out, seq_index: i, seq_name: &name, scene: &scene, poses, suite, grid, cloud: &cloud };
+    let sh = SequenceShared {
+        cfg,
+        out,
+        seq_index: i,
+        seq_name: &name,
+        scene: &scene,
+        poses,
+        suite,
+        grid,
+        cloud: &cloud,
+    };
     let width = rayon::current_num_threads().max(1);
     for chunk in todo.chunks(width) {
         if super::stop_requested() {
             rep.interrupted = true;
             break;
         }
-        let results: Vec<Result<(Vec<FileRecord>, StageTimes)>> = chunk.par_iter().map(|&k| write_frame(&sh, k)).collect();
+        let results: Vec<Result<(Vec<FileRecord>, StageTimes)>> =
+            chunk.par_iter().map(|&k| write_frame(&sh, k)).collect();
         for r in results {
             let (recs, tm) = r?;
             journal.append(&recs)?;
@@ -132,19 +187,53 @@ pub fn run_sequence(cfg: &Config, out: &Path, i: u32, suite: &SensorSuite, resum
 }
 
 /// calib/*, poses.csv, imu.csv, jitter.csv.
-fn write_sequence_files(cfg: &Config, out: &Path, name: &str, suite: &SensorSuite, poses: &PoseSource) -> Result<Vec<FileRecord>> {
+fn write_sequence_files(
+    cfg: &Config,
+    out: &Path,
+    name: &str,
+    suite: &SensorSuite,
+    poses: &PoseSource,
+) -> Result<Vec<FileRecord>> {
     let rig = poses.rig;
     let dir = format!("sequences/{name}/calib");
     let mut recs = vec![
-        write_atomic(out, &format!("{dir}/pal_ocam.txt"), calib::pal_ocam_txt(&suite.pal.ocam).as_bytes())?,
-        write_atomic(out, &format!("{dir}/thermal_intrinsic.txt"), calib::intrinsic_txt(&suite.thermal).as_bytes())?,
-        write_atomic(out, &format!("{dir}/polar_intrinsic.txt"), calib::intrinsic_txt(&suite.polar).as_bytes())?,
-        write_atomic(out, &format!("{dir}/extrinsic_pal.txt"), calib::extrinsic_txt(&rig.pal).as_bytes())?,
-        write_atomic(out, &format!("{dir}/extrinsic_thermal.txt"), calib::extrinsic_txt(&rig.thermal).as_bytes())?,
-        write_atomic(out, &format!("{dir}/extrinsic_polar.txt"), calib::extrinsic_txt(&rig.polar).as_bytes())?,
+        write_atomic(
+            out,
+            &format!("{dir}/pal_ocam.txt"),
+            calib::pal_ocam_txt(&suite.pal.ocam).as_bytes(),
+        )?,
+        write_atomic(
+            out,
+            &format!("{dir}/thermal_intrinsic.txt"),
+            calib::intrinsic_txt(&suite.thermal).as_bytes(),
+        )?,
+        write_atomic(
+            out,
+            &format!("{dir}/polar_intrinsic.txt"),
+            calib::intrinsic_txt(&suite.polar).as_bytes(),
+        )?,
+        write_atomic(
+            out,
+            &format!("{dir}/extrinsic_pal.txt"),
+            calib::extrinsic_txt(&rig.pal).as_bytes(),
+        )?,
+        write_atomic(
+            out,
+            &format!("{dir}/extrinsic_thermal.txt"),
+            calib::extrinsic_txt(&rig.thermal).as_bytes(),
+        )?,
+        write_atomic(
+            out,
+            &format!("{dir}/extrinsic_polar.txt"),
+            calib::extrinsic_txt(&rig.polar).as_bytes(),
+        )?,
     ];
     let cj = calib::calib_json(&suite.pal.ocam, &suite.thermal, &suite.polar, rig);
-    recs.push(write_atomic(out, &format!("{dir}/calib.json"), serde_json::to_string_pretty(&cj)?.as_bytes())?);
+    recs.push(write_atomic(
+        out,
+        &format!("{dir}/calib.json"),
+        serde_json::to_string_pretty(&cj)?.as_bytes(),
+    )?);
     let mut pose_rows = Vec::new();
     let mut jitter_rows = Vec::new();
     for k in 0..cfg.dataset.frames {
@@ -167,11 +256,24 @@ fn write_sequence_files(cfg: &Config, out: &Path, name: &str, suite: &SensorSuit
             d_roll_deg: s.jitter.roll_rad.to_degrees(),
             d_pitch_deg: s.jitter.pitch_rad.to_degrees(),
             d_heave_m: s.jitter.heave_m,
-            pal_erp_row_shift_px: poses.erp_row_shift_px(t + cfg.rig.camera_latency_s, &suite.pal.strip),
+            pal_erp_row_shift_px: poses
+                .erp_row_shift_px(t + cfg.rig.camera_latency_s, &suite.pal.strip),
         });
     }
-    recs.push(write_atomic(out, &format!("sequences/{name}/poses.csv"), poses_csv(&pose_rows).as_bytes())?);
-    recs.push(write_atomic(out, &format!("sequences/{name}/imu.csv"), imu_csv(&poses.episode.imu).as_bytes())?);
-    recs.push(write_atomic(out, &format!("sequences/{name}/jitter.csv"), jitter_csv(&jitter_rows).as_bytes())?);
+    recs.push(write_atomic(
+        out,
+        &format!("sequences/{name}/poses.csv"),
+        poses_csv(&pose_rows).as_bytes(),
+    )?);
+    recs.push(write_atomic(
+        out,
+        &format!("sequences/{name}/imu.csv"),
+        imu_csv(&poses.episode.imu).as_bytes(),
+    )?);
+    recs.push(write_atomic(
+        out,
+        &format!("sequences/{name}/jitter.csv"),
+        jitter_csv(&jitter_rows).as_bytes(),
+    )?);
     Ok(recs)
 }

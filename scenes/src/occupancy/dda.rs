@@ -10,7 +10,11 @@ pub fn mark_segment(mask: &mut [u8], grid: &GridSpec, origin_m: Vec3, end_m: Vec
 
 /// Calls `visit` with the flat index of each voxel along the segment, in order.
 pub fn for_each_voxel(grid: &GridSpec, origin_m: Vec3, end_m: Vec3, mut visit: impl FnMut(usize)) {
-    let dims = Vec3::new(grid.dims[0] as f32, grid.dims[1] as f32, grid.dims[2] as f32);
+    let dims = Vec3::new(
+        grid.dims[0] as f32,
+        grid.dims[1] as f32,
+        grid.dims[2] as f32,
+    );
     // in voxel units
     let a = (origin_m - grid.min()) / grid.voxel_m;
     let b = (end_m - grid.min()) / grid.voxel_m;
@@ -91,7 +95,12 @@ mod tests {
     fn axis_ray_visits_a_row() {
         let g = GridSpec::default();
         let mut v = Vec::new();
-        for_each_voxel(&g, Vec3::new(0.2, 0.2, 0.2), Vec3::new(2.2, 0.2, 0.2), |f| v.push(g.unflat(f)));
+        for_each_voxel(
+            &g,
+            Vec3::new(0.2, 0.2, 0.2),
+            Vec3::new(2.2, 0.2, 0.2),
+            |f| v.push(g.unflat(f)),
+        );
         let xs: Vec<usize> = v.iter().map(|i| i[0]).collect();
         assert_eq!(xs, (32..=37).collect::<Vec<_>>());
         assert!(v.iter().all(|i| i[1] == 32 && i[2] == 6));
@@ -101,7 +110,12 @@ mod tests {
     fn ray_from_outside_is_clipped_and_visits_connected_cells() {
         let g = GridSpec::default();
         let mut v = Vec::new();
-        for_each_voxel(&g, Vec3::new(-30.0, -20.0, 3.5), Vec3::new(30.0, 25.0, -3.0), |f| v.push(g.unflat(f)));
+        for_each_voxel(
+            &g,
+            Vec3::new(-30.0, -20.0, 3.5),
+            Vec3::new(30.0, 25.0, -3.0),
+            |f| v.push(g.unflat(f)),
+        );
         assert!(v.len() > 64);
         for w in v.windows(2) {
             let d: usize = (0..3).map(|a| w[0][a].abs_diff(w[1][a])).sum();
@@ -113,7 +127,12 @@ mod tests {
     fn segment_outside_visits_nothing() {
         let g = GridSpec::default();
         let mut n = 0;
-        for_each_voxel(&g, Vec3::new(20.0, 0.0, 0.0), Vec3::new(30.0, 1.0, 0.0), |_| n += 1);
+        for_each_voxel(
+            &g,
+            Vec3::new(20.0, 0.0, 0.0),
+            Vec3::new(30.0, 1.0, 0.0),
+            |_| n += 1,
+        );
         assert_eq!(n, 0);
     }
 }

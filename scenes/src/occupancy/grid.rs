@@ -17,7 +17,11 @@ pub struct GridSpec {
 
 impl Default for GridSpec {
     fn default() -> Self {
-        GridSpec { dims: [64, 64, 16], voxel_m: 0.4, min_m: [-12.8, -12.8, -2.4] }
+        GridSpec {
+            dims: [64, 64, 16],
+            voxel_m: 0.4,
+            min_m: [-12.8, -12.8, -2.4],
+        }
     }
 }
 
@@ -39,7 +43,12 @@ impl GridSpec {
 
     /// Upper corner as a vector.
     pub fn max(&self) -> Vec3 {
-        self.min() + Vec3::new(self.dims[0] as f32, self.dims[1] as f32, self.dims[2] as f32) * self.voxel_m
+        self.min()
+            + Vec3::new(
+                self.dims[0] as f32,
+                self.dims[1] as f32,
+                self.dims[2] as f32,
+            ) * self.voxel_m
     }
 
     /// The voxel containing a point, or `None` outside the grid.

@@ -27,7 +27,10 @@ pub struct EgoBox {
 
 impl Default for EgoBox {
     fn default() -> Self {
-        EgoBox { min_m: Vec3::new(-0.45, -0.3, -0.75), max_m: Vec3::new(0.45, 0.3, 0.1) }
+        EgoBox {
+            min_m: Vec3::new(-0.45, -0.3, -0.75),
+            max_m: Vec3::new(0.45, 0.3, 0.1),
+        }
     }
 }
 
@@ -44,7 +47,11 @@ impl AggregatedCloud {
     /// Adds one frame's labelled world points; call in frame order for determinism.
     pub fn add(&mut self, points_m: &[Vec3], labels: &[u8]) {
         for (p, &l) in points_m.iter().zip(labels) {
-            let key = [(p.x / DEDUP_M).floor() as i32, (p.y / DEDUP_M).floor() as i32, (p.z / DEDUP_M).floor() as i32];
+            let key = [
+                (p.x / DEDUP_M).floor() as i32,
+                (p.y / DEDUP_M).floor() as i32,
+                (p.z / DEDUP_M).floor() as i32,
+            ];
             if self.seen.insert(key, ()).is_some() {
                 continue;
             }
@@ -67,14 +74,25 @@ impl AggregatedCloud {
     }
 
     /// Dense C-order labels of one frame (0 free, 1..12).
-    pub fn labels_for_frame(&self, grid_from_world: &Affine3A, grid: &GridSpec, ego: &EgoBox) -> Vec<u8> {
+    pub fn labels_for_frame(
+        &self,
+        grid_from_world: &Affine3A,
+        grid: &GridSpec,
+        ego: &EgoBox,
+    ) -> Vec<u8> {
         let mut labels = vec![FREE; grid.len()];
         let mut best_d2 = vec![f32::INFINITY; grid.len()];
         let world_from_grid = grid_from_world.inverse();
         let c = world_from_grid.transform_point3((grid.min() + grid.max()) * 0.5);
         let r = (grid.max() - grid.min()).length() * 0.5 + TILE_M;
-        let (tx0, tx1) = (((c.x - r) / TILE_M).floor() as i32, ((c.x + r) / TILE_M).floor() as i32);
-        let (ty0, ty1) = (((c.y - r) / TILE_M).floor() as i32, ((c.y + r) / TILE_M).floor() as i32);
+        let (tx0, tx1) = (
+            ((c.x - r) / TILE_M).floor() as i32,
+            ((c.x + r) / TILE_M).floor() as i32,
+        );
+        let (ty0, ty1) = (
+            ((c.y - r) / TILE_M).floor() as i32,
+            ((c.y + r) / TILE_M).floor() as i32,
+        );
         for tx in tx0..=tx1 {
             for (_, idxs) in self.tiles.range((tx, ty0)..=(tx, ty1)) {
                 for &i in idxs {
@@ -125,8 +143,16 @@ pub fn agreement(a: &[u8], b: &[u8]) -> (f64, f64) {
             }
         }
     }
-    let iou = if union == 0 { 1.0 } else { inter as f64 / union as f64 };
-    let sem = if inter == 0 { 1.0 } else { same as f64 / inter as f64 };
+    let iou = if union == 0 {
+        1.0
+    } else {
+        inter as f64 / union as f64
+    };
+    let sem = if inter == 0 {
+        1.0
+    } else {
+        same as f64 / inter as f64
+    };
     (iou, sem)
 }
 
@@ -140,7 +166,12 @@ mod tests {
         let mut cloud = AggregatedCloud::default();
         // two points in voxel (32, 32, 6) (centre 0.2, 0.2, 0.2): label 7 is nearer
         // the centre; one point inside the ego box; one duplicate on the lattice.
-        let pts = [Vec3::new(1.21, 0.21, 0.19) - Vec3::X, Vec3::new(0.02, 0.02, 0.02) + Vec3::X * 0.01, Vec3::new(0.0, 0.0, -0.3), Vec3::new(0.211, 0.211, 0.191)];
+        let pts = [
+            Vec3::new(1.21, 0.21, 0.19) - Vec3::X,
+            Vec3::new(0.02, 0.02, 0.02) + Vec3::X * 0.01,
+            Vec3::new(0.0, 0.0, -0.3),
+            Vec3::new(0.211, 0.211, 0.191),
+        ];
         cloud.add(&pts, &[7, 5, 1, 9]);
         assert_eq!(cloud.len(), 3);
         let l = cloud.labels_for_frame(&Affine3A::IDENTITY, &g, &EgoBox::default());
@@ -149,7 +180,11 @@ mod tests {
         let rows = sparse_rows(&l, &g);
         assert_eq!(rows, vec![[32, 32, 6, 7]]);
         // moving the grid 0.4 m forward moves the label one cell back in x
-        let l2 = cloud.labels_for_frame(&Affine3A::from_translation(Vec3::new(-0.4, 0.0, 0.0)), &g, &EgoBox::default());
+        let l2 = cloud.labels_for_frame(
+            &Affine3A::from_translation(Vec3::new(-0.4, 0.0, 0.0)),
+            &g,
+            &EgoBox::default(),
+        );
         assert_eq!(sparse_rows(&l2, &g)[0][0], 31);
     }
 

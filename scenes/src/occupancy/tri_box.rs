@@ -51,14 +51,44 @@ mod tests {
     fn separating_cases() {
         let (lo, hi) = (Vec3::ZERO, Vec3::ONE);
         // triangle through the box
-        assert!(triangle_overlaps_box(Vec3::new(-1., 0.5, 0.5), Vec3::new(2., 0.5, 0.5), Vec3::new(0.5, 0.5, 2.), lo, hi));
+        assert!(triangle_overlaps_box(
+            Vec3::new(-1., 0.5, 0.5),
+            Vec3::new(2., 0.5, 0.5),
+            Vec3::new(0.5, 0.5, 2.),
+            lo,
+            hi
+        ));
         // triangle above
-        assert!(!triangle_overlaps_box(Vec3::new(-1., -1., 1.1), Vec3::new(2., -1., 1.1), Vec3::new(0., 2., 1.1), lo, hi));
+        assert!(!triangle_overlaps_box(
+            Vec3::new(-1., -1., 1.1),
+            Vec3::new(2., -1., 1.1),
+            Vec3::new(0., 2., 1.1),
+            lo,
+            hi
+        ));
         // touching the top face exactly counts (closed boxes)
-        assert!(triangle_overlaps_box(Vec3::new(-1., -1., 1.0), Vec3::new(2., -1., 1.0), Vec3::new(0., 2., 1.0), lo, hi));
+        assert!(triangle_overlaps_box(
+            Vec3::new(-1., -1., 1.0),
+            Vec3::new(2., -1., 1.0),
+            Vec3::new(0., 2., 1.0),
+            lo,
+            hi
+        ));
         // near a corner but separated only along an edge-cross axis
-        assert!(!triangle_overlaps_box(Vec3::new(1.2, -0.5, 0.5), Vec3::new(1.6, 0.2, 0.5), Vec3::new(1.2, -0.5, 0.9), lo, hi));
+        assert!(!triangle_overlaps_box(
+            Vec3::new(1.2, -0.5, 0.5),
+            Vec3::new(1.6, 0.2, 0.5),
+            Vec3::new(1.2, -0.5, 0.9),
+            lo,
+            hi
+        ));
         // large triangle enclosing the box's slice
-        assert!(triangle_overlaps_box(Vec3::new(-10., -10., 0.3), Vec3::new(10., -10., 0.3), Vec3::new(0., 10., 0.3), lo, hi));
+        assert!(triangle_overlaps_box(
+            Vec3::new(-10., -10., 0.3),
+            Vec3::new(10., -10., 0.3),
+            Vec3::new(0., 10., 0.3),
+            lo,
+            hi
+        ));
     }
 }

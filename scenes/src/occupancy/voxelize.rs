@@ -44,7 +44,11 @@ pub fn voxelize_mesh(mesh: &Mesh, grid_from_world: &Affine3A, grid: &GridSpec) -
     let center_w = world_from_grid.transform_point3((gmin + gmax) * 0.5);
     let radius = (gmax - gmin).length() * 0.5;
     for (ti, tri) in mesh.triangles.iter().enumerate() {
-        let w = [mesh.vertices_m[tri[0] as usize], mesh.vertices_m[tri[1] as usize], mesh.vertices_m[tri[2] as usize]];
+        let w = [
+            mesh.vertices_m[tri[0] as usize],
+            mesh.vertices_m[tri[1] as usize],
+            mesh.vertices_m[tri[2] as usize],
+        ];
         let (lo_w, hi_w) = (w[0].min(w[1]).min(w[2]), w[0].max(w[1]).max(w[2]));
         if center_w.clamp(lo_w, hi_w).distance(center_w) > radius {
             continue;
@@ -97,11 +101,18 @@ mod tests {
     use crate::mesh::Surface;
 
     fn surf(c: Class) -> Surface {
-        Surface { class: c, material: ids::CONCRETE, instance: 1 }
+        Surface {
+            class: c,
+            material: ids::CONCRETE,
+            instance: 1,
+        }
     }
 
     fn occupied(labels: &[u8], g: &GridSpec) -> Vec<[usize; 3]> {
-        (0..labels.len()).filter(|&f| labels[f] != 0).map(|f| g.unflat(f)).collect()
+        (0..labels.len())
+            .filter(|&f| labels[f] != 0)
+            .map(|f| g.unflat(f))
+            .collect()
     }
 
     #[test]
@@ -110,11 +121,18 @@ mod tests {
         let mut m = Mesh::default();
         // box from (0.1, 0.1, 0.1) to (1.3, 0.9, 0.9): cells x 32..=35, y 32..=34, z 6..=8;
         // of those 36, the two cells (33..=34, 33, 7) lie strictly inside and stay free.
-        m.add_box(Vec3::new(0.7, 0.5, 0.5), Vec3::new(1.2, 0.8, 0.8), 0.0, surf(Class::Building));
+        m.add_box(
+            Vec3::new(0.7, 0.5, 0.5),
+            Vec3::new(1.2, 0.8, 0.8),
+            0.0,
+            surf(Class::Building),
+        );
         let l = voxelize_mesh(&m, &Affine3A::IDENTITY, &g);
         let occ = occupied(&l, &g);
         assert_eq!(occ.len(), 34);
-        assert!(occ.iter().all(|i| (32..=35).contains(&i[0]) && (32..=34).contains(&i[1]) && (6..=8).contains(&i[2])));
+        assert!(occ.iter().all(|i| (32..=35).contains(&i[0])
+            && (32..=34).contains(&i[1])
+            && (6..=8).contains(&i[2])));
         assert_eq!(l[g.flat([33, 33, 7])], 0);
         assert_eq!(l[g.flat([34, 33, 7])], 0);
         assert!(occ.iter().all(|&i| l[g.flat(i)] == Class::Building.id()));
@@ -126,7 +144,13 @@ mod tests {
         for (z, layer) in [(0.0f32, 6usize), (0.1, 6), (-0.0001, 5), (-2.4, 0)] {
             let mut m = Mesh::default();
             let s = surf(Class::Terrain);
-            m.add_quad(Vec3::new(-30., -30., z), Vec3::new(30., -30., z), Vec3::new(30., 30., z), Vec3::new(-30., 30., z), s);
+            m.add_quad(
+                Vec3::new(-30., -30., z),
+                Vec3::new(30., -30., z),
+                Vec3::new(30., 30., z),
+                Vec3::new(-30., 30., z),
+                s,
+            );
             let l = voxelize_mesh(&m, &Affine3A::IDENTITY, &g);
             let occ = occupied(&l, &g);
             assert_eq!(occ.len(), 64 * 64, "z = {z}");
@@ -141,7 +165,13 @@ mod tests {
         // z = 0.1 x + 0.2 (slope 5.7 deg): within each x column z spans 0.04 m, so one
         // or two layers per column; every column x is marked at layer floor((z + 2.4) / 0.4)
         let f = |x: f32| 0.1 * x + 0.2;
-        m.add_quad(Vec3::new(-12.8, -20., f(-12.8)), Vec3::new(12.8, -20., f(12.8)), Vec3::new(12.8, 20., f(12.8)), Vec3::new(-12.8, 20., f(-12.8)), surf(Class::Terrain));
+        m.add_quad(
+            Vec3::new(-12.8, -20., f(-12.8)),
+            Vec3::new(12.8, -20., f(12.8)),
+            Vec3::new(12.8, 20., f(12.8)),
+            Vec3::new(-12.8, 20., f(-12.8)),
+            surf(Class::Terrain),
+        );
         let l = voxelize_mesh(&m, &Affine3A::IDENTITY, &g);
         for xi in 0..64 {
             let x0 = -12.8 + xi as f32 * 0.4;
@@ -159,8 +189,20 @@ mod tests {
     fn thin_pole_fills_one_column_and_wins_over_ground() {
         let g = GridSpec::default();
         let mut m = Mesh::default();
-        m.add_quad(Vec3::new(-30., -30., 0.05), Vec3::new(30., -30., 0.05), Vec3::new(30., 30., 0.05), Vec3::new(-30., 30., 0.05), surf(Class::DriveableSurface));
-        m.add_cylinder(Vec3::new(1.0, 1.0, -0.5), Vec3::new(1.0, 1.0, 3.0), 0.05, 8, surf(Class::Pillar));
+        m.add_quad(
+            Vec3::new(-30., -30., 0.05),
+            Vec3::new(30., -30., 0.05),
+            Vec3::new(30., 30., 0.05),
+            Vec3::new(-30., 30., 0.05),
+            surf(Class::DriveableSurface),
+        );
+        m.add_cylinder(
+            Vec3::new(1.0, 1.0, -0.5),
+            Vec3::new(1.0, 1.0, 3.0),
+            0.05,
+            8,
+            surf(Class::Pillar),
+        );
         let l = voxelize_mesh(&m, &Affine3A::IDENTITY, &g);
         // (1.0, 1.0) lies in cell (34, 34); z from -0.5 to 3.0 spans layers 4..=13
         for k in 4..=13 {
@@ -174,7 +216,12 @@ mod tests {
     fn shapes_straddling_the_grid_edge_are_clipped() {
         let g = GridSpec::default();
         let mut m = Mesh::default();
-        m.add_box(Vec3::new(12.8, 0.2, 0.2), Vec3::new(2.0, 0.4, 0.4), 0.0, surf(Class::Car));
+        m.add_box(
+            Vec3::new(12.8, 0.2, 0.2),
+            Vec3::new(2.0, 0.4, 0.4),
+            0.0,
+            surf(Class::Car),
+        );
         let l = voxelize_mesh(&m, &Affine3A::IDENTITY, &g);
         let occ = occupied(&l, &g);
         // inside: x in [11.8, 12.8) -> cells 61..=63, y [0, 0.4] -> 32..=33, z [0, 0.4] -> 6..=7

@@ -1,0 +1,43 @@
+# kennel: `make demo` generates the default dataset (shortened) and a preview;
+# `make test` runs the lints, the Rust tests and the Python loader check.
+SHELL := /bin/bash
+CARGO ?= cargo
+OUT ?= kennel-out
+DEMO_FRAMES ?= 10
+PY ?= python3
+
+.PHONY: demo test deps lint rust-test pycheck bench clean
+
+# System packages: Python 3 with numpy for the loader check. The renderer is a
+# CPU ray caster today, so no Vulkan driver is needed yet.
+deps:
+	@command -v $(CARGO) >/dev/null || { echo "kennel needs a Rust toolchain (cargo, rustc >= 1.85): see https://rustup.rs"; exit 1; }
+	@command -v $(PY) >/dev/null || { apt-get update -qq && apt-get install -y -qq python3 python3-pip; }
+	@$(PY) -c 'import numpy' 2>/dev/null || $(PY) -m pip install -q numpy 2>/dev/null || { apt-get update -qq && apt-get install -y -qq python3-numpy; }
+
+demo: deps
+	$(CARGO) build --release
+	./target/release/kennel generate --out $(OUT) --frames $(DEMO_FRAMES) --resume
+	./target/release/kennel validate $(OUT)
+	./target/release/kennel preview $(OUT) --sequence 1 --frame 0 -o $(OUT)/preview.png
+
+lint:
+	$(CARGO) fmt --all -- --check
+	$(CARGO) clippy --workspace --all-targets -- -D warnings
+
+rust-test:
+	$(CARGO) test --workspace
+
+pycheck:
+	rm -rf target/pycheck
+	$(CARGO) run -q -- generate --config configs/tiny.toml --out target/pycheck
+	$(PY) tests/python/check_loaders.py target/pycheck
+
+test: deps lint rust-test pycheck
+
+bench:
+	$(CARGO) build --release
+	./target/release/kennel bench
+
+clean:
+	rm -rf $(OUT) target/pycheck

@@ -1,0 +1,354 @@
+//! End-to-end tests of the `kennel` command line and the dataset contract.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const TINY: &str = include_str!("../configs/tiny.toml");
+
+fn kennel() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_kennel"))
+}
+
+/// A fresh scratch directory for one test.
+fn scratch(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("cli")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write_config(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run(cmd: &mut Command) -> Output {
+    cmd.output().expect("kennel runs")
+}
+
+fn generate(cfg: &Path, out: &Path, extra: &[&str]) -> Output {
+    run(kennel()
+        .arg("generate")
+        .arg("--config")
+        .arg(cfg)
+        .arg("--out")
+        .arg(out)
+        .args(extra))
+}
+
+fn ok(o: &Output) {
+    assert!(
+        o.status.success(),
+        "failed: {}\n{}",
+        String::from_utf8_lossy(&o.stderr),
+        String::from_utf8_lossy(&o.stdout)
+    );
+}
+
+/// Every file under `dir` (relative path -> bytes).
+fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, d: &Path, m: &mut BTreeMap<String, Vec<u8>>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, m);
+            } else {
+                m.insert(
+                    p.strip_prefix(root).unwrap().to_string_lossy().to_string(),
+                    std::fs::read(&p).unwrap(),
+                );
+            }
+        }
+    }
+    let mut m = BTreeMap::new();
+    walk(dir, dir, &mut m);
+    m
+}
+
+fn assert_same_tree(a: &Path, b: &Path) {
+    let (ta, tb) = (tree(a), tree(b));
+    let ka: Vec<&String> = ta.keys().collect();
+    let kb: Vec<&String> = tb.keys().collect();
+    assert_eq!(ka, kb, "file lists differ");
+    for (k, v) in &ta {
+        assert!(v == &tb[k], "{k} differs");
+    }
+    assert!(
+        ta.keys().all(|k| !k.contains(".kennel-tmp-")),
+        "temporary files left"
+    );
+}
+
+#[test]
+fn generate_end_to_end_validates_and_is_deterministic() {
+    let d = scratch("e2e");
+    let cfg = write_config(&d, "tiny.toml", TINY);
+    let (a, b, c) = (d.join("a"), d.join("b"), d.join("c"));
+    ok(&generate(&cfg, &a, &["--threads", "2"]));
+    ok(&run(kennel().arg("validate").arg(&a)));
+    ok(&generate(&cfg, &b, &["--threads", "2"]));
+    ok(&generate(&cfg, &c, &["--threads", "1"]));
+    assert_same_tree(&a, &b);
+    assert_same_tree(&a, &c);
+    // config.toml of the output reproduces the dataset byte for byte
+    let e = d.join("e");
+    ok(&generate(&a.join("config.toml"), &e, &[]));
+    assert_same_tree(&a, &e);
+    // every frame file is there
+    let t = tree(&a);
+    for dir in [
+        "pal",
+        "pal_erp",
+        "thermal",
+        "thermal_raw",
+        "polar",
+        "lidar",
+        "occ",
+        "occ3d",
+        "gt/polar_depth",
+    ] {
+        let n = t
+            .keys()
+            .filter(|k| {
+                k.starts_with("sequences/0001_urban-street_night/")
+                    && k.contains(&format!("/{dir}/"))
+            })
+            .count();
+        assert_eq!(n, 4, "{dir}");
+    }
+    // preview writes a PNG
+    let png = d.join("sheet.png");
+    ok(&run(kennel()
+        .arg("preview")
+        .arg(&a)
+        .args(["--sequence", "1", "--frame", "3", "-o"])
+        .arg(&png)));
+    let img = image::open(&png).unwrap();
+    assert_eq!(img.width(), 2048);
+}
+
+#[test]
+fn killed_run_resumes_to_the_same_bytes() {
+    let d = scratch("resume");
+    let text = TINY.replace("frames = 4", "frames = 16");
+    let cfg = write_config(&d, "c.toml", &text);
+    let (full, killed) = (d.join("full"), d.join("killed"));
+    ok(&generate(&cfg, &full, &[]));
+    let mut child = kennel()
+        .arg("generate")
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&killed)
+        .args(["--threads", "1"])
+        .spawn()
+        .unwrap();
+    // wait until some frames are journaled, then SIGKILL
+    let journal = killed.join(".kennel/journal/0000_campus_day.jsonl");
+    let t0 = std::time::Instant::now();
+    loop {
+        let lines = std::fs::read_to_string(&journal)
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if lines > 30 || t0.elapsed().as_secs() > 120 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(
+        !killed.join("manifest.jsonl").exists(),
+        "the run was killed too late to test resume"
+    );
+    let o = generate(&cfg, &killed, &["--resume"]);
+    ok(&o);
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(msg.contains("already complete"), "{msg}");
+    assert_same_tree(&full, &killed);
+    // resuming a complete dataset redoes nothing
+    let o = generate(&cfg, &killed, &["--resume"]);
+    ok(&o);
+    assert!(
+        String::from_utf8_lossy(&o.stderr).starts_with("0 frames written, 32 already complete"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn three_shards_equal_one_run() {
+    let d = scratch("shards");
+    let text = TINY
+        .replace("sequences = 2", "sequences = 3")
+        .replace("frames = 4", "frames = 2");
+    let cfg = write_config(&d, "c.toml", &text);
+    let (one, sharded) = (d.join("one"), d.join("sharded"));
+    ok(&generate(&cfg, &one, &[]));
+    for s in ["0/3", "2/3"] {
+        let o = generate(&cfg, &sharded, &["--shard", s]);
+        ok(&o);
+        assert!(String::from_utf8_lossy(&o.stderr).contains("kennel index"));
+    }
+    assert!(!sharded.join("manifest.jsonl").exists());
+    let o = run(kennel().arg("index").arg(&sharded));
+    assert!(
+        !o.status.success(),
+        "index of an incomplete dataset must fail"
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("0001_urban-street_night"));
+    ok(&generate(&cfg, &sharded, &["--shard", "1/3"]));
+    ok(&run(kennel().arg("index").arg(&sharded)));
+    assert_same_tree(&one, &sharded);
+}
+
+/// Runs a command that must fail with a one-line cause and leave no output.
+fn fails_cleanly(o: &Output, needle: &str, out: &Path) {
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    assert!(err.contains(needle), "'{needle}' not in: {err}");
+    assert!(
+        !out.exists() || tree(out).is_empty(),
+        "files left under {}",
+        out.display()
+    );
+}
+
+#[test]
+fn bad_input_fails_with_one_line_and_no_files() {
+    let d = scratch("bad");
+    let out = d.join("out");
+    let unknown = write_config(
+        &d,
+        "unknown.toml",
+        &TINY.replace("jitter = 1.0", "jitter = 1.0\nwobble = 3"),
+    );
+    fails_cleanly(&generate(&unknown, &out, &[]), "wobble", &out);
+    let wrong = write_config(
+        &d,
+        "wrong.toml",
+        &TINY.replace("frames = 4", "frames = \"four\""),
+    );
+    fails_cleanly(&generate(&wrong, &out, &[]), "dataset.frames", &out);
+    let range = write_config(
+        &d,
+        "range.toml",
+        &TINY.replace("gait_hz = 2.5", "gait_hz = 7.0"),
+    );
+    fails_cleanly(&generate(&range, &out, &[]), "robot.gait_hz", &out);
+    fails_cleanly(
+        &generate(&d.join("missing.toml"), &out, &[]),
+        "missing.toml",
+        &out,
+    );
+    let cfg = write_config(&d, "tiny.toml", TINY);
+    fails_cleanly(&generate(&cfg, &out, &["--shard", "3/2"]), "shard", &out);
+    fails_cleanly(
+        &generate(&cfg, &out, &["--jitter", "9"]),
+        "robot.jitter",
+        &out,
+    );
+    // unwritable OUT: below a regular file
+    std::fs::write(d.join("plainfile"), b"x").unwrap();
+    let o = generate(&cfg, &d.join("plainfile/out"), &[]);
+    fails_cleanly(&o, "plainfile", &d.join("plainfile/out"));
+    // an OUT holding another dataset (other seed) is refused and left as it was
+    let good = d.join("good");
+    ok(&generate(&cfg, &good, &[]));
+    let before = tree(&good);
+    for extra in [&["--seed", "7"][..], &["--seed", "7", "--resume"][..]] {
+        let o = generate(&cfg, &good, extra);
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("different dataset") && err.trim_end().lines().count() == 1,
+            "{err}"
+        );
+        assert!(tree(&good) == before, "the existing dataset was modified");
+    }
+    // the same dataset again (e.g. a second shard) is accepted
+    ok(&generate(&cfg, &good, &[]));
+}
+
+#[test]
+fn validate_detects_truncation_dtype_and_hash_problems() {
+    let d = scratch("validate");
+    let cfg = write_config(&d, "tiny.toml", TINY);
+    let a = d.join("a");
+    ok(&generate(&cfg, &a, &[]));
+    let seq = a.join("sequences/0000_campus_day");
+    // truncated LiDAR file
+    let lidar = seq.join("lidar/000001.bin");
+    let data = std::fs::read(&lidar).unwrap();
+    std::fs::write(&lidar, &data[..data.len() - 7]).unwrap();
+    // occ with the wrong dtype (int32 instead of int64), manifest entry untouched
+    let occ = seq.join("occ/000002.npy");
+    let mut npy = std::fs::read(&occ).unwrap();
+    let at = npy.windows(4).position(|w| w == b"<i8'").unwrap();
+    npy[at + 2] = b'4';
+    std::fs::write(&occ, &npy).unwrap();
+    // same size, different bytes: a hash mismatch
+    let pose = seq.join("poses.csv");
+    let mut p = std::fs::read(&pose).unwrap();
+    let last = p.len() - 2;
+    p[last] = if p[last] == b'1' { b'2' } else { b'1' };
+    std::fs::write(&pose, &p).unwrap();
+    let o = run(kennel().arg("validate").arg(&a));
+    assert_eq!(o.status.code(), Some(1));
+    let report = String::from_utf8_lossy(&o.stdout);
+    assert!(report.contains("lidar/000001.bin: size"), "{report}");
+    assert!(report.contains("whole number of 5 x float32"), "{report}");
+    assert!(
+        report.contains("occ/000002.npy") && report.contains("'<i4'"),
+        "{report}"
+    );
+    assert!(
+        report.contains("poses.csv: sha256 does not match"),
+        "{report}"
+    );
+    // a missing directory is a one-line error too
+    let o = run(kennel().arg("validate").arg(d.join("nothing")));
+    assert_eq!(o.status.code(), Some(1));
+}
+
+#[test]
+fn help_version_and_default_config() {
+    let o = run(kennel().arg("--help"));
+    ok(&o);
+    let h = String::from_utf8_lossy(&o.stdout);
+    for cmd in [
+        "generate", "validate", "preview", "bench", "index", "config",
+    ] {
+        assert!(h.contains(cmd), "{cmd} missing from --help");
+    }
+    let o = run(kennel().args(["generate", "--help"]));
+    let h = String::from_utf8_lossy(&o.stdout);
+    for flag in [
+        "--config",
+        "--out",
+        "--sequences",
+        "--frames",
+        "--seed",
+        "--scene",
+        "--lighting",
+        "--jitter",
+        "--shard",
+        "--resume",
+        "--threads",
+    ] {
+        assert!(h.contains(flag), "{flag} missing from generate --help");
+    }
+    let o = run(kennel().arg("--version"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains(env!("CARGO_PKG_VERSION")));
+    let o = run(kennel().args(["config", "default"]));
+    ok(&o);
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout),
+        include_str!("../configs/default.toml")
+    );
+}
