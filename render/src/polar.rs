@@ -9,7 +9,8 @@ use crate::shading::{sky_radiance, surface_radiance};
 use glam::{Affine3A, Vec3};
 use kennel_scenes::lighting::SceneLighting;
 use kennel_scenes::material::material;
-use kennel_scenes::rng::hash_normal;
+use kennel_scenes::rng::hash_normal3_fast;
+use rayon::prelude::*;
 
 /// RIG.md: degree of linear polarization of specular reflection.
 pub fn specular_dolp(n: f64, theta: f64) -> f64 {
@@ -108,19 +109,26 @@ pub fn polar_mosaic(
     frame_key: u64,
 ) -> Vec<u8> {
     let gain = polar_gain(l);
-    let mut out = Vec::with_capacity(samples.len() * 4);
-    for (i, s) in samples.iter().enumerate() {
-        let (x, y) = (i as u32 % width, i as u32 / width);
-        let ch = bayer_rg_channel(x, y);
-        let st = stokes(l, s, origin, camera_from_world);
-        for (k, a) in CHANNEL_ANGLES_DEG.iter().enumerate() {
-            let v = st.intensity(a.to_radians())[ch] * gain * 255.0;
-            let sigma = (1.0 + 0.25 * v.max(0.0)).sqrt();
-            let noisy = v + sigma * hash_normal(frame_key ^ ((i as u64) << 2 | k as u64));
-            out.push(noisy.round().clamp(0.0, 255.0) as u8);
-        }
-    }
-    out
+    samples
+        .par_iter()
+        .enumerate()
+        .with_min_len(1024)
+        .flat_map_iter(|(i, s)| {
+            let (x, y) = (i as u32 % width, i as u32 / width);
+            let ch = bayer_rg_channel(x, y);
+            let st = stokes(l, s, origin, camera_from_world);
+            let key = frame_key ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            let (n012, n3) = (hash_normal3_fast(key), hash_normal3_fast(key ^ 1)[0]);
+            let noise = [n012[0], n012[1], n012[2], n3];
+            let mut px = [0u8; 4];
+            for (k, a) in CHANNEL_ANGLES_DEG.iter().enumerate() {
+                let v = st.intensity(a.to_radians())[ch] * gain * 255.0;
+                let sigma = (1.0 + 0.25 * v.max(0.0)).sqrt();
+                px[k] = (v + sigma * noise[k] + 0.5).clamp(0.0, 255.0) as u8;
+            }
+            px
+        })
+        .collect()
 }
 
 #[cfg(test)]

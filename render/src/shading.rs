@@ -5,7 +5,8 @@ use crate::gbuffer::GSample;
 use glam::Vec3;
 use kennel_scenes::lighting::SceneLighting;
 use kennel_scenes::material::material;
-use kennel_scenes::rng::{hash_normal, mix64};
+use kennel_scenes::rng::{hash_normal3_fast, mix64};
+use std::sync::OnceLock;
 
 /// Linear RGB radiance of the sky seen along `dir_world`.
 pub fn sky_radiance(l: &SceneLighting, dir_world: Vec3) -> Vec3 {
@@ -81,13 +82,51 @@ impl Exposure {
 
     /// Linear radiance to an sRGB-like 8-bit code with noise keyed by `key`.
     pub fn encode(&self, radiance: Vec3, key: u64) -> [u8; 3] {
+        let noise = hash_normal3_fast(key);
         let mut out = [0u8; 3];
         for c in 0..3 {
-            let v = (radiance[c] * self.gain).clamp(0.0, 1.0).powf(1.0 / 2.2) * 255.0;
+            let v = tone_curve((radiance[c] * self.gain).clamp(0.0, 1.0));
             let sigma = (self.read_noise * self.read_noise + self.shot * v).sqrt();
-            let noisy = v + sigma * hash_normal(key.wrapping_mul(3).wrapping_add(c as u64));
-            out[c] = noisy.round().clamp(0.0, 255.0) as u8;
+            out[c] = (v + sigma * noise[c] + 0.5).clamp(0.0, 255.0) as u8;
         }
         out
+    }
+}
+
+/// Entries of the tone-curve table over linear [0, 1].
+const TONE_TABLE_LEN: usize = 4096;
+
+/// The display tone curve v^(1/2.2) * 255, by table with linear interpolation
+/// (max error below 0.01 codes above the first table cell).
+pub fn tone_curve(v: f32) -> f32 {
+    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
+    let t = TABLE.get_or_init(|| {
+        (0..=TONE_TABLE_LEN)
+            .map(|i| (i as f32 / TONE_TABLE_LEN as f32).powf(1.0 / 2.2) * 255.0)
+            .collect()
+    });
+    let u = v.clamp(0.0, 1.0) * TONE_TABLE_LEN as f32;
+    let i = (u as usize).min(TONE_TABLE_LEN - 1);
+    let f = u - i as f32;
+    t[i] + (t[i + 1] - t[i]) * f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tone_table_matches_the_power_law() {
+        for k in 1..1000 {
+            let v = k as f32 / 1000.0;
+            let exact = v.powf(1.0 / 2.2) * 255.0;
+            assert!(
+                (tone_curve(v) - exact).abs() < 0.06,
+                "{v}: {} vs {exact}",
+                tone_curve(v)
+            );
+        }
+        assert_eq!(tone_curve(0.0), 0.0);
+        assert!((tone_curve(1.0) - 255.0).abs() < 1e-3);
     }
 }

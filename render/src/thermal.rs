@@ -7,8 +7,9 @@ use crate::planck::RadianceTable;
 use glam::Vec3;
 use kennel_scenes::lighting::SceneLighting;
 use kennel_scenes::material::material;
-use kennel_scenes::rng::hash_normal;
+use kennel_scenes::rng::hash_normal3_fast;
 use kennel_scenes::Lighting;
+use rayon::prelude::*;
 
 /// NETD, 1 sigma (K): RIG.md 40-50 mK.
 pub const NETD_K: f64 = 0.045;
@@ -74,7 +75,7 @@ pub fn thermal_images(
     let (samples, origin, width) = (&g.samples, g.origin_world_m, g.width);
     let (w, h) = (g.width as f64, g.height as f64);
     let raw_k: Vec<f64> = samples
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(i, s)| {
             let (u, v) = (
@@ -86,8 +87,8 @@ pub fn thermal_images(
             let vignette = 1.0 - VIGNETTING_AT_CORNER * r2;
             let t =
                 table.brightness_temperature_k(at_sensor_radiance(table, l, s, origin) * vignette);
-            t + NETD_K * hash_normal(frame_key ^ (i as u64) << 8) as f64
-                + FPN_K * hash_normal(sensor_seed ^ (i as u64) << 8) as f64
+            t + NETD_K * hash_normal3_fast(frame_key ^ (i as u64) << 8)[0] as f64
+                + FPN_K * hash_normal3_fast(sensor_seed ^ (i as u64) << 8)[1] as f64
         })
         .collect();
     let raw_ck = raw_k

@@ -4,6 +4,7 @@
 //! the six procedural scene types by day and night, and the occupancy ground
 //! truth computed from them.
 
+pub mod bvh;
 pub mod class;
 pub mod layout;
 pub mod lighting;

@@ -42,6 +42,22 @@ pub fn hash_normal(key: u64) -> f32 {
     (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
 }
 
+/// Three approximately standard normal numbers from one integer key: each the
+/// sum of four 16-bit uniforms (Irwin-Hall, scaled to unit variance; tails cut
+/// at +-3.46 sigma). For per-pixel sensor noise, where Box-Muller is too slow.
+pub fn hash_normal3_fast(key: u64) -> [f32; 3] {
+    let (a, b) = (mix64(key), mix64(key ^ 0xA5A5_A5A5_A5A5_A5A5));
+    let lanes = |h: u64, i: u32| ((h >> (16 * i)) & 0xFFFF) as f32;
+    let sum = |x: [f32; 4]| (x[0] + x[1] + x[2] + x[3]) / 65536.0 - 2.0;
+    // sqrt(3): four U(0, 1) sum to variance 1/3
+    const SQRT3: f32 = 1.732_050_8;
+    [
+        sum([lanes(a, 0), lanes(a, 1), lanes(a, 2), lanes(a, 3)]) * SQRT3,
+        sum([lanes(b, 0), lanes(b, 1), lanes(b, 2), lanes(b, 3)]) * SQRT3,
+        sum([lanes(a, 0), lanes(b, 1), lanes(a, 2), lanes(b, 3)].map(|v| 65535.0 - v)) * SQRT3,
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -70,5 +86,22 @@ mod tests {
         // standard error of the mean ~ 0.0022, of the variance ~ 0.003
         assert!(mean.abs() < 0.01, "mean {mean}");
         assert!((var - 1.0).abs() < 0.02, "var {var}");
+    }
+
+    #[test]
+    fn fast_normals_have_zero_mean_and_unit_variance() {
+        let n = 100_000u64;
+        for lane in 0..3 {
+            let (mut s, mut s2) = (0.0f64, 0.0f64);
+            for k in 0..n {
+                let x = hash_normal3_fast(k)[lane] as f64;
+                s += x;
+                s2 += x * x;
+            }
+            let mean = s / n as f64;
+            let var = s2 / n as f64 - mean * mean;
+            assert!(mean.abs() < 0.015, "lane {lane} mean {mean}");
+            assert!((var - 1.0).abs() < 0.02, "lane {lane} var {var}");
+        }
     }
 }

@@ -1,13 +1,12 @@
 //! The scene: the static world in one BVH, its lighting and its walking route.
 
+use crate::bvh::TriangleBvh;
 use crate::layout::{self, HALF_EXTENT_M};
 use crate::lighting::SceneLighting;
 use crate::mesh::{Mesh, Surface};
 use crate::rng;
 use crate::scene_type::{Lighting, SceneType};
 use glam::{Vec2, Vec3};
-use parry3d::query::{Ray, RayCast};
-use parry3d::shape::TriMesh;
 
 /// Errors of scene construction.
 #[derive(Debug, thiserror::Error)]
@@ -42,7 +41,7 @@ pub struct Scene {
     pub route_m: Vec<Vec2>,
     /// Half width of the obstacle-free corridor around the route (m).
     pub corridor_half_width_m: f32,
-    bvh: TriMesh,
+    bvh: TriangleBvh,
 }
 
 impl Scene {
@@ -82,8 +81,13 @@ impl Scene {
         route_m: Vec<Vec2>,
         corridor_half_width_m: f32,
     ) -> Result<Scene, SceneError> {
-        let bvh = TriMesh::new(mesh.vertices_m.clone(), mesh.triangles.clone())
-            .map_err(|e| SceneError::Mesh(format!("{e:?}")))?;
+        if mesh.triangles.is_empty() {
+            return Err(SceneError::Mesh("no triangles".into()));
+        }
+        let tris: Vec<[Vec3; 3]> = (0..mesh.triangles.len())
+            .map(|i| mesh.triangle_m(i))
+            .collect();
+        let bvh = TriangleBvh::build(&tris);
         Ok(Scene {
             scene_type,
             lighting_kind,
@@ -103,19 +107,16 @@ impl Scene {
 
     /// Casts a ray (unit `dir`) from `origin_m` up to `max_range_m`; both faces of a triangle count.
     pub fn cast_ray(&self, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> Option<Hit> {
-        let ray = Ray::new(origin_m, dir);
-        let hit = self
-            .bvh
-            .cast_local_ray_and_get_normal(&ray, max_range_m, true)?;
-        let tri = hit.subshape as usize;
+        let hit = self.bvh.cast(origin_m, dir, max_range_m)?;
+        let tri = hit.triangle as usize;
         let [a, b, c] = self.mesh.triangle_m(tri);
         let mut n = (b - a).cross(c - a).normalize_or_zero();
         if n.dot(dir) > 0.0 {
             n = -n;
         }
         Some(Hit {
-            range_m: hit.time_of_impact,
-            point_m: origin_m + dir * hit.time_of_impact,
+            range_m: hit.t,
+            point_m: origin_m + dir * hit.t,
             normal: n,
             surface: self.mesh.surfaces[tri],
         })
@@ -128,8 +129,7 @@ impl Scene {
         if len <= 1e-4 {
             return false;
         }
-        let ray = Ray::new(a_m, d / len);
-        self.bvh.cast_local_ray(&ray, len, true).is_some()
+        self.bvh.occluded(a_m, d / len, len)
     }
 
     /// Height of the walkable ground under (x, y), found by a ray cast down from
