@@ -352,3 +352,48 @@ fn help_version_and_default_config() {
         include_str!("../configs/default.toml")
     );
 }
+
+#[test]
+fn ctrl_c_stops_cleanly_and_resume_completes() {
+    let d = scratch("sigint");
+    let text = TINY
+        .replace("frames = 4", "frames = 40")
+        .replace("sequences = 2", "sequences = 1");
+    let cfg = write_config(&d, "c.toml", &text);
+    let (full, stopped) = (d.join("full"), d.join("stopped"));
+    ok(&generate(&cfg, &full, &[]));
+    let child = kennel()
+        .arg("generate")
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&stopped)
+        .args(["--threads", "1"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let journal = stopped.join(".kennel/journal/0000_campus_day.jsonl");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&journal)
+        .map(|t| t.lines().count())
+        .unwrap_or(0)
+        < 30
+        && t0.elapsed().as_secs() < 120
+    {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    ok(&run(
+        Command::new("kill").args(["-INT", &child.id().to_string()])
+    ));
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("--resume"), "{err}");
+    assert!(!stopped.join("manifest.jsonl").exists());
+    assert!(
+        tree(&stopped).keys().all(|k| !k.contains(".kennel-tmp-")),
+        "temporary files left after Ctrl-C"
+    );
+    ok(&generate(&cfg, &stopped, &["--resume"]));
+    assert_same_tree(&full, &stopped);
+}

@@ -141,8 +141,7 @@ fn shade(l: &SceneLighting, s: &crate::gbuffer::GSample, origin: Vec3) -> Vec3 {
     if s.surface.is_none() {
         return sky_radiance(l, s.dir_world);
     }
-    let (d, sp) = surface_radiance(l, s, origin);
-    d + sp
+    surface_radiance(l, s, origin).total()
 }
 
 /// Bilinear sample of a row-major image, wrapping in x, clamping in y.

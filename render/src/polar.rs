@@ -59,7 +59,8 @@ pub fn stokes(
         };
     };
     let m = material(surf.material);
-    let (diffuse, specular) = surface_radiance(l, s, origin);
+    let r = surface_radiance(l, s, origin);
+    let (diffuse, specular) = (r.diffuse, r.specular);
     let theta = s.normal_world.dot(-s.dir_world).clamp(-1.0, 1.0).acos() as f64;
     let n = m.refractive_index as f64;
     let (rho_d, rho_s) = (
@@ -73,7 +74,7 @@ pub fn stokes(
     // specular AoLP = phi_d + 90 deg flips the sign of both cos 2phi and sin 2phi
     let pol = diffuse * rho_d - specular * rho_s;
     Stokes {
-        s0: diffuse + specular,
+        s0: r.total(),
         s1: pol * c2,
         s2: pol * s2,
     }
@@ -95,7 +96,7 @@ pub fn bayer_rg_channel(x: u32, y: u32) -> usize {
 pub fn polar_gain(l: &SceneLighting) -> f32 {
     match l.lighting {
         kennel_scenes::Lighting::Day => 1.6,
-        kennel_scenes::Lighting::Night => 10.0,
+        kennel_scenes::Lighting::Night => 4.5,
     }
 }
 

@@ -15,22 +15,58 @@ pub fn sky_radiance(l: &SceneLighting, dir_world: Vec3) -> Vec3 {
     horizon.lerp(l.sky_radiance_rgb, up.max(0.0).sqrt())
 }
 
-/// A deterministic texture value in [-1, 1] for a world point (value noise on a 0.25 m lattice).
+/// A deterministic texture value in [-1, 1] for a world point: two octaves of
+/// trilinearly interpolated value noise (0.25 m and 1 m lattices).
 pub fn texture(p: Vec3) -> f32 {
-    let q = (p * 4.0).floor();
+    0.6 * value_noise(p * 4.0) + 0.4 * value_noise(p)
+}
+
+fn lattice(q: [i64; 3]) -> f32 {
     let key = mix64(
-        ((q.x as i64 as u64).wrapping_mul(73_856_093))
-            ^ ((q.y as i64 as u64).wrapping_mul(19_349_663))
-            ^ ((q.z as i64 as u64).wrapping_mul(83_492_791)),
+        ((q[0] as u64).wrapping_mul(73_856_093))
+            ^ ((q[1] as u64).wrapping_mul(19_349_663))
+            ^ ((q[2] as u64).wrapping_mul(83_492_791)),
     );
     (key >> 40) as f32 / (1u64 << 23) as f32 - 1.0
 }
 
-/// Diffuse and specular radiance (linear RGB) leaving a surface towards the camera.
-/// Returns (diffuse, specular); both zero for sky.
-pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> (Vec3, Vec3) {
+fn value_noise(p: Vec3) -> f32 {
+    let f = p.floor();
+    let (x0, y0, z0) = (f.x as i64, f.y as i64, f.z as i64);
+    let t = p - f;
+    let s = t * t * (Vec3::splat(3.0) - 2.0 * t);
+    let mut acc = 0.0;
+    for (dx, wx) in [(0, 1.0 - s.x), (1, s.x)] {
+        for (dy, wy) in [(0, 1.0 - s.y), (1, s.y)] {
+            for (dz, wz) in [(0, 1.0 - s.z), (1, s.z)] {
+                acc += wx * wy * wz * lattice([x0 + dx, y0 + dy, z0 + dz]);
+            }
+        }
+    }
+    acc
+}
+
+/// Radiance (linear RGB) leaving a surface towards the camera, by kind:
+/// only the reflected parts are polarized.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SurfaceRadiance {
+    pub diffuse: Vec3,
+    pub specular: Vec3,
+    /// Light the surface emits itself (lit windows and lamp heads at night).
+    pub emitted: Vec3,
+}
+
+impl SurfaceRadiance {
+    /// All of it.
+    pub fn total(&self) -> Vec3 {
+        self.diffuse + self.specular + self.emitted
+    }
+}
+
+/// The radiance a sample sends towards the camera; zero for sky.
+pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> SurfaceRadiance {
     let Some(surf) = s.surface else {
-        return (Vec3::ZERO, Vec3::ZERO);
+        return SurfaceRadiance::default();
     };
     let m = material(surf.material);
     let p = origin_m + s.dir_world * s.range_m;
@@ -44,13 +80,16 @@ pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> (Vec3
         let cos = n.dot(d / r2.sqrt()).max(0.0);
         irradiance += lamp.intensity_rgb * cos / r2;
     }
-    let diffuse = albedo * irradiance * (1.0 - m.specular_fraction);
     let mirror = s.dir_world - 2.0 * s.dir_world.dot(n) * n;
-    let mut specular = sky_radiance(l, mirror) * m.specular_fraction * 0.5;
-    if l.lighting == kennel_scenes::Lighting::Night {
-        specular += Vec3::from_array(m.night_emission_rgb) * 0.25;
+    let emitted = match l.lighting {
+        kennel_scenes::Lighting::Night => Vec3::from_array(m.night_emission_rgb),
+        kennel_scenes::Lighting::Day => Vec3::ZERO,
+    };
+    SurfaceRadiance {
+        diffuse: albedo * irradiance * (1.0 - m.specular_fraction),
+        specular: sky_radiance(l, mirror) * m.specular_fraction * 0.5,
+        emitted,
     }
-    (diffuse, specular + Vec3::from_array(m.night_emission_rgb))
 }
 
 /// Camera exposure: linear radiance to [0, 1] before the tone curve.
@@ -73,7 +112,7 @@ impl Exposure {
                 shot: 0.25,
             },
             kennel_scenes::Lighting::Night => Exposure {
-                gain: 9.0,
+                gain: 4.0,
                 read_noise: 2.5,
                 shot: 0.5,
             },

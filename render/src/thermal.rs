@@ -101,15 +101,40 @@ pub fn thermal_images(
     }
 }
 
-/// Automatic gain control: the 1st..99th percentile mapped linearly to 0..255.
+/// Bin width of the AGC histogram (K).
+const AGC_BIN_K: f64 = 0.05;
+/// Plateau of the AGC histogram, as a multiple of the mean count of occupied bins.
+const AGC_PLATEAU: f64 = 3.0;
+
+/// Automatic gain control by plateau histogram equalization, as thermal cores
+/// do: counts per 0.05 K bin are clipped at a plateau, their cumulative sum maps
+/// temperature to 0..255. Monotone: a warmer pixel never gets a lower code.
 pub fn agc(t_k: &[f64]) -> Vec<u8> {
-    let mut sorted: Vec<f64> = t_k.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let lo = sorted[(sorted.len() - 1) / 100];
-    let hi = sorted[(sorted.len() - 1) * 99 / 100];
-    let span = (hi - lo).max(0.5);
+    let (lo, hi) = t_k
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
+            (a.min(t), b.max(t))
+        });
+    if !(hi > lo) {
+        return vec![128; t_k.len()];
+    }
+    let bins = (((hi - lo) / AGC_BIN_K).ceil() as usize).clamp(1, 1 << 16);
+    let bin = |t: f64| (((t - lo) / (hi - lo) * bins as f64) as usize).min(bins - 1);
+    let mut hist = vec![0f64; bins];
+    for &t in t_k {
+        hist[bin(t)] += 1.0;
+    }
+    let occupied = hist.iter().filter(|&&c| c > 0.0).count().max(1);
+    let plateau = AGC_PLATEAU * t_k.len() as f64 / occupied as f64;
+    let mut cdf = Vec::with_capacity(bins);
+    let mut acc = 0.0;
+    for c in &hist {
+        acc += c.min(plateau);
+        cdf.push(acc);
+    }
+    let total = acc.max(1.0);
     t_k.iter()
-        .map(|t| ((t - lo) / span * 255.0).round().clamp(0.0, 255.0) as u8)
+        .map(|&t| (cdf[bin(t)] / total * 255.0).round().clamp(0.0, 255.0) as u8)
         .collect()
 }
 

@@ -213,9 +213,7 @@ impl TriangleBvh {
         let mut stack = [0u32; 64];
         let mut sp = 0usize;
         let mut node = 0usize;
-        if slab(&self.nodes[0], origin, inv, best_t).is_none() {
-            return None;
-        }
+        slab(&self.nodes[0], origin, inv, best_t)?;
         loop {
             let n = &self.nodes[node];
             if n.count > 0 {

@@ -325,7 +325,7 @@ pub fn street_lamp(m: &mut Mesh, base: Vec3, inst: u16) -> PointLight {
     );
     PointLight {
         position_m: top - Vec3::Z * 0.1,
-        intensity_rgb: Vec3::new(9.0, 7.8, 5.6),
+        intensity_rgb: Vec3::new(3.0, 2.6, 1.9),
     }
 }
 
