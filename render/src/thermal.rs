@@ -115,7 +115,7 @@ pub fn agc(t_k: &[f64]) -> Vec<u8> {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
             (a.min(t), b.max(t))
         });
-    if !(hi > lo) {
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
         return vec![128; t_k.len()];
     }
     let bins = (((hi - lo) / AGC_BIN_K).ceil() as usize).clamp(1, 1 << 16);
