@@ -87,6 +87,14 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Class distribution of the labels per scene type, and protocol-vs-oracle agreement (JSON + bar chart).
+    Stats {
+        /// Dataset directory.
+        dir: PathBuf,
+        /// Write stats.json and class_distribution.png here (default: print JSON only).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Build the info files and manifest of a dataset written by several shards.
     Index {
         /// Dataset directory.
@@ -206,6 +214,24 @@ fn run(cli: Cli) -> Result<ExitCode> {
             set_threads(threads)?;
             let report = kennel::pipeline::bench::bench(config, frames, None)?;
             println!("{}", serde_json::to_string_pretty(&report)?);
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Stats { dir, out } => {
+            let report = kennel::dataset::stats::stats(&dir)?;
+            let text = serde_json::to_string_pretty(&report)?;
+            if let Some(o) = out {
+                std::fs::create_dir_all(&o)
+                    .with_context(|| format!("cannot create {}", o.display()))?;
+                std::fs::write(o.join("stats.json"), &text)
+                    .with_context(|| format!("cannot write {}", o.join("stats.json").display()))?;
+                kennel::dataset::stats::chart(&report, &o.join("class_distribution.png"))?;
+                eprintln!(
+                    "wrote {} and {}",
+                    o.join("stats.json").display(),
+                    o.join("class_distribution.png").display()
+                );
+            }
+            println!("{text}");
             Ok(ExitCode::SUCCESS)
         }
         Command::Index { dir } => {

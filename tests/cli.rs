@@ -397,3 +397,46 @@ fn ctrl_c_stops_cleanly_and_resume_completes() {
     ok(&generate(&cfg, &stopped, &["--resume"]));
     assert_same_tree(&full, &stopped);
 }
+
+#[test]
+fn stats_report_class_fractions_and_agreement() {
+    let d = scratch("stats");
+    let cfg = write_config(&d, "tiny.toml", TINY);
+    let a = d.join("a");
+    ok(&generate(&cfg, &a, &[]));
+    let o = run(kennel()
+        .arg("stats")
+        .arg(&a)
+        .arg("--out")
+        .arg(d.join("report")));
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let types = v["scene_types"].as_object().unwrap();
+    assert_eq!(types.keys().collect::<Vec<_>>(), ["campus", "urban-street"]);
+    for (t, s) in types {
+        assert_eq!(s["frames"], 4, "{t}");
+        for kind in ["protocol", "oracle"] {
+            let classes = s[kind]["classes"].as_object().unwrap();
+            let sum: f64 = classes
+                .values()
+                .map(|c| c["fraction_of_occupied"].as_f64().unwrap())
+                .sum();
+            assert!(
+                (sum - 1.0).abs() < 1e-9,
+                "{t} {kind}: fractions sum to {sum}"
+            );
+            let voxels: u64 = classes
+                .values()
+                .map(|c| c["voxels"].as_u64().unwrap())
+                .sum();
+            assert_eq!(
+                voxels + s[kind]["free_voxels"].as_u64().unwrap(),
+                4 * 64 * 64 * 16,
+                "{t} {kind}"
+            );
+        }
+        let iou = s["protocol_vs_oracle_geometry_iou"].as_f64().unwrap();
+        assert!(iou > 0.05 && iou < 1.0, "{t}: {iou}");
+    }
+    assert!(d.join("report/class_distribution.png").is_file());
+}

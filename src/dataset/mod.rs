@@ -3,11 +3,13 @@
 
 pub mod atomic;
 pub mod calib;
+pub mod draw;
 pub mod encode;
 pub mod index;
 pub mod infos;
 pub mod journal;
 pub mod layout;
 pub mod preview;
+pub mod stats;
 pub mod tables;
 pub mod validate;

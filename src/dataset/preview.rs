@@ -2,43 +2,17 @@
 //! polarization (S0, DoLP, AoLP), LiDAR and occupancy bird's-eye views with
 //! the class legend, and the sequence's jitter trace.
 
+use super::draw::draw_text;
 use super::index::dataset_config;
 use super::layout::frame_file;
 use super::tables::parse_csv;
 use anyhow::{bail, Context, Result};
 use image::{imageops, Rgb, RgbImage};
 use kennel_scenes::class::{label_color_rgb, Class};
-use std::io::Read;
 use std::path::Path;
 
 const W: u32 = 2048;
 const TEXT: Rgb<u8> = Rgb([235, 235, 235]);
-
-fn draw_text(img: &mut RgbImage, x: u32, y: u32, s: &str, color: Rgb<u8>, scale: u32) {
-    use font8x8::UnicodeFonts;
-    for (i, ch) in s.chars().enumerate() {
-        let Some(glyph) = font8x8::BASIC_FONTS.get(ch) else {
-            continue;
-        };
-        for (gy, bits) in glyph.iter().enumerate() {
-            for gx in 0..8 {
-                if bits >> gx & 1 == 1 {
-                    for sy in 0..scale {
-                        for sx in 0..scale {
-                            let (px, py) = (
-                                x + (i as u32 * 8 + gx) * scale + sx,
-                                y + gy as u32 * scale + sy,
-                            );
-                            if px < img.width() && py < img.height() {
-                                img.put_pixel(px, py, color);
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    }
-}
 
 fn paste(canvas: &mut RgbImage, tile: &RgbImage, x: u32, y: u32, w: u32, h: u32, title: &str) {
     let scaled = imageops::resize(tile, w, h, imageops::FilterType::Triangle);
@@ -123,11 +97,7 @@ fn lidar_bev(path: &Path, size: u32) -> Result<RgbImage> {
 }
 
 fn occupancy_bev(path: &Path, cell_px: u32) -> Result<RgbImage> {
-    let data = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut z = zip::ZipArchive::new(std::io::Cursor::new(data))?;
-    let mut buf = Vec::new();
-    z.by_name("semantics.npy")?.read_to_end(&mut buf)?;
-    let labels: Vec<u8> = npyz::NpyFile::new(&buf[..])?.into_vec()?;
+    let labels = super::stats::read_npz_u8(path, "semantics")?;
     let mut img = RgbImage::from_pixel(64 * cell_px, 64 * cell_px, Rgb([0, 0, 0]));
     for xi in 0..64usize {
         for yi in 0..64usize {
