@@ -120,6 +120,24 @@ fn generate_end_to_end_validates_and_is_deterministic() {
             .count();
         assert_eq!(n, 4, "{dir}");
     }
+    // the operator walks 1.8 m behind the robot: LiDAR returns and pedestrian voxels there
+    for seq in ["0000_campus_day", "0001_urban-street_night"] {
+        let bin = std::fs::read(a.join(format!("sequences/{seq}/lidar/000002.bin"))).unwrap();
+        let behind = bin
+            .chunks_exact(20)
+            .map(|r| {
+                [0, 1, 2].map(|i| {
+                    f32::from_le_bytes([r[4 * i], r[4 * i + 1], r[4 * i + 2], r[4 * i + 3]])
+                })
+            })
+            .filter(|p| {
+                (-2.3..-1.3).contains(&p[0])
+                    && (-0.5..1.2).contains(&p[1])
+                    && (-0.3..1.3).contains(&p[2])
+            })
+            .count();
+        assert!(behind > 20, "{seq}: {behind} LiDAR points on the operator");
+    }
     // preview writes a PNG
     let png = d.join("sheet.png");
     ok(&run(kennel()

@@ -2,7 +2,7 @@
 
 use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
-use kennel_scenes::Scene;
+use kennel_scenes::world::WorldAt;
 use rayon::prelude::*;
 
 /// Longest camera ray (m).
@@ -47,8 +47,8 @@ pub struct GBuffer {
 }
 
 impl GBuffer {
-    /// Casts every pixel ray of `rays` from the camera pose into the scene.
-    pub fn render(scene: &Scene, world_from_camera: &Affine3A, rays: &CameraRays) -> GBuffer {
+    /// Casts every pixel ray of `rays` from the camera pose into the world at its time.
+    pub fn render(world: &WorldAt, world_from_camera: &Affine3A, rays: &CameraRays) -> GBuffer {
         let origin = world_from_camera.translation.into();
         let samples = rays
             .dirs
@@ -63,7 +63,10 @@ impl GBuffer {
                 },
                 Some(d) => {
                     let dir_world = world_from_camera.transform_vector3(*d).normalize();
-                    match scene.cast_ray(origin, dir_world, MAX_CAMERA_RANGE_M) {
+                    match world
+                        .cast_ray(origin, dir_world, MAX_CAMERA_RANGE_M)
+                        .map(|w| w.hit)
+                    {
                         Some(h) => GSample {
                             range_m: h.range_m,
                             dir_world,

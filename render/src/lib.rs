@@ -20,6 +20,7 @@ pub mod thermal;
 
 use gbuffer::{CameraRays, GBuffer};
 use glam::{Affine3A, Vec3};
+use kennel_scenes::world::WorldAt;
 use kennel_scenes::Scene;
 use pinhole::PinholeModel;
 
@@ -89,25 +90,25 @@ impl SensorSuite {
     /// Renders the PAL camera (raw annular image and ERP strip).
     pub fn render_pal(
         &self,
-        scene: &Scene,
+        world: &WorldAt,
         world_from_pal: &Affine3A,
         frame_key: u64,
     ) -> pal::PalImages {
-        self.pal.render(scene, world_from_pal, frame_key ^ 0x1)
+        self.pal.render(world, world_from_pal, frame_key ^ 0x1)
     }
 
     /// Renders the thermal camera; `sensor_seed` keys the fixed-pattern noise.
     pub fn render_thermal(
         &self,
-        scene: &Scene,
+        world: &WorldAt,
         world_from_thermal: &Affine3A,
         sensor_seed: u64,
         frame_key: u64,
     ) -> (thermal::ThermalImages, GBuffer) {
-        let g = GBuffer::render(scene, world_from_thermal, &self.thermal_rays);
+        let g = GBuffer::render(world, world_from_thermal, &self.thermal_rays);
         let img = thermal::thermal_images(
             &self.radiance,
-            &scene.lighting,
+            &world.scene.lighting,
             &g,
             sensor_seed,
             frame_key ^ 0x2,
@@ -118,13 +119,13 @@ impl SensorSuite {
     /// Renders the polarization camera: the RGBA8 angle mosaic and its G-buffer.
     pub fn render_polar(
         &self,
-        scene: &Scene,
+        world: &WorldAt,
         world_from_polar: &Affine3A,
         frame_key: u64,
     ) -> (Vec<u8>, GBuffer) {
-        let g = GBuffer::render(scene, world_from_polar, &self.polar_rays);
+        let g = GBuffer::render(world, world_from_polar, &self.polar_rays);
         let rgba = polar::polar_mosaic(
-            &scene.lighting,
+            &world.scene.lighting,
             &g.samples,
             g.origin_world_m,
             &world_from_polar.inverse(),
@@ -137,16 +138,16 @@ impl SensorSuite {
     /// Renders the three cameras.
     pub fn render_cameras(
         &self,
-        scene: &Scene,
+        world: &WorldAt,
         poses: &CameraPoses,
         sensor_seed: u64,
         frame_key: u64,
     ) -> CameraFrame {
-        let pal = self.render_pal(scene, &poses.world_from_pal, frame_key);
+        let pal = self.render_pal(world, &poses.world_from_pal, frame_key);
         let (thermal, thermal_gbuffer) =
-            self.render_thermal(scene, &poses.world_from_thermal, sensor_seed, frame_key);
+            self.render_thermal(world, &poses.world_from_thermal, sensor_seed, frame_key);
         let (polar_rgba, polar_gbuffer) =
-            self.render_polar(scene, &poses.world_from_polar, frame_key);
+            self.render_polar(world, &poses.world_from_polar, frame_key);
         CameraFrame {
             pal,
             thermal,

@@ -119,6 +119,8 @@ pub struct LidarPoint {
     pub world_origin_m: Vec3,
     /// Class of the surface hit.
     pub class: u8,
+    /// The moving actor hit (index into `Scene::actors`), `None` for static geometry.
+    pub actor: Option<u16>,
 }
 
 /// Simulates frame `frame` (at `frame_time_s`): points at times
@@ -133,12 +135,14 @@ pub fn scan_frame(
 ) -> Vec<LidarPoint> {
     let n = (POINT_RATE_HZ * FRAME_PERIOD_S).round() as u64;
     let mut out = Vec::with_capacity(n as usize);
-    // poses change slowly: evaluate every 100 points (0.5 ms) and interpolate nothing finer
+    // the sensor pose and the actors are updated every 100 points (0.5 ms)
     let mut pose = world_from_lidar_at(frame_time_s - FRAME_PERIOD_S);
+    let mut world = scene.at(frame_time_s - FRAME_PERIOD_S);
     for i in 0..n {
         let dt = -FRAME_PERIOD_S + (i + 1) as f64 / POINT_RATE_HZ;
         if i % 100 == 0 {
             pose = world_from_lidar_at(frame_time_s + dt);
+            world = scene.at(frame_time_s + dt);
         }
         let g = frame * n + i;
         let key = noise_key ^ g.wrapping_mul(0x9E37_79B9_7F4A_7C15);
@@ -149,9 +153,10 @@ pub fn scan_frame(
             (ideal + u * ang * hash_normal(key ^ 1) + v * ang * hash_normal(key ^ 2)).normalize();
         let origin: Vec3 = pose.translation.into();
         let dir_world = pose.transform_vector3(dir);
-        let Some(hit) = scene.cast_ray(origin, dir_world, 90.0) else {
+        let Some(wh) = world.cast_ray(origin, dir_world, 90.0) else {
             continue;
         };
+        let hit = wh.hit;
         let refl = material(hit.surface.material).lidar_reflectivity;
         let r_max = max_range_m(refl);
         if hit.range_m < BLIND_ZONE_M || hit.range_m > r_max {
@@ -175,6 +180,7 @@ pub fn scan_frame(
             world_hit_m: hit.point_m,
             world_origin_m: origin,
             class: hit.surface.class.id(),
+            actor: wh.actor.map(|a| a as u16),
         });
     }
     out

@@ -83,12 +83,12 @@ impl PalRenderer {
     /// Renders the panorama G-buffer from `world_from_pal` (the OCam frame).
     pub fn render(
         &self,
-        scene: &kennel_scenes::Scene,
+        world: &kennel_scenes::world::WorldAt,
         world_from_pal: &glam::Affine3A,
         frame_key: u64,
     ) -> PalImages {
-        let g = GBuffer::render(scene, world_from_pal, &self.pano_rays);
-        let l = &scene.lighting;
+        let g = GBuffer::render(world, world_from_pal, &self.pano_rays);
+        let l = &world.scene.lighting;
         let exposure = Exposure::for_lighting(l);
         let radiance: Vec<Vec3> = g
             .samples

@@ -1,6 +1,7 @@
 //! The procedural layouts of the six scene types: ground regions, terrain relief
 //! and object placement, all drawn from one seeded stream.
 
+use crate::actors::{self, Actor};
 use crate::class::Class;
 use crate::lighting::SceneLighting;
 use crate::material::{ids, MaterialId};
@@ -24,6 +25,9 @@ pub struct LayoutOutput {
     /// The walking route (world x, y), clear of obstacles within `corridor_half_width_m`.
     pub route_m: Vec<Vec2>,
     pub corridor_half_width_m: f32,
+    /// Moving actors.
+    pub actors: Vec<Actor>,
+    pub terrain_phases: [f32; 3],
 }
 
 /// Terrain relief amplitude (m) of a scene type.
@@ -52,6 +56,7 @@ struct Ctx<'a> {
     route_y: f32,
     corridor: f32,
     next_instance: u16,
+    actors: Vec<Actor>,
 }
 
 impl Ctx<'_> {
@@ -83,6 +88,51 @@ impl Ctx<'_> {
         if self.night() {
             self.lighting.lamps.push(light);
         }
+    }
+
+    /// A pedestrian walking between (x0, y) and (x1, y) on ground raised by `z_off`.
+    fn walker(&mut self, x0: f32, x1: f32, y: f32, z_off: f32) {
+        let i = self.inst();
+        let speed = self.rng.random_range(1.0..1.5);
+        let phase = self.rng.random_range(0.0..60.0);
+        self.actors.push(actors::walking_pedestrian(
+            i,
+            Vec2::new(x0, y),
+            Vec2::new(x1, y),
+            speed,
+            phase,
+            z_off,
+        ));
+    }
+
+    /// A car driving along y = `lane` in direction `sign` (+1 or -1 along x).
+    fn driver(&mut self, lane: f32, sign: f32, speed: f32) {
+        let i = self.inst();
+        let x0 = self.rng.random_range(-HALF_EXTENT_M..HALF_EXTENT_M);
+        let start = Vec2::new(-sign * HALF_EXTENT_M, lane);
+        let offset = (x0 + HALF_EXTENT_M) * sign;
+        self.actors.push(actors::driving_car(
+            i,
+            start + Vec2::X * offset,
+            Vec2::X * sign,
+            speed,
+            2.0 * HALF_EXTENT_M,
+        ));
+    }
+
+    /// A cyclist riding between (x0, y) and (x1, y).
+    fn rider(&mut self, x0: f32, x1: f32, y: f32, z_off: f32) {
+        let i = self.inst();
+        let speed = self.rng.random_range(3.0..5.0);
+        let phase = self.rng.random_range(0.0..60.0);
+        self.actors.push(actors::cyclist(
+            i,
+            Vec2::new(x0, y),
+            Vec2::new(x1, y),
+            speed,
+            phase,
+            z_off,
+        ));
     }
 
     /// Tiles the ground with the class and material `region` gives for each tile centre.
@@ -199,6 +249,7 @@ pub fn build(t: SceneType, lighting: Lighting, rng: &mut ChaCha8Rng) -> LayoutOu
         route_y,
         corridor,
         next_instance: 0,
+        actors: Vec::new(),
     };
     match t {
         SceneType::UrbanStreet => urban_street(&mut c),
@@ -216,6 +267,8 @@ pub fn build(t: SceneType, lighting: Lighting, rng: &mut ChaCha8Rng) -> LayoutOu
         lighting: c.lighting,
         route_m,
         corridor_half_width_m: corridor,
+        actors: c.actors,
+        terrain_phases: phases,
     }
 }
 
@@ -313,6 +366,13 @@ fn urban_street(c: &mut Ctx) {
         let i = c.inst();
         o::bin(&mut c.mesh, Vec3::new(x, 7.5, 0.12), i);
     });
+    // moving: cars in both lanes, pedestrians on the far sidewalk (clear of the
+    // parked cars, bollards, poles and standing people)
+    c.driver(-1.6, 1.0, 8.0);
+    c.driver(1.6, -1.0, 6.5);
+    c.driver(-1.6, 1.0, 7.0);
+    c.walker(-30.0, 30.0, -5.2, 0.12);
+    c.walker(-20.0, 25.0, -6.8, 0.12);
 }
 
 fn campus(c: &mut Ctx) {
@@ -397,6 +457,12 @@ fn campus(c: &mut Ctx) {
         let i = c.inst();
         o::sign(&mut c.mesh, Vec3::new(x, -4.8, 0.0), 0.0, i);
     });
+    // moving: students walking beside the path, cyclists on the service road
+    c.walker(-30.0, 30.0, 3.2, 0.0);
+    c.walker(-25.0, 35.0, -3.5, 0.0);
+    c.walker(-35.0, 20.0, 4.4, 0.0);
+    c.rider(-40.0, 40.0, -5.3, 0.0);
+    c.rider(-30.0, 40.0, -10.6, 0.0);
 }
 
 fn residential(c: &mut Ctx) {
@@ -471,6 +537,9 @@ fn residential(c: &mut Ctx) {
         let ph = c.rng.random::<f32>();
         o::pedestrian(&mut c.mesh, Vec3::new(x, -4.5, 0.10), 0.0, ph, i);
     });
+    // moving: a car driving slowly, neighbours on the far sidewalk
+    c.driver(0.0, 1.0, 5.0);
+    c.walker(-30.0, 30.0, -5.15, 0.10);
 }
 
 fn green_space(c: &mut Ctx) {
@@ -530,6 +599,11 @@ fn green_space(c: &mut Ctx) {
     let i = c.inst();
     let g = c.ground(20.0, -6.0);
     o::fence(&mut c.mesh, g, 12.0, 0.0, ids::METAL_POLE, i);
+    // moving: walkers beside the path, a cyclist further out
+    c.walker(-30.0, 30.0, 2.0, 0.0);
+    c.walker(-35.0, 25.0, -2.1, 0.0);
+    c.walker(-20.0, 30.0, 5.5, 0.0);
+    c.rider(-40.0, 40.0, -5.0, 0.0);
 }
 
 fn rural(c: &mut Ctx) {
@@ -581,6 +655,8 @@ fn rural(c: &mut Ctx) {
     let i = c.inst();
     let g = c.ground(-6.0, 5.0);
     o::bin(&mut c.mesh, g, i);
+    // moving: a farmer walking along the field edge
+    c.walker(-30.0, 30.0, 6.0, 0.0);
 }
 
 fn forest(c: &mut Ctx) {
@@ -610,4 +686,6 @@ fn forest(c: &mut Ctx) {
     let i = c.inst();
     let g = c.ground(-5.0, 3.2);
     o::pedestrian(&mut c.mesh, g, std::f32::consts::PI, 0.3, i);
+    // moving: a hiker coming along the trail
+    c.walker(-35.0, 35.0, 2.0, 0.0);
 }

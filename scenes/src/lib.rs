@@ -4,6 +4,7 @@
 //! the six procedural scene types by day and night, and the occupancy ground
 //! truth computed from them.
 
+pub mod actors;
 pub mod bvh;
 pub mod class;
 pub mod layout;
@@ -15,6 +16,7 @@ pub mod occupancy;
 pub mod rng;
 pub mod scene;
 pub mod scene_type;
+pub mod world;
 
 pub use class::Class;
 pub use scene::{Hit, Scene, SceneError};

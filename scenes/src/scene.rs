@@ -1,11 +1,13 @@
 //! The scene: the static world in one BVH, its lighting and its walking route.
 
+use crate::actors::Actor;
 use crate::bvh::TriangleBvh;
 use crate::layout::{self, HALF_EXTENT_M};
 use crate::lighting::SceneLighting;
 use crate::mesh::{Mesh, Surface};
 use crate::rng;
 use crate::scene_type::{Lighting, SceneType};
+use crate::world::WorldAt;
 use glam::{Vec2, Vec3};
 
 /// Errors of scene construction.
@@ -41,6 +43,10 @@ pub struct Scene {
     pub route_m: Vec<Vec2>,
     /// Half width of the obstacle-free corridor around the route (m).
     pub corridor_half_width_m: f32,
+    /// Moving actors (the world at t: [`crate::world::WorldAt`]).
+    pub actors: Vec<Actor>,
+    /// Phases of the terrain relief (see [`layout::terrain_height_m`]).
+    pub terrain_phases: [f32; 3],
     bvh: TriangleBvh,
 }
 
@@ -60,7 +66,7 @@ impl Scene {
             ],
         );
         let out = layout::build(scene_type, lighting, &mut r);
-        Self::from_mesh(
+        let mut scene = Self::from_mesh(
             scene_type,
             lighting,
             seed,
@@ -68,7 +74,21 @@ impl Scene {
             out.lighting,
             out.route_m,
             out.corridor_half_width_m,
-        )
+        )?;
+        scene.actors = out.actors;
+        scene.terrain_phases = out.terrain_phases;
+        Ok(scene)
+    }
+
+    /// Height of the terrain relief at (x, y) (m): the ground actors walk on,
+    /// without curbs and objects.
+    pub fn terrain_height_m(&self, x: f32, y: f32) -> f32 {
+        layout::terrain_height_m(self.scene_type, self.terrain_phases, x, y)
+    }
+
+    /// The world at time `t_s`: static geometry plus the actors placed at t.
+    pub fn at(&self, t_s: f64) -> WorldAt<'_> {
+        WorldAt::new(self, t_s)
     }
 
     /// Wraps an existing mesh (used by tests and asset import).
@@ -96,6 +116,8 @@ impl Scene {
             lighting,
             route_m,
             corridor_half_width_m,
+            actors: Vec::new(),
+            terrain_phases: [0.0; 3],
             bvh,
         })
     }

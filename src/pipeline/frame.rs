@@ -14,7 +14,7 @@ use kennel_render::lidar::LidarPoint;
 use kennel_render::SensorSuite;
 use kennel_scenes::occupancy::dda::mark_segment;
 use kennel_scenes::occupancy::protocol::{sparse_rows, AggregatedCloud, EgoBox};
-use kennel_scenes::occupancy::voxelize::voxelize_mesh;
+use kennel_scenes::occupancy::voxelize::voxelize_world;
 use kennel_scenes::occupancy::GridSpec;
 use kennel_scenes::rng::{derive_seed, purpose};
 use kennel_scenes::Scene;
@@ -75,26 +75,34 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
     let world_from_thermal = wl_cam * rig.thermal.lidar_from_camera();
     let world_from_polar = wl_cam * rig.polar.lidar_from_camera();
 
+    // the world at the camera capture time (actors placed there)
+    let world_c = sh.scene.at(tc);
     let points = timed(&mut tm.lidar_ms, || lidar_of(sh, k));
     let pal = timed(&mut tm.pal_ms, || {
-        sh.suite.render_pal(sh.scene, &world_from_pal, frame_key)
+        sh.suite.render_pal(&world_c, &world_from_pal, frame_key)
     });
     let (thermal, tg) = timed(&mut tm.thermal_ms, || {
         sh.suite
-            .render_thermal(sh.scene, &world_from_thermal, sensor_seed, frame_key)
+            .render_thermal(&world_c, &world_from_thermal, sensor_seed, frame_key)
     });
     let (polar_rgba, pg) = timed(&mut tm.polar_ms, || {
         sh.suite
-            .render_polar(sh.scene, &world_from_polar, frame_key)
+            .render_polar(&world_c, &world_from_polar, frame_key)
     });
 
     let grid = &sh.grid;
     let grid_from_world = sh.poses.grid_from_world(t, cfg.dataset.grid_frame);
+    let world_t = sh.scene.at(t);
+    let actors_at_t: Vec<(usize, Affine3A)> = world_t
+        .placed
+        .iter()
+        .map(|p| (p.actor, p.world_from_actor))
+        .collect();
     let (protocol, oracle, masks) = timed(&mut tm.occupancy_ms, || {
-        let protocol = sh
-            .cloud
-            .labels_for_frame(&grid_from_world, grid, &EgoBox::default());
-        let oracle = voxelize_mesh(&sh.scene.mesh, &grid_from_world, grid);
+        let protocol =
+            sh.cloud
+                .labels_for_frame(&grid_from_world, grid, &EgoBox::default(), &actors_at_t);
+        let oracle = voxelize_world(&world_t, &grid_from_world, grid);
         let mut mask_lidar = vec![0u8; grid.len()];
         for p in &points {
             mark_segment(
@@ -256,15 +264,39 @@ fn camera_mask(g: &GBuffer, grid_from_world: &Affine3A, grid: &GridSpec, stride:
     mask
 }
 
-/// Labelled world points of a sweep (ideal hits, as annotators label real points).
-pub fn labelled_world_points(points: &[LidarPoint]) -> (Vec<Vec3>, Vec<u8>) {
-    // the measured point in the world: along the ray from the sensor origin at its own time
-    let pts = points
-        .iter()
-        .map(|p| {
-            p.world_origin_m
-                + (p.world_hit_m - p.world_origin_m).normalize_or_zero() * p.xyz_m.length()
-        })
-        .collect();
-    (pts, points.iter().map(|p| p.class).collect())
+/// The labelled points of one sweep, split as the protocol aggregates them.
+#[derive(Debug, Default)]
+pub struct SweepLabels {
+    /// Static points in the world frame.
+    pub static_m: Vec<Vec3>,
+    pub static_labels: Vec<u8>,
+    /// Per moving actor: its points in its own frame.
+    pub actors: std::collections::BTreeMap<usize, (Vec<Vec3>, Vec<u8>)>,
+}
+
+/// Labelled points of a sweep (measured positions, labelled with the true
+/// class as annotators label real points); actor points moved into the actor's
+/// frame at each point's own time. `frame_time_s` is the sweep's frame time.
+pub fn labelled_points(points: &[LidarPoint], scene: &Scene, frame_time_s: f64) -> SweepLabels {
+    let mut out = SweepLabels::default();
+    let terrain = |x: f32, y: f32| scene.terrain_height_m(x, y);
+    for p in points {
+        // the measured point in the world: along the ray from the sensor origin at its own time
+        let world = p.world_origin_m
+            + (p.world_hit_m - p.world_origin_m).normalize_or_zero() * p.xyz_m.length();
+        match p.actor {
+            None => {
+                out.static_m.push(world);
+                out.static_labels.push(p.class);
+            }
+            Some(a) => {
+                let (world_from_actor, _) =
+                    scene.actors[a as usize].placement(frame_time_s + p.dt_s as f64, &terrain);
+                let e = out.actors.entry(a as usize).or_default();
+                e.0.push(world_from_actor.inverse().transform_point3(world));
+                e.1.push(p.class);
+            }
+        }
+    }
+    out
 }

@@ -2,7 +2,7 @@
 //! sequence, per-sequence files, then the frames (in parallel).
 
 use super::frame::{
-    frame_paths, labelled_world_points, lidar_of, write_frame, SequenceShared, FRAME_PERIOD_S,
+    frame_paths, labelled_points, lidar_of, write_frame, SequenceShared, FRAME_PERIOD_S,
 };
 use super::poses::{rotation_of, PoseSource};
 use super::timing::StageTimes;
@@ -76,11 +76,12 @@ pub fn run_sequence(
     let name = cfg.sequence_name(i);
     let mut rep = SequenceReport::default();
     let t0 = Instant::now();
-    let scene = scene_of(cfg, i)?;
+    let mut scene = scene_of(cfg, i)?;
     rep.scene_ms = t0.elapsed().as_secs_f64() * 1e3;
     let t0 = Instant::now();
     let episode = Episode::simulate(&scene, &episode_config(cfg), cfg.dataset.seed, i as u64)
         .with_context(|| format!("sequence {name}"))?;
+    scene.actors.push(operator_behind(&scene, &episode));
     rep.physics_ms = t0.elapsed().as_secs_f64() * 1e3;
     let rig = rig_of(cfg);
     let poses = PoseSource {
@@ -129,16 +130,19 @@ pub fn run_sequence(
             grid,
             cloud: &empty,
         };
-        let mut chunks: Vec<(Vec<glam::Vec3>, Vec<u8>)> = Vec::new();
+        let mut chunks = Vec::new();
         for chunk in frames.chunks(32) {
             chunks.clear();
             chunks.par_extend(
-                chunk
-                    .par_iter()
-                    .map(|&k| labelled_world_points(&lidar_of(&sh, k))),
+                chunk.par_iter().map(|&k| {
+                    labelled_points(&lidar_of(&sh, k), &scene, k as f64 * FRAME_PERIOD_S)
+                }),
             );
-            for (p, l) in &chunks {
-                cloud.add(p, l);
+            for sweep in &chunks {
+                cloud.add(&sweep.static_m, &sweep.static_labels);
+                for (actor, (pts, labels)) in &sweep.actors {
+                    cloud.add_actor(*actor, pts, labels);
+                }
             }
         }
     }
@@ -184,6 +188,32 @@ pub fn run_sequence(
         journal::finalize(out, &name)?;
     }
     Ok(rep)
+}
+
+/// Distance of the data-collection operator behind the robot's base (m) and to its side.
+pub const OPERATOR_BEHIND_M: f32 = 1.8;
+pub const OPERATOR_SIDE_M: f32 = 0.35;
+/// Instance id of the operator.
+pub const OPERATOR_INSTANCE: u16 = 60_000;
+
+/// The operator walking behind the robot (RIG.md: in almost every frame), on
+/// the ground along the robot's smooth trajectory, keyframed at 10 Hz.
+pub fn operator_behind(scene: &Scene, episode: &Episode) -> kennel_scenes::actors::Actor {
+    let t_end = episode.trace.last().map_or(0.0, |p| p.t_s);
+    let t_start = episode.trace.first().map_or(0.0, |p| p.t_s);
+    let n = ((t_end - t_start) * 10.0).ceil() as usize + 1;
+    let keys = (0..n)
+        .map(|k| {
+            let t = (t_start + k as f64 * 0.1).min(t_end);
+            let (_, _, p, r) = episode.pose_at(t);
+            let fwd = (r * glam::Vec3::X).truncate().normalize_or_zero();
+            let left = glam::Vec2::new(-fwd.y, fwd.x);
+            let xy = p.truncate() - fwd * OPERATOR_BEHIND_M + left * OPERATOR_SIDE_M;
+            let z = scene.ground_height_m(xy.x, xy.y, p.z + 0.3);
+            (t, glam::Vec3::new(xy.x, xy.y, z), fwd.y.atan2(fwd.x))
+        })
+        .collect();
+    kennel_scenes::actors::operator(OPERATOR_INSTANCE, keys)
 }
 
 /// calib/*, poses.csv, imu.csv, jitter.csv.

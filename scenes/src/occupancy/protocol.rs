@@ -41,6 +41,16 @@ pub struct AggregatedCloud {
     labels: Vec<u8>,
     seen: HashMap<[i32; 3], ()>,
     tiles: BTreeMap<(i32, i32), Vec<u32>>,
+    /// Per moving actor (index into `Scene::actors`): labelled points in its own frame.
+    actor_points: BTreeMap<usize, ActorCloud>,
+}
+
+/// The points of one moving actor, aggregated in the actor's frame.
+#[derive(Debug, Default)]
+struct ActorCloud {
+    points_m: Vec<Vec3>,
+    labels: Vec<u8>,
+    seen: HashMap<[i32; 3], ()>,
 }
 
 impl AggregatedCloud {
@@ -63,6 +73,23 @@ impl AggregatedCloud {
         }
     }
 
+    /// Adds points of moving actor `actor`, given in the actor's own frame
+    /// (SurroundOcc aggregates moving objects in their box frames).
+    pub fn add_actor(&mut self, actor: usize, points_local_m: &[Vec3], labels: &[u8]) {
+        let cloud = self.actor_points.entry(actor).or_default();
+        for (p, &l) in points_local_m.iter().zip(labels) {
+            let key = [
+                (p.x / DEDUP_M).floor() as i32,
+                (p.y / DEDUP_M).floor() as i32,
+                (p.z / DEDUP_M).floor() as i32,
+            ];
+            if cloud.seen.insert(key, ()).is_none() {
+                cloud.points_m.push(*p);
+                cloud.labels.push(l);
+            }
+        }
+    }
+
     /// Number of aggregated points.
     pub fn len(&self) -> usize {
         self.points_m.len()
@@ -79,9 +106,31 @@ impl AggregatedCloud {
         grid_from_world: &Affine3A,
         grid: &GridSpec,
         ego: &EgoBox,
+        world_from_actors: &[(usize, Affine3A)],
     ) -> Vec<u8> {
         let mut labels = vec![FREE; grid.len()];
         let mut best_d2 = vec![f32::INFINITY; grid.len()];
+        let mut put = |p: Vec3, label: u8| {
+            if p.cmpge(ego.min_m).all() && p.cmple(ego.max_m).all() {
+                return;
+            }
+            let Some(v) = grid.index_of(p) else { return };
+            let f = grid.flat(v);
+            let d2 = p.distance_squared(grid.center_m(v));
+            if d2 < best_d2[f] {
+                best_d2[f] = d2;
+                labels[f] = label;
+            }
+        };
+        // moving actors re-placed at the frame time
+        for (actor, world_from_actor) in world_from_actors {
+            if let Some(c) = self.actor_points.get(actor) {
+                let grid_from_actor = *grid_from_world * *world_from_actor;
+                for (p, &l) in c.points_m.iter().zip(&c.labels) {
+                    put(grid_from_actor.transform_point3(*p), l);
+                }
+            }
+        }
         let world_from_grid = grid_from_world.inverse();
         let c = world_from_grid.transform_point3((grid.min() + grid.max()) * 0.5);
         let r = (grid.max() - grid.min()).length() * 0.5 + TILE_M;
@@ -96,17 +145,10 @@ impl AggregatedCloud {
         for tx in tx0..=tx1 {
             for (_, idxs) in self.tiles.range((tx, ty0)..=(tx, ty1)) {
                 for &i in idxs {
-                    let p = grid_from_world.transform_point3(self.points_m[i as usize]);
-                    if p.cmpge(ego.min_m).all() && p.cmple(ego.max_m).all() {
-                        continue;
-                    }
-                    let Some(v) = grid.index_of(p) else { continue };
-                    let f = grid.flat(v);
-                    let d2 = p.distance_squared(grid.center_m(v));
-                    if d2 < best_d2[f] {
-                        best_d2[f] = d2;
-                        labels[f] = self.labels[i as usize];
-                    }
+                    put(
+                        grid_from_world.transform_point3(self.points_m[i as usize]),
+                        self.labels[i as usize],
+                    );
                 }
             }
         }
@@ -174,7 +216,7 @@ mod tests {
         ];
         cloud.add(&pts, &[7, 5, 1, 9]);
         assert_eq!(cloud.len(), 3);
-        let l = cloud.labels_for_frame(&Affine3A::IDENTITY, &g, &EgoBox::default());
+        let l = cloud.labels_for_frame(&Affine3A::IDENTITY, &g, &EgoBox::default(), &[]);
         assert_eq!(l[g.flat([32, 32, 6])], 7);
         assert_eq!(l[g.flat([32, 32, 5])], 0);
         let rows = sparse_rows(&l, &g);
@@ -184,7 +226,13 @@ mod tests {
             &Affine3A::from_translation(Vec3::new(-0.4, 0.0, 0.0)),
             &g,
             &EgoBox::default(),
+            &[],
         );
+        // an actor's points follow the actor: aggregated at one place, labelled where it is now
+        cloud.add_actor(0, &[Vec3::new(0.1, 0.1, 0.5)], &[4]);
+        let moved = Affine3A::from_translation(Vec3::new(2.0, 0.0, 0.0));
+        let l3 = cloud.labels_for_frame(&Affine3A::IDENTITY, &g, &EgoBox::default(), &[(0, moved)]);
+        assert_eq!(l3[g.flat(g.index_of(Vec3::new(2.1, 0.1, 0.5)).unwrap())], 4);
         assert_eq!(sparse_rows(&l2, &g)[0][0], 31);
     }
 

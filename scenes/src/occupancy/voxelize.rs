@@ -60,6 +60,24 @@ pub fn voxelize_mesh(mesh: &Mesh, grid_from_world: &Affine3A, grid: &GridSpec) -
     labels
 }
 
+/// Voxelizes the world at one time: the static mesh plus every actor where it is.
+pub fn voxelize_world(
+    world: &crate::world::WorldAt,
+    grid_from_world: &Affine3A,
+    grid: &GridSpec,
+) -> Vec<u8> {
+    let mut labels = voxelize_mesh(&world.scene.mesh, grid_from_world, grid);
+    for (tri, surface) in world.actor_triangles() {
+        rasterize_triangle(
+            tri.map(|p| grid_from_world.transform_point3(p)),
+            surface.class,
+            grid,
+            &mut labels,
+        );
+    }
+    labels
+}
+
 /// Marks every voxel the triangle (in the grid frame) passes through.
 pub fn rasterize_triangle(g: [Vec3; 3], class: Class, grid: &GridSpec, labels: &mut [u8]) {
     let (gmin, v) = (grid.min(), grid.voxel_m);

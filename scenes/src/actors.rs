@@ -1,0 +1,303 @@
+//! Moving actors: pedestrians, cars, cyclists and the operator who follows the
+//! robot. Each has a mesh in its own frame (base at the origin, facing +x; a
+//! few walking poses for people) and a trajectory, so the scene can answer
+//! "the world at time t" (see [`crate::world::WorldAt`]).
+
+use crate::bvh::TriangleBvh;
+use crate::class::Class;
+use crate::material::ids;
+use crate::mesh::Mesh;
+use crate::objects;
+use glam::{Affine3A, Quat, Vec2, Vec3};
+
+/// Where an actor is over time: world position of its base and its yaw.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Trajectory {
+    /// Walks back and forth between `a` and `b` (x, y) at `speed_mps`; the base
+    /// height is the terrain under it plus `z_offset_m`.
+    PingPong {
+        a: Vec2,
+        b: Vec2,
+        speed_mps: f32,
+        phase_s: f32,
+        z_offset_m: f32,
+    },
+    /// Drives along +dir from `start` at `speed_mps`, wrapping after `span_m`.
+    Loop {
+        start: Vec2,
+        dir: Vec2,
+        speed_mps: f32,
+        span_m: f32,
+        z_offset_m: f32,
+    },
+    /// Keyframes (t_s, base position, yaw), linearly interpolated, clamped at the ends.
+    Keys(Vec<(f64, Vec3, f32)>),
+}
+
+impl Trajectory {
+    /// (x, y, z offset or absolute z, yaw, distance walked) at `t_s`; z is absolute for keys.
+    fn raw_at(&self, t_s: f64) -> (Vec2, Option<f32>, f32, f32, f32) {
+        match self {
+            Trajectory::PingPong {
+                a,
+                b,
+                speed_mps,
+                phase_s,
+                z_offset_m,
+            } => {
+                let len = a.distance(*b).max(1e-3);
+                let s = (*speed_mps as f64 * (t_s + *phase_s as f64)).rem_euclid(2.0 * len as f64)
+                    as f32;
+                let (u, dir) = if s < len {
+                    (s / len, *b - *a)
+                } else {
+                    (2.0 - s / len, *a - *b)
+                };
+                (a.lerp(*b, u), None, *z_offset_m, dir.y.atan2(dir.x), s)
+            }
+            Trajectory::Loop {
+                start,
+                dir,
+                speed_mps,
+                span_m,
+                z_offset_m,
+            } => {
+                let s = (*speed_mps as f64 * t_s).rem_euclid(*span_m as f64) as f32;
+                (*start + *dir * s, None, *z_offset_m, dir.y.atan2(dir.x), s)
+            }
+            Trajectory::Keys(keys) => {
+                let i = keys.partition_point(|k| k.0 <= t_s);
+                let (p, yaw) = if i == 0 {
+                    (keys[0].1, keys[0].2)
+                } else if i >= keys.len() {
+                    let k = keys[keys.len() - 1];
+                    (k.1, k.2)
+                } else {
+                    let (k0, k1) = (keys[i - 1], keys[i]);
+                    let f = ((t_s - k0.0) / (k1.0 - k0.0).max(1e-9)) as f32;
+                    let dyaw = (k1.2 - k0.2 + std::f32::consts::PI)
+                        .rem_euclid(std::f32::consts::TAU)
+                        - std::f32::consts::PI;
+                    (k0.1.lerp(k1.1, f), k0.2 + dyaw * f)
+                };
+                // distance walked, for the walking pose: from the path length so far
+                let walked: f32 = keys
+                    .windows(2)
+                    .take_while(|w| w[1].0 <= t_s)
+                    .map(|w| w[0].1.truncate().distance(w[1].1.truncate()))
+                    .sum();
+                (p.truncate(), Some(p.z), 0.0, yaw, walked)
+            }
+        }
+    }
+}
+
+/// A moving actor.
+#[derive(Clone, Debug)]
+pub struct Actor {
+    /// What it is, e.g. "pedestrian", "car", "cyclist", "operator".
+    pub kind: &'static str,
+    /// Poses of its mesh (one for rigid actors, four walking poses for people).
+    pub poses: Vec<(Mesh, TriangleBvh)>,
+    /// Distance covered per walking cycle (m); selects the pose.
+    pub stride_m: f32,
+    /// Radius of a sphere around the local origin containing every pose (m).
+    pub radius_m: f32,
+    pub trajectory: Trajectory,
+}
+
+impl Actor {
+    fn new(kind: &'static str, meshes: Vec<Mesh>, stride_m: f32, trajectory: Trajectory) -> Actor {
+        let radius_m = meshes
+            .iter()
+            .flat_map(|m| m.vertices_m.iter())
+            .map(|v| v.length())
+            .fold(0.0, f32::max);
+        let poses = meshes
+            .into_iter()
+            .map(|m| {
+                let tris: Vec<[Vec3; 3]> =
+                    (0..m.triangles.len()).map(|i| m.triangle_m(i)).collect();
+                let bvh = TriangleBvh::build(&tris);
+                (m, bvh)
+            })
+            .collect();
+        Actor {
+            kind,
+            poses,
+            stride_m,
+            radius_m,
+            trajectory,
+        }
+    }
+
+    /// world_from_actor and the pose index at `t_s`; `terrain` gives the ground height at (x, y).
+    pub fn placement(&self, t_s: f64, terrain: &dyn Fn(f32, f32) -> f32) -> (Affine3A, usize) {
+        let (xy, z_abs, z_off, yaw, walked) = self.trajectory.raw_at(t_s);
+        let z = z_abs.unwrap_or_else(|| terrain(xy.x, xy.y) + z_off);
+        let pose = if self.poses.len() > 1 {
+            ((walked / self.stride_m).rem_euclid(1.0) * self.poses.len() as f32) as usize
+                % self.poses.len()
+        } else {
+            0
+        };
+        (
+            Affine3A::from_rotation_translation(
+                Quat::from_rotation_z(yaw),
+                Vec3::new(xy.x, xy.y, z),
+            ),
+            pose,
+        )
+    }
+}
+
+fn walking_meshes(instance: u16, rider_on_bicycle: bool) -> Vec<Mesh> {
+    (0..4)
+        .map(|k| {
+            let mut m = Mesh::default();
+            objects::pedestrian(&mut m, Vec3::ZERO, 0.0, k as f32 / 4.0, instance);
+            if rider_on_bicycle {
+                for s in &mut m.surfaces {
+                    s.class = Class::Bicycle;
+                }
+            }
+            m
+        })
+        .collect()
+}
+
+/// A pedestrian walking between two points.
+pub fn walking_pedestrian(
+    instance: u16,
+    a: Vec2,
+    b: Vec2,
+    speed_mps: f32,
+    phase_s: f32,
+    z_offset_m: f32,
+) -> Actor {
+    Actor::new(
+        "pedestrian",
+        walking_meshes(instance, false),
+        1.4,
+        Trajectory::PingPong {
+            a,
+            b,
+            speed_mps,
+            phase_s,
+            z_offset_m,
+        },
+    )
+}
+
+/// A car driving along a lane, wrapping around the scene.
+pub fn driving_car(instance: u16, start: Vec2, dir: Vec2, speed_mps: f32, span_m: f32) -> Actor {
+    let mut m = Mesh::default();
+    objects::car(&mut m, Vec3::ZERO, 0.0, ids::CAR_PAINT, instance);
+    Actor::new(
+        "car",
+        vec![m],
+        1.0,
+        Trajectory::Loop {
+            start,
+            dir,
+            speed_mps,
+            span_m,
+            z_offset_m: 0.0,
+        },
+    )
+}
+
+/// A cyclist (bicycle and rider, both labelled bicycle as in nuScenes) riding a lane.
+pub fn cyclist(
+    instance: u16,
+    a: Vec2,
+    b: Vec2,
+    speed_mps: f32,
+    phase_s: f32,
+    z_offset_m: f32,
+) -> Actor {
+    let meshes = walking_meshes(instance, true)
+        .into_iter()
+        .map(|mut rider| {
+            // seat the rider: lift and shorten by moving the figure up over the frame
+            for v in &mut rider.vertices_m {
+                v.z = v.z * 0.55 + 0.55;
+            }
+            let mut m = Mesh::default();
+            objects::bicycle(&mut m, Vec3::ZERO, 0.0, instance);
+            m.append(&rider);
+            m
+        })
+        .collect();
+    Actor::new(
+        "cyclist",
+        meshes,
+        2.1,
+        Trajectory::PingPong {
+            a,
+            b,
+            speed_mps,
+            phase_s,
+            z_offset_m,
+        },
+    )
+}
+
+/// The data-collection operator: walks behind the robot along `keys`.
+pub fn operator(instance: u16, keys: Vec<(f64, Vec3, f32)>) -> Actor {
+    Actor::new(
+        "operator",
+        walking_meshes(instance, false),
+        1.4,
+        Trajectory::Keys(keys),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ping_pong_turns_at_the_ends_and_walks_at_speed() {
+        let a = walking_pedestrian(1, Vec2::ZERO, Vec2::new(10.0, 0.0), 1.25, 0.0, 0.0);
+        let flat = |_: f32, _: f32| 0.0;
+        let x = |t: f64| a.placement(t, &flat).0.translation.x;
+        assert!((x(4.0) - 5.0).abs() < 1e-4);
+        assert!((x(8.0) - 10.0).abs() < 1e-4);
+        assert!((x(12.0) - 5.0).abs() < 1e-4);
+        // facing back on the way home
+        let fwd = a.placement(12.0, &flat).0.transform_vector3(Vec3::X);
+        assert!(fwd.x < -0.99);
+        // poses cycle with the distance walked
+        let poses: Vec<usize> = (0..8)
+            .map(|k| a.placement(k as f64 * 0.28, &flat).1)
+            .collect();
+        assert!(
+            poses
+                .iter()
+                .collect::<std::collections::BTreeSet<_>>()
+                .len()
+                == 4,
+            "{poses:?}"
+        );
+    }
+
+    #[test]
+    fn keys_interpolate_and_clamp() {
+        let o = operator(
+            2,
+            vec![
+                (0.0, Vec3::new(0.0, 0.0, 0.5), 0.0),
+                (1.0, Vec3::new(1.0, 0.0, 0.7), 0.0),
+            ],
+        );
+        let ground = |_: f32, _: f32| 99.0; // ignored: keys carry z
+        let (p, _) = o.placement(0.5, &ground);
+        assert!((Vec3::from(p.translation) - Vec3::new(0.5, 0.0, 0.6)).length() < 1e-6);
+        assert_eq!(
+            Vec3::from(o.placement(5.0, &ground).0.translation),
+            Vec3::new(1.0, 0.0, 0.7)
+        );
+        assert!(o.radius_m > 1.6 && o.radius_m < 2.0);
+    }
+}

@@ -1,0 +1,152 @@
+//! The world at one instant: the static BVH plus every actor placed at t.
+
+use crate::actors::Actor;
+use crate::mesh::Surface;
+use crate::scene::{Hit, Scene};
+use glam::{Affine3A, Vec3};
+
+/// An actor placed at one time.
+#[derive(Clone, Copy, Debug)]
+pub struct Placed {
+    /// Index into `Scene::actors`.
+    pub actor: usize,
+    pub pose: usize,
+    pub world_from_actor: Affine3A,
+    pub actor_from_world: Affine3A,
+    pub center_m: Vec3,
+    pub radius_m: f32,
+}
+
+/// The scene at time `t_s`.
+#[derive(Debug)]
+pub struct WorldAt<'a> {
+    pub scene: &'a Scene,
+    pub t_s: f64,
+    pub placed: Vec<Placed>,
+}
+
+/// A hit in the world at t: which actor it was on, if any.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WorldHit {
+    pub hit: Hit,
+    /// Index into `Scene::actors` for hits on a moving actor.
+    pub actor: Option<usize>,
+}
+
+impl<'a> WorldAt<'a> {
+    /// Places every actor at `t_s`.
+    pub fn new(scene: &'a Scene, t_s: f64) -> WorldAt<'a> {
+        let terrain = |x: f32, y: f32| scene.terrain_height_m(x, y);
+        let placed = scene
+            .actors
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                let (w, pose) = a.placement(t_s, &terrain);
+                Placed {
+                    actor: i,
+                    pose,
+                    world_from_actor: w,
+                    actor_from_world: w.inverse(),
+                    center_m: w.translation.into(),
+                    radius_m: a.radius_m,
+                }
+            })
+            .collect();
+        WorldAt { scene, t_s, placed }
+    }
+
+    /// Closest hit of a ray (unit `dir`) against the static scene and the actors.
+    pub fn cast_ray(&self, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> Option<WorldHit> {
+        let mut best = self
+            .scene
+            .cast_ray(origin_m, dir, max_range_m)
+            .map(|hit| WorldHit { hit, actor: None });
+        for p in &self.placed {
+            let limit = best.map_or(max_range_m, |b| b.hit.range_m);
+            // bounding sphere test
+            let oc = p.center_m - origin_m;
+            let along = oc.dot(dir);
+            if along + p.radius_m < 0.0
+                || along - p.radius_m > limit
+                || oc.length_squared() - along * along > p.radius_m * p.radius_m
+            {
+                continue;
+            }
+            let actor: &Actor = &self.scene.actors[p.actor];
+            let (mesh, bvh) = &actor.poses[p.pose];
+            let o = p.actor_from_world.transform_point3(origin_m);
+            let d = p.actor_from_world.transform_vector3(dir);
+            if let Some(h) = bvh.cast(o, d, limit) {
+                let tri = h.triangle as usize;
+                let [a, b, c] = mesh.triangle_m(tri);
+                let mut n = p
+                    .world_from_actor
+                    .transform_vector3((b - a).cross(c - a))
+                    .normalize_or_zero();
+                if n.dot(dir) > 0.0 {
+                    n = -n;
+                }
+                let surface: Surface = mesh.surfaces[tri];
+                best = Some(WorldHit {
+                    hit: Hit {
+                        range_m: h.t,
+                        point_m: origin_m + dir * h.t,
+                        normal: n,
+                        surface,
+                    },
+                    actor: Some(p.actor),
+                });
+            }
+        }
+        best
+    }
+
+    /// Every actor triangle in the world frame with its surface, for voxelization.
+    pub fn actor_triangles(&self) -> impl Iterator<Item = ([Vec3; 3], Surface)> + '_ {
+        self.placed.iter().flat_map(move |p| {
+            let (mesh, _) = &self.scene.actors[p.actor].poses[p.pose];
+            (0..mesh.triangles.len()).map(move |i| {
+                (
+                    mesh.triangle_m(i)
+                        .map(|v| p.world_from_actor.transform_point3(v)),
+                    mesh.surfaces[i],
+                )
+            })
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::actors::walking_pedestrian;
+    use crate::class::Class;
+    use crate::{Lighting, SceneType};
+    use glam::Vec2;
+
+    #[test]
+    fn rays_see_actors_where_they_are_at_t() {
+        let mut s = Scene::generate(SceneType::GreenSpace, Lighting::Day, 3).unwrap();
+        s.actors.clear();
+        // walks along x from (30, 30) to (40, 30) at 1 m/s, well away from static objects? ray from above
+        s.actors.push(walking_pedestrian(
+            900,
+            Vec2::new(30.0, 30.0),
+            Vec2::new(40.0, 30.0),
+            1.0,
+            0.0,
+            0.0,
+        ));
+        let ground = s.terrain_height_m(35.0, 30.0);
+        let down = |w: &WorldAt| w.cast_ray(Vec3::new(35.0, 30.0, ground + 5.0), Vec3::NEG_Z, 10.0);
+        let at5 = WorldAt::new(&s, 5.0);
+        let h = down(&at5).unwrap();
+        assert_eq!(h.actor, Some(0));
+        assert_eq!(h.hit.surface.class, Class::Pedestrian);
+        assert!(h.hit.range_m < 5.0 - 1.5, "{}", h.hit.range_m);
+        // at t = 0 the pedestrian is 5 m away: the ray reaches whatever is below
+        let at0 = WorldAt::new(&s, 0.0);
+        assert_ne!(down(&at0).map(|h| h.actor), Some(Some(0)));
+    }
+}
