@@ -83,6 +83,9 @@ pub fn stokes(
 /// Polarizer angles of the output channels, in channel order (RIG.md).
 pub const CHANNEL_ANGLES_DEG: [f32; 4] = [0.0, 45.0, 90.0, 135.0];
 
+/// (cos 2a, sin 2a) of the channel angles 0, 45, 90, 135 deg (exact).
+const CHANNEL_COS_SIN_2A: [(f32, f32); 4] = [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)];
+
 /// The BayerRG colour of pixel (x, y): 0 red, 1 green, 2 blue.
 pub fn bayer_rg_channel(x: u32, y: u32) -> usize {
     match (y % 2, x % 2) {
@@ -122,8 +125,10 @@ pub fn polar_mosaic(
             let (n012, n3) = (hash_normal3_fast(key), hash_normal3_fast(key ^ 1)[0]);
             let noise = [n012[0], n012[1], n012[2], n3];
             let mut px = [0u8; 4];
-            for (k, a) in CHANNEL_ANGLES_DEG.iter().enumerate() {
-                let v = st.intensity(a.to_radians())[ch] * gain * 255.0;
+            let (s0, s1, s2) = (st.s0[ch], st.s1[ch], st.s2[ch]);
+            for (k, (c2, s2a)) in CHANNEL_COS_SIN_2A.iter().enumerate() {
+                // I_a = (S0 + S1 cos 2a + S2 sin 2a) / 2 for this pixel's Bayer colour
+                let v = 0.5 * (s0 + s1 * c2 + s2 * s2a) * gain * 255.0;
                 let sigma = (1.0 + 0.25 * v.max(0.0)).sqrt();
                 px[k] = (v + sigma * noise[k] + 0.5).clamp(0.0, 255.0) as u8;
             }

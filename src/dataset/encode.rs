@@ -2,21 +2,21 @@
 //! All are deterministic: the same input gives the same bytes.
 
 use anyhow::Result;
-use image::codecs::jpeg::JpegEncoder;
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use image::{ExtendedColorType, ImageEncoder};
 use npyz::WriterBuilder;
 use std::io::{Cursor, Write};
 
-/// JPEG of an RGB8 image.
+/// JPEG of an RGB8 image (4:2:0 chroma subsampling, as cameras write).
+///
+/// Encoded with the `jpeg-encoder` crate on its scalar code path, so the bytes do
+/// not depend on the CPU's vector extensions.
 pub fn jpeg_rgb(width: u32, height: u32, rgb: &[u8], quality: u8) -> Result<Vec<u8>> {
     let mut buf = Vec::new();
-    JpegEncoder::new_with_quality(&mut buf, quality).encode(
-        rgb,
-        width,
-        height,
-        ExtendedColorType::Rgb8,
-    )?;
+    let (w, h) = (u16::try_from(width)?, u16::try_from(height)?);
+    let mut enc = jpeg_encoder::Encoder::new(&mut buf, quality);
+    enc.set_sampling_factor(jpeg_encoder::SamplingFactor::F_2_2);
+    enc.encode(rgb, w, h, jpeg_encoder::ColorType::Rgb)?;
     Ok(buf)
 }
 

@@ -112,10 +112,26 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
                 grid_from_world.transform_point3(p.world_hit_m),
             );
         }
-        let stride = (4 / cfg.rig.resolution_divisor).max(1) as usize;
-        let mask_camera = camera_mask(&pal.erp_gbuffer, &grid_from_world, grid, stride);
-        let mask_thermal = camera_mask(&tg, &grid_from_world, grid, (stride / 2).max(1));
-        let mask_polar = camera_mask(&pg, &grid_from_world, grid, stride);
+        let erp_pitch_deg = 360.0 / sh.suite.pal.strip.width as f64;
+        let pinhole_pitch_deg = |fx: f64| (1.0 / fx).atan().to_degrees();
+        let mask_camera = camera_mask(
+            &pal.erp_gbuffer,
+            &grid_from_world,
+            grid,
+            mask_stride(erp_pitch_deg),
+        );
+        let mask_thermal = camera_mask(
+            &tg,
+            &grid_from_world,
+            grid,
+            mask_stride(pinhole_pitch_deg(sh.suite.thermal.fx)),
+        );
+        let mask_polar = camera_mask(
+            &pg,
+            &grid_from_world,
+            grid,
+            mask_stride(pinhole_pitch_deg(sh.suite.polar.fx)),
+        );
         (
             protocol,
             oracle,
@@ -234,6 +250,15 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
 
 /// One file's encoder, run in parallel with the others.
 type EncodeJob<'a> = Box<dyn Fn() -> Result<Vec<u8>> + Sync + 'a>;
+
+/// Angular spacing of the camera rays traced for the visibility masks (deg):
+/// 0.5 deg leaves gaps of at most 0.16 m at 18 m, the grid's corner, well under a voxel.
+pub const MASK_RAY_PITCH_DEG: f64 = 0.5;
+
+/// Pixel stride that gives mask rays about `MASK_RAY_PITCH_DEG` apart.
+fn mask_stride(pixel_pitch_deg: f64) -> usize {
+    ((MASK_RAY_PITCH_DEG / pixel_pitch_deg).round() as usize).max(1)
+}
 
 /// Voxels seen by a camera: DDA along every `stride`-th pixel ray (both axes)
 /// up to its hit, or `SKY_RAY_M` for rays without one.
