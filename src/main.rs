@@ -100,10 +100,48 @@ enum Command {
         /// Dataset directory.
         dir: PathBuf,
     },
+    /// Scene tools.
+    Scene {
+        #[command(subcommand)]
+        what: SceneCommand,
+    },
     /// Configuration helpers.
     Config {
         #[command(subcommand)]
         what: ConfigCommand,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum SceneCommand {
+    /// Write the world at one time as glTF 2.0 (.glb), in world coordinates (the frame of
+    /// poses.csv), nodes named "{class}.{instance}": either a dataset's sequence at a frame
+    /// (--dataset --sequence --frame) or a fresh scene (--scene --lighting --seed --time).
+    Export {
+        /// Dataset directory.
+        #[arg(long, conflicts_with_all = ["scene"], requires_all = ["sequence"])]
+        dataset: Option<PathBuf>,
+        /// Sequence name or index (with --dataset).
+        #[arg(long)]
+        sequence: Option<String>,
+        /// Frame index (with --dataset).
+        #[arg(long, default_value_t = 0)]
+        frame: u32,
+        /// Scene type of a fresh scene.
+        #[arg(long)]
+        scene: Option<SceneType>,
+        /// Lighting of a fresh scene.
+        #[arg(long, default_value = "day")]
+        lighting: Lighting,
+        /// Seed of a fresh scene.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Time of a fresh scene (s).
+        #[arg(long, default_value_t = 0.0)]
+        time: f64,
+        /// Output .glb file.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
     },
 }
 
@@ -237,6 +275,29 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Index { dir } => {
             kennel::dataset::index::build(&dir)?;
             eprintln!("{}: info files and manifest written", dir.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Scene {
+            what:
+                SceneCommand::Export {
+                    dataset,
+                    sequence,
+                    frame,
+                    scene,
+                    lighting,
+                    seed,
+                    time,
+                    output,
+                },
+        } => {
+            use kennel::pipeline::scene_export::{export, ExportSource};
+            let src = match (dataset, scene) {
+                (Some(dir), None) => ExportSource::Dataset { dir, sequence: sequence.unwrap_or_default(), frame },
+                (None, Some(scene)) => ExportSource::Fresh { scene, lighting, seed, time_s: time },
+                _ => anyhow::bail!("give either --dataset DIR --sequence SEQ [--frame F] or --scene TYPE [--lighting L] [--seed S] [--time T]"),
+            };
+            let n = export(&src, &output)?;
+            eprintln!("wrote {} ({n} bytes)", output.display());
             Ok(ExitCode::SUCCESS)
         }
         Command::Config {

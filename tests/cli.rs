@@ -138,6 +138,41 @@ fn generate_end_to_end_validates_and_is_deterministic() {
             .count();
         assert!(behind > 20, "{seq}: {behind} LiDAR points on the operator");
     }
+    // the world of a frame as glTF: valid GLB with the operator's node
+    let glb = d.join("frame.glb");
+    ok(&run(kennel()
+        .args(["scene", "export", "--dataset"])
+        .arg(&a)
+        .args([
+            "--sequence",
+            "0001_urban-street_night",
+            "--frame",
+            "2",
+            "-o",
+        ])
+        .arg(&glb)));
+    let bytes = std::fs::read(&glb).unwrap();
+    assert_eq!(&bytes[..4], b"glTF");
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let names: Vec<&str> = doc["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|n| n["name"].as_str())
+        .collect();
+    assert!(
+        names.contains(&"pedestrian.60000"),
+        "operator missing: {} nodes",
+        names.len()
+    );
+    assert!(names.iter().any(|n| n.starts_with("car.")) && names.contains(&"kennel_world"));
+    let o = run(kennel()
+        .args([
+            "scene", "export", "--scene", "forest", "--seed", "2", "--time", "-1", "-o",
+        ])
+        .arg(d.join("bad.glb")));
+    assert!(!o.status.success() && !d.join("bad.glb").exists());
     // preview writes a PNG
     let png = d.join("sheet.png");
     ok(&run(kennel()

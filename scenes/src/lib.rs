@@ -7,6 +7,7 @@
 pub mod actors;
 pub mod bvh;
 pub mod class;
+pub mod gltf_export;
 pub mod layout;
 pub mod lighting;
 pub mod material;

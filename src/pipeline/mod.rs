@@ -5,6 +5,7 @@ pub mod bench;
 pub mod frame;
 pub mod generate;
 pub mod poses;
+pub mod scene_export;
 pub mod sequence;
 pub mod timing;
 
