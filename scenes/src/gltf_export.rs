@@ -40,7 +40,7 @@ pub fn export_glb(world: &WorldAt) -> Vec<u8> {
 }
 
 fn pad4(v: &mut Vec<u8>, byte: u8) {
-    while v.len() % 4 != 0 {
+    while !v.len().is_multiple_of(4) {
         v.push(byte);
     }
 }
