@@ -75,6 +75,30 @@ pub struct ScenesConfig {
     pub types: Vec<SceneType>,
     /// "day", "night" or "alternate" (default; even sequences by day, odd by night).
     pub lighting: LightingChoice,
+    /// User glTF assets placed in the scenes (default: none), `[[scenes.assets]]` tables.
+    #[serde(default)]
+    pub assets: Vec<AssetConfig>,
+}
+
+/// One user asset: a .glb / .gltf file placed `count` times per scene of the listed types.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AssetConfig {
+    /// Path of the .glb or .gltf file (relative to the working directory).
+    pub file: String,
+    /// Scene types to place it in (default: all).
+    #[serde(default)]
+    pub scene_types: Vec<SceneType>,
+    /// Copies per scene (default 1), 0..=1000.
+    #[serde(default = "one")]
+    pub count: u32,
+    /// Class for nodes whose name and extras give none (default: none, such nodes are an error).
+    #[serde(default)]
+    pub default_class: Option<String>,
+}
+
+fn one() -> u32 {
+    1
 }
 
 /// Lighting of the sequences.
@@ -274,6 +298,31 @@ impl Config {
             r.trace_rate_hz.to_string(),
             "must be in 200..=2000",
         )?;
+        for (k, a) in self.scenes.assets.iter().enumerate() {
+            check(
+                a.count <= 1000,
+                origin,
+                &format!("scenes.assets[{k}].count"),
+                a.count.to_string(),
+                "must be in 0..=1000",
+            )?;
+            check(
+                !a.file.is_empty(),
+                origin,
+                &format!("scenes.assets[{k}].file"),
+                "\"\"".into(),
+                "needs a .glb or .gltf path",
+            )?;
+            if let Some(c) = &a.default_class {
+                check(
+                    kennel_scenes::gltf_import::class_from_name(c).is_some(),
+                    origin,
+                    &format!("scenes.assets[{k}].default_class"),
+                    format!("{c:?}"),
+                    "must be a class name such as \"car\" or \"manmade\"",
+                )?;
+            }
+        }
         let g = &self.rig;
         check(
             [1, 2, 4, 8].contains(&g.resolution_divisor),

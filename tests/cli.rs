@@ -306,6 +306,8 @@ fn bad_input_fails_with_one_line_and_no_files() {
         "robot.jitter",
         &out,
     );
+    let asset = write_config(&d, "asset.toml", &TINY.replace("lighting = \"alternate\"", "lighting = \"alternate\"\n\n[[scenes.assets]]\nfile = \"no/such/bench.glb\"\ncount = 2"));
+    fails_cleanly(&generate(&asset, &out, &[]), "scenes.assets[0].file", &out);
     // unwritable OUT: below a regular file
     std::fs::write(d.join("plainfile"), b"x").unwrap();
     let o = generate(&cfg, &d.join("plainfile/out"), &[]);
@@ -492,4 +494,57 @@ fn stats_report_class_fractions_and_agreement() {
         assert!(iou > 0.05 && iou < 1.0, "{t}: {iou}");
     }
     assert!(d.join("report/class_distribution.png").is_file());
+}
+
+#[test]
+fn user_gltf_assets_are_placed_and_labelled() {
+    use kennel_scenes::mesh::Mesh;
+    let d = scratch("assets");
+    let mut m = Mesh::default();
+    kennel_scenes::objects::bench(&mut m, glam::Vec3::ZERO, 0.0, 1);
+    let l = kennel_scenes::lighting::SceneLighting::new(kennel_scenes::Lighting::Day, 0.0);
+    let one = kennel_scenes::Scene::from_mesh(
+        kennel_scenes::SceneType::Campus,
+        kennel_scenes::Lighting::Day,
+        0,
+        m,
+        l,
+        vec![],
+        1.0,
+    )
+    .unwrap();
+    let glb = d.join("bench.glb");
+    std::fs::write(&glb, kennel_scenes::gltf_export::export_glb(&one.at(0.0))).unwrap();
+    let with = TINY.replace("lighting = \"alternate\"", &format!("lighting = \"alternate\"\n\n[[scenes.assets]]\nfile = \"{}\"\nscene_types = [\"campus\"]\ncount = 40", glb.display()));
+    let (plain, placed) = (d.join("plain"), d.join("placed"));
+    ok(&generate(
+        &write_config(&d, "plain.toml", TINY),
+        &plain,
+        &[],
+    ));
+    ok(&generate(
+        &write_config(&d, "with.toml", &with),
+        &placed,
+        &[],
+    ));
+    ok(&run(kennel().arg("validate").arg(&placed)));
+    let manmade = |dir: &Path| -> u64 {
+        let o = run(kennel().arg("stats").arg(dir));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["scene_types"]["campus"]["oracle"]["classes"]["manmade"]["voxels"]
+            .as_u64()
+            .unwrap()
+    };
+    assert!(
+        manmade(&placed) > manmade(&plain),
+        "{} vs {}",
+        manmade(&placed),
+        manmade(&plain)
+    );
+    // the other scene type is untouched
+    let urban = "sequences/0001_urban-street_night/occ3d/000000.npz";
+    assert_eq!(
+        std::fs::read(plain.join(urban)).unwrap(),
+        std::fs::read(placed.join(urban)).unwrap()
+    );
 }

@@ -8,6 +8,7 @@ pub mod actors;
 pub mod bvh;
 pub mod class;
 pub mod gltf_export;
+pub mod gltf_import;
 pub mod layout;
 pub mod lighting;
 pub mod material;

@@ -122,6 +122,101 @@ impl Scene {
         })
     }
 
+    /// Places `count` copies of an imported asset on free ground beside the
+    /// route (3-25 m from the corridor, random yaw), each with its own instance
+    /// id; rebuilds the BVH. Fails when no free spot is found.
+    pub fn place_asset(
+        &mut self,
+        asset: &crate::gltf_import::Asset,
+        count: u32,
+        rng: &mut rand_chacha::ChaCha8Rng,
+    ) -> Result<(), SceneError> {
+        use rand::Rng;
+        let radius = asset
+            .mesh
+            .vertices_m
+            .iter()
+            .map(|v| v.truncate().length())
+            .fold(0.0f32, f32::max);
+        let route_y = self.route_m.first().map_or(0.0, |p| p.y);
+        let next_instance = self
+            .mesh
+            .surfaces
+            .iter()
+            .map(|s| s.instance)
+            .max()
+            .unwrap_or(0)
+            .max(40_000)
+            + 1;
+        let mut placed = 0u32;
+        let mut tries = 0;
+        while placed < count {
+            tries += 1;
+            if tries > 200 * count.max(1) {
+                return Err(SceneError::Mesh(format!(
+                    "no free ground for asset '{}' ({placed} of {count} placed)",
+                    asset.name
+                )));
+            }
+            let x = rng.random_range(-40.0..40.0f32);
+            let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+            let y = route_y
+                + side * (self.corridor_half_width_m + radius + rng.random_range(0.5..25.0f32));
+            // free ground under the centre and the footprint's corners, all at one height
+            let probes = [
+                (0.0, 0.0),
+                (radius, 0.0),
+                (-radius, 0.0),
+                (0.0, radius),
+                (0.0, -radius),
+            ];
+            let mut heights = Vec::new();
+            for (dx, dy) in probes {
+                match self.cast_ray(Vec3::new(x + dx, y + dy, 60.0), Vec3::NEG_Z, 120.0) {
+                    Some(h)
+                        if matches!(
+                            h.surface.class,
+                            crate::Class::Terrain
+                                | crate::Class::Sidewalk
+                                | crate::Class::DriveableSurface
+                        ) =>
+                    {
+                        heights.push(h.point_m.z)
+                    }
+                    _ => break,
+                }
+            }
+            if heights.len() < probes.len() || heights.iter().any(|z| (z - heights[0]).abs() > 0.3)
+            {
+                continue;
+            }
+            let yaw = rng.random_range(0.0..std::f32::consts::TAU);
+            let place = glam::Affine3A::from_rotation_translation(
+                glam::Quat::from_rotation_z(yaw),
+                Vec3::new(x, y, heights[0]),
+            );
+            let inst = next_instance + placed as u16;
+            for (t, s) in asset.mesh.triangles.iter().zip(&asset.mesh.surfaces) {
+                let v = |i: u32| place.transform_point3(asset.mesh.vertices_m[i as usize]);
+                self.mesh.add_triangle(
+                    v(t[0]),
+                    v(t[1]),
+                    v(t[2]),
+                    Surface {
+                        instance: inst,
+                        ..*s
+                    },
+                );
+            }
+            placed += 1;
+        }
+        let tris: Vec<[Vec3; 3]> = (0..self.mesh.triangles.len())
+            .map(|i| self.mesh.triangle_m(i))
+            .collect();
+        self.bvh = TriangleBvh::build(&tris);
+        Ok(())
+    }
+
     /// Half the side of the square scene (m).
     pub fn half_extent_m(&self) -> f32 {
         HALF_EXTENT_M

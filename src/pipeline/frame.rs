@@ -325,3 +325,78 @@ pub fn labelled_points(points: &[LidarPoint], scene: &Scene, frame_time_s: f64) 
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use kennel_render::lidar::{scan_frame, ScanPattern};
+    use kennel_scenes::lighting::SceneLighting;
+    use kennel_scenes::material::ids;
+    use kennel_scenes::mesh::{Mesh, Surface};
+    use kennel_scenes::{Class, Lighting, SceneType};
+
+    /// A flat ground at z = -0.5 and a wall whose face is at x = 4 m, 6 m wide.
+    fn wall_scene() -> Scene {
+        let mut m = Mesh::default();
+        let g = Surface {
+            class: Class::Terrain,
+            material: ids::GRASS,
+            instance: 0,
+        };
+        m.add_quad(
+            Vec3::new(-30.0, -30.0, -0.5),
+            Vec3::new(30.0, -30.0, -0.5),
+            Vec3::new(30.0, 30.0, -0.5),
+            Vec3::new(-30.0, 30.0, -0.5),
+            g,
+        );
+        let w = Surface {
+            class: Class::Building,
+            material: ids::BRICK,
+            instance: 1,
+        };
+        m.add_box(Vec3::new(4.5, 0.0, 2.0), Vec3::new(1.0, 6.0, 5.0), 0.0, w);
+        Scene::from_mesh(
+            SceneType::Campus,
+            Lighting::Day,
+            0,
+            m,
+            SceneLighting::new(Lighting::Day, 0.0),
+            vec![],
+            1.0,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn voxels_behind_a_wall_are_unobserved() {
+        let scene = wall_scene();
+        let grid = GridSpec::default();
+        let pts = scan_frame(
+            &scene,
+            &ScanPattern::Synthetic,
+            0,
+            0.0,
+            &|_| Affine3A::IDENTITY,
+            1,
+        );
+        let mut mask_lidar = vec![0u8; grid.len()];
+        for p in &pts {
+            mark_segment(&mut mask_lidar, &grid, p.world_origin_m, p.world_hit_m);
+        }
+        let suite = SensorSuite::new(8, ScanPattern::Synthetic);
+        // the polarization camera at the LiDAR origin looking along +x
+        let cam =
+            kennel_render::rig::Extrinsic::forward_looking(glam::DVec3::ZERO).lidar_from_camera();
+        let (_, g) = suite.render_polar(&scene.at(0.0), &cam, 1);
+        let mask_camera = camera_mask(&g, &Affine3A::IDENTITY, &grid, 1);
+        let at = |x: f32, z: f32| grid.flat(grid.index_of(Vec3::new(x, 0.2, z)).unwrap());
+        // in front of the wall: observed; behind it (x = 7 m, at sensor height): not
+        for (name, m) in [("lidar", &mask_lidar), ("camera", &mask_camera)] {
+            assert_eq!(m[at(2.0, 0.2)], 1, "{name}: free space in front");
+            assert_eq!(m[at(4.1, 0.2)], 1, "{name}: the wall's face");
+            assert_eq!(m[at(7.0, 0.2)], 0, "{name}: behind the wall");
+            assert_eq!(m[at(9.0, 1.0)], 0, "{name}: further behind");
+        }
+    }
+}

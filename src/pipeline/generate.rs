@@ -155,6 +155,15 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
     let cfg = effective_config(opts)?;
     let cfg_toml = cfg.to_toml();
     let suite = suite_of(&cfg)?;
+    // bad assets fail before anything is written
+    for (k, a) in cfg.scenes.assets.iter().enumerate() {
+        let default_class = a
+            .default_class
+            .as_deref()
+            .and_then(kennel_scenes::gltf_import::class_from_name);
+        kennel_scenes::gltf_import::import_asset(Path::new(&a.file), default_class)
+            .map_err(|e| anyhow::anyhow!("scenes.assets[{k}].file: {e}"))?;
+    }
     let out = &opts.out;
     prepare_out(out, &cfg_toml)?;
     write_atomic(out, CONFIG_TOML, cfg_toml.as_bytes())?;

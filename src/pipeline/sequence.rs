@@ -59,8 +59,29 @@ pub fn episode_config(cfg: &Config) -> EpisodeConfig {
 /// The scene of sequence `i` (independent of the jitter, so sweeps share it).
 pub fn scene_of(cfg: &Config, i: u32) -> Result<Scene> {
     let seed = derive_seed(cfg.dataset.seed, &[i as u64, purpose("scene")]);
-    Scene::generate(cfg.scene_of(i), cfg.lighting_of(i), seed)
-        .map_err(|e| anyhow!("sequence {}: {e}", cfg.sequence_name(i)))
+    let t = cfg.scene_of(i);
+    let mut scene = Scene::generate(t, cfg.lighting_of(i), seed)
+        .map_err(|e| anyhow!("sequence {}: {e}", cfg.sequence_name(i)))?;
+    for (k, a) in cfg.scenes.assets.iter().enumerate() {
+        if !(a.scene_types.is_empty() || a.scene_types.contains(&t)) || a.count == 0 {
+            continue;
+        }
+        let default_class = a
+            .default_class
+            .as_deref()
+            .and_then(kennel_scenes::gltf_import::class_from_name);
+        let asset = kennel_scenes::gltf_import::import_asset(Path::new(&a.file), default_class)
+            .map_err(|e| anyhow!("scenes.assets[{k}].file: {e}"))?;
+        let mut rng =
+            kennel_scenes::rng::stream(cfg.dataset.seed, &[i as u64, purpose("assets"), k as u64]);
+        scene.place_asset(&asset, a.count, &mut rng).map_err(|e| {
+            anyhow!(
+                "scenes.assets[{k}] in sequence {}: {e}",
+                cfg.sequence_name(i)
+            )
+        })?;
+    }
+    Ok(scene)
 }
 
 /// Runs sequence `i` into `out`. With `resume`, frames whose files are all
