@@ -5,7 +5,6 @@
 
 use crate::bvh::TriangleBvh;
 use crate::class::Class;
-use crate::material::ids;
 use crate::mesh::Mesh;
 use crate::objects;
 use glam::{Affine3A, Quat, Vec2, Vec3};
@@ -192,7 +191,7 @@ pub fn walking_pedestrian(
 /// A car driving along a lane, wrapping around the scene.
 pub fn driving_car(instance: u16, start: Vec2, dir: Vec2, speed_mps: f32, span_m: f32) -> Actor {
     let mut m = Mesh::default();
-    objects::car(&mut m, Vec3::ZERO, 0.0, ids::CAR_PAINT, instance);
+    objects::running_car(&mut m, Vec3::ZERO, 0.0, instance);
     Actor::new(
         "car",
         vec![m],
@@ -205,6 +204,34 @@ pub fn driving_car(instance: u16, start: Vec2, dir: Vec2, speed_mps: f32, span_m
             z_offset_m: 0.0,
         },
     )
+}
+
+/// A car that drives along its lane from `lane_start` (starting `delay_s` after
+/// t = 0), pulls over into the kerbside spot `spot` and parks there (engine off).
+pub fn parking_car(
+    instance: u16,
+    lane_start: Vec2,
+    spot: Vec2,
+    speed_mps: f32,
+    delay_s: f32,
+) -> Actor {
+    let mut m = Mesh::default();
+    objects::running_car(&mut m, Vec3::ZERO, 0.0, instance);
+    let approach = Vec2::new(spot.x - 6.0, lane_start.y);
+    let t1 = delay_s as f64 + lane_start.distance(approach) as f64 / speed_mps as f64;
+    let t2 = t1 + 6.0f64.hypot((spot.y - lane_start.y) as f64) / (0.5 * speed_mps as f64);
+    let keys = vec![
+        (0.0, lane_start.extend(0.0), 0.0),
+        (delay_s as f64, lane_start.extend(0.0), 0.0),
+        (t1, approach.extend(0.0), 0.0),
+        (
+            t1 + 0.5 * (t2 - t1),
+            ((approach + spot) * 0.5).extend(0.0),
+            (spot.y - approach.y).atan2(6.0) * 0.8,
+        ),
+        (t2, spot.extend(0.0), 0.0),
+    ];
+    Actor::new("car", vec![m], 1.0, Trajectory::Keys(keys))
 }
 
 /// A cyclist (bicycle and rider, both labelled bicycle as in nuScenes) riding a lane.
@@ -280,6 +307,25 @@ mod tests {
                 == 4,
             "{poses:?}"
         );
+    }
+
+    #[test]
+    fn the_parking_car_drives_then_stays_in_its_spot() {
+        let c = parking_car(3, Vec2::new(-48.0, -1.6), Vec2::new(30.0, -2.9), 6.0, 2.0);
+        let flat = |_: f32, _: f32| 0.0;
+        let pos = |t: f64| Vec3::from(c.placement(t, &flat).0.translation);
+        assert_eq!(pos(1.0), Vec3::new(-48.0, -1.6, 0.0));
+        assert!(
+            pos(5.0).x > -48.0 + 6.0 * 2.9 && (pos(5.0).y + 1.6).abs() < 1e-5,
+            "{}",
+            pos(5.0)
+        );
+        let parked = pos(30.0);
+        assert!(
+            (parked - Vec3::new(30.0, -2.9, 0.0)).length() < 1e-5,
+            "{parked}"
+        );
+        assert_eq!(pos(39.0), parked);
     }
 
     #[test]

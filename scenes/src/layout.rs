@@ -14,6 +14,8 @@ use rand_chacha::ChaCha8Rng;
 
 /// Half the side of the square scene (m): scenes are 96 x 96 m.
 pub const HALF_EXTENT_M: f32 = 48.0;
+/// Where the parking car of the urban street stops (x, m; y = -2.9 m).
+const PARKING_SPOT_X_M: f32 = 30.0;
 /// Side of one ground tile (m).
 const TILE_M: f32 = 2.0;
 
@@ -314,25 +316,12 @@ fn urban_street(c: &mut Ctx) {
         let side = if c.rng.random_bool(0.5) { 1.0 } else { -1.0 };
         let i = c.inst();
         let paint = car_paint(c.rng);
+        // keep the spot of the car that parks during the sequence free
+        if side < 0.0 && (PARKING_SPOT_X_M - 7.0..PARKING_SPOT_X_M + 7.0).contains(&x) {
+            return;
+        }
         o::car(&mut c.mesh, Vec3::new(x, side * 2.9, 0.0), 0.0, paint, i);
     });
-    // cars driving in the lanes (static in this version, see docs/ARCHITECTURE.md)
-    for lane in [1.6f32, -1.6] {
-        let x = c.rand_x();
-        let i = c.inst();
-        let paint = car_paint(c.rng);
-        o::car(
-            &mut c.mesh,
-            Vec3::new(x, lane, 0.0),
-            if lane > 0.0 {
-                std::f32::consts::PI
-            } else {
-                0.0
-            },
-            paint,
-            i,
-        );
-    }
     c.row_of((10.0, 20.0), |c, x| {
         let i = c.inst();
         o::motorcycle(&mut c.mesh, Vec3::new(x, -3.4, 0.0), 0.3, i);
@@ -371,6 +360,15 @@ fn urban_street(c: &mut Ctx) {
     c.driver(-1.6, 1.0, 8.0);
     c.driver(1.6, -1.0, 6.5);
     c.driver(-1.6, 1.0, 7.0);
+    // a car that drives up the lane and parks at the kerb
+    let i = c.inst();
+    c.actors.push(actors::parking_car(
+        i,
+        Vec2::new(-HALF_EXTENT_M, -1.6),
+        Vec2::new(PARKING_SPOT_X_M, -2.9),
+        6.0,
+        c.rng.random_range(2.0..20.0),
+    ));
     c.walker(-30.0, 30.0, -5.2, 0.12);
     c.walker(-20.0, 25.0, -6.8, 0.12);
 }

@@ -95,10 +95,13 @@ pub mod ids {
     pub const ROOF_TILE: MaterialId = 16;
     pub const LIT_WINDOW: MaterialId = 17;
     pub const LAMP_HEAD: MaterialId = 18;
+    pub const CAR_PAINT_RUNNING: MaterialId = 19;
+    pub const HEADLIGHT: MaterialId = 20;
+    pub const TAILLIGHT: MaterialId = 21;
 }
 
 /// The material table. Temperatures: [day sun-lit, day shaded, night] in C.
-pub const MATERIALS: [Material; 19] = [
+pub const MATERIALS: [Material; 22] = [
     mat(
         "asphalt",
         [0.08, 0.08, 0.09],
@@ -292,6 +295,43 @@ pub const MATERIALS: [Material; 19] = [
             [40.0, 32.0, 45.0],
             1.5,
             0.20,
+            0.50,
+        )
+    },
+    // a car with its engine running: warm body (RIG.md: sunlit car body 45-65 C)
+    mat(
+        "car_paint_running",
+        [0.12, 0.18, 0.45],
+        0.2,
+        0.92,
+        [62.0, 48.0, 42.0],
+        1.5,
+        0.40,
+        0.50,
+    ),
+    Material {
+        night_emission_rgb: [5.0, 4.8, 4.2],
+        ..mat(
+            "headlight",
+            [0.85, 0.85, 0.85],
+            0.05,
+            0.90,
+            [45.0, 40.0, 38.0],
+            1.5,
+            0.80,
+            0.70,
+        )
+    },
+    Material {
+        night_emission_rgb: [2.5, 0.1, 0.05],
+        ..mat(
+            "taillight",
+            [0.5, 0.02, 0.02],
+            0.1,
+            0.90,
+            [40.0, 36.0, 32.0],
+            1.5,
+            0.60,
             0.50,
         )
     },

@@ -43,6 +43,26 @@ pub fn car(m: &mut Mesh, base: Vec3, yaw_rad: f32, paint: MaterialId, inst: u16)
     }
 }
 
+/// A car with its engine running and its lights on: the body warm, head and tail lights
+/// that glow at night.
+pub fn running_car(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
+    car(m, base, yaw_rad, ids::CAR_PAINT_RUNNING, inst);
+    for dy in [0.62f32, -0.62] {
+        m.add_box(
+            at(base, yaw_rad, Vec3::new(2.16, dy, 0.75)),
+            Vec3::new(0.04, 0.3, 0.14),
+            yaw_rad,
+            s(Class::Car, ids::HEADLIGHT, inst),
+        );
+        m.add_box(
+            at(base, yaw_rad, Vec3::new(-2.16, dy, 0.8)),
+            Vec3::new(0.04, 0.3, 0.12),
+            yaw_rad,
+            s(Class::Car, ids::TAILLIGHT, inst),
+        );
+    }
+}
+
 /// A motorcycle: two wheels, a body and a seat.
 pub fn motorcycle(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
     for dx in [0.72, -0.72] {

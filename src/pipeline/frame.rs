@@ -98,10 +98,11 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
         .iter()
         .map(|p| (p.actor, p.world_from_actor))
         .collect();
-    let (protocol, oracle, masks) = timed(&mut tm.occupancy_ms, || {
-        let protocol =
-            sh.cloud
-                .labels_for_frame(&grid_from_world, grid, &EgoBox::default(), &actors_at_t);
+    let protocol = timed(&mut tm.protocol_ms, || {
+        sh.cloud
+            .labels_for_frame(&grid_from_world, grid, &EgoBox::default(), &actors_at_t)
+    });
+    let (oracle, masks) = timed(&mut tm.occupancy_ms, || {
         let oracle = voxelize_world(&world_t, &grid_from_world, grid);
         let mut mask_lidar = vec![0u8; grid.len()];
         for p in &points {
@@ -132,11 +133,7 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
             grid,
             mask_stride(pinhole_pitch_deg(sh.suite.polar.fx)),
         );
-        (
-            protocol,
-            oracle,
-            [mask_lidar, mask_camera, mask_thermal, mask_polar],
-        )
+        (oracle, [mask_lidar, mask_camera, mask_thermal, mask_polar])
     });
 
     let seq = sh.seq_name;
@@ -252,8 +249,8 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
 type EncodeJob<'a> = Box<dyn Fn() -> Result<Vec<u8>> + Sync + 'a>;
 
 /// Angular spacing of the camera rays traced for the visibility masks (deg):
-/// 0.5 deg leaves gaps of at most 0.16 m at 18 m, the grid's corner, well under a voxel.
-pub const MASK_RAY_PITCH_DEG: f64 = 0.5;
+/// 1 deg leaves gaps of at most 0.31 m at 18 m, the grid's corner, under a voxel (0.4 m).
+pub const MASK_RAY_PITCH_DEG: f64 = 1.0;
 
 /// Pixel stride that gives mask rays about `MASK_RAY_PITCH_DEG` apart.
 fn mask_stride(pixel_pitch_deg: f64) -> usize {

@@ -59,9 +59,16 @@ pub fn for_each_voxel(grid: &GridSpec, origin_m: Vec3, end_m: Vec3, mut visit: i
             t_delta[ax] = -1.0 / d[ax];
         }
     }
+    // walk with the flat C-order index updated incrementally
+    let strides = [
+        (grid.dims[1] * grid.dims[2]) as i64,
+        grid.dims[2] as i64,
+        1i64,
+    ];
+    let mut flat = cell[0] * strides[0] + cell[1] * strides[1] + cell[2];
     let max_steps = grid.dims.iter().sum::<usize>() + 3;
     for _ in 0..max_steps {
-        visit(grid.flat([cell[0] as usize, cell[1] as usize, cell[2] as usize]));
+        visit(flat as usize);
         if cell == last {
             return;
         }
@@ -83,6 +90,7 @@ pub fn for_each_voxel(grid: &GridSpec, origin_m: Vec3, end_m: Vec3, mut visit: i
         if cell[ax] < 0 || cell[ax] >= grid.dims[ax] as i64 {
             return;
         }
+        flat += step[ax] * strides[ax];
         t_max[ax] += t_delta[ax];
     }
 }
