@@ -299,8 +299,15 @@ fn bad_input_fails_with_one_line_and_no_files() {
         "missing.toml",
         &out,
     );
+    let moon = write_config(
+        &d,
+        "moon.toml",
+        &TINY.replace("types = [\"campus\"", "types = [\"moon\""),
+    );
+    fails_cleanly(&generate(&moon, &out, &[]), "scenes.types", &out);
     let cfg = write_config(&d, "tiny.toml", TINY);
     fails_cleanly(&generate(&cfg, &out, &["--shard", "3/2"]), "shard", &out);
+    fails_cleanly(&generate(&cfg, &out, &["--scene", "moon"]), "moon", &out);
     fails_cleanly(
         &generate(&cfg, &out, &["--jitter", "9"]),
         "robot.jitter",
