@@ -247,38 +247,21 @@ fn write_sequence_files(
 ) -> Result<Vec<FileRecord>> {
     let rig = poses.rig;
     let dir = format!("sequences/{name}/calib");
-    let mut recs = vec![
-        write_atomic(
-            out,
-            &format!("{dir}/pal_ocam.txt"),
-            calib::pal_ocam_txt(&suite.pal.ocam).as_bytes(),
-        )?,
-        write_atomic(
-            out,
-            &format!("{dir}/thermal_intrinsic.txt"),
-            calib::intrinsic_txt(&suite.thermal).as_bytes(),
-        )?,
-        write_atomic(
-            out,
-            &format!("{dir}/polar_intrinsic.txt"),
-            calib::intrinsic_txt(&suite.polar).as_bytes(),
-        )?,
-        write_atomic(
-            out,
-            &format!("{dir}/extrinsic_pal.txt"),
-            calib::extrinsic_txt(&rig.pal).as_bytes(),
-        )?,
-        write_atomic(
-            out,
-            &format!("{dir}/extrinsic_thermal.txt"),
-            calib::extrinsic_txt(&rig.thermal).as_bytes(),
-        )?,
-        write_atomic(
-            out,
-            &format!("{dir}/extrinsic_polar.txt"),
-            calib::extrinsic_txt(&rig.polar).as_bytes(),
-        )?,
+    let texts = [
+        ("pal_ocam.txt", calib::pal_ocam_txt(&suite.pal.ocam)),
+        (
+            "thermal_intrinsic.txt",
+            calib::intrinsic_txt(&suite.thermal),
+        ),
+        ("polar_intrinsic.txt", calib::intrinsic_txt(&suite.polar)),
+        ("extrinsic_pal.txt", calib::extrinsic_txt(&rig.pal)),
+        ("extrinsic_thermal.txt", calib::extrinsic_txt(&rig.thermal)),
+        ("extrinsic_polar.txt", calib::extrinsic_txt(&rig.polar)),
     ];
+    let mut recs = texts
+        .iter()
+        .map(|(f, t)| write_atomic(out, &format!("{dir}/{f}"), t.as_bytes()))
+        .collect::<Result<Vec<_>>>()?;
     let cj = calib::calib_json(&suite.pal.ocam, &suite.thermal, &suite.polar, rig);
     recs.push(write_atomic(
         out,
