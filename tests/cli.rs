@@ -291,7 +291,7 @@ fn bad_input_fails_with_one_line_and_no_files() {
     let range = write_config(
         &d,
         "range.toml",
-        &TINY.replace("gait_hz = 2.5", "gait_hz = 7.0"),
+        &TINY.replace("gait_hz = 2.3", "gait_hz = 7.0"),
     );
     fails_cleanly(&generate(&range, &out, &[]), "robot.gait_hz", &out);
     fails_cleanly(

@@ -2,8 +2,8 @@
 //!
 //! Camera models (OCam PAL with the ERP strip, Brown-Conrady pinholes),
 //! visible, thermal and polarization shading, and the MID-360 LiDAR. This
-//! version renders by casting one ray per pixel against the scene's parry3d
-//! BVH on the CPU (rayon); the wgpu rasterizer of the sensors issue will
+//! version renders by casting one ray per pixel against the world at the
+//! capture time (kennel's BVH plus the actors) on the CPU (rayon); the wgpu rasterizer of the sensors issue will
 //! replace the G-buffer stage behind the same outputs (docs/ARCHITECTURE.md).
 
 pub mod erp;

@@ -30,8 +30,11 @@ pub struct PalImages {
     pub raw_rgb: Vec<u8>,
     /// ERP strip, RGB8.
     pub erp_rgb: Vec<u8>,
-    /// The strip's G-buffer (for ground truth images and masks).
+    /// The strip's G-buffer (for its ground truth images).
     pub erp_gbuffer: GBuffer,
+    /// The panorama's G-buffer: the whole valid band (elevation -10 .. +45 deg),
+    /// what the raw image sees (for the camera mask).
+    pub pano_gbuffer: GBuffer,
 }
 
 impl PalRenderer {
@@ -128,6 +131,7 @@ impl PalRenderer {
             raw_rgb,
             erp_rgb,
             erp_gbuffer,
+            pano_gbuffer: g,
         }
     }
 

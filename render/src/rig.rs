@@ -42,6 +42,16 @@ impl Extrinsic {
             translation_m: -(r * center_in_lidar_m),
         }
     }
+
+    /// The same camera turned by `yaw_rad` about the LiDAR's z axis (position and view).
+    pub fn yawed(self, yaw_rad: f64) -> Extrinsic {
+        // camera_from_lidar' = camera_from_lidar * lidar_from_lidar', lidar_from_lidar' = Rz(-yaw)
+        let r = self.rotation * DMat3::from_rotation_z(-yaw_rad);
+        Extrinsic {
+            rotation: r,
+            translation_m: self.translation_m,
+        }
+    }
 }
 
 /// The rig: where every sensor sits.
@@ -75,9 +85,13 @@ impl Rig {
             rotation: pal_r,
             translation_m: DVec3::new(-7.1, 17.3, 276.5) * 1e-3,
         };
-        // polarization 0.11 m above the LiDAR looking forward; thermal beside it (RIG.md).
-        let polar = Extrinsic::forward_looking(DVec3::new(0.03, 0.035, 0.11));
-        let thermal = Extrinsic::forward_looking(DVec3::new(0.03, -0.035, 0.11));
+        // polarization 0.11 m above the LiDAR and thermal beside it, both looking robot
+        // forward: with the LiDAR yawed by theta on the body, that is LiDAR +x turned by -theta.
+        let to_robot_forward = -lidar_mount_yaw_deg.to_radians();
+        let polar =
+            Extrinsic::forward_looking(DVec3::new(0.03, 0.035, 0.11)).yawed(to_robot_forward);
+        let thermal =
+            Extrinsic::forward_looking(DVec3::new(0.03, -0.035, 0.11)).yawed(to_robot_forward);
         Rig {
             base_from_lidar,
             pal,
@@ -91,6 +105,21 @@ impl Rig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn forward_cameras_look_robot_forward_whatever_the_lidar_yaw() {
+        for yaw_deg in [0.0, 90.0, -30.0] {
+            let rig = Rig::panommocc(yaw_deg, 0.0);
+            let base_from_polar = rig.base_from_lidar * rig.polar.lidar_from_camera();
+            let fwd = base_from_polar.transform_vector3(Vec3::Z);
+            assert!((fwd - Vec3::X).length() < 1e-5, "yaw {yaw_deg}: {fwd}");
+            let c = base_from_polar.transform_point3(Vec3::ZERO);
+            assert!(
+                (c - Vec3::new(0.05, 0.035, LIDAR_ABOVE_BASE_M + 0.11)).length() < 1e-5,
+                "yaw {yaw_deg}: {c}"
+            );
+        }
+    }
 
     #[test]
     fn pal_sits_above_the_lidar_looking_up() {

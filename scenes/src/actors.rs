@@ -207,7 +207,7 @@ pub fn driving_car(instance: u16, start: Vec2, dir: Vec2, speed_mps: f32, span_m
 }
 
 /// A car that drives along its lane from `lane_start` (starting `delay_s` after
-/// t = 0), pulls over into the kerbside spot `spot` and parks there (engine off).
+/// t = 0), pulls over into the kerbside spot `spot` and parks there (engine still warm, lights left on).
 pub fn parking_car(
     instance: u16,
     lane_start: Vec2,

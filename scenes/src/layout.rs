@@ -262,7 +262,7 @@ pub fn build(t: SceneType, lighting: Lighting, rng: &mut ChaCha8Rng) -> LayoutOu
         SceneType::Forest => forest(&mut c),
     }
     let route_m = (0..=8)
-        .map(|k| Vec2::new(-26.0 + k as f32 * 6.5, route_y))
+        .map(|k| Vec2::new(-30.0 + k as f32 * 7.5, route_y))
         .collect();
     LayoutOutput {
         mesh: c.mesh,

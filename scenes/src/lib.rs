@@ -1,7 +1,8 @@
 //! kennel-scenes: the world the robot walks through.
 //!
-//! Data and geometry only (parry3d, glam, rand): semantic classes, materials,
-//! the six procedural scene types by day and night, and the occupancy ground
+//! Data and geometry only (glam, rand, gltf; parry3d in tests): semantic
+//! classes, materials, the six procedural scene types by day and night, moving
+//! actors, the triangle BVH, glTF import and export, and the occupancy ground
 //! truth computed from them.
 
 pub mod actors;

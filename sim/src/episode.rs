@@ -47,7 +47,7 @@ impl Default for EpisodeConfig {
         EpisodeConfig {
             duration_s: 40.0,
             speed_mps: 1.0,
-            gait_hz: 2.5,
+            gait_hz: 2.3,
             jitter: 1.0,
             trace_rate_hz: 200.0,
             base_height_m: 0.31,
@@ -105,18 +105,18 @@ impl Episode {
         );
         let dt = 1.0 / config.trace_rate_hz;
         let n = ((config.duration_s + LEAD_S) / dt).round() as usize + 1;
-        // start so that the walk is centred on the route
-        let s0 = ((route.length_m() - config.speed_mps * config.duration_s as f32) * 0.5).max(0.0);
+        let walk = Walk::new(&route, config);
         let mut trace = Vec::with_capacity(n);
-        let mut ground_prev = scene.ground_height_m(route.at(s0).0.x, route.at(s0).0.y, 2.0);
+        let (start, _, _) = walk.at(0.0);
+        let mut ground_prev = scene.ground_height_m(route.at(start).0.x, route.at(start).0.y, 2.0);
         for k in 0..n {
             let t = -LEAD_S + k as f64 * dt;
-            let s = s0 + config.speed_mps * t.max(0.0) as f32;
+            let (s, heading, yaw_extra) = walk.at(t);
             let (xy, tangent) = route.at(s);
-            let yaw = tangent.y.atan2(tangent.x);
+            let yaw = tangent.y.atan2(tangent.x) + yaw_extra;
             // smooth the ground under the body over its length (front and rear hips +-0.19 m)
             let probe = |ds: f32| {
-                let (p, _) = route.at(s + ds);
+                let (p, _) = route.at(s + heading * ds);
                 scene.ground_height_m(p.x, p.y, ground_prev + 0.6)
             };
             let (front, mid, rear) = (probe(0.19), probe(0.0), probe(-0.19));
@@ -186,6 +186,51 @@ impl Episode {
             .round()
             .clamp(0.0, (self.trace.len() - 1) as f64) as usize;
         &self.trace[i]
+    }
+}
+
+/// Time to turn around in place at a route end (s).
+pub const TURN_S: f64 = 3.0;
+
+/// The nominal walk along the route: centred on it when the walk is shorter than
+/// the route; otherwise back and forth with a turn in place at each end.
+struct Walk {
+    length_m: f64,
+    speed_mps: f64,
+    t0_s: f64,
+}
+
+impl Walk {
+    fn new(route: &Route, c: &EpisodeConfig) -> Walk {
+        let length_m = route.length_m() as f64;
+        let walk_m = c.speed_mps as f64 * c.duration_s;
+        let s0 = ((length_m - walk_m) * 0.5).max(0.0);
+        Walk {
+            length_m,
+            speed_mps: c.speed_mps as f64,
+            t0_s: s0 / c.speed_mps as f64,
+        }
+    }
+
+    /// (arc length, heading along the route +1 / -1, yaw added to the route's tangent) at t.
+    fn at(&self, t_s: f64) -> (f32, f32, f32) {
+        let leg = self.length_m / self.speed_mps;
+        let c = (t_s.max(0.0) + self.t0_s).rem_euclid(2.0 * leg + 2.0 * TURN_S);
+        let pi = std::f64::consts::PI;
+        let (s, heading, yaw) = if c < leg {
+            (self.speed_mps * c, 1.0, 0.0)
+        } else if c < leg + TURN_S {
+            (self.length_m, 1.0, pi * (c - leg) / TURN_S)
+        } else if c < 2.0 * leg + TURN_S {
+            (
+                self.length_m - self.speed_mps * (c - leg - TURN_S),
+                -1.0,
+                pi,
+            )
+        } else {
+            (0.0, -1.0, pi + pi * (c - 2.0 * leg - TURN_S) / TURN_S)
+        };
+        (s as f32, heading, yaw as f32)
     }
 }
 
@@ -285,6 +330,33 @@ mod tests {
             assert_eq!(x.nominal_position_m, y.nominal_position_m);
             assert_eq!(x.position_m, x.nominal_position_m);
         }
+    }
+
+    #[test]
+    fn long_walks_turn_at_the_route_end_and_keep_moving() {
+        let scene = Scene::generate(SceneType::Campus, Lighting::Day, 2).unwrap();
+        // 1.5 m/s for 90 s = 135 m on a 60 m route: there and back with two turns
+        let cfg = EpisodeConfig {
+            duration_s: 90.0,
+            speed_mps: 1.5,
+            ..Default::default()
+        };
+        let ep = Episode::simulate(&scene, &cfg, 1, 0).unwrap();
+        let x = |t: f64| ep.sample_at(t).nominal_position_m.x;
+        assert!(
+            (x(0.0) - (-30.0)).abs() < 0.01,
+            "starts at the route's start: {}",
+            x(0.0)
+        );
+        assert!(
+            (x(40.0) - 30.0).abs() < 0.01,
+            "reaches the end at 40 s: {}",
+            x(40.0)
+        );
+        assert!((x(43.0) - 30.0).abs() < 0.01, "turns in place");
+        assert!(x(60.0) < x(50.0), "walks back");
+        let fwd = |t: f64| ep.sample_at(t).nominal_rotation * glam::Vec3::X;
+        assert!(fwd(20.0).x > 0.99 && fwd(60.0).x < -0.99);
     }
 
     #[test]

@@ -4,7 +4,8 @@
 //! up to 4 = strong), with amplitudes at the middle of RIG.md's plausible trot
 //! bands (estimates; no public Go2 measurement exists):
 //! - gait: roll and yaw at the gait frequency f (2.0 deg, 0.75 deg), pitch and
-//!   heave at 2f (1.25 deg, 1.0 cm), with seeded phases;
+//!   heave at 2f (1.25 deg, 1.0 cm), with seeded phases and a slow +-4 %
+//!   cadence variation;
 //! - terrain: three slow sinusoids (0.3-1.2 Hz) on roll and pitch (0.4 deg each);
 //! - actuator noise: a smoothed random walk on all four (0.15 deg, 1 mm).
 //!
@@ -32,6 +33,9 @@ pub const HEAVE_AMPLITUDE_M: f32 = 0.010;
 const TERRAIN_AMPLITUDE_DEG: f32 = 0.4;
 const NOISE_AMPLITUDE_DEG: f32 = 0.15;
 const NOISE_AMPLITUDE_M: f32 = 0.001;
+/// Depth and rate of the cadence variation.
+const CADENCE_DEPTH: f32 = 0.04;
+const CADENCE_HZ: f32 = 0.05;
 /// Knots per second of the actuator-noise spline.
 const NOISE_KNOT_HZ: f32 = 20.0;
 
@@ -88,7 +92,11 @@ impl JitterModel {
         if self.scale == 0.0 {
             return JitterOffsets::default();
         }
-        let w = TAU * self.gait_hz * t_s;
+        // gait phase with a slow +-4 % cadence variation (0.05 Hz): real trots are not
+        // metronomes, and a fixed 2f would alias onto the 10 Hz frames at one phase
+        let w = TAU * self.gait_hz * t_s
+            + (self.gait_hz * CADENCE_DEPTH / CADENCE_HZ)
+                * ((TAU * CADENCE_HZ * t_s + self.phases[0]).sin() - self.phases[0].sin());
         let mut roll = ROLL_AMPLITUDE_DEG * (w + self.phases[0]).sin();
         let mut pitch = PITCH_AMPLITUDE_DEG * (2.0 * w + self.phases[1]).sin();
         let mut yaw = YAW_AMPLITUDE_DEG * (w + self.phases[2]).sin();

@@ -160,6 +160,8 @@ pub fn calib_json(
     rig: &Rig,
 ) -> serde_json::Value {
     let b = rig.base_from_lidar;
+    let q = glam::Quat::from_mat3(&glam::Mat3::from(b.matrix3));
+    let base_q = [q.w, q.x, q.y, q.z];
     json!({
         "units": "metres, radians",
         "pal": {"model": "ocamcalib", "width": ocam.width, "height": ocam.height, "invpol_highest_first": ocam.invpol,
@@ -167,7 +169,7 @@ pub fn calib_json(
                 "affine_cde": [ocam.c, ocam.d, ocam.e], "extrinsic": extrinsic_json(&rig.pal)},
         "thermal": {"model": "opencv_pinhole", "camera": pinhole_json(thermal), "extrinsic": extrinsic_json(&rig.thermal)},
         "polar": {"model": "opencv_pinhole", "camera": pinhole_json(polar), "extrinsic": extrinsic_json(&rig.polar)},
-        "base_from_lidar": {"matrix3": mat_rows(glam::Mat3::from(b.matrix3).as_dmat3()), "translation_m": glam::Vec3::from(b.translation).as_dvec3().to_array()},
+        "base_from_lidar": {"matrix3": mat_rows(glam::Mat3::from(b.matrix3).as_dmat3()), "translation_m": glam::Vec3::from(b.translation).as_dvec3().to_array(), "rotation_wxyz": base_q},
         "camera_latency_s": rig.camera_latency_s,
     })
 }

@@ -125,16 +125,27 @@ fn check_content(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
         "thermal" => img(dims(640, 512), L8),
         "thermal_raw" => img(dims(640, 512), L16),
         "polar" => img(dims(1224, 1024), Rgba8),
-        "gt/pal_erp_semantic" => img(dims(4096, 512), L8),
+        "gt/pal_erp_semantic" => img(dims(4096, 512), L8).and_then(|_| labels_in_range(data)),
         "gt/pal_erp_depth" | "gt/pal_erp_instance" => img(dims(4096, 512), L16),
-        "gt/thermal_semantic" => img(dims(640, 512), L8),
+        "gt/thermal_semantic" => img(dims(640, 512), L8).and_then(|_| labels_in_range(data)),
         "gt/thermal_depth" | "gt/thermal_instance" => img(dims(640, 512), L16),
-        "gt/polar_semantic" => img(dims(1224, 1024), L8),
+        "gt/polar_semantic" => img(dims(1224, 1024), L8).and_then(|_| labels_in_range(data)),
         "gt/polar_depth" | "gt/polar_instance" => img(dims(1224, 1024), L16),
         "lidar" => check_lidar(data),
         "occ" => check_occ(data),
         "occ3d" => check_occ3d(data),
         _ => check_other(cfg, rel, data),
+    }
+}
+
+/// Semantic images hold class ids 0..12 (0 = sky or no surface).
+fn labels_in_range(data: &[u8]) -> Result<(), String> {
+    let im = image::load_from_memory(data)
+        .map_err(|e| e.to_string())?
+        .into_luma8();
+    match im.as_raw().iter().find(|&&v| v > 12) {
+        Some(v) => Err(format!("class id {v} outside 0..12")),
+        None => Ok(()),
     }
 }
 

@@ -116,7 +116,7 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
         let erp_pitch_deg = 360.0 / sh.suite.pal.strip.width as f64;
         let pinhole_pitch_deg = |fx: f64| (1.0 / fx).atan().to_degrees();
         let mask_camera = camera_mask(
-            &pal.erp_gbuffer,
+            &pal.pano_gbuffer,
             &grid_from_world,
             grid,
             mask_stride(erp_pitch_deg),
@@ -327,6 +327,7 @@ pub fn labelled_points(points: &[LidarPoint], scene: &Scene, frame_time_s: f64) 
 mod tests {
     use super::*;
     use kennel_render::lidar::{scan_frame, ScanPattern};
+    use kennel_render::rig::Rig;
     use kennel_scenes::lighting::SceneLighting;
     use kennel_scenes::material::ids;
     use kennel_scenes::mesh::{Mesh, Surface};
@@ -387,9 +388,23 @@ mod tests {
             kennel_render::rig::Extrinsic::forward_looking(glam::DVec3::ZERO).lidar_from_camera();
         let (_, g) = suite.render_polar(&scene.at(0.0), &cam, 1);
         let mask_camera = camera_mask(&g, &Affine3A::IDENTITY, &grid, 1);
+        // the PAL (looking up, 0.28 m above the LiDAR): the whole valid band, down to -10 deg
+        let pal_pose = Rig::panommocc(0.0, 0.0).pal.lidar_from_camera();
+        let pal = suite.render_pal(&scene.at(0.0), &pal_pose, 1);
+        let mask_pal = camera_mask(&pal.pano_gbuffer, &Affine3A::IDENTITY, &grid, 1);
         let at = |x: f32, z: f32| grid.flat(grid.index_of(Vec3::new(x, 0.2, z)).unwrap());
         // in front of the wall: observed; behind it (x = 7 m, at sensor height): not
-        for (name, m) in [("lidar", &mask_lidar), ("camera", &mask_camera)] {
+        // ground 3 m behind the rig, at elevation -10 deg from the PAL (below the ERP strip's -6)
+        assert_eq!(
+            mask_pal[grid.flat(grid.index_of(Vec3::new(-4.3, 0.2, -0.45)).unwrap())],
+            1,
+            "PAL band reaches -10 deg"
+        );
+        for (name, m) in [
+            ("lidar", &mask_lidar),
+            ("polar camera", &mask_camera),
+            ("PAL", &mask_pal),
+        ] {
             assert_eq!(m[at(2.0, 0.2)], 1, "{name}: free space in front");
             assert_eq!(m[at(4.1, 0.2)], 1, "{name}: the wall's face");
             assert_eq!(m[at(7.0, 0.2)], 0, "{name}: behind the wall");

@@ -127,13 +127,14 @@ pub fn dataset_json(cfg: &Config, suite: &SensorSuite) -> serde_json::Value {
         "classes": classes,
         "grid": {"dims": g.dims, "voxel_m": g.voxel_m, "min_m": g.min_m, "max_m": g.max().to_array(), "order": "C (x, y, z)"},
         "grid_frame": cfg.dataset.grid_frame,
-        "lidar_forward": format!("robot forward = LiDAR +x rotated by {} deg about z", cfg.rig.lidar_mount_yaw_deg),
+        "lidar_mount_yaw_deg": cfg.rig.lidar_mount_yaw_deg,
+        "lidar_forward": format!("base_from_lidar = Rz({0} deg): robot forward is LiDAR +x turned by {1} deg about z; the forward cameras look robot forward", cfg.rig.lidar_mount_yaw_deg, -cfg.rig.lidar_mount_yaw_deg),
         "frame_rate_hz": 10,
         "sensors": {
             "pal": {"raw_size": [suite.pal.ocam.width, suite.pal.ocam.height], "erp_size": [suite.pal.strip.width, suite.pal.strip.height], "format": cfg.dataset.pal_format.ext()},
             "thermal": {"size": [suite.thermal.width, suite.thermal.height], "raw_unit": "centi-kelvin brightness temperature"},
             "polar": {"size": [suite.polar.width, suite.polar.height], "pixel_format": "PolarizedAngles_0d_45d_90d_135d_BayerRG8"},
-            "lidar": {"model": "Livox MID-360 (simulated)", "points_per_frame": 20000, "columns": ["x", "y", "z", "intensity", "dt"]},
+            "lidar": {"model": "Livox MID-360 (simulated)", "rays_per_frame": 20000, "returns": "rays without a return are left out", "columns": ["x", "y", "z", "intensity", "dt"]},
         },
         "sequences": sequences,
     })

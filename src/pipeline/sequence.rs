@@ -274,7 +274,9 @@ fn write_sequence_files(
         let t = k as f64 * FRAME_PERIOD_S;
         let wl = poses.world_from_lidar(t);
         let s = poses.episode.sample_at(t);
-        let (yaw, pitch, roll) = s.rotation.to_euler(EulerRot::ZYX);
+        // the same interpolated pose as the quaternion (sample_at is the nearest trace sample)
+        let (_, base_rotation, _, _) = poses.episode.pose_at(t);
+        let (yaw, pitch, roll) = base_rotation.to_euler(EulerRot::ZYX);
         pose_rows.push(PoseRow {
             frame: k,
             t_s: t,

@@ -4,8 +4,9 @@
 //! (deduplicated on a fine lattice), then for each frame moved into the grid
 //! frame, the ego range removed, voxelized (a voxel is occupied when a point
 //! falls in it) and labelled with the class of the point nearest to the voxel
-//! centre. Unobserved space counts as free, as in SurroundOcc. Moving actors
-//! and Poisson meshing are not part of this version (docs/ARCHITECTURE.md).
+//! centre. Moving actors' points are aggregated in each actor's own frame and
+//! placed where the actor is at the frame time. Unobserved space counts as
+//! free, as in SurroundOcc. Poisson meshing (optional there) is not done.
 
 use super::grid::GridSpec;
 use crate::class::FREE;
