@@ -77,7 +77,7 @@ pub fn effective_config(opts: &GenerateOptions) -> Result<Config> {
 }
 
 /// Checks that OUT may receive this dataset; creates it.
-fn prepare_out(out: &Path, cfg_toml: &str) -> Result<()> {
+fn prepare_out(out: &Path, cfg_toml: &str, dataset_json_text: &str) -> Result<()> {
     if out.exists() && !out.is_dir() {
         bail!("output {} exists and is not a directory", out.display());
     }
@@ -87,6 +87,12 @@ fn prepare_out(out: &Path, cfg_toml: &str) -> Result<()> {
             .with_context(|| format!("cannot read {}", existing.display()))?;
         if old != cfg_toml {
             bail!("output {} holds a different dataset (its config.toml differs in config or seed); choose another --out", out.display());
+        }
+        // same config, but an input file (asset, LiDAR pattern) or kennel itself changed
+        if let Ok(old) = std::fs::read_to_string(out.join(DATASET_JSON)) {
+            if old != dataset_json_text {
+                bail!("output {} holds a different dataset (same config, but dataset.json differs: an input file or the kennel version changed); choose another --out", out.display());
+            }
         }
     } else if out.is_dir()
         && std::fs::read_dir(out)
@@ -105,7 +111,22 @@ fn prepare_out(out: &Path, cfg_toml: &str) -> Result<()> {
 }
 
 /// dataset.json: version, effective config, seed, classes, grid, sensors, sequences.
-pub fn dataset_json(cfg: &Config, suite: &SensorSuite) -> serde_json::Value {
+pub fn dataset_json(cfg: &Config, suite: &SensorSuite) -> Result<serde_json::Value> {
+    // the input files the config names, by content, so a changed asset is a different dataset
+    let mut inputs = serde_json::Map::new();
+    let files = cfg
+        .scenes
+        .assets
+        .iter()
+        .map(|a| a.file.clone())
+        .chain(std::iter::once(cfg.rig.lidar_pattern_file.clone()).filter(|f| !f.is_empty()));
+    for f in files {
+        let data = std::fs::read(&f).with_context(|| format!("cannot read input file {f}"))?;
+        inputs.insert(
+            f,
+            json!({"bytes": data.len(), "sha256": crate::dataset::atomic::sha256_hex(&data)}),
+        );
+    }
     let classes: Vec<_> = std::iter::once(json!({"id": 0, "name": "free", "rgb": [0, 0, 0]}))
         .chain(
             Class::ALL
@@ -120,7 +141,7 @@ pub fn dataset_json(cfg: &Config, suite: &SensorSuite) -> serde_json::Value {
         .map(|i| json!({"index": i, "name": cfg.sequence_name(i), "scene_type": cfg.scene_of(i).name(), "lighting": cfg.lighting_of(i).name(), "frames": cfg.dataset.frames, "split": if cfg.is_val(i) { "val" } else { "train" }}))
         .collect();
     let g = GridSpec::default();
-    json!({
+    Ok(json!({
         "kennel_version": env!("CARGO_PKG_VERSION"),
         "seed": cfg.dataset.seed,
         "config": serde_json::to_value(cfg).expect("config to json"),
@@ -137,7 +158,8 @@ pub fn dataset_json(cfg: &Config, suite: &SensorSuite) -> serde_json::Value {
             "lidar": {"model": "Livox MID-360 (simulated)", "rays_per_frame": 20000, "returns": "rays without a return are left out", "columns": ["x", "y", "z", "intensity", "dt"]},
         },
         "sequences": sequences,
-    })
+        "inputs": inputs,
+    }))
 }
 
 /// Builds the sensor suite of a config (lookup tables for the cameras, LiDAR pattern).
@@ -166,13 +188,10 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
             .map_err(|e| anyhow::anyhow!("scenes.assets[{k}].file: {e}"))?;
     }
     let out = &opts.out;
-    prepare_out(out, &cfg_toml)?;
+    let dataset_json_text = serde_json::to_string_pretty(&dataset_json(&cfg, &suite)?)?;
+    prepare_out(out, &cfg_toml, &dataset_json_text)?;
     write_atomic(out, CONFIG_TOML, cfg_toml.as_bytes())?;
-    write_atomic(
-        out,
-        DATASET_JSON,
-        serde_json::to_string_pretty(&dataset_json(&cfg, &suite))?.as_bytes(),
-    )?;
+    write_atomic(out, DATASET_JSON, dataset_json_text.as_bytes())?;
 
     let mine: Vec<u32> = (0..cfg.dataset.sequences)
         .filter(|&i| opts.shard.owns(i))
