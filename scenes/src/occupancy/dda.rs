@@ -66,13 +66,18 @@ pub fn for_each_voxel(grid: &GridSpec, origin_m: Vec3, end_m: Vec3, mut visit: i
         1i64,
     ];
     let mut flat = cell[0] * strides[0] + cell[1] * strides[1] + cell[2];
-    let max_steps = grid.dims.iter().sum::<usize>() + 3;
-    for _ in 0..max_steps {
-        visit(flat as usize);
-        if cell == last {
-            return;
+    // exactly |last - cell| steps per axis: no per-step end or bounds tests
+    let mut remaining = [0i64; 3];
+    for ax in 0..3 {
+        remaining[ax] = (last[ax] - cell[ax]) * step[ax];
+        if remaining[ax] < 0 {
+            remaining[ax] = 0; // float disagreement at the clipped end: do not step back
         }
-        let ax = if t_max[0] < t_max[1] {
+    }
+    visit(flat as usize);
+    let mut left = remaining[0] + remaining[1] + remaining[2];
+    while left > 0 {
+        let mut ax = if t_max[0] < t_max[1] {
             if t_max[0] < t_max[2] {
                 0
             } else {
@@ -83,15 +88,18 @@ pub fn for_each_voxel(grid: &GridSpec, origin_m: Vec3, end_m: Vec3, mut visit: i
         } else {
             2
         };
-        if t_max[ax] > t1 {
-            return;
+        if remaining[ax] == 0 {
+            // rounding picked an axis that is already done: take the nearest that is not
+            ax = (0..3)
+                .filter(|&a| remaining[a] > 0)
+                .min_by(|&a, &b| t_max[a].total_cmp(&t_max[b]))
+                .unwrap_or(ax);
         }
-        cell[ax] += step[ax];
-        if cell[ax] < 0 || cell[ax] >= grid.dims[ax] as i64 {
-            return;
-        }
+        remaining[ax] -= 1;
+        left -= 1;
         flat += step[ax] * strides[ax];
         t_max[ax] += t_delta[ax];
+        visit(flat as usize);
     }
 }
 
