@@ -360,9 +360,26 @@ fn validate_detects_truncation_dtype_and_hash_problems() {
     let last = p.len() - 2;
     p[last] = if p[last] == b'1' { b'2' } else { b'1' };
     std::fs::write(&pose, &p).unwrap();
+    // another frame's labels under frame 3's name; frame 0's pose moved in poses.csv
+    std::fs::copy(seq.join("occ/000000.npy"), seq.join("occ/000003.npy")).unwrap();
+    let other = a.join("sequences/0001_urban-street_night/poses.csv");
+    let text = std::fs::read_to_string(&other).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mut cols: Vec<String> = lines[1].split(',').map(str::to_string).collect();
+    cols[2] = format!("{:.6}", cols[2].parse::<f64>().unwrap() + 0.5);
+    lines[1] = cols.join(",");
+    std::fs::write(&other, lines.join("\n") + "\n").unwrap();
     let o = run(kennel().arg("validate").arg(&a));
     assert_eq!(o.status.code(), Some(1));
     let report = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        report.contains("occ/000003.npy: occupied voxels differ from occ3d semantics"),
+        "{report}"
+    );
+    assert!(
+        report.contains("disagrees with poses.csv frame 0"),
+        "{report}"
+    );
     assert!(report.contains("lidar/000001.bin: size"), "{report}");
     assert!(report.contains("whole number of 5 x float32"), "{report}");
     assert!(

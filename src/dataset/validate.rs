@@ -61,6 +61,16 @@ pub fn validate(out: &Path) -> Vec<String> {
         .collect();
     problems.append(&mut file_problems);
     problems.extend(check_infos(out, &cfg));
+    // occ (SurroundOcc rows) and occ3d semantics must describe the same labels
+    let frames: Vec<(String, u32)> = (0..cfg.dataset.sequences)
+        .flat_map(|i| (0..cfg.dataset.frames).map(move |k| (i, k)))
+        .map(|(i, k)| (cfg.sequence_name(i), k))
+        .collect();
+    let mut cross: Vec<String> = frames
+        .par_iter()
+        .filter_map(|(seq, k)| occ_matches_occ3d(out, seq, *k).err())
+        .collect();
+    problems.append(&mut cross);
     problems
 }
 
@@ -301,6 +311,88 @@ fn check_other(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
     }
 }
 
+/// The occupied voxels of occ/*.npy equal the non-free, non-ignore voxels of occ3d semantics.
+fn occ_matches_occ3d(out: &Path, seq: &str, k: u32) -> Result<(), String> {
+    use super::layout::frame_file;
+    let occ_rel = frame_file(seq, "occ", k, "npy");
+    let Ok(occ) = std::fs::read(out.join(&occ_rel)) else {
+        return Ok(());
+    };
+    let Ok(f) = npyz::NpyFile::new(&occ[..]) else {
+        return Ok(());
+    };
+    let Ok(rows) = f.into_vec::<i64>() else {
+        return Ok(());
+    };
+    let Ok(sem) =
+        super::stats::read_npz_u8(&out.join(frame_file(seq, "occ3d", k, "npz")), "semantics")
+    else {
+        return Ok(());
+    };
+    if sem.len() != 64 * 64 * 16 {
+        return Ok(());
+    }
+    let mut dense = vec![0u8; sem.len()];
+    for r in rows.chunks_exact(4) {
+        if (0..64).contains(&r[0]) && (0..64).contains(&r[1]) && (0..16).contains(&r[2]) {
+            dense[((r[0] * 64 + r[1]) * 16 + r[2]) as usize] = r[3] as u8;
+        }
+    }
+    let expected: Vec<u8> = sem.iter().map(|&v| if v == 255 { 0 } else { v }).collect();
+    if dense != expected {
+        return Err(format!(
+            "{occ_rel}: occupied voxels differ from occ3d semantics"
+        ));
+    }
+    Ok(())
+}
+
+/// ego2global x lidar2ego of an info equals world_from_lidar in poses.csv.
+fn pose_matches_poses_csv(out: &Path, info: &serde_json::Value) -> Result<(), String> {
+    let seq = info["scene_token"].as_str().ok_or("no scene_token")?;
+    let k = info["frame_idx"].as_u64().ok_or("no frame_idx")? as usize;
+    let text = std::fs::read_to_string(out.join(format!("sequences/{seq}/poses.csv")))
+        .map_err(|e| format!("poses.csv: {e}"))?;
+    let (_, rows) = parse_csv(&text)?;
+    let r = rows
+        .get(k)
+        .ok_or_else(|| format!("frame {k} not in poses.csv"))?;
+    let v3 = |v: &serde_json::Value| {
+        glam::Vec3::new(
+            v[0].as_f64().unwrap_or(f64::NAN) as f32,
+            v[1].as_f64().unwrap_or(f64::NAN) as f32,
+            v[2].as_f64().unwrap_or(f64::NAN) as f32,
+        )
+    };
+    let q = |v: &serde_json::Value| {
+        glam::Quat::from_xyzw(
+            v[1].as_f64().unwrap_or(0.0) as f32,
+            v[2].as_f64().unwrap_or(0.0) as f32,
+            v[3].as_f64().unwrap_or(0.0) as f32,
+            v[0].as_f64().unwrap_or(1.0) as f32,
+        )
+    };
+    let world_from_base = glam::Affine3A::from_rotation_translation(
+        q(&info["ego2global_rotation"]),
+        v3(&info["ego2global_translation"]),
+    );
+    let base_from_lidar = glam::Affine3A::from_rotation_translation(
+        q(&info["lidar2ego_rotation"]),
+        v3(&info["lidar2ego_translation"]),
+    );
+    let wl = world_from_base * base_from_lidar;
+    let t = glam::Vec3::new(r[2] as f32, r[3] as f32, r[4] as f32);
+    let rot = glam::Quat::from_xyzw(r[6] as f32, r[7] as f32, r[8] as f32, r[5] as f32);
+    let got_t: glam::Vec3 = wl.translation.into();
+    let got_r = glam::Quat::from_mat3(&glam::Mat3::from(wl.matrix3));
+    if got_t.distance(t) > 1e-3 || got_r.dot(rot).abs() < 1.0 - 1e-5 {
+        return Err(format!(
+            "ego2global x lidar2ego disagrees with poses.csv frame {k}"
+        ));
+    }
+    Ok(())
+}
+
 fn check_infos(out: &Path, cfg: &Config) -> Vec<String> {
     let mut p = Vec::new();
     let mut total = 0usize;
@@ -322,6 +414,9 @@ fn check_infos(out: &Path, cfg: &Config) -> Vec<String> {
         let infos = vj["infos"].as_array().cloned().unwrap_or_default();
         let mut last = i64::MIN;
         for info in &infos {
+            if let Err(e) = pose_matches_poses_csv(out, info) {
+                p.push(format!("{js}: {} {e}", info["token"]));
+            }
             let ts = info["timestamp"].as_i64().unwrap_or(i64::MIN);
             if ts < last {
                 p.push(format!(
