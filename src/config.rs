@@ -84,7 +84,7 @@ pub struct ScenesConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AssetConfig {
-    /// Path of the .glb or .gltf file (relative to the working directory).
+    /// Path of the .glb or .gltf file (relative to the config file; saved absolute).
     pub file: String,
     /// Scene types to place it in (default: all).
     #[serde(default)]
@@ -136,7 +136,8 @@ pub struct RigConfig {
     pub lidar_mount_yaw_deg: f64,
     /// Camera capture time minus LiDAR frame time (s, default 0), 0..=0.1.
     pub camera_latency_s: f64,
-    /// Optional MID-360 pattern table (CSV: index, azimuth_deg, zenith_deg); "" = built-in pattern.
+    /// Optional MID-360 pattern table (CSV: index, azimuth_deg, zenith_deg; relative to the
+    /// config file, saved absolute); "" = built-in pattern.
     pub lidar_pattern_file: String,
 }
 
@@ -173,9 +174,29 @@ impl Config {
             Some(p) => {
                 let text = std::fs::read_to_string(p)
                     .map_err(|e| anyhow::anyhow!("cannot read config file {}: {e}", p.display()))?;
-                Config::from_toml(&text, &p.display().to_string())
+                let mut cfg = Config::from_toml(&text, &p.display().to_string())?;
+                cfg.resolve_input_paths(p.parent().unwrap_or(Path::new(".")));
+                Ok(cfg)
             }
         }
+    }
+
+    /// Makes relative input paths (assets, LiDAR pattern) relative to the config
+    /// file's folder and absolute, so the saved effective config works from anywhere.
+    fn resolve_input_paths(&mut self, base: &Path) {
+        let fix = |f: &mut String| {
+            if !f.is_empty() && Path::new(f.as_str()).is_relative() {
+                let joined = base.join(f.as_str());
+                *f = std::fs::canonicalize(&joined)
+                    .unwrap_or(joined)
+                    .display()
+                    .to_string();
+            }
+        };
+        for a in &mut self.scenes.assets {
+            fix(&mut a.file);
+        }
+        fix(&mut self.rig.lidar_pattern_file);
     }
 
     /// Applies command-line overrides and re-validates.

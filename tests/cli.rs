@@ -539,7 +539,8 @@ fn user_gltf_assets_are_placed_and_labelled() {
     .unwrap();
     let glb = d.join("bench.glb");
     std::fs::write(&glb, kennel_scenes::gltf_export::export_glb(&one.at(0.0))).unwrap();
-    let with = TINY.replace("lighting = \"alternate\"", &format!("lighting = \"alternate\"\n\n[[scenes.assets]]\nfile = \"{}\"\nscene_types = [\"campus\"]\ncount = 40", glb.display()));
+    // the asset path is relative to the config file, not to the working directory
+    let with = TINY.replace("lighting = \"alternate\"", "lighting = \"alternate\"\n\n[[scenes.assets]]\nfile = \"bench.glb\"\nscene_types = [\"campus\"]\ncount = 40");
     let (plain, placed) = (d.join("plain"), d.join("placed"));
     ok(&generate(
         &write_config(&d, "plain.toml", TINY),
@@ -552,6 +553,11 @@ fn user_gltf_assets_are_placed_and_labelled() {
         &[],
     ));
     ok(&run(kennel().arg("validate").arg(&placed)));
+    let saved = std::fs::read_to_string(placed.join("config.toml")).unwrap();
+    assert!(
+        saved.contains(&std::fs::canonicalize(&glb).unwrap().display().to_string()),
+        "{saved}"
+    );
     let manmade = |dir: &Path| -> u64 {
         let o = run(kennel().arg("stats").arg(dir));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
