@@ -41,13 +41,25 @@ pub struct SequenceShared<'a> {
 
 /// The LiDAR sweep of frame `k`.
 pub fn lidar_of(sh: &SequenceShared, k: u32) -> Vec<LidarPoint> {
+    lidar_sweep(sh.cfg, sh.seq_index, sh.scene, &sh.poses, sh.suite, k)
+}
+
+/// The LiDAR sweep of frame `k` of sequence `seq_index` (noise keyed by seed and sequence).
+pub fn lidar_sweep(
+    cfg: &Config,
+    seq_index: u32,
+    scene: &Scene,
+    poses: &PoseSource,
+    suite: &SensorSuite,
+    k: u32,
+) -> Vec<LidarPoint> {
     let t = k as f64 * FRAME_PERIOD_S;
     let key = derive_seed(
-        sh.cfg.dataset.seed,
-        &[sh.seq_index as u64, purpose("lidar-noise")],
+        cfg.dataset.seed,
+        &[seq_index as u64, purpose("lidar-noise")],
     );
-    let pose = |tt: f64| sh.poses.world_from_lidar(tt);
-    sh.suite.scan_lidar(sh.scene, k as u64, t, &pose, key)
+    let pose = |tt: f64| poses.world_from_lidar(tt);
+    suite.scan_lidar(scene, k as u64, t, &pose, key)
 }
 
 /// The paths of all files of frame `k`, relative to OUT.

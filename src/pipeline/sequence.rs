@@ -2,7 +2,7 @@
 //! sequence, per-sequence files, then the frames (in parallel).
 
 use super::frame::{
-    frame_paths, labelled_points, lidar_of, write_frame, SequenceShared, FRAME_PERIOD_S,
+    frame_paths, labelled_points, lidar_sweep, write_frame, SequenceShared, FRAME_PERIOD_S,
 };
 use super::poses::{rotation_of, PoseSource};
 use super::timing::StageTimes;
@@ -136,29 +136,20 @@ pub fn run_sequence(
     let mut cloud = AggregatedCloud::default();
     let frames: Vec<u32> = (0..cfg.dataset.frames).collect();
     {
-        let empty = AggregatedCloud::default();
-        let sh = SequenceShared {
-            cfg,
-            out,
-            seq_index: i,
-            seq_name: &name,
-            scene: &scene,
-            poses: PoseSource {
-                episode: &episode,
-                rig: &rig,
-            },
-            suite,
-            grid,
-            cloud: &empty,
+        let pre = PoseSource {
+            episode: &episode,
+            rig: &rig,
         };
         let mut chunks = Vec::new();
         for chunk in frames.chunks(32) {
             chunks.clear();
-            chunks.par_extend(
-                chunk.par_iter().map(|&k| {
-                    labelled_points(&lidar_of(&sh, k), &scene, k as f64 * FRAME_PERIOD_S)
-                }),
-            );
+            chunks.par_extend(chunk.par_iter().map(|&k| {
+                labelled_points(
+                    &lidar_sweep(cfg, i, &scene, &pre, suite, k),
+                    &scene,
+                    k as f64 * FRAME_PERIOD_S,
+                )
+            }));
             for sweep in &chunks {
                 cloud.add(&sweep.static_m, &sweep.static_labels);
                 for (actor, (pts, labels)) in &sweep.actors {
