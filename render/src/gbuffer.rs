@@ -93,35 +93,50 @@ impl GBuffer {
 
     /// Per-pixel class ids (0 for sky and invalid pixels).
     pub fn class_image(&self) -> Vec<u8> {
-        self.samples
-            .iter()
-            .map(|s| s.surface.map_or(0, |x| x.class.id()))
-            .collect()
+        class_image(&self.samples)
     }
 
     /// Per-pixel instance ids (0 for stuff, sky and invalid pixels).
     pub fn instance_image(&self) -> Vec<u16> {
-        self.samples
-            .iter()
-            .map(|s| s.surface.map_or(0, |x| x.instance))
-            .collect()
+        instance_image(&self.samples)
     }
 
-    /// Per-pixel depth in millimetres (0 = no return), clamped to u16; `along`
-    /// gives the world axis to measure along (`None`: the range along the ray).
+    /// Per-pixel depth in millimetres; see [`depth_mm_image`].
     pub fn depth_mm_image(&self, along: Option<Vec3>) -> Vec<u16> {
-        self.samples
-            .iter()
-            .map(|s| {
-                if s.surface.is_none() {
-                    return 0;
-                }
-                let d = match along {
-                    Some(axis) => s.range_m * s.dir_world.dot(axis),
-                    None => s.range_m,
-                };
-                (d * 1000.0).round().clamp(0.0, 65535.0) as u16
-            })
-            .collect()
+        depth_mm_image(&self.samples, along)
     }
+}
+
+/// Class ids of samples (0 for sky and invalid pixels).
+pub fn class_image(samples: &[GSample]) -> Vec<u8> {
+    samples
+        .iter()
+        .map(|s| s.surface.map_or(0, |x| x.class.id()))
+        .collect()
+}
+
+/// Instance ids of samples (0 for stuff, sky and invalid pixels).
+pub fn instance_image(samples: &[GSample]) -> Vec<u16> {
+    samples
+        .iter()
+        .map(|s| s.surface.map_or(0, |x| x.instance))
+        .collect()
+}
+
+/// Depth of samples in millimetres (0 = no return), clamped to u16; `along`
+/// gives the world axis to measure along (`None`: the range along the ray).
+pub fn depth_mm_image(samples: &[GSample], along: Option<Vec3>) -> Vec<u16> {
+    samples
+        .iter()
+        .map(|s| {
+            if s.surface.is_none() {
+                return 0;
+            }
+            let d = match along {
+                Some(axis) => s.range_m * s.dir_world.dot(axis),
+                None => s.range_m,
+            };
+            (d * 1000.0).round().clamp(0.0, 65535.0) as u16
+        })
+        .collect()
 }

@@ -30,11 +30,18 @@ pub struct PalImages {
     pub raw_rgb: Vec<u8>,
     /// ERP strip, RGB8.
     pub erp_rgb: Vec<u8>,
-    /// The strip's G-buffer (for its ground truth images).
-    pub erp_gbuffer: GBuffer,
     /// The panorama's G-buffer: the whole valid band (elevation -10 .. +45 deg),
     /// what the raw image sees (for the camera mask).
     pub pano_gbuffer: GBuffer,
+    /// The samples of the ERP strip within `pano_gbuffer.samples` (its rows, in order).
+    pub erp_samples: std::ops::Range<usize>,
+}
+
+impl PalImages {
+    /// The ERP strip's G-buffer samples (for its ground truth images), row-major.
+    pub fn erp_samples(&self) -> &[crate::gbuffer::GSample] {
+        &self.pano_gbuffer.samples[self.erp_samples.clone()]
+    }
 }
 
 impl PalRenderer {
@@ -121,17 +128,11 @@ impl PalRenderer {
                 ),
             })
             .collect();
-        let erp_gbuffer = GBuffer {
-            width: self.strip.width,
-            height: self.strip.height,
-            origin_world_m: g.origin_world_m,
-            samples: g.samples[r0 * w..(r0 + h) * w].to_vec(),
-        };
         PalImages {
             raw_rgb,
             erp_rgb,
-            erp_gbuffer,
             pano_gbuffer: g,
+            erp_samples: r0 * w..(r0 + h) * w,
         }
     }
 

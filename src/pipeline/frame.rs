@@ -214,15 +214,33 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
             ),
             (
                 frame_file(seq, "gt/pal_erp_semantic", k, "png"),
-                Box::new(|| encode::png_gray8(ew, eh, &pal.erp_gbuffer.class_image())),
+                Box::new(|| {
+                    encode::png_gray8(
+                        ew,
+                        eh,
+                        &kennel_render::gbuffer::class_image(pal.erp_samples()),
+                    )
+                }),
             ),
             (
                 frame_file(seq, "gt/pal_erp_depth", k, "png"),
-                Box::new(|| encode::png_gray16(ew, eh, &pal.erp_gbuffer.depth_mm_image(None))),
+                Box::new(|| {
+                    encode::png_gray16(
+                        ew,
+                        eh,
+                        &kennel_render::gbuffer::depth_mm_image(pal.erp_samples(), None),
+                    )
+                }),
             ),
             (
                 frame_file(seq, "gt/pal_erp_instance", k, "png"),
-                Box::new(|| encode::png_gray16(ew, eh, &pal.erp_gbuffer.instance_image())),
+                Box::new(|| {
+                    encode::png_gray16(
+                        ew,
+                        eh,
+                        &kennel_render::gbuffer::instance_image(pal.erp_samples()),
+                    )
+                }),
             ),
             (
                 frame_file(seq, "gt/thermal_semantic", k, "png"),
