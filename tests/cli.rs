@@ -69,6 +69,19 @@ fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     m
 }
 
+/// Waits (at most 120 s) until a running generate has journaled more than `n` files.
+fn wait_for_journal_lines(journal: &Path, n: usize) {
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(journal)
+        .map(|t| t.lines().count())
+        .unwrap_or(0)
+        <= n
+        && t0.elapsed().as_secs() < 120
+    {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
 fn assert_same_tree(a: &Path, b: &Path) {
     let (ta, tb) = (tree(a), tree(b));
     let ka: Vec<&String> = ta.keys().collect();
@@ -202,16 +215,7 @@ fn killed_run_resumes_to_the_same_bytes() {
         .unwrap();
     // wait until some frames are journaled, then SIGKILL
     let journal = killed.join(".kennel/journal/0000_campus_day.jsonl");
-    let t0 = std::time::Instant::now();
-    loop {
-        let lines = std::fs::read_to_string(&journal)
-            .map(|t| t.lines().count())
-            .unwrap_or(0);
-        if lines > 30 || t0.elapsed().as_secs() > 120 {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
+    wait_for_journal_lines(&journal, 30);
     child.kill().unwrap();
     child.wait().unwrap();
     assert!(
@@ -452,15 +456,7 @@ fn ctrl_c_stops_cleanly_and_resume_completes() {
         .spawn()
         .unwrap();
     let journal = stopped.join(".kennel/journal/0000_campus_day.jsonl");
-    let t0 = std::time::Instant::now();
-    while std::fs::read_to_string(&journal)
-        .map(|t| t.lines().count())
-        .unwrap_or(0)
-        < 30
-        && t0.elapsed().as_secs() < 120
-    {
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
+    wait_for_journal_lines(&journal, 30);
     ok(&run(
         Command::new("kill").args(["-INT", &child.id().to_string()])
     ));
