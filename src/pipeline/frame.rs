@@ -279,8 +279,8 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
 type EncodeJob<'a> = Box<dyn Fn() -> Result<Vec<u8>> + Sync + 'a>;
 
 /// Angular spacing of the camera rays traced for the visibility masks (deg):
-/// 1 deg leaves gaps of at most 0.31 m at 18 m, the grid's corner, under a voxel (0.4 m).
-pub const MASK_RAY_PITCH_DEG: f64 = 1.0;
+/// 1.1 deg leaves gaps of at most 0.35 m at 18 m, the grid's corner, under a voxel (0.4 m).
+pub const MASK_RAY_PITCH_DEG: f64 = 1.1;
 
 /// Pixel stride that gives mask rays about `MASK_RAY_PITCH_DEG` apart.
 fn mask_stride(pixel_pitch_deg: f64) -> usize {
