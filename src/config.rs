@@ -124,6 +124,31 @@ pub struct RobotConfig {
     pub base_height_m: f32,
     /// Pose trace and IMU rate (Hz, default 200), 200..=2000.
     pub trace_rate_hz: f64,
+    /// Footfall pattern: "trot" (default), "walk" or "pace".
+    #[serde(default = "trot")]
+    pub gait: kennel_sim::Gait,
+    /// After a fall: false (default) stops with an error naming the sequence and
+    /// time; true stands the robot up on its nominal pose and goes on.
+    #[serde(default)]
+    pub recover_falls: bool,
+    /// Joint position gain (N m/rad, default 150) and damping (N m s/rad,
+    /// default 10) of the leg motors; too soft and the robot falls.
+    #[serde(default = "default_kp")]
+    pub joint_kp_nm_per_rad: f32,
+    #[serde(default = "default_kd")]
+    pub joint_kd_nms_per_rad: f32,
+}
+
+fn default_kp() -> f32 {
+    kennel_sim::EpisodeConfig::default().kp_nm_per_rad
+}
+
+fn default_kd() -> f32 {
+    kennel_sim::EpisodeConfig::default().kd_nms_per_rad
+}
+
+fn trot() -> kennel_sim::Gait {
+    kennel_sim::Gait::Trot
 }
 
 /// `[rig]`: the sensors.
@@ -233,6 +258,23 @@ impl Config {
     }
 
     /// Range checks; errors read "ORIGIN: key = value: rule".
+    /// The episode parameters of every sequence (the frames' span at 10 Hz).
+    pub fn episode(&self) -> kennel_sim::EpisodeConfig {
+        let r = &self.robot;
+        kennel_sim::EpisodeConfig {
+            duration_s: self.dataset.frames as f64 * crate::pipeline::frame::FRAME_PERIOD_S,
+            speed_mps: r.speed_mps,
+            gait_hz: r.gait_hz,
+            gait: r.gait,
+            jitter: r.jitter,
+            trace_rate_hz: r.trace_rate_hz,
+            base_height_m: r.base_height_m,
+            kp_nm_per_rad: r.joint_kp_nm_per_rad,
+            kd_nms_per_rad: r.joint_kd_nms_per_rad,
+            recover_falls: r.recover_falls,
+        }
+    }
+
     pub fn validate(&self, origin: &str) -> Result<()> {
         fn check(ok: bool, origin: &str, key: &str, value: String, rule: &str) -> Result<()> {
             if !ok {
@@ -306,11 +348,11 @@ impl Config {
             "must be in 0..=4",
         )?;
         check(
-            (0.2..=0.4).contains(&r.base_height_m),
+            (0.29..=0.33).contains(&r.base_height_m),
             origin,
             "robot.base_height_m",
             r.base_height_m.to_string(),
-            "must be in 0.2..=0.4",
+            "must be in 0.29..=0.33 (RIG.md's standing heights)",
         )?;
         check(
             (200.0..=2000.0).contains(&r.trace_rate_hz),
@@ -319,6 +361,22 @@ impl Config {
             r.trace_rate_hz.to_string(),
             "must be in 200..=2000",
         )?;
+        // the gait's operating envelope (stride length, walk and pace limits)
+        if let Err(kennel_sim::SimError::BadParameter { name, value, why }) = self.episode().check()
+        {
+            let key = match name {
+                "kp_nm_per_rad" => "joint_kp_nm_per_rad",
+                "kd_nms_per_rad" => "joint_kd_nms_per_rad",
+                n => n,
+            };
+            check(
+                false,
+                origin,
+                &format!("robot.{key}"),
+                value.to_string(),
+                &why,
+            )?;
+        }
         for (k, a) in self.scenes.assets.iter().enumerate() {
             check(
                 a.count <= 1000,

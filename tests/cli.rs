@@ -309,6 +309,32 @@ fn bad_input_fails_with_one_line_and_no_files() {
         &TINY.replace("types = [\"campus\"", "types = [\"moon\""),
     );
     fails_cleanly(&generate(&moon, &out, &[]), "scenes.types", &out);
+    // outside the gait's envelope: 1.5 m/s at 2.3 Hz needs a 0.33 m stride
+    let fast = write_config(
+        &d,
+        "fast.toml",
+        &TINY.replace("speed_mps = 1.0", "speed_mps = 1.5"),
+    );
+    fails_cleanly(&generate(&fast, &out, &[]), "raise gait_hz", &out);
+    // legs too soft to carry the robot: the fall is reported with sequence and time
+    let soft = write_config(
+        &d,
+        "soft.toml",
+        &TINY.replace("joint_kp_nm_per_rad = 150.0", "joint_kp_nm_per_rad = 6.0"),
+    );
+    let o = generate(&soft, &out, &[]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("sequence 0000_campus_day") && err.contains("fell at t ="),
+        "{err}"
+    );
+    assert!(
+        !out.join("sequences/0000_campus_day/pal").exists(),
+        "frames written for a fallen robot"
+    );
+    let _ = std::fs::remove_dir_all(&out);
     let cfg = write_config(&d, "tiny.toml", TINY);
     fails_cleanly(&generate(&cfg, &out, &["--shard", "3/2"]), "shard", &out);
     fails_cleanly(&generate(&cfg, &out, &["--scene", "moon"]), "moon", &out);

@@ -1,9 +1,13 @@
 //! An episode: the body's pose trace along the route, its nominal twin and the IMU.
 
+use crate::gait::Gait;
 use crate::imu::{imu_from_poses, ImuSample};
-use crate::jitter::{JitterModel, JitterOffsets};
+use crate::jitter::{JitterOffsets, JitterSources};
+use crate::nominal::{Nominal, Walk};
 use crate::route::Route;
-use glam::{EulerRot, Quat, Vec3};
+use crate::terrain::Terrain;
+use crate::walker::Walker;
+use glam::{Quat, Vec3};
 use kennel_scenes::{rng, Scene};
 use serde::{Deserialize, Serialize};
 
@@ -16,7 +20,7 @@ pub enum SimError {
     BadParameter {
         name: &'static str,
         value: f64,
-        why: &'static str,
+        why: String,
     },
     #[error("non-finite body state at t = {t_s:.3} s")]
     NonFinite { t_s: f64 },
@@ -32,14 +36,22 @@ pub struct EpisodeConfig {
     pub duration_s: f64,
     /// Commanded forward speed (m/s), 0.3-1.5.
     pub speed_mps: f32,
-    /// Trot frequency (Hz), 2-4.
+    /// Gait frequency (Hz), 2-4.
     pub gait_hz: f32,
+    /// Footfall pattern.
+    pub gait: Gait,
     /// Jitter scale: 0 smooth, 1 nominal trot, up to 4.
     pub jitter: f32,
     /// Pose trace rate (Hz), at least 200.
     pub trace_rate_hz: f64,
     /// Nominal standing height of the base above the ground (m), 0.29-0.33.
     pub base_height_m: f32,
+    /// Joint position gain (N m/rad) and damping (N m s/rad).
+    pub kp_nm_per_rad: f32,
+    pub kd_nms_per_rad: f32,
+    /// After a fall: false = stop with an error; true = stand the robot up on
+    /// the nominal pose and go on (each reset is recorded).
+    pub recover_falls: bool,
 }
 
 impl Default for EpisodeConfig {
@@ -48,15 +60,23 @@ impl Default for EpisodeConfig {
             duration_s: 40.0,
             speed_mps: 1.0,
             gait_hz: 2.3,
+            gait: Gait::Trot,
             jitter: 1.0,
             trace_rate_hz: 200.0,
             base_height_m: 0.31,
+            kp_nm_per_rad: 150.0,
+            kd_nms_per_rad: 10.0,
+            recover_falls: false,
         }
     }
 }
 
 /// Time before t = 0 the trace covers, so the first LiDAR sweep has poses (s).
 pub const LEAD_S: f64 = 0.2;
+/// Physics time before the trace starts, to settle into the gait (s).
+pub const WARMUP_S: f64 = 2.0;
+/// Largest physics step (s); the step divides the trace period.
+pub const MAX_PHYSICS_DT_S: f64 = 0.005;
 
 /// One sample of the pose trace.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -73,8 +93,10 @@ pub struct PoseSample {
     pub base_height_m: f32,
     /// Actual minus nominal.
     pub jitter: JitterOffsets,
-    /// Stance (true) or swing per leg FR, FL, RR, RL (trot: diagonal pairs).
+    /// Foot on the ground, per leg FR, FL, RR, RL.
     pub foot_contacts: [bool; 4],
+    /// Joint angles per leg (abduction, hip, knee) (rad).
+    pub joints_rad: [[f32; 3]; 4],
 }
 
 /// A simulated episode.
@@ -83,71 +105,43 @@ pub struct Episode {
     pub config: EpisodeConfig,
     pub trace: Vec<PoseSample>,
     pub imu: Vec<ImuSample>,
+    /// Times of stand-up resets (only with `recover_falls`).
+    pub resets_s: Vec<f64>,
 }
 
 impl Episode {
-    /// Walks the route of `scene` for `config.duration_s`.
+    /// Walks the route of `scene` for `config.duration_s` in the physics.
     pub fn simulate(
         scene: &Scene,
         config: &EpisodeConfig,
         seed: u64,
         sequence: u64,
     ) -> Result<Episode, SimError> {
-        validate(config)?;
+        config.check()?;
         let route = Route::new(scene.route_m.clone()).ok_or(SimError::NoRoute)?;
-        let mut r = rng::stream(seed, &[sequence, rng::purpose("jitter")]);
-        let jitter = JitterModel::new(
+        let sources = JitterSources::new(
             config.jitter,
-            config.gait_hz,
-            -LEAD_S as f32,
-            (config.duration_s + LEAD_S) as f32,
-            &mut r,
+            rng::derive_seed(seed, &[sequence, rng::purpose("jitter")]),
         );
-        let dt = 1.0 / config.trace_rate_hz;
-        let n = ((config.duration_s + LEAD_S) / dt).round() as usize + 1;
+        let ground = Terrain::from_scene(scene);
+        let terrain = ground.with_relief(
+            sources.relief_m(),
+            rng::derive_seed(seed, &[sequence, rng::purpose("relief")]),
+        );
         let walk = Walk::new(&route, config);
-        let mut trace = Vec::with_capacity(n);
-        let (start, _, _) = walk.at(0.0);
-        let mut ground_prev = scene.ground_height_m(route.at(start).0.x, route.at(start).0.y, 2.0);
-        for k in 0..n {
-            let t = -LEAD_S + k as f64 * dt;
-            let (s, heading, yaw_extra) = walk.at(t);
-            let (xy, tangent) = route.at(s);
-            let yaw = tangent.y.atan2(tangent.x) + yaw_extra;
-            // smooth the ground under the body over its length (front and rear hips +-0.19 m)
-            let probe = |ds: f32| {
-                let (p, _) = route.at(s + heading * ds);
-                scene.ground_height_m(p.x, p.y, ground_prev + 0.6)
-            };
-            let (front, mid, rear) = (probe(0.19), probe(0.0), probe(-0.19));
-            let ground = (front + 2.0 * mid + rear) * 0.25;
-            ground_prev = ground;
-            let nominal_pitch = -((front - rear) / 0.38).atan();
-            let nominal_position_m = Vec3::new(xy.x, xy.y, ground + config.base_height_m);
-            let nominal_rotation = Quat::from_euler(EulerRot::ZYX, yaw, nominal_pitch, 0.0);
-            let j = jitter.at(t as f32);
-            let position_m = nominal_position_m + Vec3::Z * j.heave_m;
-            let rotation = Quat::from_euler(
-                EulerRot::ZYX,
-                yaw + j.yaw_rad,
-                nominal_pitch + j.pitch_rad,
-                j.roll_rad,
-            );
-            let phase = (config.gait_hz as f64 * t.max(0.0)).fract();
-            let pair_a = t < 0.0 || phase < 0.5;
-            let sample = PoseSample {
-                t_s: t,
-                position_m,
-                rotation,
-                nominal_position_m,
-                nominal_rotation,
-                base_height_m: position_m.z - mid,
-                jitter: j,
-                foot_contacts: [pair_a, !pair_a || t < 0.0, !pair_a || t < 0.0, pair_a],
-            };
-            check(&sample)?;
-            trace.push(sample);
+        let nominal = Nominal {
+            route: &route,
+            walk: &walk,
+            terrain: &ground,
+            base_height_m: config.base_height_m,
+        };
+        let (trace, resets_s) = Walker {
+            config,
+            sources: &sources,
+            terrain: &terrain,
+            nominal: &nominal,
         }
+        .run()?;
         let ts: Vec<f64> = trace.iter().map(|p| p.t_s).collect();
         let ps: Vec<Vec3> = trace.iter().map(|p| p.position_m).collect();
         let rs: Vec<Quat> = trace.iter().map(|p| p.rotation).collect();
@@ -161,6 +155,7 @@ impl Episode {
             config: config.clone(),
             trace,
             imu,
+            resets_s,
         })
     }
 
@@ -189,53 +184,32 @@ impl Episode {
     }
 }
 
-/// Time to turn around in place at a route end (s).
-pub const TURN_S: f64 = 3.0;
+/// Longest stance stroke the Go2's legs sweep at the standing height (m): the
+/// foot travels speed x stance time under the hip; beyond this the knee
+/// straightens onto its limit at the end of the stroke (measured: 0.217 m at
+/// 1 m/s and 2.3 Hz trots; 0.25 m falls within 20 s).
+pub const MAX_STRIDE_M: f32 = 0.22;
+/// The walk is a slow gait: its swing lasts a quarter cycle (m/s).
+pub const MAX_WALK_SPEED_MPS: f32 = 0.5;
+/// The pace rocks on lateral pairs: it needs a quick cadence (Hz) and stays slow (m/s).
+pub const MIN_PACE_HZ: f32 = 3.0;
+pub const MAX_PACE_SPEED_MPS: f32 = 1.0;
 
-/// The nominal walk along the route: centred on it when the walk is shorter than
-/// the route; otherwise back and forth with a turn in place at each end.
-struct Walk {
-    length_m: f64,
-    speed_mps: f64,
-    t0_s: f64,
-}
-
-impl Walk {
-    fn new(route: &Route, c: &EpisodeConfig) -> Walk {
-        let length_m = route.length_m() as f64;
-        let walk_m = c.speed_mps as f64 * c.duration_s;
-        let s0 = ((length_m - walk_m) * 0.5).max(0.0);
-        Walk {
-            length_m,
-            speed_mps: c.speed_mps as f64,
-            t0_s: s0 / c.speed_mps as f64,
-        }
-    }
-
-    /// (arc length, heading along the route +1 / -1, yaw added to the route's tangent) at t.
-    fn at(&self, t_s: f64) -> (f32, f32, f32) {
-        let leg = self.length_m / self.speed_mps;
-        let c = (t_s.max(0.0) + self.t0_s).rem_euclid(2.0 * leg + 2.0 * TURN_S);
-        let pi = std::f64::consts::PI;
-        let (s, heading, yaw) = if c < leg {
-            (self.speed_mps * c, 1.0, 0.0)
-        } else if c < leg + TURN_S {
-            (self.length_m, 1.0, pi * (c - leg) / TURN_S)
-        } else if c < 2.0 * leg + TURN_S {
-            (
-                self.length_m - self.speed_mps * (c - leg - TURN_S),
-                -1.0,
-                pi,
-            )
-        } else {
-            (0.0, -1.0, pi + pi * (c - 2.0 * leg - TURN_S) / TURN_S)
-        };
-        (s as f32, heading, yaw as f32)
+impl EpisodeConfig {
+    /// Checks the ranges and the gait's operating envelope.
+    pub fn check(&self) -> Result<(), SimError> {
+        validate(self)
     }
 }
 
 fn validate(c: &EpisodeConfig) -> Result<(), SimError> {
-    let bad = |name, value: f64, why| Err(SimError::BadParameter { name, value, why });
+    let bad = |name, value: f64, why: &str| {
+        Err(SimError::BadParameter {
+            name,
+            value,
+            why: why.to_string(),
+        })
+    };
     if !(c.duration_s > 0.0 && c.duration_s <= 3600.0) {
         return bad("duration_s", c.duration_s, "must be in (0, 3600]");
     }
@@ -251,35 +225,55 @@ fn validate(c: &EpisodeConfig) -> Result<(), SimError> {
     if c.trace_rate_hz < 200.0 || c.trace_rate_hz > 2000.0 {
         return bad("trace_rate_hz", c.trace_rate_hz, "must be in [200, 2000]");
     }
-    if !(0.2..=0.4).contains(&c.base_height_m) {
+    if !(0.29..=0.33).contains(&c.base_height_m) {
         return bad(
             "base_height_m",
             c.base_height_m as f64,
-            "must be in [0.2, 0.4]",
+            "must be in [0.29, 0.33] (RIG.md's standing heights)",
         );
     }
-    Ok(())
-}
-
-fn check(s: &PoseSample) -> Result<(), SimError> {
-    if !(s.position_m.is_finite() && s.rotation.is_finite()) {
-        return Err(SimError::NonFinite { t_s: s.t_s });
+    if !(c.kp_nm_per_rad > 0.0 && c.kp_nm_per_rad.is_finite()) {
+        return bad("kp_nm_per_rad", c.kp_nm_per_rad as f64, "must be positive");
     }
-    if !(0.1..=0.6).contains(&s.base_height_m) {
-        return Err(SimError::Fell {
-            t_s: s.t_s,
-            why: format!("base height {:.3} m out of [0.1, 0.6]", s.base_height_m),
-        });
+    if !(c.kd_nms_per_rad >= 0.0 && c.kd_nms_per_rad.is_finite()) {
+        return bad("kd_nms_per_rad", c.kd_nms_per_rad as f64, "must be >= 0");
     }
-    let (_, pitch, roll) = s.rotation.to_euler(EulerRot::ZYX);
-    if pitch.abs() > 0.6 || roll.abs() > 0.6 {
-        return Err(SimError::Fell {
-            t_s: s.t_s,
+    let stride = c.speed_mps * c.gait.duty() / c.gait_hz;
+    if stride > MAX_STRIDE_M {
+        return Err(SimError::BadParameter {
+            name: "speed_mps",
+            value: c.speed_mps as f64,
             why: format!(
-                "attitude roll {:.2} pitch {:.2} rad out of bounds",
-                roll, pitch
+                "at {} Hz the stance stroke is {stride:.3} m, longer than the legs' {MAX_STRIDE_M} m; \
+                 raise gait_hz to at least {:.2} or slow down",
+                c.gait_hz,
+                c.speed_mps * c.gait.duty() / MAX_STRIDE_M
             ),
         });
+    }
+    match c.gait {
+        Gait::Walk if c.speed_mps > MAX_WALK_SPEED_MPS => {
+            return bad(
+                "speed_mps",
+                c.speed_mps as f64,
+                "the walk gait goes up to 0.5 m/s; trot faster",
+            );
+        }
+        Gait::Pace if c.gait_hz < MIN_PACE_HZ => {
+            return bad(
+                "gait_hz",
+                c.gait_hz as f64,
+                "the pace needs at least 3 Hz (its lateral pairs leave one side unsupported)",
+            );
+        }
+        Gait::Pace if c.speed_mps > MAX_PACE_SPEED_MPS => {
+            return bad(
+                "speed_mps",
+                c.speed_mps as f64,
+                "the pace goes up to 1.0 m/s",
+            );
+        }
+        _ => {}
     }
     Ok(())
 }
@@ -287,86 +281,233 @@ fn check(s: &PoseSample) -> Result<(), SimError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::motion::BodyMotion;
     use kennel_scenes::{Lighting, SceneType};
 
     #[test]
-    fn walks_every_scene_type_and_is_deterministic() {
+    fn trots_40_s_on_every_scene_type_inside_the_rig_bands_and_clear_of_actors() {
+        // measured (scene seed 1): roll RMS 0.74-0.94 deg, pitch RMS 0.50-0.73 deg,
+        // heave amplitude 0.55-0.73 cm, yaw RMS 0.50-0.62 deg, largest distance
+        // from the nominal path 0.04-0.05 m
         for t in SceneType::ALL {
-            let scene = Scene::generate(t, Lighting::Day, 2).unwrap();
-            let cfg = EpisodeConfig {
-                duration_s: 4.0,
-                ..Default::default()
-            };
-            let a = Episode::simulate(&scene, &cfg, 9, 0).unwrap();
-            let b = Episode::simulate(&scene, &cfg, 9, 0).unwrap();
-            assert_eq!(a.trace, b.trace);
-            assert_eq!(a.trace.len(), 841);
-            let dist = a
-                .trace
-                .last()
-                .unwrap()
-                .nominal_position_m
-                .truncate()
-                .distance(a.sample_at(0.0).nominal_position_m.truncate());
-            assert!((dist - 4.0).abs() < 0.01, "{t}: walked {dist} m");
+            let scene = Scene::generate(t, Lighting::Day, 1).unwrap();
+            let cfg = EpisodeConfig::default();
+            let ep = Episode::simulate(&scene, &cfg, 1, 0).unwrap_or_else(|e| panic!("{t}: {e}"));
+            assert_eq!(ep.trace.len(), 8041, "{t}: (40 + 0.2) s at 200 Hz");
+            let start = ep.sample_at(0.0).nominal_position_m;
+            let end = ep.trace.last().unwrap().nominal_position_m;
+            assert!(
+                (start.truncate().distance(end.truncate()) - 40.0).abs() < 0.02,
+                "{t}"
+            );
+            let actual_m = ep
+                .sample_at(0.0)
+                .position_m
+                .distance(ep.trace.last().unwrap().position_m);
+            assert!(
+                (actual_m - 40.0).abs() < 0.3,
+                "{t}: the body walked {actual_m} m"
+            );
+            // RIG.md's trot bands: roll +-1-3 deg (RMS 0.71-2.12), pitch +-0.5-2 deg
+            // (RMS 0.35-1.41), heave +-0.5-1.5 cm
+            let m = BodyMotion::of(&ep.trace, cfg.gait_hz);
+            assert!((0.71..2.12).contains(&m.roll_rms_deg), "{t}: {m:?}");
+            assert!((0.35..1.41).contains(&m.pitch_rms_deg), "{t}: {m:?}");
+            assert!((0.005..0.015).contains(&m.heave_amplitude_m), "{t}: {m:?}");
+            // on the route's corridor (clear of static obstacles by construction)
+            // and away from every actor
+            let route_y = scene.route_m[0].y;
+            for p in ep.trace.iter().step_by(20) {
+                let off = (p.position_m.y - route_y).abs();
+                assert!(
+                    off + 0.15 < scene.corridor_half_width_m,
+                    "{t}: {off} m off the route"
+                );
+                for a in &scene.actors {
+                    let (pose, _) = a.placement(p.t_s, &|_, _| 0.0);
+                    let d = pose
+                        .translation
+                        .truncate()
+                        .distance(p.position_m.truncate());
+                    assert!(d > 0.6, "{t}: within {d} m of an actor at {} s", p.t_s);
+                }
+            }
         }
     }
 
     #[test]
-    fn jitter_zero_keeps_the_route_and_only_the_body_moves() {
-        let scene = Scene::generate(SceneType::UrbanStreet, Lighting::Day, 2).unwrap();
-        let c0 = EpisodeConfig {
-            duration_s: 3.0,
-            jitter: 0.0,
+    fn the_jitter_knob_grows_the_motion_and_changes_nothing_else() {
+        let scene = Scene::generate(SceneType::Campus, Lighting::Day, 1).unwrap();
+        let mut last: Option<(Episode, BodyMotion)> = None;
+        for s in [0.0, 0.5, 1.0, 2.0, 4.0] {
+            let cfg = EpisodeConfig {
+                duration_s: 20.0,
+                jitter: s,
+                ..Default::default()
+            };
+            let ep = Episode::simulate(&scene, &cfg, 1, 0).unwrap_or_else(|e| panic!("{s}: {e}"));
+            let m = BodyMotion::of(&ep.trace, cfg.gait_hz);
+            if s == 0.0 {
+                // measured: roll 0.02, pitch 0.03 deg RMS, heave 0.02 cm
+                assert!(m.roll_rms_deg < 0.15 && m.pitch_rms_deg < 0.2, "{m:?}");
+                assert!(m.heave_amplitude_m < 0.001, "{m:?}");
+                assert!(
+                    m.roll_mean_deg.abs() < 0.05 && m.pitch_mean_deg.abs() < 0.05,
+                    "{m:?}"
+                );
+            }
+            if let Some((prev, pm)) = &last {
+                for (a, b) in prev.trace.iter().zip(&ep.trace) {
+                    assert_eq!(a.t_s, b.t_s);
+                    assert_eq!(
+                        a.nominal_position_m, b.nominal_position_m,
+                        "the route moved"
+                    );
+                    assert_eq!(a.nominal_rotation, b.nominal_rotation);
+                }
+                assert!(
+                    m.roll_rms_deg > pm.roll_rms_deg,
+                    "roll at {s}: {m:?} vs {pm:?}"
+                );
+                assert!(
+                    m.pitch_rms_deg > pm.pitch_rms_deg,
+                    "pitch at {s}: {m:?} vs {pm:?}"
+                );
+                assert!(
+                    m.heave_rms_m > pm.heave_rms_m,
+                    "heave at {s}: {m:?} vs {pm:?}"
+                );
+            }
+            last = Some((ep, m));
+        }
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_trace_and_another_seed_another() {
+        let scene = Scene::generate(SceneType::Forest, Lighting::Day, 3).unwrap();
+        let cfg = EpisodeConfig {
+            duration_s: 4.0,
             ..Default::default()
         };
-        let c2 = EpisodeConfig {
-            jitter: 2.0,
-            ..c0.clone()
+        let a = Episode::simulate(&scene, &cfg, 9, 0).unwrap();
+        let b = Episode::simulate(&scene, &cfg, 9, 0).unwrap();
+        assert_eq!(a.trace, b.trace);
+        assert_eq!(a.imu, b.imu);
+        let c = Episode::simulate(&scene, &cfg, 10, 0).unwrap();
+        assert_ne!(a.trace, c.trace);
+        // the nominal path does not depend on the seed
+        assert_eq!(
+            a.trace[400].nominal_position_m,
+            c.trace[400].nominal_position_m
+        );
+    }
+
+    #[test]
+    fn bad_gains_fall_and_are_reported_or_recovered() {
+        let scene = Scene::generate(SceneType::Campus, Lighting::Day, 1).unwrap();
+        let soft = EpisodeConfig {
+            duration_s: 3.0,
+            kp_nm_per_rad: 8.0,
+            kd_nms_per_rad: 0.2,
+            ..Default::default()
         };
-        let a = Episode::simulate(&scene, &c0, 1, 0).unwrap();
-        let b = Episode::simulate(&scene, &c2, 1, 0).unwrap();
-        for (x, y) in a.trace.iter().zip(&b.trace) {
-            assert_eq!(x.nominal_position_m, y.nominal_position_m);
-            assert_eq!(x.position_m, x.nominal_position_m);
+        match Episode::simulate(&scene, &soft, 1, 0) {
+            Err(SimError::Fell { t_s, why }) => {
+                assert!(t_s < 3.0, "{t_s}");
+                let msg = SimError::Fell { t_s, why }.to_string();
+                assert!(msg.contains("fell at t ="), "{msg}");
+            }
+            other => panic!("soft legs did not fall: {:?}", other.map(|e| e.trace.len())),
         }
+        let recovering = EpisodeConfig {
+            recover_falls: true,
+            ..soft
+        };
+        let ep = Episode::simulate(&scene, &recovering, 1, 0).unwrap();
+        assert!(!ep.resets_s.is_empty());
+        assert_eq!(ep.trace.len(), 641);
+        assert!(ep
+            .trace
+            .iter()
+            .all(|p| p.position_m.is_finite() && p.rotation.is_finite()));
     }
 
     #[test]
     fn long_walks_turn_at_the_route_end_and_keep_moving() {
         let scene = Scene::generate(SceneType::Campus, Lighting::Day, 2).unwrap();
         // 1.5 m/s for 90 s = 135 m on a 60 m route: there and back with two turns
+        // in place; 1.5 m/s needs a quicker cadence than the default
         let cfg = EpisodeConfig {
             duration_s: 90.0,
             speed_mps: 1.5,
+            gait_hz: 3.5,
             ..Default::default()
         };
         let ep = Episode::simulate(&scene, &cfg, 1, 0).unwrap();
         let x = |t: f64| ep.sample_at(t).nominal_position_m.x;
+        // a leg lasts 60 m / 1.5 m/s plus 2 s for speeding up and slowing down
         assert!(
-            (x(0.0) - (-30.0)).abs() < 0.01,
+            (x(0.0) + 30.0).abs() < 0.01,
             "starts at the route's start: {}",
             x(0.0)
         );
         assert!(
-            (x(40.0) - 30.0).abs() < 0.01,
-            "reaches the end at 40 s: {}",
-            x(40.0)
+            (x(42.0) - 30.0).abs() < 0.01,
+            "reaches the end at 42 s: {}",
+            x(42.0)
         );
-        assert!((x(43.0) - 30.0).abs() < 0.01, "turns in place");
+        assert!((x(44.5) - 30.0).abs() < 0.01, "turns in place");
         assert!(x(60.0) < x(50.0), "walks back");
-        let fwd = |t: f64| ep.sample_at(t).nominal_rotation * glam::Vec3::X;
-        assert!(fwd(20.0).x > 0.99 && fwd(60.0).x < -0.99);
+        // the body itself turned round and follows
+        let fwd = |t: f64| ep.sample_at(t).rotation * glam::Vec3::X;
+        assert!(
+            fwd(20.0).x > 0.98 && fwd(60.0).x < -0.98,
+            "{} {}",
+            fwd(20.0),
+            fwd(60.0)
+        );
+        let p = ep.sample_at(60.0);
+        assert!(p.position_m.distance(p.nominal_position_m) < 0.15);
     }
 
     #[test]
     fn bad_parameters_are_rejected() {
         let scene = Scene::generate(SceneType::Forest, Lighting::Day, 2).unwrap();
-        let cfg = EpisodeConfig {
-            gait_hz: 9.0,
-            ..Default::default()
+        let check = |cfg: EpisodeConfig, key: &str| {
+            let e = Episode::simulate(&scene, &cfg, 1, 0).unwrap_err();
+            assert!(e.to_string().contains(key), "{e}");
+            e.to_string()
         };
-        let e = Episode::simulate(&scene, &cfg, 1, 0).unwrap_err();
-        assert!(e.to_string().contains("gait_hz"), "{e}");
+        check(
+            EpisodeConfig {
+                gait_hz: 9.0,
+                ..Default::default()
+            },
+            "gait_hz",
+        );
+        let msg = check(
+            EpisodeConfig {
+                speed_mps: 1.5,
+                ..Default::default()
+            },
+            "speed_mps",
+        );
+        assert!(msg.contains("raise gait_hz to at least 3.41"), "{msg}");
+        check(
+            EpisodeConfig {
+                gait: Gait::Walk,
+                speed_mps: 0.6,
+                gait_hz: 3.0,
+                ..Default::default()
+            },
+            "walk gait",
+        );
+        check(
+            EpisodeConfig {
+                kp_nm_per_rad: -1.0,
+                ..Default::default()
+            },
+            "kp_nm_per_rad",
+        );
     }
 }

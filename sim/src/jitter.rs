@@ -1,22 +1,33 @@
-//! The jitter model: body motion on top of the smooth nominal trajectory.
+//! The jitter knob: one scale `s` (0 = smooth, 1 = nominal trot, up to 4 =
+//! strong) applied to documented sources of body motion in the physics. The
+//! body motion itself (roll and yaw at the gait frequency, pitch and heave at
+//! twice it, slow terrain motion) comes out of the dynamics; the knob sets how
+//! hard the sources drive it.
 //!
-//! Sources, each scaled by the one `jitter` knob (0 = smooth, 1 = nominal trot,
-//! up to 4 = strong), with amplitudes at the middle of RIG.md's plausible trot
-//! bands (estimates; no public Go2 measurement exists):
-//! - gait: roll and yaw at the gait frequency f (2.0 deg, 0.75 deg), pitch and
-//!   heave at 2f (1.25 deg, 1.0 cm), with seeded phases and a slow +-4 %
-//!   cadence variation;
-//! - terrain: three slow sinusoids (0.3-1.2 Hz) on roll and pitch (0.4 deg each);
-//! - actuator noise: a smoothed random walk on all four (0.15 deg, 1 mm).
+//! Sources, each growing linearly with `s`:
+//! - gait-induced motion: the swing foot's clearance, `SWING_BASE_M` +
+//!   `SWING_PER_SCALE_M` * s: higher, faster swings throw more momentum into
+//!   the trunk at every support change;
+//! - terrain roughness: a seeded micro-relief of `RELIEF_M` * s peak on the
+//!   physics ground (terrain.rs), below the voxel size;
+//! - actuator noise: a smoothed random offset of `ACTUATOR_NOISE_RAD` * s
+//!   (1 sigma, knots at 25 Hz) on every joint target;
+//! - payload offset: the sensor mast (`PAYLOAD_KG`) sits `PAYLOAD_OFFSET_M` * s
+//!   off the base's centre line (its steady tilt is taken out by the slow
+//!   attitude loop, its effect on the dynamics stays).
 //!
-//! The nominal route, speed and timing do not depend on the knob, so a sweep
-//! over it changes nothing but the body motion.
+//! Below `s` = 1 a virtual body stabiliser (a spring-damper wrench pulling the
+//! trunk to the nominal pose, weight (1 - s)^3) stands in for a perfectly
+//! compensated body: at `s` = 0 the legs still walk in the physics, but the
+//! trunk glides. From `s` = 1 on it is off. Scene, route, speed, cadence and
+//! every seed are independent of `s`, so a sweep changes only the body motion.
+//! The constants are set so that at `s` = 1 the measured motion lands inside
+//! RIG.md's plausible trot bands (tests in episode.rs state the figures).
 
-use rand::Rng;
-use rand_chacha::ChaCha8Rng;
-use std::f32::consts::TAU;
+use glam::Vec3;
+use kennel_scenes::rng;
 
-/// Actual minus nominal body motion at one instant.
+/// Body motion at one instant: actual minus nominal.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct JitterOffsets {
     pub roll_rad: f32,
@@ -25,143 +36,102 @@ pub struct JitterOffsets {
     pub heave_m: f32,
 }
 
-/// Gait-induced amplitudes at jitter 1 (RIG.md band midpoints).
-pub const ROLL_AMPLITUDE_DEG: f32 = 2.0;
-pub const PITCH_AMPLITUDE_DEG: f32 = 1.25;
-pub const YAW_AMPLITUDE_DEG: f32 = 0.75;
-pub const HEAVE_AMPLITUDE_M: f32 = 0.010;
-const TERRAIN_AMPLITUDE_DEG: f32 = 0.4;
-const NOISE_AMPLITUDE_DEG: f32 = 0.15;
-const NOISE_AMPLITUDE_M: f32 = 0.001;
-/// Depth and rate of the cadence variation.
-const CADENCE_DEPTH: f32 = 0.04;
-const CADENCE_HZ: f32 = 0.05;
-/// Knots per second of the actuator-noise spline.
-const NOISE_KNOT_HZ: f32 = 20.0;
+/// Swing clearance at s = 0 and its growth per unit of s (m).
+pub const SWING_BASE_M: f32 = 0.04;
+pub const SWING_PER_SCALE_M: f32 = 0.03;
+/// Peak micro-relief of the physics ground at `s` = 1 (m).
+pub const RELIEF_M: f32 = 0.007;
+/// Joint target noise at `s` = 1, 1 sigma (rad), and its knot rate (Hz).
+pub const ACTUATOR_NOISE_RAD: f32 = 0.012;
+const ACTUATOR_NOISE_KNOT_HZ: f32 = 25.0;
+/// The sensor mast (LiDAR, PAL, thermal, polarization, mounts; estimate) and
+/// its offset from the centre line at `s` = 1 (m, base frame; height fixed).
+pub const PAYLOAD_KG: f32 = 1.5;
+pub const PAYLOAD_OFFSET_M: Vec3 = Vec3::new(0.015, 0.008, 0.0);
+pub const PAYLOAD_HEIGHT_M: f32 = 0.12;
 
-/// A seeded jitter model.
+/// The sources at one jitter scale.
 #[derive(Clone, Debug)]
-pub struct JitterModel {
-    scale: f32,
-    gait_hz: f32,
-    phases: [f32; 4],
-    terrain: [(f32, f32, f32, f32); 3], // (freq, phase roll, phase pitch, weight)
-    noise_knots: Vec<[f32; 4]>,
-    t0_s: f32,
+pub struct JitterSources {
+    pub scale: f32,
+    seed: u64,
 }
 
-impl JitterModel {
-    /// A model for times from `t0_s` over `duration_s`.
-    pub fn new(
-        scale: f32,
-        gait_hz: f32,
-        t0_s: f32,
-        duration_s: f32,
-        rng: &mut ChaCha8Rng,
-    ) -> JitterModel {
-        let phases = [
-            rng.random_range(0.0..TAU),
-            rng.random_range(0.0..TAU),
-            rng.random_range(0.0..TAU),
-            rng.random_range(0.0..TAU),
-        ];
-        let terrain = [0.3f32, 0.65, 1.2].map(|f| {
-            (
-                f * rng.random_range(0.9..1.1),
-                rng.random_range(0.0..TAU),
-                rng.random_range(0.0..TAU),
-                rng.random_range(0.6..1.0),
-            )
-        });
-        let n = (duration_s * NOISE_KNOT_HZ).ceil() as usize + 4;
-        let noise_knots = (0..n)
-            .map(|_| [0; 4].map(|_: i32| rng.random_range(-1.0..1.0f32)))
-            .collect();
-        JitterModel {
-            scale,
-            gait_hz,
-            phases,
-            terrain,
-            noise_knots,
-            t0_s,
-        }
+impl JitterSources {
+    pub fn new(scale: f32, seed: u64) -> JitterSources {
+        JitterSources { scale, seed }
     }
 
-    /// The offsets at time `t_s`.
-    pub fn at(&self, t_s: f32) -> JitterOffsets {
+    /// Weight of the virtual body stabiliser: (1 - s)^3, 1 at s = 0, 0 from s = 1 on.
+    pub fn stabiliser_weight(&self) -> f32 {
+        (1.0 - self.scale).clamp(0.0, 1.0).powi(3)
+    }
+
+    /// Swing foot clearance (m): higher steps swing the legs harder.
+    pub fn swing_clearance_m(&self) -> f32 {
+        SWING_BASE_M + SWING_PER_SCALE_M * self.scale
+    }
+
+    /// Peak micro-relief of the ground (m).
+    pub fn relief_m(&self) -> f32 {
+        RELIEF_M * self.scale
+    }
+
+    /// Payload mass (kg) and its centre in the base frame (m).
+    pub fn payload(&self) -> (f32, Vec3) {
+        (
+            PAYLOAD_KG,
+            PAYLOAD_OFFSET_M * self.scale + Vec3::Z * PAYLOAD_HEIGHT_M,
+        )
+    }
+
+    /// The actuator noise on joint `j` of `leg` at time `t_s` (rad): cosine
+    /// interpolation between seeded normal knots.
+    pub fn actuator_noise_rad(&self, leg: usize, j: usize, t_s: f64) -> f32 {
         if self.scale == 0.0 {
-            return JitterOffsets::default();
+            return 0.0;
         }
-        // gait phase with a slow +-4 % cadence variation (0.05 Hz): real trots are not
-        // metronomes, and a fixed 2f would alias onto the 10 Hz frames at one phase
-        let w = TAU * self.gait_hz * t_s
-            + (self.gait_hz * CADENCE_DEPTH / CADENCE_HZ)
-                * ((TAU * CADENCE_HZ * t_s + self.phases[0]).sin() - self.phases[0].sin());
-        let mut roll = ROLL_AMPLITUDE_DEG * (w + self.phases[0]).sin();
-        let mut pitch = PITCH_AMPLITUDE_DEG * (2.0 * w + self.phases[1]).sin();
-        let mut yaw = YAW_AMPLITUDE_DEG * (w + self.phases[2]).sin();
-        let mut heave = HEAVE_AMPLITUDE_M * (2.0 * w + self.phases[3]).sin();
-        for (f, pr, pp, k) in self.terrain {
-            roll += TERRAIN_AMPLITUDE_DEG * k * (TAU * f * t_s + pr).sin() / 3.0;
-            pitch += TERRAIN_AMPLITUDE_DEG * k * (TAU * f * t_s + pp).sin() / 3.0;
-        }
-        let n = self.noise(t_s);
-        roll += NOISE_AMPLITUDE_DEG * n[0];
-        pitch += NOISE_AMPLITUDE_DEG * n[1];
-        yaw += NOISE_AMPLITUDE_DEG * n[2];
-        heave += NOISE_AMPLITUDE_M * n[3];
-        JitterOffsets {
-            roll_rad: (roll * self.scale).to_radians(),
-            pitch_rad: (pitch * self.scale).to_radians(),
-            yaw_rad: (yaw * self.scale).to_radians(),
-            heave_m: heave * self.scale,
-        }
-    }
-
-    /// Smooth (cosine-interpolated) noise in -1..1.
-    fn noise(&self, t_s: f32) -> [f32; 4] {
-        let u = ((t_s - self.t0_s) * NOISE_KNOT_HZ).max(0.0);
-        let i = (u.floor() as usize).min(self.noise_knots.len() - 2);
-        let f = (u - i as f32).clamp(0.0, 1.0);
-        let s = 0.5 - 0.5 * (f * std::f32::consts::PI).cos();
-        let (a, b) = (self.noise_knots[i], self.noise_knots[i + 1]);
-        [0, 1, 2, 3].map(|k| a[k] + (b[k] - a[k]) * s)
+        let u = (t_s + 10.0) * ACTUATOR_NOISE_KNOT_HZ as f64;
+        let k = u.floor();
+        let f = (u - k) as f32;
+        let key = |k: f64| rng::derive_seed(self.seed, &[100 + (3 * leg + j) as u64, k as u64]);
+        let (a, b) = (rng::hash_normal(key(k)), rng::hash_normal(key(k + 1.0)));
+        let w = 0.5 - 0.5 * (f * std::f32::consts::PI).cos();
+        self.scale * ACTUATOR_NOISE_RAD * (a + (b - a) * w)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::SeedableRng;
 
-    fn rms(m: &JitterModel) -> [f32; 3] {
-        let n = 8000;
-        let mut acc = [0.0f32; 3];
-        for k in 0..n {
-            let j = m.at(k as f32 / 200.0);
-            acc[0] += j.roll_rad.to_degrees().powi(2);
-            acc[1] += j.pitch_rad.to_degrees().powi(2);
-            acc[2] += j.heave_m.powi(2);
-        }
-        acc.map(|a| (a / n as f32).sqrt())
+    #[test]
+    fn every_source_is_off_at_scale_zero_and_linear_in_it() {
+        let z = JitterSources::new(0.0, 5);
+        assert_eq!(z.relief_m(), 0.0);
+        assert_eq!(z.actuator_noise_rad(1, 2, 3.3), 0.0);
+        assert_eq!(z.payload().1, Vec3::Z * PAYLOAD_HEIGHT_M);
+        assert_eq!(z.swing_clearance_m(), SWING_BASE_M);
+        assert_eq!(z.stabiliser_weight(), 1.0);
+        let (a, b) = (JitterSources::new(1.0, 5), JitterSources::new(2.0, 5));
+        let n = |s: &JitterSources| s.actuator_noise_rad(1, 2, 3.3);
+        assert!((2.0 * n(&a) - n(&b)).abs() < 1e-7);
+        assert!((2.0 * a.relief_m() - b.relief_m()).abs() < 1e-7);
+        assert!((b.swing_clearance_m() - a.swing_clearance_m() - SWING_PER_SCALE_M).abs() < 1e-7);
+        assert_eq!(a.stabiliser_weight(), 0.0);
+        assert_eq!(JitterSources::new(0.5, 5).stabiliser_weight(), 0.125);
     }
 
     #[test]
-    fn zero_scale_is_smooth_and_rms_grows_with_scale() {
-        let make = |s: f32| JitterModel::new(s, 2.5, -0.2, 40.5, &mut ChaCha8Rng::seed_from_u64(3));
-        assert_eq!(rms(&make(0.0)), [0.0; 3]);
-        let r1 = rms(&make(1.0));
-        // a sinusoid of amplitude A has RMS A / sqrt(2): roll 2.0 deg -> 1.41 deg, plus small extras
-        assert!((1.3..1.6).contains(&r1[0]), "roll rms {}", r1[0]);
-        assert!((0.8..1.05).contains(&r1[1]), "pitch rms {}", r1[1]);
-        assert!((0.0065..0.0080).contains(&r1[2]), "heave rms {}", r1[2]);
-        let mut last = [0.0; 3];
-        for s in [0.0, 0.5, 1.0, 2.0, 4.0] {
-            let r = rms(&make(s));
-            for a in 0..3 {
-                assert!(r[a] >= last[a]);
-            }
-            last = r;
-        }
+    fn actuator_noise_has_its_stated_spread() {
+        let s = JitterSources::new(1.0, 9);
+        let n = 20000;
+        let var: f32 = (0..n)
+            .map(|k| s.actuator_noise_rad(0, 1, k as f64 * 0.04).powi(2))
+            .sum::<f32>()
+            / n as f32;
+        // sampled on its knots, the noise is the knots' normal values
+        let sigma = var.sqrt();
+        assert!((sigma - ACTUATOR_NOISE_RAD).abs() < 0.0005, "{sigma}");
     }
 }

@@ -44,6 +44,7 @@ pub fn sequence_files(seq: &str) -> Vec<String> {
         "poses.csv",
         "imu.csv",
         "jitter.csv",
+        "trace.csv",
     ]
     .iter()
     .map(|f| format!("sequences/{seq}/{f}"))

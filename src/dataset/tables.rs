@@ -1,7 +1,9 @@
-//! The per-sequence CSV tables: poses.csv, imu.csv, jitter.csv (FORMAT.md).
+//! The per-sequence CSV tables: poses.csv, imu.csv, jitter.csv (FORMAT.md) and
+//! trace.csv (kennel's full-rate body trace, docs/FORMAT.md).
 
 use glam::{Quat, Vec3};
 use kennel_sim::imu::ImuSample;
+use kennel_sim::PoseSample;
 use std::fmt::Write;
 
 /// One row of poses.csv.
@@ -85,6 +87,59 @@ pub fn jitter_csv(rows: &[JitterRow]) -> String {
             "{},{:.6},{:.6},{:.6},{:.4}",
             r.frame, r.d_roll_deg, r.d_pitch_deg, r.d_heave_m, r.pal_erp_row_shift_px
         );
+    }
+    s
+}
+
+/// The header of trace.csv.
+pub const TRACE_HEADER: &str = "t_s,tx,ty,tz,qw,qx,qy,qz,\
+nominal_tx,nominal_ty,nominal_tz,nominal_qw,nominal_qx,nominal_qy,nominal_qz,\
+d_roll_deg,d_pitch_deg,d_yaw_deg,d_heave_m,\
+fr_abduction,fr_hip,fr_knee,fl_abduction,fl_hip,fl_knee,\
+rr_abduction,rr_hip,rr_knee,rl_abduction,rl_hip,rl_knee,\
+contact_fr,contact_fl,contact_rr,contact_rl";
+
+/// trace.csv text: world_from_base and its nominal twin, the jitter, the joint
+/// angles (rad) and the foot contacts (0/1) at the trace rate, samples at t >= 0.
+pub fn trace_csv(trace: &[PoseSample]) -> String {
+    let mut s = String::from(TRACE_HEADER);
+    s.push('\n');
+    for p in trace.iter().filter(|p| p.t_s >= -1e-9) {
+        let (t, q) = (p.position_m, p.rotation);
+        let (nt, nq) = (p.nominal_position_m, p.nominal_rotation);
+        let j = p.jitter;
+        let _ = write!(
+            s,
+            "{:.6},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},{:.6}",
+            p.t_s.max(0.0),
+            t.x,
+            t.y,
+            t.z,
+            q.w,
+            q.x,
+            q.y,
+            q.z,
+            nt.x,
+            nt.y,
+            nt.z,
+            nq.w,
+            nq.x,
+            nq.y,
+            nq.z,
+            j.roll_rad.to_degrees(),
+            j.pitch_rad.to_degrees(),
+            j.yaw_rad.to_degrees(),
+            j.heave_m
+        );
+        for leg in &p.joints_rad {
+            for a in leg {
+                let _ = write!(s, ",{a:.6}");
+            }
+        }
+        for c in p.foot_contacts {
+            let _ = write!(s, ",{}", c as u8);
+        }
+        s.push('\n');
     }
     s
 }

@@ -283,6 +283,8 @@ fn check_other(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
             "t_s,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z",
             (frames - 1) * 20,
         )
+    } else if rel.ends_with("/trace.csv") {
+        csv(super::tables::TRACE_HEADER, (frames - 1) * 20)
     } else if rel.ends_with(".json") {
         serde_json::from_slice::<serde_json::Value>(data)
             .map(|_| ())

@@ -10,7 +10,7 @@ use crate::config::Config;
 use crate::dataset::atomic::{write_atomic, FileRecord};
 use crate::dataset::journal::{self, Journal};
 use crate::dataset::layout::sequence_files;
-use crate::dataset::tables::{imu_csv, jitter_csv, poses_csv, JitterRow, PoseRow};
+use crate::dataset::tables::{imu_csv, jitter_csv, poses_csv, trace_csv, JitterRow, PoseRow};
 use crate::dataset::{atomic, calib};
 use anyhow::{anyhow, Context, Result};
 use glam::EulerRot;
@@ -46,14 +46,7 @@ pub fn rig_of(cfg: &Config) -> Rig {
 
 /// The episode parameters of a config.
 pub fn episode_config(cfg: &Config) -> EpisodeConfig {
-    EpisodeConfig {
-        duration_s: cfg.dataset.frames as f64 * FRAME_PERIOD_S,
-        speed_mps: cfg.robot.speed_mps,
-        gait_hz: cfg.robot.gait_hz,
-        jitter: cfg.robot.jitter,
-        trace_rate_hz: cfg.robot.trace_rate_hz,
-        base_height_m: cfg.robot.base_height_m,
-    }
+    cfg.episode()
 }
 
 /// The scene of sequence `i` (independent of the jitter, so sweeps share it).
@@ -228,7 +221,7 @@ pub fn operator_behind(scene: &Scene, episode: &Episode) -> kennel_scenes::actor
     kennel_scenes::actors::operator(OPERATOR_INSTANCE, keys)
 }
 
-/// calib/*, poses.csv, imu.csv, jitter.csv.
+/// calib/*, poses.csv, imu.csv, jitter.csv, trace.csv.
 fn write_sequence_files(
     cfg: &Config,
     out: &Path,
@@ -301,6 +294,11 @@ fn write_sequence_files(
         out,
         &format!("sequences/{name}/jitter.csv"),
         jitter_csv(&jitter_rows).as_bytes(),
+    )?);
+    recs.push(write_atomic(
+        out,
+        &format!("sequences/{name}/trace.csv"),
+        trace_csv(&poses.episode.trace).as_bytes(),
     )?);
     Ok(recs)
 }
