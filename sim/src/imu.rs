@@ -1,5 +1,6 @@
 //! IMU samples from the pose trace: gyro (body angular velocity) and
-//! accelerometer (specific force in the base frame), with white noise.
+//! accelerometer (specific force in the base frame), with a per-sequence
+//! turn-on bias and white noise.
 
 use glam::{Quat, Vec3};
 use kennel_scenes::rng::hash_normal;
@@ -10,6 +11,27 @@ pub const GRAVITY_MPS2: f32 = 9.80665;
 pub const GYRO_NOISE_RADPS: f32 = 0.002;
 /// Accelerometer white noise, 1 sigma (m/s^2) (estimate).
 pub const ACCEL_NOISE_MPS2: f32 = 0.02;
+/// Turn-on biases, 1 sigma per axis, constant over a sequence (estimates for a
+/// consumer MEMS IMU: about 0.2 deg/s and 3 mg).
+pub const GYRO_BIAS_RADPS: f32 = 0.003;
+pub const ACCEL_BIAS_MPS2: f32 = 0.03;
+
+/// The seeded (gyro, accelerometer) turn-on biases of a sequence.
+pub fn biases(seed: u64) -> (Vec3, Vec3) {
+    let b = |c: u64, s: f32| hash_normal(seed.wrapping_mul(31).wrapping_add(1000 + c)) * s;
+    (
+        Vec3::new(
+            b(1, GYRO_BIAS_RADPS),
+            b(2, GYRO_BIAS_RADPS),
+            b(3, GYRO_BIAS_RADPS),
+        ),
+        Vec3::new(
+            b(4, ACCEL_BIAS_MPS2),
+            b(5, ACCEL_BIAS_MPS2),
+            b(6, ACCEL_BIAS_MPS2),
+        ),
+    )
+}
 
 /// One IMU reading in the base frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,6 +44,7 @@ pub struct ImuSample {
 /// IMU readings from uniformly sampled poses (central differences; `seed` for the noise).
 pub fn imu_from_poses(t_s: &[f64], pos_m: &[Vec3], rot: &[Quat], seed: u64) -> Vec<ImuSample> {
     let n = t_s.len();
+    let (gyro_bias, accel_bias) = biases(seed);
     let mut out = Vec::with_capacity(n);
     for k in 0..n {
         let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
@@ -47,12 +70,14 @@ pub fn imu_from_poses(t_s: &[f64], pos_m: &[Vec3], rot: &[Quat], seed: u64) -> V
         out.push(ImuSample {
             t_s: t_s[k],
             gyro_radps: gyro
+                + gyro_bias
                 + Vec3::new(
                     noise(1, GYRO_NOISE_RADPS),
                     noise(2, GYRO_NOISE_RADPS),
                     noise(3, GYRO_NOISE_RADPS),
                 ),
             accel_mps2: accel
+                + accel_bias
                 + Vec3::new(
                     noise(4, ACCEL_NOISE_MPS2),
                     noise(5, ACCEL_NOISE_MPS2),
@@ -73,11 +98,12 @@ mod tests {
         let p = vec![Vec3::new(1.0, 2.0, 0.3); 400];
         let r = vec![Quat::IDENTITY; 400];
         let imu = imu_from_poses(&t, &p, &r, 1);
+        let (gb, ab) = biases(1);
         let mean_z: f32 = imu[1..399].iter().map(|s| s.accel_mps2.z).sum::<f32>() / 398.0;
         // noise 0.02 / sqrt(398) = 0.001
-        assert!((mean_z - GRAVITY_MPS2).abs() < 0.005, "{mean_z}");
+        assert!((mean_z - GRAVITY_MPS2 - ab.z).abs() < 0.005, "{mean_z}");
         let mean_gx: f32 = imu.iter().map(|s| s.gyro_radps.x).sum::<f32>() / 400.0;
-        assert!(mean_gx.abs() < 0.0005);
+        assert!((mean_gx - gb.x).abs() < 0.0005);
     }
 
     #[test]
@@ -90,6 +116,20 @@ mod tests {
             .collect();
         let imu = imu_from_poses(&t, &p, &r, 2);
         let mean: f32 = imu.iter().map(|s| s.gyro_radps.z).sum::<f32>() / 200.0;
-        assert!((mean - 0.5).abs() < 0.001, "{mean}");
+        assert!((mean - 0.5 - biases(2).0.z).abs() < 0.001, "{mean}");
+    }
+
+    #[test]
+    fn biases_are_seeded_and_of_their_stated_size() {
+        assert_eq!(biases(5), biases(5));
+        assert_ne!(biases(5), biases(6));
+        // over many sequences the spread matches the stated sigma (within 10 %)
+        let n = 4000;
+        let var: f32 = (0..n).map(|s| biases(s).0.x.powi(2)).sum::<f32>() / n as f32;
+        assert!(
+            (var.sqrt() / GYRO_BIAS_RADPS - 1.0).abs() < 0.1,
+            "{}",
+            var.sqrt()
+        );
     }
 }
