@@ -171,33 +171,34 @@ mod tests {
         let q = [[0.0, 0.8, -1.5]; 4];
         let h = -foot_from_hip_m(0, q[0]).z + crate::go2::FOOT_RADIUS_M;
         let gains = Gains {
-            kp_nm_per_rad: 120.0,
-            kd_nms_per_rad: 2.0,
+            kp_nm_per_rad: 150.0,
+            kd_nms_per_rad: 10.0,
         };
         let mut r = Robot::new(
             &terrain,
             (Vec3::new(0.0, 0.0, h), Quat::IDENTITY),
-            &[q; 4][0],
+            &q,
             Vec3::ZERO,
             gains,
             (0.0, Vec3::ZERO),
-            0.0025,
+            0.005,
         );
+        // the multibody starts at the joint angles it was given, feet on the ground
         let s0 = r.state();
-        for k in 0..400 {
+        for leg in 0..4 {
+            for j in 0..3 {
+                assert!((s0.q_rad[leg][j] - q[leg][j]).abs() < 1e-4, "{:?}", s0.q_rad);
+            }
+            assert!((s0.feet_m[leg].z - crate::go2::FOOT_RADIUS_M).abs() < 1e-4);
+        }
+        for _ in 0..400 {
             r.set_targets(&q);
             r.step();
-            if k % 40 == 0 {
-                let s = r.state();
-                eprintln!("{k}: z {:.4} q {:?}", s.position_m.z, s.q_rad[0]);
-            }
         }
+        // 2 s later it still stands: the legs sag by the load over kp (measured 8 mm)
         let s = r.state();
-        eprintln!("start z {} feet {:?}", s0.position_m.z, s0.feet_m);
-        assert!(
-            (s.position_m.z - h).abs() < 0.02,
-            "z {} vs {h}",
-            s.position_m.z
-        );
+        assert!((s.position_m.z - h).abs() < 0.015, "z {} vs {h}", s.position_m.z);
+        assert!(s.rotation.angle_between(Quat::IDENTITY) < 0.02);
+        assert!(s.position_m.truncate().length() < 0.01, "it slid");
     }
 }

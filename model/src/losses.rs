@@ -1,0 +1,255 @@
+//! The training losses of VoxelHound (RIG.md): cross-entropy, Lovasz-softmax
+//! (Berman et al., CVPR 2018) and MonoScene's scene-class affinity losses
+//! (geometry and semantic; Cao and de Charette, CVPR 2022), all ignoring 255.
+//!
+//! Inputs are flattened voxels: logits (N, C) and labels (N) with classes
+//! 0..C (0 = free) or `IGNORE`.
+
+use burn::prelude::*;
+use burn::tensor::activation::{log_softmax, softmax};
+
+/// The label of voxels that take no part in a loss or metric.
+pub const IGNORE: i64 = 255;
+/// Probabilities are clamped here before a log (torch's BCE clamps at -100).
+const EPS: f64 = 1e-7;
+
+/// The labels as host integers and the indices of the non-ignored voxels.
+fn valid_indices(labels: &Tensor<1, Int>) -> (Vec<i64>, Vec<i64>) {
+    let l: Vec<i64> = labels
+        .to_data()
+        .convert::<i64>()
+        .to_vec::<i64>()
+        .expect("integer labels");
+    let idx = (0..l.len() as i64).filter(|&i| l[i as usize] != IGNORE).collect();
+    (l, idx)
+}
+
+/// Mean cross-entropy over the non-ignored voxels.
+pub fn cross_entropy(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
+    let [n, _] = logits.dims();
+    let device = logits.device();
+    let valid = labels.clone().not_equal_elem(IGNORE);
+    let safe = labels.mask_fill(valid.clone().bool_not(), 0);
+    let log_p = log_softmax(logits, 1).gather(1, safe.reshape([n, 1])).reshape([n]);
+    let valid = valid.float();
+    let count = valid.clone().sum().clamp_min(1.0);
+    let _ = device;
+    log_p.mul(valid).sum().neg().div(count)
+}
+
+/// Lovasz-softmax over the classes present in the labels, from logits.
+pub fn lovasz_softmax(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
+    lovasz_softmax_probs(softmax(logits, 1), labels)
+}
+
+/// Lovasz-softmax from probabilities (N, C): per class present, the errors
+/// |fg - p| sorted in decreasing order dotted with the Lovasz extension's
+/// gradient of the Jaccard loss; the mean over those classes.
+pub fn lovasz_softmax_probs(probs: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
+    let device = probs.device();
+    let [_, c] = probs.dims();
+    let (l, idx) = valid_indices(&labels);
+    if idx.is_empty() {
+        return Tensor::<1>::zeros([1], &device);
+    }
+    let idx_t = Tensor::<1, Int>::from_ints(idx.as_slice(), &device);
+    let p = probs.select(0, idx_t);
+    let mut total: Option<Tensor<1>> = None;
+    let mut classes = 0;
+    for class in 0..c {
+        let fg: Vec<f32> = idx
+            .iter()
+            .map(|&i| (l[i as usize] == class as i64) as u8 as f32)
+            .collect();
+        if !fg.iter().any(|v| *v > 0.0) {
+            continue;
+        }
+        classes += 1;
+        let fg_t = Tensor::<1>::from_floats(fg.as_slice(), &device);
+        let p_c = p.clone().narrow(1, class, 1).reshape([idx.len()]);
+        let err = fg_t.sub(p_c).abs();
+        let (sorted, perm) = err.sort_descending_with_indices(0);
+        let perm: Vec<i64> = perm.into_data().convert::<i64>().to_vec::<i64>().expect("indices");
+        let fg_sorted: Vec<f32> = perm.iter().map(|&k| fg[k as usize]).collect();
+        let grad = Tensor::<1>::from_floats(lovasz_grad(&fg_sorted).as_slice(), &device);
+        let term = sorted.mul(grad).sum();
+        total = Some(match total {
+            Some(t) => t + term,
+            None => term,
+        });
+    }
+    total.map_or_else(|| Tensor::zeros([1], &device), |t| t.div_scalar(classes as f64))
+}
+
+/// Gradient of the Lovasz extension of the Jaccard loss for sorted ground truth.
+pub fn lovasz_grad(gt_sorted: &[f32]) -> Vec<f32> {
+    let gts: f32 = gt_sorted.iter().sum();
+    let mut cum_fg = 0.0;
+    let mut cum_bg = 0.0;
+    let mut jaccard = Vec::with_capacity(gt_sorted.len());
+    for &g in gt_sorted {
+        cum_fg += g;
+        cum_bg += 1.0 - g;
+        let intersection = gts - cum_fg;
+        let union = gts + cum_bg;
+        jaccard.push(1.0 - intersection / union);
+    }
+    let mut grad = jaccard.clone();
+    for k in (1..grad.len()).rev() {
+        grad[k] -= jaccard[k - 1];
+    }
+    grad
+}
+
+fn bce_with_one(x: Tensor<1>) -> Tensor<1> {
+    x.clamp_min(EPS).log().neg()
+}
+
+/// MonoScene's geometry scene-class affinity loss: precision, recall and
+/// specificity of "occupied" (1 - p(free)) against the labels, each as -log.
+pub fn geo_scal_loss(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
+    let device = logits.device();
+    let (l, idx) = valid_indices(&labels);
+    if idx.is_empty() {
+        return Tensor::zeros([1], &device);
+    }
+    let [_, c] = logits.dims();
+    let p = softmax(logits, 1).select(0, Tensor::<1, Int>::from_ints(idx.as_slice(), &device));
+    let n = idx.len();
+    let occupied = p.narrow(1, 0, 1).reshape([n]).neg().add_scalar(1.0);
+    let t: Vec<f32> = idx.iter().map(|&i| (l[i as usize] != 0) as u8 as f32).collect();
+    let _ = c;
+    affinity_terms(occupied, &t, &device)
+}
+
+/// MonoScene's semantic scene-class affinity loss: per class present, the same
+/// three terms on p(class); the mean over those classes.
+pub fn sem_scal_loss(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
+    let device = logits.device();
+    let (l, idx) = valid_indices(&labels);
+    let [_, c] = logits.dims();
+    if idx.is_empty() {
+        return Tensor::zeros([1], &device);
+    }
+    let p = softmax(logits, 1).select(0, Tensor::<1, Int>::from_ints(idx.as_slice(), &device));
+    let n = idx.len();
+    let mut total: Option<Tensor<1>> = None;
+    let mut classes = 0;
+    for class in 0..c {
+        let t: Vec<f32> = idx
+            .iter()
+            .map(|&i| (l[i as usize] == class as i64) as u8 as f32)
+            .collect();
+        if !t.iter().any(|v| *v > 0.0) {
+            continue;
+        }
+        classes += 1;
+        let term = affinity_terms(p.clone().narrow(1, class, 1).reshape([n]), &t, &device);
+        total = Some(match total {
+            Some(s) => s + term,
+            None => term,
+        });
+    }
+    total.map_or_else(|| Tensor::zeros([1], &device), |s| s.div_scalar(classes as f64))
+}
+
+/// -log precision - log recall - log specificity of probabilities `p` against
+/// the 0/1 target `t` (terms whose denominator is empty are left out).
+fn affinity_terms(p: Tensor<1>, t: &[f32], device: &Device) -> Tensor<1> {
+    let t_sum: f32 = t.iter().sum();
+    let not_t_sum = t.len() as f32 - t_sum;
+    let t_t = Tensor::<1>::from_floats(t, device);
+    let intersection = p.clone().mul(t_t.clone()).sum();
+    let mut loss = bce_with_one(intersection.clone().div(p.clone().sum().clamp_min(EPS)));
+    if t_sum > 0.0 {
+        loss = loss + bce_with_one(intersection.div_scalar(t_sum as f64));
+    }
+    if not_t_sum > 0.0 {
+        let true_negative = p.neg().add_scalar(1.0).mul(t_t.neg().add_scalar(1.0)).sum();
+        loss = loss + bce_with_one(true_negative.div_scalar(not_t_sum as f64));
+    }
+    loss
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn device() -> Device {
+        Device::flex()
+    }
+
+    /// Logits ln(p) of rows of probabilities (softmax gives p back).
+    fn logits_of(probs: &[[f32; 2]]) -> Tensor<2> {
+        let v: Vec<f32> = probs.iter().flat_map(|r| r.map(f32::ln)).collect();
+        Tensor::<1>::from_floats(v.as_slice(), &device()).reshape([probs.len(), 2])
+    }
+
+    fn labels(v: &[i64]) -> Tensor<1, Int> {
+        Tensor::<1, Int>::from_ints(v, &device())
+    }
+
+    fn scalar(t: Tensor<1>) -> f32 {
+        t.into_data().to_vec::<f32>().unwrap()[0]
+    }
+
+    // three voxels labelled 1, 0, 1 with p(class 1) = 0.8, 0.3, 0.4, and a
+    // fourth, ignored voxel that must change nothing
+    const PROBS: [[f32; 2]; 4] = [[0.2, 0.8], [0.7, 0.3], [0.6, 0.4], [0.01, 0.99]];
+    const LABELS: [i64; 4] = [1, 0, 1, IGNORE];
+
+    #[test]
+    fn cross_entropy_matches_a_hand_computation() {
+        // -(ln 0.8 + ln 0.7 + ln 0.4) / 3
+        let want = -(0.8f32.ln() + 0.7f32.ln() + 0.4f32.ln()) / 3.0;
+        let got = scalar(cross_entropy(logits_of(&PROBS), labels(&LABELS)));
+        assert!((got - want).abs() < 1e-5, "{got} vs {want}");
+        assert!((want - 0.49870).abs() < 1e-4);
+    }
+
+    #[test]
+    fn lovasz_matches_a_hand_computation() {
+        // class 1: errors (0.2, 0.3, 0.6) sorted (0.6, 0.3, 0.2) over ground truth
+        // (1, 0, 1): Jaccard (0.5, 2/3, 1) -> gradient (0.5, 1/6, 1/3) -> 0.41667;
+        // class 0: sorted ground truth (0, 1, 0): gradient (0.5, 0.5, 0) -> 0.45
+        assert_eq!(lovasz_grad(&[1.0, 0.0, 1.0]).len(), 3);
+        let g = lovasz_grad(&[1.0, 0.0, 1.0]);
+        assert!((g[0] - 0.5).abs() < 1e-6 && (g[1] - 1.0 / 6.0).abs() < 1e-6);
+        let probs: Vec<f32> = PROBS.iter().flatten().copied().collect();
+        let probs = Tensor::<1>::from_floats(probs.as_slice(), &device()).reshape([4, 2]);
+        let got = scalar(lovasz_softmax_probs(probs, labels(&LABELS)));
+        let want = (0.6 * 0.5 + 0.3 / 6.0 + 0.2 / 3.0 + 0.45) / 2.0;
+        assert!((got - want).abs() < 1e-5, "{got} vs {want}");
+    }
+
+    #[test]
+    fn geometry_affinity_matches_a_hand_computation() {
+        // occupied p = (0.8, 0.3, 0.4) vs (1, 0, 1): precision 1.2 / 1.5, recall
+        // 1.2 / 2, specificity 0.7 / 1
+        let want = -(0.8f32.ln() + 0.6f32.ln() + 0.7f32.ln());
+        let got = scalar(geo_scal_loss(logits_of(&PROBS), labels(&LABELS)));
+        assert!((got - want).abs() < 1e-4, "{got} vs {want}");
+    }
+
+    #[test]
+    fn a_perfect_prediction_costs_nothing() {
+        let d = device();
+        let l = [0i64, 3, 3, 1, IGNORE, 2];
+        let mut v = Vec::new();
+        for &c in &l {
+            for k in 0..4 {
+                v.push(if k as i64 == c { 30.0 } else { 0.0 });
+            }
+        }
+        let logits = Tensor::<1>::from_floats(v.as_slice(), &d).reshape([6, 4]);
+        for (name, loss) in [
+            ("ce", cross_entropy(logits.clone(), labels(&l))),
+            ("lovasz", lovasz_softmax(logits.clone(), labels(&l))),
+            ("geo", geo_scal_loss(logits.clone(), labels(&l))),
+            ("sem", sem_scal_loss(logits.clone(), labels(&l))),
+        ] {
+            let x = scalar(loss);
+            assert!(x.abs() < 1e-5, "{name}: {x}");
+        }
+    }
+}
