@@ -18,9 +18,11 @@ fn valid_indices(labels: &Tensor<1, Int>) -> (Vec<i64>, Vec<i64>) {
     let l: Vec<i64> = labels
         .to_data()
         .convert::<i64>()
-        .to_vec::<i64>()
+        .try_to_vec::<i64>()
         .expect("integer labels");
-    let idx = (0..l.len() as i64).filter(|&i| l[i as usize] != IGNORE).collect();
+    let idx = (0..l.len() as i64)
+        .filter(|&i| l[i as usize] != IGNORE)
+        .collect();
     (l, idx)
 }
 
@@ -30,7 +32,9 @@ pub fn cross_entropy(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
     let device = logits.device();
     let valid = labels.clone().not_equal_elem(IGNORE);
     let safe = labels.mask_fill(valid.clone().bool_not(), 0);
-    let log_p = log_softmax(logits, 1).gather(1, safe.reshape([n, 1])).reshape([n]);
+    let log_p = log_softmax(logits, 1)
+        .gather(1, safe.reshape([n, 1]))
+        .reshape([n]);
     let valid = valid.float();
     let count = valid.clone().sum().clamp_min(1.0);
     let _ = device;
@@ -69,7 +73,11 @@ pub fn lovasz_softmax_probs(probs: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<
         let p_c = p.clone().narrow(1, class, 1).reshape([idx.len()]);
         let err = fg_t.sub(p_c).abs();
         let (sorted, perm) = err.sort_descending_with_indices(0);
-        let perm: Vec<i64> = perm.into_data().convert::<i64>().to_vec::<i64>().expect("indices");
+        let perm: Vec<i64> = perm
+            .into_data()
+            .convert::<i64>()
+            .try_to_vec::<i64>()
+            .expect("indices");
         let fg_sorted: Vec<f32> = perm.iter().map(|&k| fg[k as usize]).collect();
         let grad = Tensor::<1>::from_floats(lovasz_grad(&fg_sorted).as_slice(), &device);
         let term = sorted.mul(grad).sum();
@@ -78,7 +86,10 @@ pub fn lovasz_softmax_probs(probs: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<
             None => term,
         });
     }
-    total.map_or_else(|| Tensor::zeros([1], &device), |t| t.div_scalar(classes as f64))
+    total.map_or_else(
+        || Tensor::zeros([1], &device),
+        |t| t.div_scalar(classes as f64),
+    )
 }
 
 /// Gradient of the Lovasz extension of the Jaccard loss for sorted ground truth.
@@ -117,7 +128,10 @@ pub fn geo_scal_loss(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
     let p = softmax(logits, 1).select(0, Tensor::<1, Int>::from_ints(idx.as_slice(), &device));
     let n = idx.len();
     let occupied = p.narrow(1, 0, 1).reshape([n]).neg().add_scalar(1.0);
-    let t: Vec<f32> = idx.iter().map(|&i| (l[i as usize] != 0) as u8 as f32).collect();
+    let t: Vec<f32> = idx
+        .iter()
+        .map(|&i| (l[i as usize] != 0) as u8 as f32)
+        .collect();
     let _ = c;
     affinity_terms(occupied, &t, &device)
 }
@@ -150,7 +164,10 @@ pub fn sem_scal_loss(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
             None => term,
         });
     }
-    total.map_or_else(|| Tensor::zeros([1], &device), |s| s.div_scalar(classes as f64))
+    total.map_or_else(
+        || Tensor::zeros([1], &device),
+        |s| s.div_scalar(classes as f64),
+    )
 }
 
 /// -log precision - log recall - log specificity of probabilities `p` against
@@ -190,7 +207,7 @@ mod tests {
     }
 
     fn scalar(t: Tensor<1>) -> f32 {
-        t.into_data().to_vec::<f32>().unwrap()[0]
+        t.into_data().try_to_vec::<f32>().unwrap()[0]
     }
 
     // three voxels labelled 1, 0, 1 with p(class 1) = 0.8, 0.3, 0.4, and a

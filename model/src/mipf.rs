@@ -81,7 +81,11 @@ impl Mipf {
     /// Fuses the LiDAR BEV (B, C_l, X, Y) with the image modalities' BEV maps
     /// (B, C_m, X', Y'), in the configured order: (B, D, X, Y).
     pub fn forward(&self, lidar: Tensor<4>, images: Vec<Tensor<4>>) -> Tensor<4> {
-        assert_eq!(images.len(), self.branches.len(), "one map per image modality");
+        assert_eq!(
+            images.len(),
+            self.branches.len(),
+            "one map per image modality"
+        );
         let f_l = self.phi_l.forward(lidar);
         let [b, d, x, y] = f_l.dims();
         let prompts: Vec<Tensor<2>> = self
@@ -95,7 +99,12 @@ impl Mipf {
             .collect();
         let p = Tensor::stack::<3>(prompts, 1); // (B, M, d_p)
         let queries = f_l.clone().reshape([b, d, x * y]).swap_dims(1, 2); // (B, N, D)
-        let attn = prompt_attention(queries, self.w_k.forward(p.clone()), self.w_v.forward(p), self.heads);
+        let attn = prompt_attention(
+            queries,
+            self.w_k.forward(p.clone()),
+            self.w_v.forward(p),
+            self.heads,
+        );
         let f_attn = attn.swap_dims(1, 2).reshape([b, d, x, y]);
         let gate = sigmoid(self.gamma.forward(f_attn));
         f_l.clone() + gate * f_l
@@ -145,10 +154,13 @@ mod tests {
             t3(&[1.0, 2.0, 3.0, -1.0], [1, 2, 2]),
             1,
         );
-        let v = out.into_data().to_vec::<f32>().unwrap();
+        let v = out.into_data().try_to_vec::<f32>().unwrap();
         let w1 = 2f32.sqrt().exp() / (2f32.sqrt().exp() + 1.0);
         let want = [w1 + 3.0 * (1.0 - w1), 2.0 * w1 - (1.0 - w1)];
-        assert!((v[0] - want[0]).abs() < 1e-5 && (v[1] - want[1]).abs() < 1e-5, "{v:?} vs {want:?}");
+        assert!(
+            (v[0] - want[0]).abs() < 1e-5 && (v[1] - want[1]).abs() < 1e-5,
+            "{v:?} vs {want:?}"
+        );
         assert!((want[0] - 1.39114).abs() < 1e-4);
     }
 
@@ -158,7 +170,10 @@ mod tests {
         let q = t3(&[1.0, -1.0], [1, 1, 2]);
         let k = t3(&[1.0, 0.0, 0.0, 1.0], [1, 2, 2]);
         let v = t3(&[10.0, 20.0, 30.0, 40.0], [1, 2, 2]);
-        let out = prompt_attention(q, k, v, 2).into_data().to_vec::<f32>().unwrap();
+        let out = prompt_attention(q, k, v, 2)
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
         // head 1: scores (1, 0) -> weights (e/(e+1), 1/(e+1)) on (10, 30)
         let a = 1f32.exp() / (1f32.exp() + 1.0);
         assert!((out[0] - (10.0 * a + 30.0 * (1.0 - a))).abs() < 1e-4);
@@ -179,8 +194,12 @@ mod tests {
         assert_eq!(out.dims(), [2, 16, 8, 8]);
         // F_f = (1 + M) F_l~ with M in (0, 1): the ratio to phi_l(F_l) lies in (1, 2)
         let base = mipf.phi_l.forward(lidar);
-        let ratio = out.div(base.clone()).into_data().to_vec::<f32>().unwrap();
-        let base = base.into_data().to_vec::<f32>().unwrap();
+        let ratio = out
+            .div(base.clone())
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
+        let base = base.into_data().try_to_vec::<f32>().unwrap();
         for (r, b) in ratio.iter().zip(base) {
             if b.abs() > 1e-3 {
                 assert!(*r > 1.0 - 1e-4 && *r < 2.0 + 1e-4, "{r}");

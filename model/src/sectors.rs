@@ -64,23 +64,29 @@ mod tests {
 
     #[test]
     fn columns_fall_in_the_sector_of_their_azimuth() {
-        // just right of +x: sector 0; +y (90 deg): sector 1 of 6 (60..120),
-        // sector 2 of 8 (90..135); -x (180 deg, y just above 0): sector 3 of 6;
+        // just left of +x: sector 0; +y (89.1 deg): sector 1 of 6 (60..120) and
+        // of 8 (45..90), 90.9 deg: sector 2 of 8; -x (180.9 deg): sector 3 of 6;
         // just below +x (359 deg): the last sector
         assert_eq!(sector_of(63, 32, 6), 0);
         assert_eq!(sector_of(32, 63, 6), 1);
-        assert_eq!(sector_of(32, 63, 8), 2);
-        assert_eq!(sector_of(0, 32, 6), 3);
+        assert_eq!(sector_of(32, 63, 8), 1);
+        assert_eq!(sector_of(31, 63, 8), 2);
+        assert_eq!(sector_of(0, 31, 6), 3);
+        assert_eq!(sector_of(0, 32, 6), 2);
         assert_eq!(sector_of(63, 31, 6), 5);
         assert_eq!(sector_of(63, 31, 8), 7);
-        // the 64 x 64 columns split evenly over 8 sectors by symmetry
+        // the grid's quarter-turn symmetry: a quadrant's two sectors hold its 1024
+        // columns (the 32 on the diagonal, at exactly 45 deg, go to the upper one)
         let mut n = [0usize; 8];
         for ix in 0..GRID_XY {
             for iy in 0..GRID_XY {
                 n[sector_of(ix, iy, 8)] += 1;
             }
         }
-        assert!(n.iter().all(|&k| k == 512), "{n:?}");
+        for k in 0..8 {
+            assert_eq!(n[k], n[(k + 2) % 8], "{n:?}");
+        }
+        assert_eq!((n[0], n[1]), (496, 528), "{n:?}");
     }
 
     #[test]

@@ -61,7 +61,9 @@ impl Vjc {
         let e = relu(self.conv2.forward(relu(self.conv1.forward(f_v))));
         let pooled = self.pool.forward(e);
         let [_, hidden, _] = pooled.dims();
-        self.regress.forward(pooled.reshape([b, hidden])).reshape([b])
+        self.regress
+            .forward(pooled.reshape([b, hidden]))
+            .reshape([b])
     }
 
     /// The compensated features and the offsets (rows) it applied.
@@ -86,7 +88,10 @@ pub fn shift_rows(f: Tensor<4>, rows: Tensor<1>) -> Tensor<4> {
             .sub_scalar(1.0)
     };
     let gx = centres(w).reshape([1, 1, w]).expand([b, h, w]);
-    let dh = rows.mul_scalar(2.0 / h as f64).reshape([b, 1, 1]).expand([b, h, w]);
+    let dh = rows
+        .mul_scalar(2.0 / h as f64)
+        .reshape([b, 1, 1])
+        .expand([b, h, w]);
     let gy = centres(h).reshape([1, h, 1]).expand([b, h, w]) + dh;
     let grid = Tensor::stack::<4>(vec![gx, gy], 3);
     f.grid_sample_2d(grid, GridSampleOptions::default())
@@ -114,7 +119,7 @@ mod tests {
     }
 
     fn values(t: Tensor<4>) -> Vec<f32> {
-        t.into_data().to_vec::<f32>().unwrap()
+        t.into_data().try_to_vec::<f32>().unwrap()
     }
 
     #[test]
@@ -122,7 +127,7 @@ mod tests {
         let vjc = VjcConfig::new(2).init(&device());
         let f = rows_map(8, 5);
         let (out, rows) = vjc.forward(f.clone());
-        assert_eq!(rows.into_data().to_vec::<f32>().unwrap(), vec![0.0]);
+        assert_eq!(rows.into_data().try_to_vec::<f32>().unwrap(), vec![0.0]);
         for (a, b) in values(out).iter().zip(values(f)) {
             assert!((a - b).abs() < 1e-5, "{a} vs {b}");
         }
@@ -140,7 +145,10 @@ mod tests {
                 if src >= 0.0 && src <= (h - 1) as f32 {
                     for x in 0..w {
                         let got = out[y * w + x];
-                        assert!((got - src).abs() < 1e-4, "shift {shift} row {y}: {got} vs {src}");
+                        assert!(
+                            (got - src).abs() < 1e-4,
+                            "shift {shift} row {y}: {got} vs {src}"
+                        );
                         let got1 = out[h * w + y * w + x];
                         assert!((got1 - (src + 100.0)).abs() < 1e-3);
                     }

@@ -187,7 +187,11 @@ mod tests {
         let s0 = r.state();
         for leg in 0..4 {
             for j in 0..3 {
-                assert!((s0.q_rad[leg][j] - q[leg][j]).abs() < 1e-4, "{:?}", s0.q_rad);
+                assert!(
+                    (s0.q_rad[leg][j] - q[leg][j]).abs() < 1e-4,
+                    "{:?}",
+                    s0.q_rad
+                );
             }
             assert!((s0.feet_m[leg].z - crate::go2::FOOT_RADIUS_M).abs() < 1e-4);
         }
@@ -197,7 +201,11 @@ mod tests {
         }
         // 2 s later it still stands: the legs sag by the load over kp (measured 8 mm)
         let s = r.state();
-        assert!((s.position_m.z - h).abs() < 0.015, "z {} vs {h}", s.position_m.z);
+        assert!(
+            (s.position_m.z - h).abs() < 0.015,
+            "z {} vs {h}",
+            s.position_m.z
+        );
         assert!(s.rotation.angle_between(Quat::IDENTITY) < 0.02);
         assert!(s.position_m.truncate().length() < 0.01, "it slid");
     }
