@@ -7,11 +7,8 @@
 //! measured from LiDAR +x counter-clockwise; sector k covers
 //! [k w, (k + 1) w) degrees with w = 360 / count.
 
+use crate::grid::{GRID_XY, GRID_Z};
 use crate::metrics::{Confusion, Scores};
-
-/// Grid size along x and y, and along z.
-pub const GRID_XY: usize = 64;
-pub const GRID_Z: usize = 16;
 
 /// The sector of column (ix, iy) among `count` equal sectors.
 pub fn sector_of(ix: usize, iy: usize, count: usize) -> usize {

@@ -1,0 +1,191 @@
+//! The view transform from an image's features to the BEV grid, LSS-style
+//! (Philion and Fidler, ECCV 2020): each feature pixel predicts a distribution
+//! over depth bins and a context vector; their outer product is placed along
+//! the pixel's exact ray (the ERP strip's rays for the PAL, the pinhole rays for
+//! thermal and polarization, all in the LiDAR frame) and sum-pooled into the
+//! 64 x 64 BEV cells.
+//!
+//! The rays are data (`RayTable`, built by the caller from the calibration);
+//! the cell of every (depth bin, pixel) is precomputed once (`SplatIndex`).
+
+use crate::grid::{voxel_of, GRID_XY};
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::prelude::*;
+use burn::tensor::activation::softmax;
+use burn::tensor::IndexingUpdateOp;
+
+/// The rays of a feature map: per pixel (row-major, H x W) an origin (m) and
+/// a unit direction, LiDAR frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RayTable {
+    pub height: usize,
+    pub width: usize,
+    pub origins_m: Vec<[f32; 3]>,
+    pub directions: Vec<[f32; 3]>,
+}
+
+/// Depth bins: centres from `min_m` to `max_m`, `count` of them, evenly spaced.
+pub fn depth_bins_m(min_m: f32, max_m: f32, count: usize) -> Vec<f32> {
+    let step = (max_m - min_m) / count as f32;
+    (0..count)
+        .map(|k| min_m + (k as f32 + 0.5) * step)
+        .collect()
+}
+
+/// For every (depth bin, pixel), the BEV cell (ix * 64 + iy) its point falls
+/// in, or `GRID_XY^2` (a dump cell, dropped) outside the grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SplatIndex {
+    pub bins: usize,
+    pub cells: Vec<i64>,
+}
+
+impl SplatIndex {
+    pub fn new(rays: &RayTable, depths_m: &[f32]) -> SplatIndex {
+        let dump = (GRID_XY * GRID_XY) as i64;
+        let mut cells = Vec::with_capacity(depths_m.len() * rays.origins_m.len());
+        for &d in depths_m {
+            for (o, r) in rays.origins_m.iter().zip(&rays.directions) {
+                let p = [o[0] + d * r[0], o[1] + d * r[1], o[2] + d * r[2]];
+                cells.push(match voxel_of(p) {
+                    Some([i, j, _]) => (i * GRID_XY + j) as i64,
+                    None => dump,
+                });
+            }
+        }
+        SplatIndex {
+            bins: depths_m.len(),
+            cells,
+        }
+    }
+}
+
+/// The depth and context head and the splat.
+#[derive(Module, Debug)]
+pub struct LiftSplat {
+    head: Conv2d,
+    bins: usize,
+    channels: usize,
+}
+
+/// Configuration of the view transform.
+#[derive(Config, Debug)]
+pub struct LiftSplatConfig {
+    pub in_channels: usize,
+    /// BEV channels (the context vector's length).
+    pub channels: usize,
+    /// Depth bins.
+    pub bins: usize,
+}
+
+impl LiftSplatConfig {
+    pub fn init(&self, device: &Device) -> LiftSplat {
+        LiftSplat {
+            head: Conv2dConfig::new([self.in_channels, self.bins + self.channels], [1, 1])
+                .init(device),
+            bins: self.bins,
+            channels: self.channels,
+        }
+    }
+}
+
+impl LiftSplat {
+    /// Features (B, C, H, W) -> BEV (B, channels, 64, 64), with `index` built
+    /// for this feature size and this module's depth bins.
+    pub fn forward(&self, features: Tensor<4>, index: &SplatIndex) -> Tensor<4> {
+        let [b, _, h, w] = features.dims();
+        assert_eq!(index.bins, self.bins, "splat index for another bin count");
+        assert_eq!(
+            index.cells.len(),
+            self.bins * h * w,
+            "splat index for another size"
+        );
+        let device = features.device();
+        let out = self.head.forward(features);
+        let depth = softmax(out.clone().narrow(1, 0, self.bins), 1); // (B, D, H, W)
+        let context = out.narrow(1, self.bins, self.channels); // (B, C, H, W)
+        let c = self.channels;
+        // lifted (B, C, D, H, W) = context (B, C, 1, H, W) x depth (B, 1, D, H, W)
+        let lifted = context
+            .reshape([b, c, 1, h, w])
+            .expand([b, c, self.bins, h, w])
+            .mul(
+                depth
+                    .reshape([b, 1, self.bins, h, w])
+                    .expand([b, c, self.bins, h, w]),
+            );
+        // points first: (D H W, B C), then summed into their cells
+        let values = lifted.reshape([b * c, self.bins * h * w]).swap_dims(0, 1);
+        let cells = GRID_XY * GRID_XY;
+        let idx = Tensor::<1, Int>::from_ints(index.cells.as_slice(), &device);
+        let bev = Tensor::<2>::zeros([cells + 1, b * c], &device).select_assign(
+            0,
+            idx,
+            values,
+            IndexingUpdateOp::Add,
+        );
+        bev.narrow(0, 0, cells)
+            .swap_dims(0, 1)
+            .reshape([b, c, GRID_XY, GRID_XY])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rays of a tiny 1 x 2 "image" from the origin: one along +x, one along +y.
+    fn two_rays() -> RayTable {
+        RayTable {
+            height: 1,
+            width: 2,
+            origins_m: vec![[0.0; 3], [0.0; 3]],
+            directions: vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        }
+    }
+
+    #[test]
+    fn splat_cells_follow_the_rays() {
+        let depths = [1.0f32, 5.0, 20.0];
+        let idx = SplatIndex::new(&two_rays(), &depths);
+        // bin-major: (d = 1: +x, +y), (d = 5: ...), (d = 20: ...)
+        let cell = |i: usize, j: usize| (i * GRID_XY + j) as i64;
+        assert_eq!(idx.cells[0], cell(34, 32)); // (1, 0, 0): ix = floor(13.8 / 0.4) = 34
+        assert_eq!(idx.cells[1], cell(32, 34));
+        assert_eq!(idx.cells[2], cell(44, 32)); // x = 5: floor(17.8 / 0.4) = 44
+        assert_eq!(idx.cells[4], (GRID_XY * GRID_XY) as i64); // x = 20: outside
+        assert_eq!(depth_bins_m(1.0, 3.0, 2), vec![1.5, 2.5]);
+    }
+
+    #[test]
+    fn the_splat_conserves_context_mass_inside_the_grid() {
+        let d = Device::flex();
+        let vt = LiftSplatConfig::new(4, 3, 2).init(&d);
+        // both bins inside the grid: the depth weights sum to one per pixel, so
+        // the BEV total equals the context total
+        let idx = SplatIndex::new(&two_rays(), &[1.0, 5.0]);
+        let f = Tensor::<4>::random([2, 4, 1, 2], burn::tensor::Distribution::Default, &d);
+        let bev = vt.forward(f.clone(), &idx);
+        assert_eq!(bev.dims(), [2, 3, 64, 64]);
+        let ctx = vt
+            .head
+            .forward(f)
+            .narrow(1, 2, 3)
+            .sum()
+            .into_scalar::<f32>();
+        let total = bev.clone().sum().into_scalar::<f32>();
+        assert!(
+            (ctx - total).abs() < 1e-3 * ctx.abs().max(1.0),
+            "{ctx} vs {total}"
+        );
+        // and only the four cells on the rays are non-zero
+        let nz = bev
+            .sum_dims(&[0, 1])
+            .abs()
+            .greater_elem(1e-9)
+            .int()
+            .sum()
+            .into_scalar::<i64>();
+        assert!(nz <= 4, "{nz} cells");
+    }
+}
