@@ -18,3 +18,4 @@ pub mod mipf;
 pub mod sectors;
 pub mod view;
 pub mod vjc;
+pub mod voxelhound;

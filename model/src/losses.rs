@@ -92,6 +92,26 @@ pub fn lovasz_softmax_probs(probs: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<
     )
 }
 
+/// Logits (B, C, X, Y, Z) and labels (B, X, Y, Z) as flat voxels (N, C) and (N).
+pub fn flatten_voxels(logits: Tensor<5>, labels: Tensor<4, Int>) -> (Tensor<2>, Tensor<1, Int>) {
+    let [b, c, x, y, z] = logits.dims();
+    let n = b * x * y * z;
+    (
+        logits.permute([0, 2, 3, 4, 1]).reshape([n, c]),
+        labels.reshape([n]),
+    )
+}
+
+/// VoxelHound's training loss: cross-entropy + Lovasz-softmax + geometry and
+/// semantic scene-class affinity, each with weight one.
+pub fn total_loss(logits: Tensor<5>, labels: Tensor<4, Int>) -> Tensor<1> {
+    let (l, t) = flatten_voxels(logits, labels);
+    cross_entropy(l.clone(), t.clone())
+        + lovasz_softmax(l.clone(), t.clone())
+        + geo_scal_loss(l.clone(), t.clone())
+        + sem_scal_loss(l, t)
+}
+
 /// Gradient of the Lovasz extension of the Jaccard loss for sorted ground truth.
 pub fn lovasz_grad(gt_sorted: &[f32]) -> Vec<f32> {
     let gts: f32 = gt_sorted.iter().sum();
