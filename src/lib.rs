@@ -5,4 +5,5 @@
 
 pub mod config;
 pub mod dataset;
+pub mod model_config;
 pub mod pipeline;

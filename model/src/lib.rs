@@ -8,6 +8,9 @@
 //! (losses.rs). Their assembly, the data reader and training follow. burn 0.22 carries
 //! the backend in the `Device`: `Device::flex()` on the CPU.
 
+/// The burn version the model is built with, for callers that hold its tensors.
+pub use burn;
+
 pub mod bev;
 pub mod encoder;
 pub mod grid;

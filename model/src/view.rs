@@ -24,6 +24,26 @@ pub struct RayTable {
     pub directions: Vec<[f32; 3]>,
 }
 
+/// Rays from the LiDAR origin fanning round it: one per pixel of an h x w
+/// map, azimuth across the columns, elevation -17..+17 degrees down the rows
+/// (a stand-in for tests and benchmarks; datasets give the exact ERP rays).
+pub fn fan_rays(h: usize, w: usize) -> RayTable {
+    let mut directions = Vec::with_capacity(h * w);
+    for y in 0..h {
+        for x in 0..w {
+            let az = std::f32::consts::TAU * (x as f32 + 0.5) / w as f32;
+            let el = 0.3 - 0.6 * (y as f32 + 0.5) / h as f32;
+            directions.push([el.cos() * az.cos(), el.cos() * az.sin(), el.sin()]);
+        }
+    }
+    RayTable {
+        height: h,
+        width: w,
+        origins_m: vec![[0.0; 3]; h * w],
+        directions,
+    }
+}
+
 /// Depth bins: centres from `min_m` to `max_m`, `count` of them, evenly spaced.
 pub fn depth_bins_m(min_m: f32, max_m: f32, count: usize) -> Vec<f32> {
     let step = (max_m - min_m) / count as f32;

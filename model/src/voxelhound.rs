@@ -137,6 +137,31 @@ pub struct Outputs {
 }
 
 impl VoxelHoundConfig {
+    /// The tiny config (configs/model-tiny.toml holds the same values).
+    pub fn tiny(modalities: &str) -> VoxelHoundConfig {
+        VoxelHoundConfig {
+            modalities: modalities.into(),
+            image_width: 8,
+            image_blocks: 1,
+            image_channels: 16,
+            vjc: true,
+            vjc_hidden: 16,
+            depth_bins: 8,
+            depth_min_m: 1.0,
+            depth_max_m: 18.0,
+            image_bev_channels: 8,
+            lidar_voxel_m: 0.4,
+            lidar_stride: 1,
+            lidar_width: 4,
+            fusion: Fusion::Mipf,
+            fused_channels: 16,
+            prompt_dim: 8,
+            heads: 8,
+            bev_width: 16,
+            bev_layers: 1,
+        }
+    }
+
     /// The modality subset.
     pub fn subset(&self) -> Result<Vec<Modality>, String> {
         parse_modalities(&self.modalities)
@@ -269,49 +294,15 @@ impl VoxelHound {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::view::{depth_bins_m, RayTable};
+    use crate::view::{depth_bins_m, fan_rays, RayTable};
 
-    /// The tiny config of configs/model-tiny.toml.
-    pub(crate) fn tiny(modalities: &str) -> VoxelHoundConfig {
-        VoxelHoundConfig {
-            modalities: modalities.into(),
-            image_width: 8,
-            image_blocks: 1,
-            image_channels: 16,
-            vjc: true,
-            vjc_hidden: 16,
-            depth_bins: 8,
-            depth_min_m: 1.0,
-            depth_max_m: 18.0,
-            image_bev_channels: 8,
-            lidar_voxel_m: 0.4,
-            lidar_stride: 1,
-            lidar_width: 4,
-            fusion: Fusion::Mipf,
-            fused_channels: 16,
-            prompt_dim: 8,
-            heads: 8,
-            bev_width: 16,
-            bev_layers: 1,
-        }
+    fn tiny(modalities: &str) -> VoxelHoundConfig {
+        VoxelHoundConfig::tiny(modalities)
     }
 
     /// Horizontal rays fanning round the LiDAR, one per feature column.
     fn fan(h: usize, w: usize) -> RayTable {
-        let mut directions = Vec::new();
-        for y in 0..h {
-            for x in 0..w {
-                let az = std::f32::consts::TAU * (x as f32 + 0.5) / w as f32;
-                let el = -0.3 + 0.6 * (y as f32 + 0.5) / h as f32;
-                directions.push([el.cos() * az.cos(), el.cos() * az.sin(), el.sin()]);
-            }
-        }
-        RayTable {
-            height: h,
-            width: w,
-            origins_m: vec![[0.0; 3]; h * w],
-            directions,
-        }
+        fan_rays(h, w)
     }
 
     #[test]

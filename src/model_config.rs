@@ -1,0 +1,177 @@
+//! Model config files (configs/model-tiny.toml, configs/model-paper.toml):
+//! `[model]`, the architecture (kennel_model::voxelhound::VoxelHoundConfig),
+//! and `[train]`, the optimisation. Unknown keys and out-of-range values are
+//! errors naming the file and the key.
+
+use anyhow::{bail, Context, Result};
+use kennel_model::voxelhound::VoxelHoundConfig;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The learning-rate schedule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Schedule {
+    Constant,
+    Cosine,
+}
+
+/// `[train]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Stop after this many optimiser steps, or after this many epochs (one of the two).
+    #[serde(default)]
+    pub steps: Option<u64>,
+    #[serde(default)]
+    pub epochs: Option<u32>,
+    pub batch: usize,
+    /// AdamW (paper: 4e-4, weight decay 0.01).
+    pub lr: f64,
+    pub weight_decay: f64,
+    pub schedule: Schedule,
+    pub warmup_steps: u64,
+    /// Image scale relative to the sensor resolution (1 = full, 0.125 = 1/8).
+    pub image_scale: f64,
+    /// Random horizontal roll of the ERP strip and its rays, BEV flips.
+    pub augment: bool,
+    pub seed: u64,
+}
+
+/// A model config file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelFile {
+    pub model: VoxelHoundConfig,
+    pub train: TrainConfig,
+}
+
+impl ModelFile {
+    /// Reads and checks a model config file.
+    pub fn load(path: &Path) -> Result<ModelFile> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses and checks config text; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<ModelFile> {
+        let f: ModelFile = toml::from_str(text).map_err(|e| {
+            anyhow::anyhow!(
+                "{origin}: {}",
+                e.to_string().lines().collect::<Vec<_>>().join(" ")
+            )
+        })?;
+        f.check(origin)?;
+        Ok(f)
+    }
+
+    fn check(&self, origin: &str) -> Result<()> {
+        let m = &self.model;
+        let t = &self.train;
+        let rule = |ok: bool, key: &str, why: &str| -> Result<()> {
+            if !ok {
+                bail!("{origin}: {key}: {why}");
+            }
+            Ok(())
+        };
+        if let Err(e) = m.subset() {
+            bail!("{origin}: model.modalities: {e}");
+        }
+        rule(
+            m.image_width > 0 && m.image_channels > 0,
+            "model.image_width",
+            "must be positive",
+        )?;
+        rule(
+            m.image_blocks >= 1,
+            "model.image_blocks",
+            "must be at least 1",
+        )?;
+        rule(m.depth_bins >= 1, "model.depth_bins", "must be at least 1")?;
+        rule(
+            m.depth_min_m > 0.0 && m.depth_max_m > m.depth_min_m,
+            "model.depth_max_m",
+            "needs 0 < depth_min_m < depth_max_m",
+        )?;
+        rule(
+            [1, 2, 4, 8].contains(&m.lidar_stride),
+            "model.lidar_stride",
+            "must be 1, 2, 4 or 8",
+        )?;
+        rule(
+            (m.lidar_voxel_m * m.lidar_stride as f32 - kennel_model::grid::VOXEL_M).abs() < 1e-4,
+            "model.lidar_voxel_m",
+            "lidar_voxel_m x lidar_stride must be the 0.4 m label voxel (64 x 64 BEV)",
+        )?;
+        rule(
+            m.heads > 0 && m.fused_channels % m.heads == 0,
+            "model.heads",
+            "must divide fused_channels",
+        )?;
+        rule(
+            t.steps.is_some() != t.epochs.is_some(),
+            "train.steps",
+            "give either train.steps or train.epochs",
+        )?;
+        rule(t.batch >= 1, "train.batch", "must be at least 1")?;
+        rule(t.lr > 0.0 && t.lr < 1.0, "train.lr", "must be in (0, 1)")?;
+        rule(
+            (0.0..1.0).contains(&t.weight_decay),
+            "train.weight_decay",
+            "must be in [0, 1)",
+        )?;
+        rule(
+            t.image_scale > 0.0 && t.image_scale <= 1.0,
+            "train.image_scale",
+            "must be in (0, 1]",
+        )?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TINY: &str = include_str!("../configs/model-tiny.toml");
+    const PAPER: &str = include_str!("../configs/model-paper.toml");
+
+    #[test]
+    fn the_shipped_model_configs_parse_and_build() {
+        let tiny = ModelFile::parse(TINY, "model-tiny.toml").unwrap();
+        let paper = ModelFile::parse(PAPER, "model-paper.toml").unwrap();
+        assert_eq!(paper.model.vjc_hidden, 64);
+        assert_eq!((paper.model.prompt_dim, paper.model.heads), (8, 8));
+        assert_eq!((paper.train.lr, paper.train.weight_decay), (4e-4, 0.01));
+        assert_eq!(paper.train.epochs, Some(48));
+        let d = kennel_model::burn::prelude::Device::flex();
+        tiny.model.init(&d).unwrap();
+        // the shipped tiny file is the model crate's tiny config (benchmarks use that)
+        assert_eq!(tiny.model, VoxelHoundConfig::tiny("C+L"));
+        // round trip through TOML
+        let again = ModelFile::parse(&toml::to_string(&tiny).unwrap(), "again").unwrap();
+        assert_eq!(again, tiny);
+    }
+
+    #[test]
+    fn bad_model_configs_name_the_key() {
+        let cases = [
+            (TINY.replace("heads = 8", "heads = 5"), "model.heads"),
+            (TINY.replace("\"C+L\"", "\"C+Q\""), "model.modalities"),
+            (
+                TINY.replace("lidar_stride = 1", "lidar_stride = 2"),
+                "model.lidar_voxel_m",
+            ),
+            (
+                TINY.replace("steps = 200", "steps = 200\nepochs = 3"),
+                "train.steps",
+            ),
+            (TINY.replace("seed = 0", "seed = 0\nwobble = 1"), "wobble"),
+        ];
+        for (text, key) in cases {
+            let e = ModelFile::parse(&text, "m.toml").unwrap_err().to_string();
+            assert!(e.contains(key) && e.starts_with("m.toml"), "{key}: {e}");
+        }
+    }
+}
