@@ -10,6 +10,7 @@ pub mod infos;
 pub mod journal;
 pub mod layout;
 pub mod preview;
+pub mod rays;
 pub mod stats;
 pub mod tables;
 pub mod validate;
