@@ -28,9 +28,13 @@ lint:
 rust-test:
 	$(CARGO) test --workspace
 
+# The loader check runs the kennel binary the tests built (`cargo test` builds it
+# with the dev-dependencies' features; `cargo run` would rebuild burn and rapier
+# with other features, minutes on two cores).
 pycheck:
 	rm -rf target/pycheck
-	$(CARGO) run -q -- generate --config configs/tiny.toml --out target/pycheck
+	$(CARGO) test --workspace --no-run -q
+	$${CARGO_TARGET_DIR:-target}/debug/kennel generate --config configs/tiny.toml --out target/pycheck
 	$(PY) tests/python/check_loaders.py target/pycheck
 
 test: deps lint rust-test pycheck
