@@ -26,10 +26,42 @@ fn valid_indices(labels: &Tensor<1, Int>) -> (Vec<i64>, Vec<i64>) {
     (l, idx)
 }
 
+/// The mean of `term(class, target)` over the classes present among the
+/// non-ignored voxels (`target` is their 0/1 membership of `class`); zero when
+/// every voxel is ignored.
+fn mean_over_present_classes(
+    labels: &[i64],
+    idx: &[i64],
+    classes: usize,
+    device: &Device,
+    mut term: impl FnMut(usize, &[f32]) -> Tensor<1>,
+) -> Tensor<1> {
+    let mut total: Option<Tensor<1>> = None;
+    let mut present = 0;
+    for class in 0..classes {
+        let target: Vec<f32> = idx
+            .iter()
+            .map(|&i| (labels[i as usize] == class as i64) as u8 as f32)
+            .collect();
+        if !target.iter().any(|v| *v > 0.0) {
+            continue;
+        }
+        present += 1;
+        let t = term(class, &target);
+        total = Some(match total {
+            Some(s) => s + t,
+            None => t,
+        });
+    }
+    total.map_or_else(
+        || Tensor::zeros([1], device),
+        |s| s.div_scalar(present as f64),
+    )
+}
+
 /// Mean cross-entropy over the non-ignored voxels.
 pub fn cross_entropy(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
     let [n, _] = logits.dims();
-    let device = logits.device();
     let valid = labels.clone().not_equal_elem(IGNORE);
     let safe = labels.mask_fill(valid.clone().bool_not(), 0);
     let log_p = log_softmax(logits, 1)
@@ -37,7 +69,6 @@ pub fn cross_entropy(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
         .reshape([n]);
     let valid = valid.float();
     let count = valid.clone().sum().clamp_min(1.0);
-    let _ = device;
     log_p.mul(valid).sum().neg().div(count)
 }
 
@@ -56,23 +87,11 @@ pub fn lovasz_softmax_probs(probs: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<
     if idx.is_empty() {
         return Tensor::<1>::zeros([1], &device);
     }
-    let idx_t = Tensor::<1, Int>::from_ints(idx.as_slice(), &device);
-    let p = probs.select(0, idx_t);
-    let mut total: Option<Tensor<1>> = None;
-    let mut classes = 0;
-    for class in 0..c {
-        let fg: Vec<f32> = idx
-            .iter()
-            .map(|&i| (l[i as usize] == class as i64) as u8 as f32)
-            .collect();
-        if !fg.iter().any(|v| *v > 0.0) {
-            continue;
-        }
-        classes += 1;
-        let fg_t = Tensor::<1>::from_floats(fg.as_slice(), &device);
+    let p = probs.select(0, Tensor::<1, Int>::from_ints(idx.as_slice(), &device));
+    mean_over_present_classes(&l, &idx, c, &device, |class, fg| {
+        let fg_t = Tensor::<1>::from_floats(fg, &device);
         let p_c = p.clone().narrow(1, class, 1).reshape([idx.len()]);
-        let err = fg_t.sub(p_c).abs();
-        let (sorted, perm) = err.sort_descending_with_indices(0);
+        let (sorted, perm) = fg_t.sub(p_c).abs().sort_descending_with_indices(0);
         let perm: Vec<i64> = perm
             .into_data()
             .convert::<i64>()
@@ -80,16 +99,8 @@ pub fn lovasz_softmax_probs(probs: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<
             .expect("indices");
         let fg_sorted: Vec<f32> = perm.iter().map(|&k| fg[k as usize]).collect();
         let grad = Tensor::<1>::from_floats(lovasz_grad(&fg_sorted).as_slice(), &device);
-        let term = sorted.mul(grad).sum();
-        total = Some(match total {
-            Some(t) => t + term,
-            None => term,
-        });
-    }
-    total.map_or_else(
-        || Tensor::zeros([1], &device),
-        |t| t.div_scalar(classes as f64),
-    )
+        sorted.mul(grad).sum()
+    })
 }
 
 /// Logits (B, C, X, Y, Z) and labels (B, X, Y, Z) as flat voxels (N, C) and (N).
@@ -144,7 +155,6 @@ pub fn geo_scal_loss(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
     if idx.is_empty() {
         return Tensor::zeros([1], &device);
     }
-    let [_, c] = logits.dims();
     let p = softmax(logits, 1).select(0, Tensor::<1, Int>::from_ints(idx.as_slice(), &device));
     let n = idx.len();
     let occupied = p.narrow(1, 0, 1).reshape([n]).neg().add_scalar(1.0);
@@ -152,7 +162,6 @@ pub fn geo_scal_loss(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
         .iter()
         .map(|&i| (l[i as usize] != 0) as u8 as f32)
         .collect();
-    let _ = c;
     affinity_terms(occupied, &t, &device)
 }
 
@@ -167,27 +176,9 @@ pub fn sem_scal_loss(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
     }
     let p = softmax(logits, 1).select(0, Tensor::<1, Int>::from_ints(idx.as_slice(), &device));
     let n = idx.len();
-    let mut total: Option<Tensor<1>> = None;
-    let mut classes = 0;
-    for class in 0..c {
-        let t: Vec<f32> = idx
-            .iter()
-            .map(|&i| (l[i as usize] == class as i64) as u8 as f32)
-            .collect();
-        if !t.iter().any(|v| *v > 0.0) {
-            continue;
-        }
-        classes += 1;
-        let term = affinity_terms(p.clone().narrow(1, class, 1).reshape([n]), &t, &device);
-        total = Some(match total {
-            Some(s) => s + term,
-            None => term,
-        });
-    }
-    total.map_or_else(
-        || Tensor::zeros([1], &device),
-        |s| s.div_scalar(classes as f64),
-    )
+    mean_over_present_classes(&l, &idx, c, &device, |class, t| {
+        affinity_terms(p.clone().narrow(1, class, 1).reshape([n]), t, &device)
+    })
 }
 
 /// -log precision - log recall - log specificity of probabilities `p` against

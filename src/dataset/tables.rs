@@ -31,28 +31,26 @@ pub struct JitterRow {
     pub pal_erp_row_shift_px: f32,
 }
 
+/// Appends ",tx,ty,tz,qw,qx,qy,qz" (m to 1 um, quaternion to 1e-9).
+fn write_pose(s: &mut String, t: Vec3, q: Quat) {
+    let _ = write!(
+        s,
+        ",{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.9}",
+        t.x, t.y, t.z, q.w, q.x, q.y, q.z
+    );
+}
+
 /// poses.csv text.
 pub fn poses_csv(rows: &[PoseRow]) -> String {
     let mut s =
         String::from("frame,t_s,tx,ty,tz,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg,base_height_m\n");
     for r in rows {
-        let (t, q) = (r.translation_m, r.rotation);
+        let _ = write!(s, "{},{:.6}", r.frame, r.t_s);
+        write_pose(&mut s, r.translation_m, r.rotation);
         let _ = writeln!(
             s,
-            "{},{:.6},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},{:.6}",
-            r.frame,
-            r.t_s,
-            t.x,
-            t.y,
-            t.z,
-            q.w,
-            q.x,
-            q.y,
-            q.z,
-            r.roll_deg,
-            r.pitch_deg,
-            r.yaw_deg,
-            r.base_height_m
+            ",{:.6},{:.6},{:.6},{:.6}",
+            r.roll_deg, r.pitch_deg, r.yaw_deg, r.base_height_m
         );
     }
     s
@@ -105,27 +103,13 @@ pub fn trace_csv(trace: &[PoseSample]) -> String {
     let mut s = String::from(TRACE_HEADER);
     s.push('\n');
     for p in trace.iter().filter(|p| p.t_s >= -1e-9) {
-        let (t, q) = (p.position_m, p.rotation);
-        let (nt, nq) = (p.nominal_position_m, p.nominal_rotation);
         let j = p.jitter;
+        let _ = write!(s, "{:.6}", p.t_s.max(0.0));
+        write_pose(&mut s, p.position_m, p.rotation);
+        write_pose(&mut s, p.nominal_position_m, p.nominal_rotation);
         let _ = write!(
             s,
-            "{:.6},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},{:.6}",
-            p.t_s.max(0.0),
-            t.x,
-            t.y,
-            t.z,
-            q.w,
-            q.x,
-            q.y,
-            q.z,
-            nt.x,
-            nt.y,
-            nt.z,
-            nq.w,
-            nq.x,
-            nq.y,
-            nq.z,
+            ",{:.6},{:.6},{:.6},{:.6}",
             j.roll_rad.to_degrees(),
             j.pitch_rad.to_degrees(),
             j.yaw_rad.to_degrees(),
