@@ -7,3 +7,4 @@ pub mod config;
 pub mod dataset;
 pub mod model_config;
 pub mod pipeline;
+pub mod train;

@@ -4,6 +4,10 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use kennel::config::{Config, Overrides};
 use kennel::pipeline::generate::{generate, GenerateOptions, Shard};
+use kennel::train::backend::BackendKind;
+use kennel::train::dataset::MaskKind;
+use kennel::train::eval::{eval, EvalOptions};
+use kennel::train::trainer::{train, TrainOptions};
 use kennel_scenes::{Lighting, SceneType};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -75,11 +79,21 @@ enum Command {
         #[arg(short = 'o', long = "output")]
         output: PathBuf,
     },
-    /// Time the pipeline at the config's resolution and print JSON.
+    /// Time the pipeline at the config's resolution and print JSON; with
+    /// --model-config, time a training step and an inference of that model instead.
     Bench {
         /// Config file (default: the embedded default, full resolution).
         #[arg(long)]
         config: Option<PathBuf>,
+        /// Time this model config (train step and inference per sample, medians).
+        #[arg(long)]
+        model_config: Option<PathBuf>,
+        /// Timed repetitions with --model-config (after one warm-up).
+        #[arg(long, default_value_t = 5)]
+        steps: usize,
+        /// Backend with --model-config.
+        #[arg(long, default_value = "flex")]
+        backend: BackendKind,
         /// Frames to generate.
         #[arg(long, default_value_t = 8)]
         frames: u32,
@@ -100,6 +114,58 @@ enum Command {
         /// Dataset directory.
         dir: PathBuf,
     },
+    /// Train VoxelHound on a dataset's train split (resumes when OUT holds a run).
+    Train {
+        /// Dataset directory.
+        #[arg(long)]
+        data: PathBuf,
+        /// Model config (configs/model-tiny.toml, configs/model-paper.toml).
+        #[arg(long)]
+        model_config: PathBuf,
+        /// Run directory: checkpoints, metrics.jsonl, state for resume.
+        #[arg(long)]
+        out: PathBuf,
+        /// Start from this checkpoint's weights (fine-tuning; same architecture).
+        #[arg(long)]
+        init: Option<PathBuf>,
+        /// Backend: flex (CPU), wgpu or cuda (the GPU ones need the cargo feature).
+        #[arg(long, default_value = "flex")]
+        backend: BackendKind,
+        /// Stop after this many steps (overrides train.steps / train.epochs).
+        #[arg(long)]
+        steps: Option<u64>,
+    },
+    /// Evaluate a checkpoint: metrics.json, SurroundOcc predictions, VJC offsets.
+    Eval {
+        /// Dataset directory.
+        #[arg(long)]
+        data: PathBuf,
+        /// Checkpoint (.bpk) written by `kennel train`.
+        #[arg(long)]
+        checkpoint: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Score Occ3D style inside this occ3d mask (default: SurroundOcc style, all voxels).
+        #[arg(long, default_value = "none")]
+        mask: MaskArg,
+        /// Split to evaluate: val, train or all.
+        #[arg(long, default_value = "val")]
+        split: String,
+        #[arg(long, default_value = "flex")]
+        backend: BackendKind,
+        /// Frames per forward pass.
+        #[arg(long, default_value_t = 1)]
+        batch: usize,
+    },
+    /// Export a checkpoint's weights as safetensors.
+    Export {
+        /// Checkpoint (.bpk).
+        checkpoint: PathBuf,
+        /// Output .safetensors file.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+    },
     /// Scene tools.
     Scene {
         #[command(subcommand)]
@@ -110,6 +176,36 @@ enum Command {
         #[command(subcommand)]
         what: ConfigCommand,
     },
+}
+
+/// `--mask`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum MaskArg {
+    None,
+    Camera,
+    Lidar,
+    Thermal,
+    Polar,
+}
+
+impl MaskArg {
+    fn kind(self) -> Option<MaskKind> {
+        match self {
+            MaskArg::None => None,
+            MaskArg::Camera => Some(MaskKind::Camera),
+            MaskArg::Lidar => Some(MaskKind::Lidar),
+            MaskArg::Thermal => Some(MaskKind::Thermal),
+            MaskArg::Polar => Some(MaskKind::Polar),
+        }
+    }
+}
+
+fn install_stop_handler(what: &'static str) -> Result<()> {
+    ctrlc::set_handler(move || {
+        kennel::pipeline::STOP.store(true, std::sync::atomic::Ordering::SeqCst);
+        eprintln!("\ninterrupt: {what}");
+    })
+    .context("cannot install the Ctrl-C handler")
 }
 
 #[derive(Subcommand, Debug)]
@@ -178,13 +274,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             threads,
         } => {
             set_threads(threads)?;
-            ctrlc::set_handler(|| {
-                kennel::pipeline::STOP.store(true, std::sync::atomic::Ordering::SeqCst);
-                eprintln!(
-                    "\ninterrupt: finishing the frames in flight; rerun with --resume to continue"
-                );
-            })
-            .context("cannot install the Ctrl-C handler")?;
+            install_stop_handler(
+                "finishing the frames in flight; rerun with --resume to continue",
+            )?;
             let opts = GenerateOptions {
                 config,
                 out: out.clone(),
@@ -245,9 +337,21 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Bench {
+            model_config: Some(m),
+            steps,
+            backend,
+            ..
+        } => {
+            let file = kennel::model_config::ModelFile::load(&m)?;
+            let report = kennel::train::bench::bench_model(&file, steps.max(1), backend)?;
+            println!("{}", serde_json::to_string_pretty(&report)?);
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Bench {
             config,
             frames,
             threads,
+            ..
         } => {
             set_threads(threads)?;
             let report = kennel::pipeline::bench::bench(config, frames, None)?;
@@ -275,6 +379,71 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Index { dir } => {
             kennel::dataset::index::build(&dir)?;
             eprintln!("{}: info files and manifest written", dir.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Train {
+            data,
+            model_config,
+            out,
+            init,
+            backend,
+            steps,
+        } => {
+            install_stop_handler("saving the run; the same command resumes it")?;
+            let opts = TrainOptions {
+                data,
+                model_config,
+                out: out.clone(),
+                init,
+                backend,
+                steps,
+                progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            };
+            let rep = train(&opts)?;
+            let last = rep.losses.last().copied().unwrap_or(f32::NAN);
+            eprintln!(
+                "{} steps in {:.1} s (step {}/{}, last loss {last:.4}); run in {}",
+                rep.losses.len(),
+                rep.seconds,
+                rep.state.step,
+                rep.state.total_steps,
+                out.display()
+            );
+            Ok(if rep.stopped {
+                ExitCode::from(130)
+            } else {
+                ExitCode::SUCCESS
+            })
+        }
+        Command::Eval {
+            data,
+            checkpoint,
+            out,
+            mask,
+            split,
+            backend,
+            batch,
+        } => {
+            let report = eval(&EvalOptions {
+                data,
+                checkpoint,
+                out: out.clone(),
+                mask: mask.kind(),
+                split,
+                backend,
+                batch,
+            })?;
+            eprintln!(
+                "mIoU {:.4}, geometry IoU {:.4}; wrote {}",
+                report["miou"].as_f64().unwrap_or(f64::NAN),
+                report["iou_geometry"].as_f64().unwrap_or(f64::NAN),
+                out.join("metrics.json").display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Export { checkpoint, output } => {
+            let n = kennel::train::checkpoint::export_safetensors(&checkpoint, &output)?;
+            eprintln!("wrote {} ({n} bytes)", output.display());
             Ok(ExitCode::SUCCESS)
         }
         Command::Scene {

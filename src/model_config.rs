@@ -164,7 +164,7 @@ mod tests {
                 "model.lidar_voxel_m",
             ),
             (
-                TINY.replace("steps = 200", "steps = 200\nepochs = 3"),
+                TINY.replace("steps = 300", "steps = 300\nepochs = 3"),
                 "train.steps",
             ),
             (TINY.replace("seed = 0", "seed = 0\nwobble = 1"), "wobble"),

@@ -1,0 +1,77 @@
+//! Checkpoints: burn-store's burnpack (.bpk) files holding the weights (with
+//! their parameter ids, so an optimizer state saved beside them resumes) and,
+//! in the burnpack metadata, the model and train config they belong to, so a
+//! checkpoint alone is enough for `kennel eval` and `--init`. Export to
+//! safetensors for other frameworks.
+
+use crate::model_config::ModelFile;
+use anyhow::{anyhow, Context, Result};
+use kennel_model::burn::prelude::Device;
+use kennel_model::burn::store::{burn_pack, BurnpackStore, ModuleSnapshot, SafetensorsStore};
+use kennel_model::voxelhound::VoxelHound;
+use std::path::Path;
+
+const META_CONFIG: &str = "kennel.model_file";
+const META_STEP: &str = "kennel.step";
+
+/// Writes `model` to `path` (.bpk) with its config and step; replaces an older file.
+pub fn save(model: &VoxelHound, file: &ModelFile, step: u64, path: &Path) -> Result<()> {
+    let toml = toml::to_string(file).context("model config to TOML")?;
+    let mut store = BurnpackStore::from_file(path)
+        .auto_extension(false)
+        .overwrite(true)
+        .metadata(META_CONFIG, toml)
+        .metadata(META_STEP, step.to_string());
+    model
+        .save_into(&mut store)
+        .map_err(|e| anyhow!("cannot write checkpoint {}: {e}", path.display()))
+}
+
+/// The config and step recorded in a checkpoint.
+pub fn read_meta(path: &Path) -> Result<(ModelFile, u64)> {
+    let reader = burn_pack::Reader::from_file(path)
+        .map_err(|e| anyhow!("{} is not a burnpack checkpoint: {e}", path.display()))?;
+    let meta = reader.metadata();
+    let text = meta.get(META_CONFIG).ok_or_else(|| {
+        anyhow!(
+            "{}: not a kennel checkpoint (no {META_CONFIG})",
+            path.display()
+        )
+    })?;
+    let file = ModelFile::parse(text, &format!("{} (embedded config)", path.display()))?;
+    let step = meta
+        .get(META_STEP)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
+    Ok((file, step))
+}
+
+/// Loads the weights of `path` into `model` (same architecture).
+pub fn load_into(model: &mut VoxelHound, path: &Path) -> Result<()> {
+    let mut store = BurnpackStore::from_file(path).auto_extension(false);
+    model
+        .load_from(&mut store)
+        .map_err(|e| anyhow!("cannot load {}: {e}", path.display()))?;
+    Ok(())
+}
+
+/// A checkpoint's model, built from its embedded config on `device`.
+pub fn load(path: &Path, device: &Device) -> Result<(VoxelHound, ModelFile, u64)> {
+    let (file, step) = read_meta(path)?;
+    let mut model = file.model.init(device).map_err(anyhow::Error::msg)?;
+    load_into(&mut model, path)?;
+    Ok((model, file, step))
+}
+
+/// Writes a checkpoint's weights as safetensors (names are the module paths).
+pub fn export_safetensors(checkpoint: &Path, out: &Path) -> Result<usize> {
+    let (model, file, _) = load(checkpoint, &Device::flex())?;
+    let toml = toml::to_string(&file)?;
+    let mut store = SafetensorsStore::from_file(out)
+        .overwrite(true)
+        .metadata(META_CONFIG, toml);
+    model
+        .save_into(&mut store)
+        .map_err(|e| anyhow!("cannot write {}: {e}", out.display()))?;
+    Ok(std::fs::metadata(out)?.len() as usize)
+}

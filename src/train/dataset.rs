@@ -1,0 +1,269 @@
+//! A dataset on disk as the model reads it: the sequences of dataset.json with
+//! their split, and one frame's files decoded (the ERP strip, thermal AGC,
+//! polarization mosaic, LiDAR points, occupancy labels, masks, the true strip
+//! row shift). Only the contract's files are read, so any dataset that follows
+//! docs/FORMAT.md loads, not only kennel's own.
+
+use super::calib::Calibration;
+use crate::dataset::layout::{frame_file, DATASET_JSON};
+use crate::dataset::stats::read_npz_u8;
+use anyhow::{anyhow, bail, Context, Result};
+use image::{GrayImage, RgbImage, RgbaImage};
+use kennel_model::grid::{GRID_XY, GRID_Z};
+use std::path::{Path, PathBuf};
+
+/// Voxels of one label grid (64 x 64 x 16, x-major as the npy files).
+pub const GRID_VOXELS: usize = GRID_XY * GRID_XY * GRID_Z;
+
+/// One sequence of dataset.json.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SequenceEntry {
+    pub name: String,
+    pub split: String,
+    pub frames: u32,
+}
+
+/// A frame of a sequence.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct FrameRef {
+    pub sequence: String,
+    pub frame: u32,
+}
+
+/// What to decode of a frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Wanted {
+    pub thermal: bool,
+    pub polar: bool,
+    pub lidar: bool,
+    /// The occ3d semantics and this mask (eval with `--mask`).
+    pub mask: Option<MaskKind>,
+}
+
+/// The occ3d visibility masks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MaskKind {
+    Camera,
+    Lidar,
+    Thermal,
+    Polar,
+}
+
+impl MaskKind {
+    pub fn key(self) -> &'static str {
+        match self {
+            MaskKind::Camera => "mask_camera",
+            MaskKind::Lidar => "mask_lidar",
+            MaskKind::Thermal => "mask_thermal",
+            MaskKind::Polar => "mask_polar",
+        }
+    }
+}
+
+/// One frame's files, decoded.
+#[derive(Clone, Debug)]
+pub struct RawFrame {
+    pub at: FrameRef,
+    pub erp: RgbImage,
+    pub thermal: Option<GrayImage>,
+    pub polar: Option<RgbaImage>,
+    /// x, y, z (m, LiDAR frame), intensity 0..255.
+    pub lidar: Vec<[f32; 4]>,
+    /// SurroundOcc labels from occ/*.npy, dense, x-major; 0 where no row is.
+    pub labels: Vec<u8>,
+    /// occ3d semantics and the chosen mask, when asked for.
+    pub occ3d: Option<(Vec<u8>, Vec<u8>)>,
+    /// jitter.csv's pal_erp_row_shift_px (rows of the written strip).
+    pub erp_row_shift_px: f32,
+}
+
+/// An opened dataset.
+#[derive(Clone, Debug)]
+pub struct Dataset {
+    pub root: PathBuf,
+    pub sequences: Vec<SequenceEntry>,
+    /// File extension of the PAL images (jpg or png).
+    pub pal_ext: String,
+    /// The first sequence's calibration (the rig is the same for a dataset).
+    pub calibration: Calibration,
+}
+
+impl Dataset {
+    /// Opens DIR: reads dataset.json and the first sequence's calibration.
+    pub fn open(root: &Path) -> Result<Dataset> {
+        let p = root.join(DATASET_JSON);
+        let text = std::fs::read_to_string(&p).with_context(|| {
+            format!(
+                "{} is not a dataset: cannot read {}",
+                root.display(),
+                p.display()
+            )
+        })?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).with_context(|| format!("{}", p.display()))?;
+        let seqs = v["sequences"]
+            .as_array()
+            .ok_or_else(|| anyhow!("{}: no sequences array", p.display()))?;
+        let mut sequences = Vec::new();
+        for s in seqs {
+            let name = s["name"].as_str();
+            let split = s["split"].as_str();
+            let frames = s["frames"].as_u64();
+            let (Some(name), Some(split), Some(frames)) = (name, split, frames) else {
+                bail!(
+                    "{}: a sequence lacks name, split or frames: {s}",
+                    p.display()
+                );
+            };
+            sequences.push(SequenceEntry {
+                name: name.into(),
+                split: split.into(),
+                frames: frames as u32,
+            });
+        }
+        let Some(first) = sequences.first() else {
+            bail!("{}: the dataset has no sequences", p.display());
+        };
+        let calibration =
+            Calibration::load(&root.join(format!("sequences/{}/calib/calib.json", first.name)))?;
+        let pal_ext = v["sensors"]["pal"]["format"]
+            .as_str()
+            .unwrap_or("jpg")
+            .to_string();
+        Ok(Dataset {
+            root: root.to_path_buf(),
+            sequences,
+            pal_ext,
+            calibration,
+        })
+    }
+
+    /// Every frame of the sequences of a split ("train", "val", or "all"), in
+    /// sequence then frame order.
+    pub fn frames(&self, split: &str) -> Vec<FrameRef> {
+        self.sequences
+            .iter()
+            .filter(|s| split == "all" || s.split == split)
+            .flat_map(|s| {
+                (0..s.frames).map(|k| FrameRef {
+                    sequence: s.name.clone(),
+                    frame: k,
+                })
+            })
+            .collect()
+    }
+
+    fn path(&self, at: &FrameRef, dir: &str, ext: &str) -> PathBuf {
+        self.root.join(frame_file(&at.sequence, dir, at.frame, ext))
+    }
+
+    /// Decodes a frame's files.
+    pub fn load(&self, at: &FrameRef, want: Wanted) -> Result<RawFrame> {
+        let open = |dir: &str, ext: &str| {
+            let p = self.path(at, dir, ext);
+            image::open(&p).with_context(|| format!("cannot decode {}", p.display()))
+        };
+        let erp = open("pal_erp", &self.pal_ext)?.to_rgb8();
+        let thermal = match want.thermal {
+            true => Some(open("thermal", "png")?.to_luma8()),
+            false => None,
+        };
+        let polar = match want.polar {
+            true => Some(open("polar", "png")?.to_rgba8()),
+            false => None,
+        };
+        let lidar = match want.lidar {
+            true => read_lidar(&self.path(at, "lidar", "bin"))?,
+            false => Vec::new(),
+        };
+        let labels = read_occ(&self.path(at, "occ", "npy"))?;
+        let occ3d = match want.mask {
+            Some(m) => {
+                let p = self.path(at, "occ3d", "npz");
+                Some((read_npz_u8(&p, "semantics")?, read_npz_u8(&p, m.key())?))
+            }
+            None => None,
+        };
+        let erp_row_shift_px = row_shift(&self.root, at)?;
+        Ok(RawFrame {
+            at: at.clone(),
+            erp,
+            thermal,
+            polar,
+            lidar,
+            labels,
+            occ3d,
+            erp_row_shift_px,
+        })
+    }
+}
+
+/// lidar/*.bin: float32 N x 5 (x, y, z, intensity, dt); dt is dropped.
+pub fn read_lidar(path: &Path) -> Result<Vec<[f32; 4]>> {
+    let data = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    if data.len() % 20 != 0 {
+        bail!(
+            "{}: {} bytes is not N x 5 float32",
+            path.display(),
+            data.len()
+        );
+    }
+    Ok(data
+        .chunks_exact(20)
+        .map(|r| {
+            let f = |i: usize| f32::from_le_bytes(r[4 * i..4 * i + 4].try_into().expect("4 bytes"));
+            [f(0), f(1), f(2), f(3)]
+        })
+        .collect())
+}
+
+/// occ/*.npy: (N, 4) int64 rows [x, y, z, label] into a dense x-major grid.
+pub fn read_occ(path: &Path) -> Result<Vec<u8>> {
+    let data = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let rows: Vec<i64> = npyz::NpyFile::new(&data[..])
+        .and_then(|f| f.into_vec())
+        .with_context(|| format!("{} is not an int64 npy file", path.display()))?;
+    if rows.len() % 4 != 0 {
+        bail!("{}: not N x 4", path.display());
+    }
+    let mut dense = vec![0u8; GRID_VOXELS];
+    for r in rows.chunks_exact(4) {
+        let ok = (0..GRID_XY as i64).contains(&r[0])
+            && (0..GRID_XY as i64).contains(&r[1])
+            && (0..GRID_Z as i64).contains(&r[2])
+            && (0..=255).contains(&r[3]);
+        if !ok {
+            bail!(
+                "{}: row {r:?} is outside the 64 x 64 x 16 grid",
+                path.display()
+            );
+        }
+        dense[((r[0] as usize * GRID_XY) + r[1] as usize) * GRID_Z + r[2] as usize] = r[3] as u8;
+    }
+    Ok(dense)
+}
+
+/// The frame's pal_erp_row_shift_px from jitter.csv (0 when the file has no row for it).
+fn row_shift(root: &Path, at: &FrameRef) -> Result<f32> {
+    let p = root.join(format!("sequences/{}/jitter.csv", at.sequence));
+    let Ok(text) = std::fs::read_to_string(&p) else {
+        return Ok(0.0);
+    };
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = header.iter().position(|h| *h == "pal_erp_row_shift_px");
+    let Some(col) = col else {
+        bail!("{}: no pal_erp_row_shift_px column", p.display());
+    };
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        if f.first().and_then(|v| v.parse::<u32>().ok()) == Some(at.frame) {
+            return f
+                .get(col)
+                .and_then(|v| v.parse().ok())
+                .ok_or_else(|| anyhow!("{}: bad row for frame {}", p.display(), at.frame));
+        }
+    }
+    Ok(0.0)
+}

@@ -1,0 +1,343 @@
+//! `kennel eval`: a checkpoint on a dataset split. Writes EVAL/metrics.json
+//! (mIoU over classes 1..12 and geometry IoU as fractions, IoU per class by
+//! name, the 6 x 60 and 8 x 45 degree azimuth sectors), EVAL/pred/SEQ/FFFFFF.npy
+//! (the predicted occupied voxels in the SurroundOcc (N, 4) int64 layout) and
+//! EVAL/vjc.csv (per frame the VJC offsets of every image branch next to the
+//! true ERP row shift of jitter.csv).
+//!
+//! Scoring: without `--mask`, SurroundOcc style against occ/*.npy (every voxel
+//! not 255); with `--mask M`, Occ3D style against occ3d semantics inside mask_M.
+
+use super::backend::{device, BackendKind};
+use super::batch::{collate, prepare, Geometry};
+use super::checkpoint;
+use super::dataset::{Dataset, FrameRef, MaskKind, RawFrame};
+use super::preprocess::Augment;
+use crate::dataset::atomic::write_atomic;
+use crate::dataset::encode::npy_i64_rows;
+use anyhow::{bail, Result};
+use kennel_model::burn::prelude::*;
+use kennel_model::grid::{GRID_XY, GRID_Z};
+use kennel_model::metrics::{Confusion, Scores};
+use kennel_model::sectors::SectorConfusion;
+use kennel_model::voxelhound::{Modality, VoxelHound};
+use kennel_scenes::class::Class;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+/// `kennel eval` options.
+#[derive(Clone, Debug)]
+pub struct EvalOptions {
+    pub data: PathBuf,
+    pub checkpoint: PathBuf,
+    pub out: PathBuf,
+    pub mask: Option<MaskKind>,
+    /// "val" (default), "train" or "all".
+    pub split: String,
+    pub backend: BackendKind,
+    pub batch: usize,
+}
+
+/// One evaluated frame.
+#[derive(Clone, Debug)]
+pub struct FramePrediction {
+    pub at: FrameRef,
+    /// Predicted label ids, dense x-major (64, 64, 16).
+    pub labels: Vec<u8>,
+    /// Per image branch, the VJC offset in feature rows.
+    pub vjc_rows: Vec<f32>,
+    /// Rows of the written ERP strip per ERP feature row.
+    pub erp_px_per_row: f32,
+    pub erp_row_shift_px: f32,
+}
+
+/// Confusion matrices of an evaluation.
+#[derive(Clone, Debug)]
+pub struct Tally {
+    pub all: Confusion,
+    pub sectors6: SectorConfusion,
+    pub sectors8: SectorConfusion,
+}
+
+impl Default for Tally {
+    fn default() -> Self {
+        Tally {
+            all: Confusion::default(),
+            sectors6: SectorConfusion::new(6),
+            sectors8: SectorConfusion::new(8),
+        }
+    }
+}
+
+impl Tally {
+    fn add(&mut self, raw: &RawFrame, pred: &[u8]) {
+        let (truth, mask) = match &raw.occ3d {
+            Some((sem, mask)) => (sem.as_slice(), Some(mask.as_slice())),
+            None => (raw.labels.as_slice(), None),
+        };
+        self.all.add(truth, pred, mask);
+        self.sectors6.add(truth, pred, mask);
+        self.sectors8.add(truth, pred, mask);
+    }
+}
+
+/// Arg-max labels of logits (B, 13, X, Y, Z), per sample dense x-major.
+pub fn predicted_labels(logits: Tensor<5>) -> Vec<Vec<u8>> {
+    let b = logits.dims()[0];
+    let ids: Vec<i64> = logits
+        .argmax(1)
+        .into_data()
+        .convert::<i64>()
+        .try_to_vec::<i64>()
+        .expect("ints");
+    ids.chunks_exact(ids.len() / b)
+        .map(|c| c.iter().map(|&v| v as u8).collect())
+        .collect()
+}
+
+/// What to evaluate on: frames of a dataset, read for a geometry.
+#[derive(Clone, Copy, Debug)]
+pub struct EvalSet<'a> {
+    pub ds: &'a Dataset,
+    pub frames: &'a [FrameRef],
+    pub geo: &'a Geometry,
+    pub mask: Option<MaskKind>,
+    pub batch: usize,
+    pub device: &'a Device,
+}
+
+/// Runs `model` (validation mode) over the set, tallying and handing each
+/// prediction to `sink`.
+pub fn evaluate(
+    model: &VoxelHound,
+    set: EvalSet,
+    mut sink: impl FnMut(&FramePrediction) -> Result<()>,
+) -> Result<Tally> {
+    let EvalSet {
+        ds,
+        frames,
+        geo,
+        mask,
+        batch,
+        device: dev,
+    } = set;
+    let mut tally = Tally::default();
+    let splats = geo.splats();
+    let mut want = geo.wanted();
+    want.mask = mask;
+    let erp_feature_rows = geo
+        .branches
+        .iter()
+        .find(|b| b.modality == Modality::C)
+        .map(|b| b.features.1)
+        .unwrap_or(1);
+    for chunk in frames.chunks(batch.max(1)) {
+        let raws: Vec<RawFrame> = chunk
+            .iter()
+            .map(|f| ds.load(f, want))
+            .collect::<Result<_>>()?;
+        let prepared: Vec<_> = raws
+            .iter()
+            .map(|r| prepare(r, geo, Augment::NONE))
+            .collect::<Result<_>>()?;
+        let (inputs, _) = collate(&prepared, geo, dev);
+        let out = model.forward(inputs, &splats);
+        let rows: Vec<Vec<f32>> = out
+            .vjc_rows
+            .into_iter()
+            .map(|t| {
+                t.into_data()
+                    .convert::<f32>()
+                    .try_to_vec::<f32>()
+                    .expect("floats")
+            })
+            .collect();
+        for (i, (raw, labels)) in raws.iter().zip(predicted_labels(out.logits)).enumerate() {
+            tally.add(raw, &labels);
+            sink(&FramePrediction {
+                at: raw.at.clone(),
+                labels,
+                vjc_rows: rows.iter().map(|r| r[i]).collect(),
+                erp_px_per_row: raw.erp.height() as f32 / erp_feature_rows as f32,
+                erp_row_shift_px: raw.erp_row_shift_px,
+            })?;
+        }
+    }
+    Ok(tally)
+}
+
+fn class_names() -> Vec<String> {
+    std::iter::once("free".to_string())
+        .chain(Class::ALL.iter().map(|c| c.name().to_string()))
+        .collect()
+}
+
+/// The JSON of one score set: fractions 0..1, classes by name (null where absent).
+pub fn scores_json(s: &Scores) -> Value {
+    let per_class: serde_json::Map<String, Value> = class_names()
+        .into_iter()
+        .zip(&s.iou_per_class)
+        .map(|(n, v)| (n, json!(v)))
+        .collect();
+    json!({"miou": s.miou, "iou_geometry": s.iou_geometry, "iou_per_class": per_class})
+}
+
+fn sectors_json(s: &SectorConfusion) -> Value {
+    let w = 360.0 / s.sectors.len() as f64;
+    Value::Array(
+        s.scores()
+            .iter()
+            .enumerate()
+            .map(|(k, sc)| json!({"azimuth_deg": [k as f64 * w, (k + 1) as f64 * w], "miou": sc.miou, "iou_geometry": sc.iou_geometry}))
+            .collect(),
+    )
+}
+
+/// Pearson correlation and mean absolute error of (predicted, true) pairs.
+pub fn agreement(pairs: &[(f64, f64)]) -> (Option<f64>, Option<f64>) {
+    let n = pairs.len() as f64;
+    if pairs.is_empty() {
+        return (None, None);
+    }
+    let (ma, mb) = (
+        pairs.iter().map(|p| p.0).sum::<f64>() / n,
+        pairs.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (a, b) in pairs {
+        sab += (a - ma) * (b - mb);
+        saa += (a - ma).powi(2);
+        sbb += (b - mb).powi(2);
+    }
+    let corr = (saa > 0.0 && sbb > 0.0).then(|| sab / (saa * sbb).sqrt());
+    let mae = pairs.iter().map(|(a, b)| (a - b).abs()).sum::<f64>() / n;
+    (corr, Some(mae))
+}
+
+/// Runs `kennel eval`; returns metrics.json's content.
+pub fn eval(opts: &EvalOptions) -> Result<Value> {
+    let dev = device(opts.backend)?;
+    let (model, file, step) = checkpoint::load(&opts.checkpoint, &dev)?;
+    let model = model.valid();
+    let ds = Dataset::open(&opts.data)?;
+    let frames = ds.frames(&opts.split);
+    if frames.is_empty() {
+        bail!(
+            "{}: no frames in split '{}'",
+            opts.data.display(),
+            opts.split
+        );
+    }
+    let geo = Geometry::new(&file.model, file.train.image_scale, &ds.calibration)?;
+    let mods: Vec<Modality> = geo.branches.iter().map(|b| b.modality).collect();
+    let mut csv = String::from("sequence,frame,pal_erp_row_shift_px");
+    for m in &mods {
+        csv.push_str(&format!(",vjc_{m:?}_rows"));
+    }
+    csv.push_str(",vjc_C_px\n");
+    let mut pairs = Vec::new();
+    let set = EvalSet {
+        ds: &ds,
+        frames: &frames,
+        geo: &geo,
+        mask: opts.mask,
+        batch: opts.batch,
+        device: &dev,
+    };
+    let tally = evaluate(&model, set, |p| {
+        let rows: Vec<[i64; 4]> = (0..p.labels.len())
+            .filter(|&i| p.labels[i] != 0)
+            .map(|i| {
+                let (x, y, z) = (i / (GRID_XY * GRID_Z), (i / GRID_Z) % GRID_XY, i % GRID_Z);
+                [x as i64, y as i64, z as i64, p.labels[i] as i64]
+            })
+            .collect();
+        write_atomic(
+            &opts.out,
+            &format!("pred/{}/{:06}.npy", p.at.sequence, p.at.frame),
+            &npy_i64_rows(&rows)?,
+        )?;
+        csv.push_str(&format!(
+            "{},{},{}",
+            p.at.sequence, p.at.frame, p.erp_row_shift_px
+        ));
+        for r in &p.vjc_rows {
+            csv.push_str(&format!(",{r}"));
+        }
+        let c_px = p
+            .vjc_rows
+            .first()
+            .map(|r| r * p.erp_px_per_row)
+            .unwrap_or(0.0);
+        csv.push_str(&format!(",{c_px}\n"));
+        pairs.push((c_px as f64, p.erp_row_shift_px as f64));
+        Ok(())
+    })?;
+    write_atomic(&opts.out, "vjc.csv", csv.as_bytes())?;
+    let (corr, mae) = agreement(&pairs);
+    let mut report = scores_json(&tally.all.scores());
+    let extra = json!({
+        "checkpoint": opts.checkpoint.display().to_string(),
+        "step": step,
+        "data": opts.data.display().to_string(),
+        "split": opts.split,
+        "frames": frames.len(),
+        "mask": opts.mask,
+        "style": if opts.mask.is_some() { "occ3d" } else { "surroundocc" },
+        "modalities": file.model.modalities,
+        "vjc": {"enabled": file.model.vjc, "correlation_with_row_shift": corr, "mae_px": mae},
+        "sectors_6": sectors_json(&tally.sectors6),
+        "sectors_8": sectors_json(&tally.sectors8),
+    });
+    report
+        .as_object_mut()
+        .expect("object")
+        .extend(extra.as_object().expect("object").clone());
+    write_atomic(
+        &opts.out,
+        "metrics.json",
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
+    Ok(report)
+}
+
+/// Where eval writes a frame's prediction.
+pub fn pred_file(eval_dir: &Path, at: &FrameRef) -> PathBuf {
+    eval_dir.join(format!("pred/{}/{:06}.npy", at.sequence, at.frame))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn argmax_labels_come_out_per_sample_in_grid_order() {
+        let d = Device::flex();
+        // sample 0: class 3 everywhere; sample 1: class 5 except voxel (1, 2, 3) = 9
+        let n = GRID_XY * GRID_XY * GRID_Z;
+        let mut v = vec![0.0f32; 2 * 13 * n];
+        for i in 0..n {
+            v[3 * n + i] = 1.0;
+            v[13 * n + 5 * n + i] = 1.0;
+        }
+        let hot = (GRID_XY + 2) * GRID_Z + 3; // voxel (1, 2, 3)
+        v[13 * n + 9 * n + hot] = 2.0;
+        let logits =
+            Tensor::<1>::from_floats(v.as_slice(), &d).reshape([2, 13, GRID_XY, GRID_XY, GRID_Z]);
+        let p = predicted_labels(logits);
+        assert!(p[0].iter().all(|&c| c == 3));
+        assert_eq!(p[1][hot], 9);
+        assert_eq!(p[1].iter().filter(|&&c| c == 5).count(), n - 1);
+    }
+
+    #[test]
+    fn agreement_of_offsets() {
+        let pairs = [(1.0, 2.0), (2.0, 4.0), (3.0, 6.0)];
+        let (c, mae) = agreement(&pairs);
+        assert!((c.unwrap() - 1.0).abs() < 1e-12);
+        assert!((mae.unwrap() - 2.0).abs() < 1e-12);
+        // a constant prediction has no correlation
+        assert_eq!(agreement(&[(0.0, 1.0), (0.0, 2.0)]).0, None);
+        assert_eq!(agreement(&[]), (None, None));
+    }
+}

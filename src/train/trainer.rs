@@ -1,0 +1,394 @@
+//! `kennel train`: AdamW on the losses of RIG.md over a dataset's train split,
+//! with seeded shuffling, switchable augmentation, a progress bar, checkpoints,
+//! exact resume and metrics per epoch.
+//!
+//! RUN/ holds: model.toml (the model config, checked on resume), last.bpk and
+//! last-optim.bpk (weights and AdamW state after the last saved step),
+//! state.json (step, epoch, batches done in the epoch), epoch-NNN.bpk at every
+//! epoch end, final.bpk when the run is complete, metrics.jsonl (one line per
+//! epoch: mean loss, learning rate, speed, and the val split's scores when it
+//! has frames). Ctrl-C saves and stops; the same command resumes.
+
+use super::backend::{device, BackendKind};
+use super::batch::{collate, prepare, Geometry};
+use super::checkpoint;
+use super::dataset::{Dataset, FrameRef};
+use super::eval::{evaluate, scores_json, EvalSet};
+use super::preprocess::Augment;
+use crate::dataset::atomic::write_atomic;
+use crate::model_config::{ModelFile, Schedule, TrainConfig};
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use kennel_model::burn::optim::{AdamWConfig, GradientsParams};
+use kennel_model::burn::prelude::*;
+use kennel_model::losses::total_loss;
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// `kennel train` options.
+#[derive(Clone, Debug)]
+pub struct TrainOptions {
+    pub data: PathBuf,
+    pub model_config: PathBuf,
+    pub out: PathBuf,
+    /// Start from these weights (fine-tuning; the architecture must match).
+    pub init: Option<PathBuf>,
+    pub backend: BackendKind,
+    /// Overrides train.steps (and clears train.epochs).
+    pub steps: Option<u64>,
+    pub progress: bool,
+}
+
+/// Where a run stands (RUN/state.json).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunState {
+    pub step: u64,
+    pub epoch: u64,
+    /// Batches of `epoch` already trained on.
+    pub position: u64,
+    pub total_steps: u64,
+}
+
+/// What a call of `train` did.
+#[derive(Clone, Debug)]
+pub struct TrainReport {
+    pub state: RunState,
+    /// The loss of every step this call ran.
+    pub losses: Vec<f32>,
+    pub seconds: f64,
+    pub stopped: bool,
+}
+
+/// The learning rate at `step` (0-based) of `total`.
+pub fn learning_rate(t: &TrainConfig, step: u64, total: u64) -> f64 {
+    if step < t.warmup_steps {
+        return t.lr * (step + 1) as f64 / t.warmup_steps as f64;
+    }
+    match t.schedule {
+        Schedule::Constant => t.lr,
+        Schedule::Cosine => {
+            let span = total.saturating_sub(t.warmup_steps).max(1) as f64;
+            let done = (step - t.warmup_steps) as f64 / span;
+            0.5 * t.lr * (1.0 + (std::f64::consts::PI * done).cos())
+        }
+    }
+}
+
+/// The order of the train frames in `epoch`: a seeded shuffle.
+pub fn epoch_order(frames: &[FrameRef], seed: u64, epoch: u64) -> Vec<FrameRef> {
+    let mut v = frames.to_vec();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (epoch + 1).wrapping_mul(0x2545_F491_4F6C_DD1D));
+    v.shuffle(&mut rng);
+    v
+}
+
+fn run_file(out: &Path, name: &str) -> PathBuf {
+    out.join(name)
+}
+
+fn save_run(
+    out: &Path,
+    model: &kennel_model::voxelhound::VoxelHound,
+    opt_bytes: &[u8],
+    file: &ModelFile,
+    state: &RunState,
+) -> Result<()> {
+    // valid() folds BatchNorm's pending running-stat update into the saved
+    // value (a module read directly lags one update behind), so a resumed run
+    // continues from exactly the state an uninterrupted one has
+    checkpoint::save(&model.valid(), file, state.step, &run_file(out, "last.bpk"))?;
+    write_atomic(out, "last-optim.bpk", opt_bytes)?;
+    write_atomic(
+        out,
+        "state.json",
+        serde_json::to_string_pretty(state)?.as_bytes(),
+    )?;
+    Ok(())
+}
+
+/// Runs (or resumes) `kennel train`.
+pub fn train(opts: &TrainOptions) -> Result<TrainReport> {
+    let mut file = ModelFile::load(&opts.model_config)?;
+    if let Some(s) = opts.steps {
+        file.train.steps = Some(s);
+        file.train.epochs = None;
+    }
+    let t = file.train.clone();
+    let ds = Dataset::open(&opts.data)?;
+    let frames = ds.frames("train");
+    if frames.is_empty() {
+        bail!("{}: the train split has no frames", opts.data.display());
+    }
+    let val = ds.frames("val");
+    let geo = Geometry::new(&file.model, t.image_scale, &ds.calibration)?;
+    let per_epoch = frames.len().div_ceil(t.batch) as u64;
+    let total = match (t.steps, t.epochs) {
+        (Some(s), _) => s,
+        (None, Some(e)) => e as u64 * per_epoch,
+        (None, None) => bail!(
+            "{}: train needs steps or epochs",
+            opts.model_config.display()
+        ),
+    };
+
+    std::fs::create_dir_all(&opts.out)
+        .with_context(|| format!("cannot create {}", opts.out.display()))?;
+    let cfg_text = toml::to_string(&file)?;
+    let state_path = run_file(&opts.out, "state.json");
+    let resuming = state_path.exists();
+    if resuming {
+        let old = ModelFile::load(&run_file(&opts.out, "model.toml"))?;
+        if !same_run(&old, &file) {
+            bail!(
+                "{} holds a run of another model config; use another --out or the config in {}",
+                opts.out.display(),
+                run_file(&opts.out, "model.toml").display()
+            );
+        }
+    }
+    write_atomic(&opts.out, "model.toml", cfg_text.as_bytes())?;
+
+    let base = device(opts.backend)?;
+    base.seed(t.seed);
+    let dev = base.clone().autodiff();
+    let mut model = file.model.init(&dev).map_err(anyhow::Error::msg)?;
+    let mut opt = AdamWConfig::new()
+        .with_weight_decay(t.weight_decay as f32)
+        .init();
+    let mut state = RunState {
+        step: 0,
+        epoch: 0,
+        position: 0,
+        total_steps: total,
+    };
+    if resuming {
+        state = serde_json::from_str(&std::fs::read_to_string(&state_path)?)
+            .with_context(|| format!("{}", state_path.display()))?;
+        checkpoint::load_into(&mut model, &run_file(&opts.out, "last.bpk"))?;
+        opt = opt
+            .load(run_file(&opts.out, "last-optim.bpk"))
+            .map_err(|e| anyhow::anyhow!("cannot load the optimizer state: {e:?}"))?;
+        state.total_steps = total;
+    } else if let Some(init) = &opts.init {
+        checkpoint::load_into(&mut model, init).with_context(|| {
+            format!(
+                "--init {}: the architecture must match the model config",
+                init.display()
+            )
+        })?;
+    }
+
+    let bar = if opts.progress {
+        ProgressBar::new(total)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] step {pos}/{len} {msg} eta {eta}",
+        )
+        .expect("template")
+        .progress_chars("=> "),
+    );
+    bar.set_position(state.step);
+    let splats = geo.splats();
+    let want = geo.wanted();
+    let started = Instant::now();
+    let mut losses = Vec::new();
+    let mut stopped = false;
+    let mut epoch_losses: Vec<f32> = Vec::new();
+    let mut epoch_started = Instant::now();
+    while state.step < total {
+        let order = epoch_order(&frames, t.seed, state.epoch);
+        let batches: Vec<&[FrameRef]> = order.chunks(t.batch).collect();
+        while (state.position as usize) < batches.len() && state.step < total {
+            let chunk = batches[state.position as usize];
+            let first = state.position * t.batch as u64;
+            let prepared = chunk
+                .par_iter()
+                .enumerate()
+                .map(|(i, f)| {
+                    let aug = match t.augment {
+                        true => Augment::draw(t.seed, state.epoch, first + i as u64),
+                        false => Augment::NONE,
+                    };
+                    prepare(&ds.load(f, want)?, &geo, aug)
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let (inputs, labels) = collate(&prepared, &geo, &dev);
+            let out = model.forward(inputs, &splats);
+            let loss = total_loss(out.logits, labels);
+            let value = loss.clone().into_scalar::<f32>();
+            if !value.is_finite() {
+                bail!("step {}: the loss is {value}; lower train.lr", state.step);
+            }
+            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            model = opt.step(learning_rate(&t, state.step, total), model, grads);
+            state.step += 1;
+            state.position += 1;
+            losses.push(value);
+            epoch_losses.push(value);
+            let rate = losses.len() as f64 * t.batch as f64 / started.elapsed().as_secs_f64();
+            bar.set_position(state.step);
+            bar.set_message(format!("loss {value:.3} {rate:.2} samples/s"));
+            if crate::pipeline::stop_requested() {
+                stopped = true;
+                break;
+            }
+        }
+        let epoch_done = state.position as usize >= batches.len();
+        if epoch_done || state.step >= total || stopped {
+            let opt_bytes = opt
+                .into_bytes()
+                .map_err(|e| anyhow::anyhow!("optimizer state: {e:?}"))?;
+            if epoch_done {
+                state.epoch += 1;
+                state.position = 0;
+            }
+            save_run(&opts.out, &model, &opt_bytes, &file, &state)?;
+            if epoch_done || state.step >= total {
+                let valid = model.valid();
+                let val_scores = match val.is_empty() {
+                    true => None,
+                    false => Some(scores_json(
+                        &evaluate(
+                            &valid,
+                            EvalSet {
+                                ds: &ds,
+                                frames: &val,
+                                geo: &geo,
+                                mask: None,
+                                batch: t.batch,
+                                device: &base,
+                            },
+                            |_| Ok(()),
+                        )?
+                        .all
+                        .scores(),
+                    )),
+                };
+                let n = epoch_losses.len().max(1) as f64;
+                let line = json!({
+                    "epoch": if epoch_done { state.epoch - 1 } else { state.epoch },
+                    "epoch_complete": epoch_done,
+                    "step": state.step,
+                    "loss_mean": epoch_losses.iter().map(|&v| v as f64).sum::<f64>() / n,
+                    "lr": learning_rate(&t, state.step.saturating_sub(1), total),
+                    "seconds": epoch_started.elapsed().as_secs_f64(),
+                    "samples_per_s": epoch_losses.len() as f64 * t.batch as f64 / epoch_started.elapsed().as_secs_f64(),
+                    "val": val_scores,
+                });
+                append_line(&run_file(&opts.out, "metrics.jsonl"), &line.to_string())?;
+                if epoch_done {
+                    checkpoint::save(
+                        &valid,
+                        &file,
+                        state.step,
+                        &run_file(&opts.out, &format!("epoch-{:03}.bpk", state.epoch - 1)),
+                    )?;
+                }
+                epoch_losses.clear();
+                epoch_started = Instant::now();
+            }
+        }
+        if stopped {
+            break;
+        }
+    }
+    if state.step >= total && !stopped {
+        checkpoint::save(
+            &model.valid(),
+            &file,
+            state.step,
+            &run_file(&opts.out, "final.bpk"),
+        )?;
+    }
+    bar.finish_and_clear();
+    Ok(TrainReport {
+        state,
+        losses,
+        seconds: started.elapsed().as_secs_f64(),
+        stopped,
+    })
+}
+
+/// Two configs describe the same run when only the length (steps, epochs) differs.
+fn same_run(a: &ModelFile, b: &ModelFile) -> bool {
+    let strip = |f: &ModelFile| {
+        let mut f = f.clone();
+        f.train.steps = None;
+        f.train.epochs = None;
+        f
+    };
+    strip(a) == strip(b)
+}
+
+fn append_line(path: &Path, line: &str) -> Result<()> {
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    writeln!(f, "{line}")?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model_config::ModelFile;
+
+    fn tiny_train() -> TrainConfig {
+        ModelFile::parse(include_str!("../../configs/model-tiny.toml"), "tiny")
+            .unwrap()
+            .train
+    }
+
+    #[test]
+    fn schedules_warm_up_then_hold_or_follow_the_cosine() {
+        let t = TrainConfig {
+            lr: 1e-3,
+            warmup_steps: 4,
+            schedule: Schedule::Cosine,
+            ..tiny_train()
+        };
+        // linear warm-up reaching lr at the last warm-up step
+        assert!((learning_rate(&t, 0, 104) - 2.5e-4).abs() < 1e-15);
+        assert!((learning_rate(&t, 3, 104) - 1e-3).abs() < 1e-15);
+        // cosine: lr at the end of warm-up, lr / 2 half-way, 0 at the end
+        assert!((learning_rate(&t, 4, 104) - 1e-3).abs() < 1e-15);
+        assert!((learning_rate(&t, 54, 104) - 5e-4).abs() < 1e-12);
+        assert!(learning_rate(&t, 104, 104).abs() < 1e-15);
+        let c = TrainConfig {
+            schedule: Schedule::Constant,
+            ..t
+        };
+        assert_eq!(learning_rate(&c, 90, 104), 1e-3);
+    }
+
+    #[test]
+    fn epoch_order_is_a_seeded_permutation() {
+        let frames: Vec<FrameRef> = (0..20)
+            .map(|k| FrameRef {
+                sequence: format!("s{}", k % 3),
+                frame: k,
+            })
+            .collect();
+        let a = epoch_order(&frames, 7, 0);
+        assert_eq!(a, epoch_order(&frames, 7, 0));
+        assert_ne!(a, epoch_order(&frames, 7, 1));
+        assert_ne!(a, epoch_order(&frames, 8, 0));
+        let mut sorted = a.clone();
+        sorted.sort();
+        let mut want = frames.clone();
+        want.sort();
+        assert_eq!(sorted, want);
+    }
+}

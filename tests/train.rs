@@ -1,0 +1,330 @@
+//! `kennel train`, `eval` and `export` end to end on a tiny generated dataset.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const TINY: &str = include_str!("../configs/tiny.toml");
+const MODEL_TINY: &str = include_str!("../configs/model-tiny.toml");
+
+fn kennel() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_kennel"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("train")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn ok(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "failed: {}\n{}",
+        String::from_utf8_lossy(&o.stderr),
+        String::from_utf8_lossy(&o.stdout)
+    );
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn fails_with(o: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "should fail: {err}");
+    assert!(err.contains(needle), "{needle:?} not in: {err}");
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+}
+
+/// The tiny dataset: sequence 0 (train) and 1 (val), `frames` frames each.
+fn dataset(dir: &Path, frames: u32) -> PathBuf {
+    let cfg = dir.join("tiny.toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let out = dir.join("data");
+    ok(&kennel()
+        .args(["generate", "--frames", &frames.to_string(), "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap());
+    out
+}
+
+fn train(data: &Path, model: &Path, run: &Path, steps: u64) -> Output {
+    kennel()
+        .arg("train")
+        .arg("--data")
+        .arg(data)
+        .arg("--model-config")
+        .arg(model)
+        .arg("--out")
+        .arg(run)
+        .args(["--steps", &steps.to_string()])
+        .output()
+        .unwrap()
+}
+
+fn eval(data: &Path, ckpt: &Path, out: &Path, extra: &[&str]) -> Output {
+    kennel()
+        .arg("eval")
+        .arg("--data")
+        .arg(data)
+        .arg("--checkpoint")
+        .arg(ckpt)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn read_occ_rows(p: &Path) -> Vec<i64> {
+    let data = std::fs::read(p).unwrap();
+    let f = npyz::NpyFile::new(&data[..]).unwrap();
+    assert_eq!(f.shape()[1], 4, "{}", p.display());
+    f.into_vec().unwrap()
+}
+
+/// Every tensor of a checkpoint by name (raw little-endian bytes), through `kennel export`.
+fn weights(ckpt: &Path, scratch: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let st = scratch.join("weights.safetensors");
+    ok(&kennel()
+        .arg("export")
+        .arg(ckpt)
+        .arg("-o")
+        .arg(&st)
+        .output()
+        .unwrap());
+    let bytes = std::fs::read(&st).unwrap();
+    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).unwrap();
+    let data = &bytes[8 + n..];
+    header
+        .as_object()
+        .unwrap()
+        .iter()
+        .filter(|(k, _)| *k != "__metadata__")
+        .map(|(k, v)| {
+            let o = &v["data_offsets"];
+            let (s, e) = (
+                o[0].as_u64().unwrap() as usize,
+                o[1].as_u64().unwrap() as usize,
+            );
+            (k.clone(), data[s..e].to_vec())
+        })
+        .collect()
+}
+
+#[test]
+fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
+    let d = scratch("overfit");
+    let data = dataset(&d, 2);
+    let model = d.join("model-tiny.toml");
+    std::fs::write(&model, MODEL_TINY).unwrap();
+    let run = d.join("run");
+    // 250 steps at the tiny config's lr 1e-2 (measured: mIoU 0.78 after 150
+    // steps, 0.89 after 300)
+    ok(&train(&data, &model, &run, 250));
+    // one metrics line per epoch (2 train frames, batch 1: 125 epochs), val scored
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(run.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 125);
+    assert_eq!(lines[124]["step"], 250);
+    let first = lines[0]["loss_mean"].as_f64().unwrap();
+    let last = lines[124]["loss_mean"].as_f64().unwrap();
+    assert!(last < 0.2 * first, "loss {first} -> {last}");
+    assert!(lines[124]["val"]["miou"].as_f64().is_some());
+    let state = json(&run.join("state.json"));
+    assert_eq!(state["step"], 250);
+
+    // the set it was trained on is learnt: mIoU >= 0.8 (the bar)
+    let ev = d.join("eval");
+    ok(&eval(
+        &data,
+        &run.join("final.bpk"),
+        &ev,
+        &["--split", "train"],
+    ));
+    let m = json(&ev.join("metrics.json"));
+    let miou = m["miou"].as_f64().unwrap();
+    eprintln!("overfit mIoU {miou}, geometry IoU {}", m["iou_geometry"]);
+    assert!(miou >= 0.8, "overfit mIoU {miou}: {m}");
+    assert!((0.0..=1.0).contains(&m["iou_geometry"].as_f64().unwrap()));
+    assert_eq!(m["iou_per_class"].as_object().unwrap().len(), 13);
+    assert_eq!(m["sectors_6"].as_array().unwrap().len(), 6);
+    assert_eq!(m["sectors_8"].as_array().unwrap().len(), 8);
+    assert_eq!(m["frames"], 2);
+
+    // predictions: SurroundOcc (N, 4) int64 rows of occupied voxels inside the grid
+    let seq = "0000_campus_day";
+    for k in 0..2 {
+        let rows = read_occ_rows(&ev.join(format!("pred/{seq}/{k:06}.npy")));
+        assert!(!rows.is_empty());
+        for r in rows.chunks_exact(4) {
+            assert!((0..64).contains(&r[0]) && (0..64).contains(&r[1]) && (0..16).contains(&r[2]));
+            assert!((1..=12).contains(&r[3]), "{r:?}");
+        }
+    }
+    // VJC offsets per frame next to the true row shift
+    let vjc = std::fs::read_to_string(ev.join("vjc.csv")).unwrap();
+    let mut vl = vjc.lines();
+    assert_eq!(
+        vl.next(),
+        Some("sequence,frame,pal_erp_row_shift_px,vjc_C_rows,vjc_C_px")
+    );
+    let rows: Vec<&str> = vl.collect();
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        let f: Vec<f64> = r.split(',').skip(2).map(|v| v.parse().unwrap()).collect();
+        assert!(f.iter().all(|v| v.is_finite()));
+        // px = rows x (64 strip rows / 8 feature rows)
+        assert!((f[2] - 8.0 * f[1]).abs() < 1e-3 * (1.0 + f[2].abs()), "{r}");
+    }
+
+    // the same checkpoint evaluates to the same bytes
+    let ev2 = d.join("eval2");
+    ok(&eval(
+        &data,
+        &run.join("final.bpk"),
+        &ev2,
+        &["--split", "train"],
+    ));
+    assert_eq!(
+        std::fs::read(ev.join("pred").join(seq).join("000001.npy")).unwrap(),
+        std::fs::read(ev2.join("pred").join(seq).join("000001.npy")).unwrap()
+    );
+    assert_eq!(m["miou"], json(&ev2.join("metrics.json"))["miou"]);
+
+    // Occ3D style inside a mask, on the val split
+    let ev3 = d.join("eval3");
+    ok(&eval(
+        &data,
+        &run.join("final.bpk"),
+        &ev3,
+        &["--mask", "lidar"],
+    ));
+    let m3 = json(&ev3.join("metrics.json"));
+    assert_eq!(m3["style"], "occ3d");
+    assert_eq!(m3["mask"], "lidar");
+    assert!(ev3.join("pred/0001_urban-street_night/000000.npy").exists());
+
+    // safetensors export: a header naming the module's tensors
+    let st = d.join("model.safetensors");
+    ok(&kennel()
+        .arg("export")
+        .arg(run.join("final.bpk"))
+        .arg("-o")
+        .arg(&st)
+        .output()
+        .unwrap());
+    let bytes = std::fs::read(&st).unwrap();
+    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).unwrap();
+    let names: Vec<&String> = header.as_object().unwrap().keys().collect();
+    assert!(names.iter().any(|k| k.starts_with("bev.")), "{names:?}");
+    assert!(names.iter().any(|k| k.contains("vjc")), "{names:?}");
+
+    // --init: fine-tuning starts from the trained weights (its first loss is the
+    // trained model's, far below a fresh start's)
+    let ft = d.join("finetune");
+    ok(&kennel()
+        .arg("train")
+        .arg("--data")
+        .arg(&data)
+        .arg("--model-config")
+        .arg(&model)
+        .arg("--out")
+        .arg(&ft)
+        .args(["--steps", "2", "--init"])
+        .arg(run.join("final.bpk"))
+        .output()
+        .unwrap());
+    let ft_first: serde_json::Value = serde_json::from_str(
+        std::fs::read_to_string(ft.join("metrics.jsonl"))
+            .unwrap()
+            .lines()
+            .next()
+            .unwrap(),
+    )
+    .unwrap();
+    assert!(
+        ft_first["loss_mean"].as_f64().unwrap() < 0.5 * first,
+        "{ft_first}"
+    );
+}
+
+#[test]
+fn a_resumed_run_equals_an_uninterrupted_one() {
+    let d = scratch("resume");
+    let data = dataset(&d, 3);
+    // augmentation on, so the resumed run must also redraw the same augmentations
+    let model = d.join("model.toml");
+    std::fs::write(
+        &model,
+        MODEL_TINY.replace("augment = false", "augment = true"),
+    )
+    .unwrap();
+    let (a, b) = (d.join("a"), d.join("b"));
+    ok(&train(&data, &model, &a, 5));
+    // b stops mid-epoch (2 of 3 frames) and resumes
+    ok(&train(&data, &model, &b, 2));
+    assert_eq!(json(&b.join("state.json"))["position"], 2);
+    ok(&train(&data, &model, &b, 5));
+    assert_eq!(json(&b.join("state.json")), json(&a.join("state.json")));
+    // the same weights, bit for bit (the burnpack files also carry random
+    // parameter ids, so they are compared through their safetensors export)
+    let (wa, wb) = (
+        weights(&a.join("last.bpk"), &d),
+        weights(&b.join("last.bpk"), &d),
+    );
+    assert_eq!(wa.len(), 122);
+    assert_eq!(
+        wa, wb,
+        "weights after 5 steps differ between the resumed and the uninterrupted run"
+    );
+    assert_eq!(
+        weights(&a.join("final.bpk"), &d),
+        weights(&b.join("final.bpk"), &d)
+    );
+    // and they moved: 5 steps away from the first 2
+    assert_ne!(wa, weights(&b.join("epoch-000.bpk"), &d));
+}
+
+#[test]
+fn bad_input_gives_one_clear_line() {
+    let d = scratch("bad");
+    let model = d.join("model.toml");
+    std::fs::write(&model, MODEL_TINY).unwrap();
+    fails_with(
+        &train(&d.join("nope"), &model, &d.join("run"), 1),
+        "is not a dataset",
+    );
+    let bad = d.join("bad.toml");
+    std::fs::write(&bad, MODEL_TINY.replace("lr = 1e-2", "lr = -1.0")).unwrap();
+    fails_with(&train(&d.join("nope"), &bad, &d.join("run"), 1), "train.lr");
+    let not_ckpt = d.join("x.bpk");
+    std::fs::write(&not_ckpt, b"not a checkpoint").unwrap();
+    fails_with(
+        &eval(&d, &not_ckpt, &d.join("ev"), &[]),
+        "is not a burnpack checkpoint",
+    );
+    let o = kennel()
+        .args(["train", "--backend", "wgpu", "--data"])
+        .arg(d.join("nope"))
+        .arg("--model-config")
+        .arg(&model)
+        .arg("--out")
+        .arg(d.join("run"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(!d.join("run").join("state.json").exists());
+}
