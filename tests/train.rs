@@ -52,6 +52,16 @@ fn dataset(dir: &Path, frames: u32) -> PathBuf {
 }
 
 fn train(data: &Path, model: &Path, run: &Path, steps: u64) -> Output {
+    train_with(data, model, run, steps, &[])
+}
+
+fn train_with(
+    data: &Path,
+    model: &Path,
+    run: &Path,
+    steps: u64,
+    extra: &[&std::ffi::OsStr],
+) -> Output {
     kennel()
         .arg("train")
         .arg("--data")
@@ -61,6 +71,7 @@ fn train(data: &Path, model: &Path, run: &Path, steps: u64) -> Output {
         .arg("--out")
         .arg(run)
         .args(["--steps", &steps.to_string()])
+        .args(extra)
         .output()
         .unwrap()
 }
@@ -182,7 +193,12 @@ fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
     );
     let rows: Vec<&str> = vl.collect();
     assert_eq!(rows.len(), 2);
-    for r in &rows {
+    let jitter = std::fs::read_to_string(data.join(format!("sequences/{seq}/jitter.csv"))).unwrap();
+    for (r, j) in rows.iter().zip(jitter.lines().skip(1)) {
+        // the true shift is jitter.csv's pal_erp_row_shift_px of that frame
+        let want: f64 = j.split(',').nth(4).unwrap().parse().unwrap();
+        let got: f64 = r.split(',').nth(2).unwrap().parse().unwrap();
+        assert!((got - want).abs() < 1e-4 * (1.0 + want.abs()), "{r} vs {j}");
         let f: Vec<f64> = r.split(',').skip(2).map(|v| v.parse().unwrap()).collect();
         assert!(f.iter().all(|v| v.is_finite()));
         // px = rows x (64 strip rows / 8 feature rows)
@@ -235,18 +251,14 @@ fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
     // --init: fine-tuning starts from the trained weights (its first loss is the
     // trained model's, far below a fresh start's)
     let ft = d.join("finetune");
-    ok(&kennel()
-        .arg("train")
-        .arg("--data")
-        .arg(&data)
-        .arg("--model-config")
-        .arg(&model)
-        .arg("--out")
-        .arg(&ft)
-        .args(["--steps", "2", "--init"])
-        .arg(run.join("final.bpk"))
-        .output()
-        .unwrap());
+    let init = run.join("final.bpk");
+    ok(&train_with(
+        &data,
+        &model,
+        &ft,
+        2,
+        &["--init".as_ref(), init.as_os_str()],
+    ));
     let ft_first: serde_json::Value = serde_json::from_str(
         std::fs::read_to_string(ft.join("metrics.jsonl"))
             .unwrap()

@@ -8,6 +8,7 @@ use super::backend::{device, BackendKind};
 use super::batch::{collate, Geometry, Prepared};
 use super::calib::Calibration;
 use crate::model_config::ModelFile;
+use crate::pipeline::timing::median;
 use anyhow::Result;
 use kennel_model::burn::module::Module;
 use kennel_model::burn::optim::{AdamWConfig, GradientsParams};
@@ -72,9 +73,7 @@ pub fn synthetic_sample(geo: &Geometry) -> Prepared {
 }
 
 fn stats(ms: &[f64]) -> Value {
-    let mut s = ms.to_vec();
-    s.sort_by(f64::total_cmp);
-    json!({"median": s[s.len() / 2], "samples": ms})
+    json!({"median": median(ms.to_vec()), "samples": ms})
 }
 
 /// Times `steps` training steps and inferences after one warm-up of each.

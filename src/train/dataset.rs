@@ -10,6 +10,7 @@ use crate::dataset::stats::read_npz_u8;
 use anyhow::{anyhow, bail, Context, Result};
 use image::{GrayImage, RgbImage, RgbaImage};
 use kennel_model::grid::{GRID_XY, GRID_Z};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Voxels of one label grid (64 x 64 x 16, x-major as the npy files).
@@ -87,6 +88,8 @@ pub struct Dataset {
     pub pal_ext: String,
     /// The first sequence's calibration (the rig is the same for a dataset).
     pub calibration: Calibration,
+    /// jitter.csv's pal_erp_row_shift_px per sequence and frame, read once.
+    row_shifts_px: BTreeMap<String, BTreeMap<u32, f32>>,
 }
 
 impl Dataset {
@@ -131,11 +134,16 @@ impl Dataset {
             .as_str()
             .unwrap_or("jpg")
             .to_string();
+        let row_shifts_px = sequences
+            .iter()
+            .map(|s| Ok((s.name.clone(), row_shifts(root, &s.name)?)))
+            .collect::<Result<_>>()?;
         Ok(Dataset {
             root: root.to_path_buf(),
             sequences,
             pal_ext,
             calibration,
+            row_shifts_px,
         })
     }
 
@@ -185,7 +193,10 @@ impl Dataset {
             }
             None => None,
         };
-        let erp_row_shift_px = row_shift(&self.root, at)?;
+        let erp_row_shift_px = self.row_shifts_px[&at.sequence]
+            .get(&at.frame)
+            .copied()
+            .unwrap_or(0.0);
         Ok(RawFrame {
             at: at.clone(),
             erp,
@@ -244,26 +255,27 @@ pub fn read_occ(path: &Path) -> Result<Vec<u8>> {
     Ok(dense)
 }
 
-/// The frame's pal_erp_row_shift_px from jitter.csv (0 when the file has no row for it).
-fn row_shift(root: &Path, at: &FrameRef) -> Result<f32> {
-    let p = root.join(format!("sequences/{}/jitter.csv", at.sequence));
+/// A sequence's pal_erp_row_shift_px by frame from jitter.csv (empty when the
+/// file is absent: shifts then read as 0).
+fn row_shifts(root: &Path, sequence: &str) -> Result<BTreeMap<u32, f32>> {
+    let p = root.join(format!("sequences/{sequence}/jitter.csv"));
     let Ok(text) = std::fs::read_to_string(&p) else {
-        return Ok(0.0);
+        return Ok(BTreeMap::new());
     };
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = header.iter().position(|h| *h == "pal_erp_row_shift_px");
-    let Some(col) = col else {
+    let Some(col) = header.iter().position(|h| *h == "pal_erp_row_shift_px") else {
         bail!("{}: no pal_erp_row_shift_px column", p.display());
     };
-    for l in lines {
-        let f: Vec<&str> = l.split(',').collect();
-        if f.first().and_then(|v| v.parse::<u32>().ok()) == Some(at.frame) {
-            return f
-                .get(col)
-                .and_then(|v| v.parse().ok())
-                .ok_or_else(|| anyhow!("{}: bad row for frame {}", p.display(), at.frame));
-        }
-    }
-    Ok(0.0)
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let frame = f.first().and_then(|v| v.parse::<u32>().ok());
+            let shift = f.get(col).and_then(|v| v.parse::<f32>().ok());
+            match (frame, shift) {
+                (Some(k), Some(v)) => Ok((k, v)),
+                _ => Err(anyhow!("{}: bad row '{l}'", p.display())),
+            }
+        })
+        .collect()
 }

@@ -23,7 +23,7 @@ use kennel_model::sectors::SectorConfusion;
 use kennel_model::voxelhound::{Modality, VoxelHound};
 use kennel_scenes::class::Class;
 use serde_json::{json, Value};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// `kennel eval` options.
 #[derive(Clone, Debug)]
@@ -299,11 +299,6 @@ pub fn eval(opts: &EvalOptions) -> Result<Value> {
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
     Ok(report)
-}
-
-/// Where eval writes a frame's prediction.
-pub fn pred_file(eval_dir: &Path, at: &FrameRef) -> PathBuf {
-    eval_dir.join(format!("pred/{}/{:06}.npy", at.sequence, at.frame))
 }
 
 #[cfg(test)]

@@ -99,10 +99,7 @@ fn save_run(
     file: &ModelFile,
     state: &RunState,
 ) -> Result<()> {
-    // valid() folds BatchNorm's pending running-stat update into the saved
-    // value (a module read directly lags one update behind), so a resumed run
-    // continues from exactly the state an uninterrupted one has
-    checkpoint::save(&model.valid(), file, state.step, &run_file(out, "last.bpk"))?;
+    checkpoint::save(model, file, state.step, &run_file(out, "last.bpk"))?;
     write_atomic(out, "last-optim.bpk", opt_bytes)?;
     write_atomic(
         out,
@@ -243,55 +240,60 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport> {
             }
         }
         let epoch_done = state.position as usize >= batches.len();
-        if epoch_done || state.step >= total || stopped {
-            let opt_bytes = opt
-                .into_bytes()
-                .map_err(|e| anyhow::anyhow!("optimizer state: {e:?}"))?;
+        let finished = state.step >= total;
+        if epoch_done || finished || stopped {
+            let epoch = state.epoch;
             if epoch_done {
                 state.epoch += 1;
                 state.position = 0;
             }
-            save_run(&opts.out, &model, &opt_bytes, &file, &state)?;
-            if epoch_done || state.step >= total {
-                let valid = model.valid();
+            // valid() folds BatchNorm's pending running-stat update into the
+            // saved value (a module read directly lags one update behind), so a
+            // resumed run continues from exactly the state an uninterrupted one has
+            let valid = model.valid();
+            let opt_bytes = opt
+                .into_bytes()
+                .map_err(|e| anyhow::anyhow!("optimizer state: {e:?}"))?;
+            save_run(&opts.out, &valid, &opt_bytes, &file, &state)?;
+            if epoch_done || finished {
                 let val_scores = match val.is_empty() {
                     true => None,
-                    false => Some(scores_json(
-                        &evaluate(
-                            &valid,
-                            EvalSet {
-                                ds: &ds,
-                                frames: &val,
-                                geo: &geo,
-                                mask: None,
-                                batch: t.batch,
-                                device: &base,
-                            },
-                            |_| Ok(()),
-                        )?
-                        .all
-                        .scores(),
-                    )),
+                    false => {
+                        let set = EvalSet {
+                            ds: &ds,
+                            frames: &val,
+                            geo: &geo,
+                            mask: None,
+                            batch: t.batch,
+                            device: &base,
+                        };
+                        Some(scores_json(
+                            &evaluate(&valid, set, |_| Ok(()))?.all.scores(),
+                        ))
+                    }
                 };
-                let n = epoch_losses.len().max(1) as f64;
+                let seconds = epoch_started.elapsed().as_secs_f64();
+                let n = epoch_losses.len();
                 let line = json!({
-                    "epoch": if epoch_done { state.epoch - 1 } else { state.epoch },
+                    "epoch": epoch,
                     "epoch_complete": epoch_done,
                     "step": state.step,
-                    "loss_mean": epoch_losses.iter().map(|&v| v as f64).sum::<f64>() / n,
+                    "loss_mean": epoch_losses.iter().map(|&v| v as f64).sum::<f64>() / n.max(1) as f64,
                     "lr": learning_rate(&t, state.step.saturating_sub(1), total),
-                    "seconds": epoch_started.elapsed().as_secs_f64(),
-                    "samples_per_s": epoch_losses.len() as f64 * t.batch as f64 / epoch_started.elapsed().as_secs_f64(),
+                    "seconds": seconds,
+                    "samples_per_s": (n * t.batch) as f64 / seconds,
                     "val": val_scores,
                 });
                 append_line(&run_file(&opts.out, "metrics.jsonl"), &line.to_string())?;
+                let mut names = Vec::new();
                 if epoch_done {
-                    checkpoint::save(
-                        &valid,
-                        &file,
-                        state.step,
-                        &run_file(&opts.out, &format!("epoch-{:03}.bpk", state.epoch - 1)),
-                    )?;
+                    names.push(format!("epoch-{epoch:03}.bpk"));
+                }
+                if finished && !stopped {
+                    names.push("final.bpk".to_string());
+                }
+                for name in names {
+                    checkpoint::save(&valid, &file, state.step, &run_file(&opts.out, &name))?;
                 }
                 epoch_losses.clear();
                 epoch_started = Instant::now();
@@ -300,14 +302,6 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport> {
         if stopped {
             break;
         }
-    }
-    if state.step >= total && !stopped {
-        checkpoint::save(
-            &model.valid(),
-            &file,
-            state.step,
-            &run_file(&opts.out, "final.bpk"),
-        )?;
     }
     bar.finish_and_clear();
     Ok(TrainReport {
