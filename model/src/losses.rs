@@ -82,15 +82,20 @@ pub fn lovasz_softmax(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
 /// gradient of the Jaccard loss; the mean over those classes.
 pub fn lovasz_softmax_probs(probs: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
     let device = probs.device();
-    let [_, c] = probs.dims();
     let (l, idx) = valid_indices(&labels);
     if idx.is_empty() {
         return Tensor::<1>::zeros([1], &device);
     }
-    let p = probs.select(0, Tensor::<1, Int>::from_ints(idx.as_slice(), &device));
-    mean_over_present_classes(&l, &idx, c, &device, |class, fg| {
+    lovasz_on_valid(&select_valid(probs, &idx), &l, &idx)
+}
+
+/// Lovasz-softmax of the valid voxels' probabilities `p` (rows `idx` of the labels `l`).
+fn lovasz_on_valid(p: &Tensor<2>, l: &[i64], idx: &[i64]) -> Tensor<1> {
+    let device = p.device();
+    let [n, c] = p.dims();
+    mean_over_present_classes(l, idx, c, &device, |class, fg| {
         let fg_t = Tensor::<1>::from_floats(fg, &device);
-        let p_c = p.clone().narrow(1, class, 1).reshape([idx.len()]);
+        let p_c = p.clone().narrow(1, class, 1).reshape([n]);
         let (sorted, perm) = fg_t.sub(p_c).abs().sort_descending_with_indices(0);
         let perm: Vec<i64> = perm
             .into_data()
@@ -101,6 +106,15 @@ pub fn lovasz_softmax_probs(probs: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<
         let grad = Tensor::<1>::from_floats(lovasz_grad(&fg_sorted).as_slice(), &device);
         sorted.mul(grad).sum()
     })
+}
+
+/// The rows `idx` of `t` (all of them without a copy when nothing is ignored).
+fn select_valid(t: Tensor<2>, idx: &[i64]) -> Tensor<2> {
+    if idx.len() == t.dims()[0] {
+        return t;
+    }
+    let device = t.device();
+    t.select(0, Tensor::<1, Int>::from_ints(idx, &device))
 }
 
 /// Logits (B, C, X, Y, Z) and labels (B, X, Y, Z) as flat voxels (N, C) and (N).
@@ -115,12 +129,19 @@ pub fn flatten_voxels(logits: Tensor<5>, labels: Tensor<4, Int>) -> (Tensor<2>, 
 
 /// VoxelHound's training loss: cross-entropy + Lovasz-softmax + geometry and
 /// semantic scene-class affinity, each with weight one.
+/// The softmax, the labels' read-back and the valid rows are computed once
+/// and shared by the three probability-based terms.
 pub fn total_loss(logits: Tensor<5>, labels: Tensor<4, Int>) -> Tensor<1> {
     let (l, t) = flatten_voxels(logits, labels);
-    cross_entropy(l.clone(), t.clone())
-        + lovasz_softmax(l.clone(), t.clone())
-        + geo_scal_loss(l.clone(), t.clone())
-        + sem_scal_loss(l, t)
+    let ce = cross_entropy(l.clone(), t.clone());
+    let (lab, idx) = valid_indices(&t);
+    if idx.is_empty() {
+        return ce;
+    }
+    let p = select_valid(softmax(l, 1), &idx);
+    ce + lovasz_on_valid(&p, &lab, &idx)
+        + geo_on_valid(&p, &lab, &idx)
+        + sem_on_valid(&p, &lab, &idx)
 }
 
 /// Gradient of the Lovasz extension of the Jaccard loss for sorted ground truth.
@@ -155,14 +176,17 @@ pub fn geo_scal_loss(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
     if idx.is_empty() {
         return Tensor::zeros([1], &device);
     }
-    let p = softmax(logits, 1).select(0, Tensor::<1, Int>::from_ints(idx.as_slice(), &device));
+    geo_on_valid(&select_valid(softmax(logits, 1), &idx), &l, &idx)
+}
+
+fn geo_on_valid(p: &Tensor<2>, l: &[i64], idx: &[i64]) -> Tensor<1> {
     let n = idx.len();
-    let occupied = p.narrow(1, 0, 1).reshape([n]).neg().add_scalar(1.0);
+    let occupied = p.clone().narrow(1, 0, 1).reshape([n]).neg().add_scalar(1.0);
     let t: Vec<f32> = idx
         .iter()
         .map(|&i| (l[i as usize] != 0) as u8 as f32)
         .collect();
-    affinity_terms(occupied, &t, &device)
+    affinity_terms(occupied, &t, &p.device())
 }
 
 /// MonoScene's semantic scene-class affinity loss: per class present, the same
@@ -170,13 +194,16 @@ pub fn geo_scal_loss(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
 pub fn sem_scal_loss(logits: Tensor<2>, labels: Tensor<1, Int>) -> Tensor<1> {
     let device = logits.device();
     let (l, idx) = valid_indices(&labels);
-    let [_, c] = logits.dims();
     if idx.is_empty() {
         return Tensor::zeros([1], &device);
     }
-    let p = softmax(logits, 1).select(0, Tensor::<1, Int>::from_ints(idx.as_slice(), &device));
-    let n = idx.len();
-    mean_over_present_classes(&l, &idx, c, &device, |class, t| {
+    sem_on_valid(&select_valid(softmax(logits, 1), &idx), &l, &idx)
+}
+
+fn sem_on_valid(p: &Tensor<2>, l: &[i64], idx: &[i64]) -> Tensor<1> {
+    let device = p.device();
+    let [n, c] = p.dims();
+    mean_over_present_classes(l, idx, c, &device, |class, t| {
         affinity_terms(p.clone().narrow(1, class, 1).reshape([n]), t, &device)
     })
 }
@@ -278,6 +305,24 @@ mod tests {
         ] {
             let x = scalar(loss);
             assert!(x.abs() < 1e-5, "{name}: {x}");
+        }
+    }
+
+    #[test]
+    fn total_loss_is_the_sum_of_its_four_terms() {
+        // a 1 x 2 x 1 x 2 grid of 3 classes, one voxel ignored, and one without
+        let d = device();
+        let v: Vec<f32> = (0..12).map(|k| ((k * 7 % 5) as f32 - 2.0) * 0.7).collect();
+        let logits5 = Tensor::<1>::from_floats(v.as_slice(), &d).reshape([1, 3, 2, 1, 2]);
+        for l in [[2i64, 0, IGNORE, 1], [2, 0, 1, 1]] {
+            let labels4 = Tensor::<1, Int>::from_ints(l, &d).reshape([1, 2, 1, 2]);
+            let (lg, t) = flatten_voxels(logits5.clone(), labels4.clone());
+            let want = scalar(cross_entropy(lg.clone(), t.clone()))
+                + scalar(lovasz_softmax(lg.clone(), t.clone()))
+                + scalar(geo_scal_loss(lg.clone(), t.clone()))
+                + scalar(sem_scal_loss(lg, t));
+            let got = scalar(total_loss(logits5.clone(), labels4));
+            assert!((got - want).abs() < 1e-5, "{l:?}: {got} vs {want}");
         }
     }
 }
