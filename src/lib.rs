@@ -5,6 +5,8 @@
 
 pub mod config;
 pub mod dataset;
+pub mod experiments;
 pub mod model_config;
 pub mod pipeline;
+pub mod report;
 pub mod train;

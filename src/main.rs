@@ -157,6 +157,9 @@ enum Command {
         /// Frames per forward pass.
         #[arg(long, default_value_t = 1)]
         batch: usize,
+        /// Evaluate with the checkpoint's VJC switched off (same weights, no shift).
+        #[arg(long)]
+        no_vjc: bool,
     },
     /// Export a checkpoint's weights as safetensors.
     Export {
@@ -165,6 +168,11 @@ enum Command {
         /// Output .safetensors file.
         #[arg(short = 'o', long = "output")]
         output: PathBuf,
+    },
+    /// Experiments that chain generate and eval (`sweep jitter`).
+    Sweep {
+        #[command(subcommand)]
+        what: SweepCommand,
     },
     /// Scene tools.
     Scene {
@@ -238,6 +246,53 @@ enum SceneCommand {
         /// Output .glb file.
         #[arg(short = 'o', long = "output")]
         output: PathBuf,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum SweepCommand {
+    /// Datasets that differ only in gait jitter (same scene, route, actors, timing),
+    /// a checkpoint evaluated on each with VJC on and off, and a report
+    /// (report.json, report.csv, report.png) in OUT.
+    Jitter {
+        /// Jitter scales, comma-separated, each in 0..4.
+        #[arg(long, default_value = "0,0.5,1,2,4")]
+        scales: String,
+        /// Config of the datasets (default: the embedded default); robot.jitter is swept.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Sequences per dataset (overrides dataset.sequences).
+        #[arg(long)]
+        sequences: Option<u32>,
+        /// Frames per sequence (overrides dataset.frames).
+        #[arg(long)]
+        frames: Option<u32>,
+        /// Master seed (overrides dataset.seed).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Use this scene type for every sequence.
+        #[arg(long)]
+        scene: Option<SceneType>,
+        /// Use this lighting for every sequence.
+        #[arg(long)]
+        lighting: Option<Lighting>,
+        /// Checkpoint to evaluate (without it only the datasets and the true jitter are reported).
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        /// Split of each dataset to evaluate: all, val or train.
+        #[arg(long, default_value = "all")]
+        split: String,
+        /// Score Occ3D style inside this occ3d mask (default: SurroundOcc style).
+        #[arg(long, default_value = "none")]
+        mask: MaskArg,
+        #[arg(long, default_value = "flex")]
+        backend: BackendKind,
+        /// Output directory: data/, eval/, report.json, report.csv, report.png.
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads for generation (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
     },
 }
 
@@ -423,6 +478,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             split,
             backend,
             batch,
+            no_vjc,
         } => {
             let report = eval(&EvalOptions {
                 data,
@@ -432,6 +488,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 split,
                 backend,
                 batch,
+                vjc: !no_vjc,
             })?;
             eprintln!(
                 "mIoU {:.4}, geometry IoU {:.4}; wrote {}",
@@ -467,6 +524,60 @@ fn run(cli: Cli) -> Result<ExitCode> {
             };
             let n = export(&src, &output)?;
             eprintln!("wrote {} ({n} bytes)", output.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Sweep {
+            what:
+                SweepCommand::Jitter {
+                    scales,
+                    config,
+                    sequences,
+                    frames,
+                    seed,
+                    scene,
+                    lighting,
+                    checkpoint,
+                    split,
+                    mask,
+                    backend,
+                    out,
+                    threads,
+                },
+        } => {
+            set_threads(threads)?;
+            install_stop_handler("finishing the frames in flight; rerun the sweep to continue")?;
+            let report =
+                kennel::experiments::sweep::sweep(&kennel::experiments::sweep::SweepOptions {
+                    scales: kennel::experiments::sweep::parse_scales(&scales)
+                        .map_err(|e| anyhow::anyhow!("--scales: {e}"))?,
+                    config,
+                    overrides: Overrides {
+                        sequences,
+                        frames,
+                        seed,
+                        scene,
+                        lighting,
+                        jitter: None,
+                    },
+                    checkpoint,
+                    out: out.clone(),
+                    split,
+                    mask: mask.kind(),
+                    backend,
+                    progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+                })?;
+            for r in report["rows"].as_array().into_iter().flatten() {
+                let f = |v: &serde_json::Value| {
+                    v.as_f64().map(|x| format!("{x:.4}")).unwrap_or("-".into())
+                };
+                eprintln!(
+                    "jitter {}: row shift RMS {} px; mIoU VJC on {} off {}; geometry IoU on {} off {}",
+                    r["jitter_scale"], f(&r["truth"]["row_shift_rms_px"]),
+                    f(&r["vjc_on"]["miou"]), f(&r["vjc_off"]["miou"]),
+                    f(&r["vjc_on"]["iou_geometry"]), f(&r["vjc_off"]["iou_geometry"]),
+                );
+            }
+            eprintln!("wrote {}", out.join("report.json").display());
             Ok(ExitCode::SUCCESS)
         }
         Command::Config {

@@ -1,39 +1,13 @@
 //! `kennel train`, `eval` and `export` end to end on a tiny generated dataset.
 
+mod common;
+
+use common::{fails_with, json, kennel, ok, MODEL_TINY, TINY};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-const TINY: &str = include_str!("../configs/tiny.toml");
-const MODEL_TINY: &str = include_str!("../configs/model-tiny.toml");
-
-fn kennel() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_kennel"))
-}
+use std::process::Output;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("train")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn ok(o: &Output) -> String {
-    assert!(
-        o.status.success(),
-        "failed: {}\n{}",
-        String::from_utf8_lossy(&o.stderr),
-        String::from_utf8_lossy(&o.stdout)
-    );
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn fails_with(o: &Output, needle: &str) {
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success(), "should fail: {err}");
-    assert!(err.contains(needle), "{needle:?} not in: {err}");
-    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    common::scratch("train", name)
 }
 
 /// The tiny dataset: sequence 0 (train) and 1 (val), `frames` frames each.
@@ -88,10 +62,6 @@ fn eval(data: &Path, ckpt: &Path, out: &Path, extra: &[&str]) -> Output {
         .args(extra)
         .output()
         .unwrap()
-}
-
-fn json(p: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
 fn read_occ_rows(p: &Path) -> Vec<i64> {

@@ -242,6 +242,22 @@ impl VoxelHoundConfig {
 }
 
 impl VoxelHound {
+    /// The same model with VJC switched off in every image branch (its weights
+    /// dropped): the features go to the view transform unshifted and the
+    /// reported offsets are zero. For evaluating a VJC-trained checkpoint with
+    /// and without the compensation.
+    pub fn without_vjc(mut self) -> VoxelHound {
+        for b in &mut self.images {
+            b.vjc = None;
+        }
+        self
+    }
+
+    /// True when some image branch applies VJC.
+    pub fn has_vjc(&self) -> bool {
+        self.images.iter().any(|b| b.vjc.is_some())
+    }
+
     /// Runs the model; `splats` holds each image branch's splat index (built
     /// from its rays at its feature size).
     pub fn forward(&self, inputs: Inputs, splats: &[SplatIndex]) -> Outputs {
@@ -344,6 +360,51 @@ mod tests {
             parse_modalities("L+P+C").unwrap(),
             vec![Modality::C, Modality::P, Modality::L]
         );
+    }
+
+    #[test]
+    fn without_vjc_reports_zero_offsets_and_a_fresh_vjc_is_the_identity() {
+        let d = Device::flex();
+        let cfg = tiny("C");
+        let model = cfg.init(&d).unwrap();
+        assert!(model.has_vjc());
+        let bins = depth_bins_m(cfg.depth_min_m, cfg.depth_max_m, cfg.depth_bins);
+        let splats = vec![SplatIndex::new(&fan(4, 8), &bins)];
+        let image = Tensor::<1>::from_floats(
+            (0..3 * 32 * 64)
+                .map(|i| ((i / 64) % 32) as f32 / 8.0 - 2.0)
+                .collect::<Vec<_>>()
+                .as_slice(),
+            &d,
+        )
+        .reshape([1, 3, 32, 64]);
+        let run = |m: &VoxelHound| {
+            let out = m.forward(
+                Inputs {
+                    images: vec![image.clone()],
+                    lidar: None,
+                },
+                &splats,
+            );
+            let rows = out.vjc_rows[0].clone().into_scalar::<f32>();
+            let logits: Vec<f32> = out
+                .logits
+                .into_data()
+                .convert::<f32>()
+                .try_to_vec::<f32>()
+                .unwrap();
+            (rows, logits)
+        };
+        let (rows_on, logits_on) = run(&model);
+        let plain = model.without_vjc();
+        assert!(!plain.has_vjc());
+        let (rows_off, logits_off) = run(&plain);
+        assert_eq!(rows_off, 0.0);
+        // the regression starts at zero, so a fresh VJC is the identity: the
+        // same logits with and without it (a trained one differs; the sweep's
+        // test in tests/experiments.rs checks that through the offsets' error)
+        assert_eq!(rows_on, 0.0);
+        assert_eq!(logits_on, logits_off);
     }
 
     #[test]

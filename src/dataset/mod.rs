@@ -3,6 +3,7 @@
 
 pub mod atomic;
 pub mod calib;
+pub mod csv_table;
 pub mod draw;
 pub mod encode;
 pub mod index;

@@ -5,6 +5,7 @@
 //! docs/FORMAT.md loads, not only kennel's own.
 
 use super::calib::Calibration;
+use crate::dataset::csv_table::CsvTable;
 use crate::dataset::layout::{frame_file, DATASET_JSON};
 use crate::dataset::stats::read_npz_u8;
 use anyhow::{anyhow, bail, Context, Result};
@@ -259,23 +260,16 @@ pub fn read_occ(path: &Path) -> Result<Vec<u8>> {
 /// file is absent: shifts then read as 0).
 fn row_shifts(root: &Path, sequence: &str) -> Result<BTreeMap<u32, f32>> {
     let p = root.join(format!("sequences/{sequence}/jitter.csv"));
-    let Ok(text) = std::fs::read_to_string(&p) else {
+    if !p.exists() {
         return Ok(BTreeMap::new());
+    }
+    let t = CsvTable::read(&p)?;
+    let (Some(frames), Some(shifts)) = (t.column("frame"), t.column("pal_erp_row_shift_px")) else {
+        bail!("{}: no frame or pal_erp_row_shift_px column", p.display());
     };
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let Some(col) = header.iter().position(|h| *h == "pal_erp_row_shift_px") else {
-        bail!("{}: no pal_erp_row_shift_px column", p.display());
-    };
-    lines
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            let frame = f.first().and_then(|v| v.parse::<u32>().ok());
-            let shift = f.get(col).and_then(|v| v.parse::<f32>().ok());
-            match (frame, shift) {
-                (Some(k), Some(v)) => Ok((k, v)),
-                _ => Err(anyhow!("{}: bad row '{l}'", p.display())),
-            }
-        })
-        .collect()
+    Ok(frames
+        .iter()
+        .zip(shifts)
+        .map(|(&k, v)| (k as u32, v as f32))
+        .collect())
 }

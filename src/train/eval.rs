@@ -36,6 +36,9 @@ pub struct EvalOptions {
     pub split: String,
     pub backend: BackendKind,
     pub batch: usize,
+    /// Apply the checkpoint's VJC (false: evaluate the same weights with the
+    /// compensation switched off, see `VoxelHound::without_vjc`).
+    pub vjc: bool,
 }
 
 /// One evaluated frame.
@@ -218,7 +221,11 @@ pub fn agreement(pairs: &[(f64, f64)]) -> (Option<f64>, Option<f64>) {
 pub fn eval(opts: &EvalOptions) -> Result<Value> {
     let dev = device(opts.backend)?;
     let (model, file, step) = checkpoint::load(&opts.checkpoint, &dev)?;
-    let model = model.valid();
+    let model = match opts.vjc {
+        true => model.valid(),
+        false => model.valid().without_vjc(),
+    };
+    let vjc_on = model.has_vjc();
     let ds = Dataset::open(&opts.data)?;
     let frames = ds.frames(&opts.split);
     if frames.is_empty() {
@@ -285,7 +292,7 @@ pub fn eval(opts: &EvalOptions) -> Result<Value> {
         "mask": opts.mask,
         "style": if opts.mask.is_some() { "occ3d" } else { "surroundocc" },
         "modalities": file.model.modalities,
-        "vjc": {"enabled": file.model.vjc, "correlation_with_row_shift": corr, "mae_px": mae},
+        "vjc": {"enabled": vjc_on, "in_checkpoint": file.model.vjc, "correlation_with_row_shift": corr, "mae_px": mae},
         "sectors_6": sectors_json(&tally.sectors6),
         "sectors_8": sectors_json(&tally.sectors8),
     });

@@ -1,0 +1,3 @@
+//! The experiments that chain the other commands: the jitter sweep.
+
+pub mod sweep;

@@ -1,0 +1,405 @@
+//! `kennel sweep jitter`: one dataset per jitter scale, all sharing scene,
+//! route, actors and timing (the sim's jitter knob changes only the body
+//! motion, see kennel-sim's jitter.rs), then a checkpoint evaluated on each
+//! with VJC on and off, and a report (report.json, report.csv, report.png) of
+//! mIoU and geometry IoU against the scale and of VJC's offset against the
+//! true ERP row shift.
+//!
+//! DIR/data/jitter-S.SS/ holds the datasets (complete ones are kept when the
+//! sweep is rerun: generate runs with --resume), DIR/eval/jitter-S.SS/vjc-{on,off}/
+//! the evaluations (metrics.json, vjc.csv, predictions).
+
+use crate::config::Overrides;
+use crate::dataset::atomic::write_atomic;
+use crate::dataset::csv_table::CsvTable;
+use crate::pipeline::generate::{generate, GenerateOptions};
+use crate::report::chart::{render, Panel, Series, Style, PALETTE};
+use crate::train::backend::BackendKind;
+use crate::train::dataset::{Dataset, MaskKind};
+use crate::train::eval::{eval, EvalOptions};
+use anyhow::{bail, Context, Result};
+use serde::Serialize;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+/// Options of `kennel sweep jitter`.
+#[derive(Clone, Debug)]
+pub struct SweepOptions {
+    pub scales: Vec<f32>,
+    /// The config of every dataset (default: the embedded one); its
+    /// robot.jitter is replaced by each scale.
+    pub config: Option<PathBuf>,
+    /// sequences, frames, seed, scene, lighting (jitter must be None).
+    pub overrides: Overrides,
+    pub checkpoint: Option<PathBuf>,
+    pub out: PathBuf,
+    pub split: String,
+    pub mask: Option<MaskKind>,
+    pub backend: BackendKind,
+    pub progress: bool,
+}
+
+/// The true body motion of a dataset, from its jitter.csv files.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct TrueJitter {
+    pub frames: usize,
+    pub pitch_rms_deg: f64,
+    pub roll_rms_deg: f64,
+    pub heave_rms_m: f64,
+    pub row_shift_rms_px: f64,
+    /// Mean |shift|: the error of a compensation that predicts no shift.
+    pub row_shift_mean_abs_px: f64,
+    pub row_shift_max_abs_px: f64,
+}
+
+/// One scale's evaluation (None when the sweep ran without a checkpoint).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Scores {
+    pub miou: f64,
+    pub iou_geometry: f64,
+    pub vjc_correlation: Option<f64>,
+    pub vjc_mae_px: Option<f64>,
+}
+
+/// One row of the report.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Row {
+    pub jitter_scale: f32,
+    pub data: String,
+    pub truth: TrueJitter,
+    pub vjc_on: Option<Scores>,
+    pub vjc_off: Option<Scores>,
+}
+
+/// The dataset directory of one scale.
+pub fn data_dir(out: &Path, scale: f32) -> PathBuf {
+    out.join(format!("data/jitter-{scale:.2}"))
+}
+
+/// Parses `--scales 0,0.5,1`: each in 0..=4, no repeats.
+pub fn parse_scales(s: &str) -> Result<Vec<f32>, String> {
+    let mut v = Vec::new();
+    for part in s.split(',') {
+        let x: f32 = part
+            .trim()
+            .parse()
+            .map_err(|_| format!("bad jitter scale '{part}' in '{s}'"))?;
+        if !(0.0..=4.0).contains(&x) {
+            return Err(format!("jitter scale {x} is outside 0..4"));
+        }
+        if v.iter()
+            .any(|y: &f32| format!("{y:.2}") == format!("{x:.2}"))
+        {
+            return Err(format!("jitter scale {x} is given twice"));
+        }
+        v.push(x);
+    }
+    Ok(v)
+}
+
+fn rms(v: &[f64]) -> f64 {
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+}
+
+/// Reads the true jitter of every sequence of a dataset.
+pub fn true_jitter(dir: &Path) -> Result<TrueJitter> {
+    let ds = Dataset::open(dir)?;
+    let (mut pitch, mut roll, mut heave, mut shift) = (vec![], vec![], vec![], vec![]);
+    for s in &ds.sequences {
+        let p = dir.join(format!("sequences/{}/jitter.csv", s.name));
+        let t = CsvTable::read(&p)?;
+        let col = |n: &str| {
+            t.column(n)
+                .with_context(|| format!("{}: no column {n}", p.display()))
+        };
+        pitch.extend(col("d_pitch_deg")?);
+        roll.extend(col("d_roll_deg")?);
+        heave.extend(col("d_heave_m")?);
+        shift.extend(col("pal_erp_row_shift_px")?);
+    }
+    Ok(TrueJitter {
+        frames: shift.len(),
+        pitch_rms_deg: rms(&pitch),
+        roll_rms_deg: rms(&roll),
+        heave_rms_m: rms(&heave),
+        row_shift_rms_px: rms(&shift),
+        row_shift_mean_abs_px: shift.iter().map(|v| v.abs()).sum::<f64>()
+            / shift.len().max(1) as f64,
+        row_shift_max_abs_px: shift.iter().fold(0.0, |m, v| v.abs().max(m)),
+    })
+}
+
+fn scores_of(m: &Value) -> Scores {
+    Scores {
+        miou: m["miou"].as_f64().unwrap_or(f64::NAN),
+        iou_geometry: m["iou_geometry"].as_f64().unwrap_or(f64::NAN),
+        vjc_correlation: m["vjc"]["correlation_with_row_shift"].as_f64(),
+        vjc_mae_px: m["vjc"]["mae_px"].as_f64(),
+    }
+}
+
+/// Runs the sweep; returns report.json's content.
+pub fn sweep(opts: &SweepOptions) -> Result<Value> {
+    if opts.scales.is_empty() {
+        bail!("--scales names no jitter scale");
+    }
+    if opts.overrides.jitter.is_some() {
+        bail!("the sweep sets the jitter itself; give the scales with --scales");
+    }
+    let mut rows = Vec::new();
+    for &scale in &opts.scales {
+        let dir = data_dir(&opts.out, scale);
+        let rep = generate(&GenerateOptions {
+            config: opts.config.clone(),
+            out: dir.clone(),
+            overrides: Overrides {
+                jitter: Some(scale),
+                ..opts.overrides.clone()
+            },
+            resume: true,
+            progress: opts.progress,
+            ..Default::default()
+        })
+        .with_context(|| format!("jitter {scale}"))?;
+        if rep.interrupted {
+            bail!("interrupted while generating jitter {scale}; rerun the same sweep to continue");
+        }
+        let mut row = Row {
+            jitter_scale: scale,
+            data: dir.display().to_string(),
+            truth: true_jitter(&dir)?,
+            vjc_on: None,
+            vjc_off: None,
+        };
+        if let Some(ckpt) = &opts.checkpoint {
+            for vjc in [true, false] {
+                let out = opts.out.join(format!(
+                    "eval/jitter-{scale:.2}/vjc-{}",
+                    if vjc { "on" } else { "off" }
+                ));
+                let m = eval(&EvalOptions {
+                    data: dir.clone(),
+                    checkpoint: ckpt.clone(),
+                    out,
+                    mask: opts.mask,
+                    split: opts.split.clone(),
+                    backend: opts.backend,
+                    batch: 1,
+                    vjc,
+                })
+                .with_context(|| format!("jitter {scale}"))?;
+                if vjc && m["vjc"]["enabled"] != json!(true) {
+                    // a checkpoint trained without VJC: only "off" exists
+                    continue;
+                }
+                *(if vjc {
+                    &mut row.vjc_on
+                } else {
+                    &mut row.vjc_off
+                }) = Some(scores_of(&m));
+            }
+        }
+        rows.push(row);
+    }
+    let report = json!({
+        "scales": opts.scales,
+        "checkpoint": opts.checkpoint.as_ref().map(|p| p.display().to_string()),
+        "split": opts.split,
+        "mask": opts.mask,
+        "style": if opts.mask.is_some() { "occ3d" } else { "surroundocc" },
+        "rows": rows,
+    });
+    write_atomic(
+        &opts.out,
+        "report.json",
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
+    write_atomic(&opts.out, "report.csv", report_csv(&rows).as_bytes())?;
+    chart(&rows, &opts.out.join("report.png"))?;
+    Ok(report)
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map(|x| format!("{x:.6}")).unwrap_or_default()
+}
+
+/// report.csv: one line per scale; empty fields where nothing was measured.
+pub fn report_csv(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "jitter_scale,frames,pitch_rms_deg,roll_rms_deg,heave_rms_m,row_shift_rms_px,\
+         row_shift_mean_abs_px,row_shift_max_abs_px,miou_vjc_on,iou_geometry_vjc_on,\
+         miou_vjc_off,iou_geometry_vjc_off,vjc_correlation,vjc_mae_px\n",
+    );
+    for r in rows {
+        let t = &r.truth;
+        let on = r.vjc_on.as_ref();
+        let off = r.vjc_off.as_ref();
+        s.push_str(&format!(
+            "{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{}\n",
+            r.jitter_scale,
+            t.frames,
+            t.pitch_rms_deg,
+            t.roll_rms_deg,
+            t.heave_rms_m,
+            t.row_shift_rms_px,
+            t.row_shift_mean_abs_px,
+            t.row_shift_max_abs_px,
+            opt(on.map(|s| s.miou)),
+            opt(on.map(|s| s.iou_geometry)),
+            opt(off.map(|s| s.miou)),
+            opt(off.map(|s| s.iou_geometry)),
+            opt(on.and_then(|s| s.vjc_correlation)),
+            opt(on.and_then(|s| s.vjc_mae_px)),
+        ));
+    }
+    s
+}
+
+fn series(name: &str, k: usize, rows: &[Row], f: impl Fn(&Row) -> Option<f64>) -> Series {
+    Series {
+        name: name.into(),
+        color: PALETTE[k],
+        style: Style::LineMarkers,
+        points: rows
+            .iter()
+            .filter_map(|r| f(r).map(|y| (r.jitter_scale as f64, y)))
+            .collect(),
+    }
+}
+
+/// report.png: the scores against the scale, VJC on and off; VJC's offset
+/// error against the zero-shift baseline; the true motion.
+fn chart(rows: &[Row], png: &Path) -> Result<()> {
+    let x = "jitter scale".to_string();
+    let panel = |title: &str, y: &str, series: Vec<Series>| Panel {
+        title: title.into(),
+        x_label: x.clone(),
+        y_label: y.into(),
+        series,
+        log_y: false,
+    };
+    let panels = vec![
+        panel(
+            "mIoU",
+            "mIoU (classes 1..12)",
+            vec![
+                series("VJC on", 0, rows, |r| r.vjc_on.as_ref().map(|s| s.miou)),
+                series("VJC off", 1, rows, |r| r.vjc_off.as_ref().map(|s| s.miou)),
+            ],
+        ),
+        panel(
+            "geometry IoU",
+            "IoU occupied vs free",
+            vec![
+                series("VJC on", 0, rows, |r| {
+                    r.vjc_on.as_ref().map(|s| s.iou_geometry)
+                }),
+                series("VJC off", 1, rows, |r| {
+                    r.vjc_off.as_ref().map(|s| s.iou_geometry)
+                }),
+            ],
+        ),
+        panel(
+            "VJC offset error vs true ERP row shift",
+            "mean abs error (strip px)",
+            vec![
+                series("VJC", 0, rows, |r| {
+                    r.vjc_on.as_ref().and_then(|s| s.vjc_mae_px)
+                }),
+                series("no shift (mean |true|)", 1, rows, |r| {
+                    Some(r.truth.row_shift_mean_abs_px)
+                }),
+            ],
+        ),
+        panel(
+            "VJC offset correlation with the true shift",
+            "Pearson r",
+            vec![series("VJC", 0, rows, |r| {
+                r.vjc_on.as_ref().and_then(|s| s.vjc_correlation)
+            })],
+        ),
+        panel(
+            "true body motion (jitter.csv)",
+            "RMS (deg)",
+            vec![
+                series("pitch", 2, rows, |r| Some(r.truth.pitch_rms_deg)),
+                series("roll", 3, rows, |r| Some(r.truth.roll_rms_deg)),
+            ],
+        ),
+        panel(
+            "true ERP row shift",
+            "strip px",
+            vec![
+                series("RMS", 2, rows, |r| Some(r.truth.row_shift_rms_px)),
+                series("max |shift|", 3, rows, |r| {
+                    Some(r.truth.row_shift_max_abs_px)
+                }),
+            ],
+        ),
+    ];
+    render("kennel sweep jitter", &panels, 2, png)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scales_parse_and_bad_ones_are_named() {
+        assert_eq!(parse_scales("0,0.5, 1,4"), Ok(vec![0.0, 0.5, 1.0, 4.0]));
+        assert_eq!(
+            parse_scales("0,5"),
+            Err("jitter scale 5 is outside 0..4".into())
+        );
+        assert_eq!(
+            parse_scales("1,1.0"),
+            Err("jitter scale 1 is given twice".into())
+        );
+        assert!(parse_scales("0,x").unwrap_err().contains("'x'"));
+    }
+
+    #[test]
+    fn the_csv_has_a_line_per_scale_and_blanks_where_nothing_was_measured() {
+        let rows = vec![
+            Row {
+                jitter_scale: 0.0,
+                data: "d0".into(),
+                truth: TrueJitter {
+                    frames: 4,
+                    row_shift_rms_px: 0.5,
+                    ..Default::default()
+                },
+                vjc_on: Some(Scores {
+                    miou: 0.25,
+                    iou_geometry: 0.5,
+                    vjc_correlation: Some(0.9),
+                    vjc_mae_px: Some(1.5),
+                }),
+                vjc_off: Some(Scores::default()),
+            },
+            Row {
+                jitter_scale: 2.0,
+                data: "d2".into(),
+                truth: TrueJitter::default(),
+                vjc_on: None,
+                vjc_off: None,
+            },
+        ];
+        let csv = report_csv(&rows);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines.len(), 3);
+        let header = lines[0].split(',').count();
+        assert!(lines.iter().all(|l| l.split(',').count() == header));
+        assert_eq!(
+            lines[1],
+            "0,4,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.250000,0.500000,0.000000,0.000000,0.900000,1.500000"
+        );
+        assert!(lines[2].ends_with(",,,,,,"), "{}", lines[2]);
+    }
+
+    #[test]
+    fn rms_of_known_values() {
+        assert!((rms(&[3.0, -4.0]) - (12.5f64).sqrt()).abs() < 1e-12);
+        assert_eq!(rms(&[]), 0.0);
+    }
+}

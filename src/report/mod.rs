@@ -1,0 +1,3 @@
+//! Report output shared by the analysis commands: charts.
+
+pub mod chart;
