@@ -3,6 +3,7 @@
 //! the dataset layout (docs/ARCHITECTURE.md); the member crates own scenes,
 //! simulation, rendering and the model.
 
+pub mod analysis;
 pub mod config;
 pub mod dataset;
 pub mod experiments;

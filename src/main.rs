@@ -101,13 +101,33 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
-    /// Class distribution of the labels per scene type, and protocol-vs-oracle agreement (JSON + bar chart).
+    /// The figures of a dataset's domain (class voxels, LiDAR points and ranges,
+    /// intensity histograms per modality, roll/pitch spectra, occupancy against
+    /// distance) and, for kennel's datasets, classes per scene type and
+    /// protocol-vs-oracle agreement. JSON on stdout; with --out also PNG charts.
     Stats {
-        /// Dataset directory.
+        /// Dataset directory (any dataset that follows the contract).
         dir: PathBuf,
-        /// Write stats.json and class_distribution.png here (default: print JSON only).
+        /// Write stats.json, domain.png (and class_distribution.png) here.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Use every N-th frame of each sequence (the spectra use every pose).
+        #[arg(long, default_value_t = 1)]
+        frame_stride: u32,
+    },
+    /// The domain gap between two datasets (e.g. synthetic vs real): both
+    /// datasets' figures and their distances; OUT/compare.json and compare.png.
+    Compare {
+        /// Dataset A.
+        a: PathBuf,
+        /// Dataset B.
+        b: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Use every N-th frame of each sequence.
+        #[arg(long, default_value_t = 1)]
+        frame_stride: u32,
     },
     /// Build the info files and manifest of a dataset written by several shards.
     Index {
@@ -413,22 +433,32 @@ fn run(cli: Cli) -> Result<ExitCode> {
             println!("{}", serde_json::to_string_pretty(&report)?);
             Ok(ExitCode::SUCCESS)
         }
-        Command::Stats { dir, out } => {
-            let report = kennel::dataset::stats::stats(&dir)?;
-            let text = serde_json::to_string_pretty(&report)?;
-            if let Some(o) = out {
-                std::fs::create_dir_all(&o)
-                    .with_context(|| format!("cannot create {}", o.display()))?;
-                std::fs::write(o.join("stats.json"), &text)
-                    .with_context(|| format!("cannot write {}", o.join("stats.json").display()))?;
-                kennel::dataset::stats::chart(&report, &o.join("class_distribution.png"))?;
-                eprintln!(
-                    "wrote {} and {}",
-                    o.join("stats.json").display(),
-                    o.join("class_distribution.png").display()
-                );
+        Command::Stats {
+            dir,
+            out,
+            frame_stride,
+        } => {
+            let (report, written) =
+                kennel::analysis::report::stats(&dir, frame_stride, out.as_deref())?;
+            for f in written {
+                eprintln!("wrote {}", f.display());
             }
-            println!("{text}");
+            println!("{}", serde_json::to_string_pretty(&report)?);
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Compare {
+            a,
+            b,
+            out,
+            frame_stride,
+        } => {
+            let report = kennel::analysis::report::compare(&a, &b, frame_stride, &out)?;
+            eprintln!(
+                "largest Jensen-Shannon divergence {:.4} bits; wrote {} and {}",
+                report["gap"]["max_js_bits"].as_f64().unwrap_or(f64::NAN),
+                out.join("compare.json").display(),
+                out.join("compare.png").display()
+            );
             Ok(ExitCode::SUCCESS)
         }
         Command::Index { dir } => {

@@ -191,3 +191,245 @@ fn the_jitter_sweep_shares_the_world_and_reports_vjc_on_and_off() {
     );
     assert!(!bad.exists());
 }
+
+/// An (N, 4) int64 .npy as SurroundOcc's occ files.
+fn npy_rows(rows: &[[i64; 4]]) -> Vec<u8> {
+    let dict = format!(
+        "{{'descr': '<i8', 'fortran_order': False, 'shape': ({}, 4), }}",
+        rows.len()
+    );
+    let pad = 64 - (10 + dict.len() + 1) % 64;
+    let header = format!("{dict}{}\n", " ".repeat(pad));
+    let mut v = b"\x93NUMPY\x01\x00".to_vec();
+    v.extend((header.len() as u16).to_le_bytes());
+    v.extend(header.as_bytes());
+    for r in rows {
+        for x in r {
+            v.extend(x.to_le_bytes());
+        }
+    }
+    v
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let t = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &t);
+        } else {
+            std::fs::copy(e.path(), t).unwrap();
+        }
+    }
+}
+
+fn dims(p: &Path) -> (u32, u32) {
+    image::image_dimensions(p).unwrap()
+}
+
+#[test]
+fn stats_of_a_hand_made_frame_and_compare_with_itself_and_a_changed_copy() {
+    let d = scratch("experiments", "stats");
+    let cfg = write(&d, "tiny.toml", TINY);
+    let a = d.join("a");
+    ok(&kennel()
+        .args(["generate", "--sequences", "1", "--frames", "4", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&a)
+        .output()
+        .unwrap());
+    // frame 0 replaced by hand-made files; --frame-stride 4 reads only it
+    let seq = a.join("sequences/0000_campus_day");
+    let f = |dir: &str, ext: &str| seq.join(format!("{dir}/000000.{ext}"));
+    let points: [[f32; 5]; 3] = [
+        [3.0, 4.0, 0.0, 100.0, 0.0],
+        [0.0, 0.0, 10.5, 200.0, -0.05],
+        [-1.0, 0.0, 0.0, 7.9, -0.1],
+    ];
+    let bytes: Vec<u8> = points
+        .iter()
+        .flatten()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    std::fs::write(f("lidar", "bin"), bytes).unwrap();
+    let occ = [
+        [32, 32, 0, 7],
+        [31, 31, 0, 7],
+        [40, 32, 5, 1],
+        [0, 0, 0, 12],
+    ];
+    std::fs::write(f("occ", "npy"), npy_rows(&occ)).unwrap();
+    let (w, h) = dims(&f("thermal_raw", "png"));
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_pixel(w, h, image::Luma([30000]))
+        .save(f("thermal_raw", "png"))
+        .unwrap();
+    image::GrayImage::from_pixel(w, h, image::Luma([77]))
+        .save(f("thermal", "png"))
+        .unwrap();
+    let (pw, ph) = dims(&f("polar", "png"));
+    // I0 100, I45 60, I90 20, I135 60: S0 = 120, S1 = 80, S2 = 0 per pixel, DoLP 2/3
+    image::RgbaImage::from_pixel(pw, ph, image::Rgba([100, 60, 20, 60]))
+        .save(f("polar", "png"))
+        .unwrap();
+    let (ew, eh) = dims(&f("pal_erp", "jpg"));
+    image::RgbImage::from_pixel(ew, eh, image::Rgb([128, 128, 128]))
+        .save(f("pal_erp", "jpg"))
+        .unwrap();
+    // 6.4 s of poses: roll 2 deg at 2.5 Hz, pitch 0.5 deg at 3.75 Hz
+    let mut poses = String::from("frame,t_s,roll_deg,pitch_deg\n");
+    for k in 0..64 {
+        let t = k as f64 / 10.0;
+        let tau = 2.0 * std::f64::consts::PI;
+        poses.push_str(&format!(
+            "{k},{t},{},{}\n",
+            2.0 * (tau * 2.5 * t).sin(),
+            0.5 * (tau * 3.75 * t).sin()
+        ));
+    }
+    std::fs::write(seq.join("poses.csv"), poses).unwrap();
+
+    let out = d.join("stats");
+    let o = kennel()
+        .arg("stats")
+        .arg(&a)
+        .args(["--frame-stride", "4", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v, json(&out.join("stats.json")));
+    let counts = |h: &serde_json::Value| -> Vec<u64> {
+        h["counts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c.as_u64().unwrap())
+            .collect()
+    };
+    let only = |h: &serde_json::Value, bin: usize, n: u64| {
+        let c = counts(h);
+        assert_eq!(c[bin], n, "{h}");
+        assert_eq!(c.iter().sum::<u64>(), n, "{h}");
+    };
+    // LiDAR: 3 points at 5, 10.5 and 1 m (1 m bins), intensities 100, 200, 7.9 (4-wide bins)
+    let l = &v["lidar"];
+    assert_eq!(l["frames"], 1);
+    assert_eq!(l["points_per_frame"]["mean"], 3.0);
+    assert_eq!(
+        counts(&l["range_m"])[..12],
+        [0, 1, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0]
+    );
+    let i = counts(&l["intensity"]);
+    assert_eq!((i[1], i[25], i[50], i.iter().sum::<u64>()), (1, 1, 1, 3));
+    // classes: two terrain (7), one car (1), one pillar (12), the rest free
+    let c = &v["classes"];
+    let vox: Vec<u64> = c["voxels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .collect();
+    assert_eq!(vox[0], 64 * 64 * 16 - 4);
+    assert_eq!((vox[1], vox[7], vox[12]), (1, 2, 1));
+    assert_eq!(c["fraction_of_occupied"][6], 0.5);
+    assert_eq!(c["names"][12], "pillar");
+    // occupancy by distance: ring 0 (16 columns of 16) holds the two centre voxels
+    let ring = &v["occupancy_vs_distance"]["occupied_fraction"];
+    assert_eq!(ring[0].as_f64().unwrap(), 2.0 / 256.0);
+    assert!(ring[3].as_f64().unwrap() > 0.0 && ring[17].as_f64().unwrap() > 0.0);
+    assert_eq!(ring[1], 0.0);
+    // images: every pixel (or 2x2 cell) in one bin
+    let im = &v["images"];
+    only(&im["thermal_k"], 70, (w * h) as u64); // 300.00 K in [300, 301)
+    only(&im["thermal_agc"], 19, (w * h) as u64); // 77 in [76, 80)
+    only(&im["dolp"], 33, (pw / 2 * ph / 2) as u64); // 2/3 in [0.66, 0.68)
+    let luma = counts(&im["erp_luma"]);
+    // grey 128 through JPEG decodes to 127..128 (measured: every pixel in [124, 128))
+    let near: u64 = luma[31] + luma[32];
+    assert!(near as f64 >= 0.99 * (ew * eh) as f64, "{luma:?}");
+    // spectra: peaks on the sinusoids' frequencies, total power = variance A^2 / 2
+    let roll = &v["jitter"]["attitude_roll_deg"];
+    assert_eq!(roll["peak_hz"], 2.5);
+    assert_eq!(roll["segments"], 3);
+    assert!(
+        (roll["total_power"].as_f64().unwrap() - 2.0).abs() < 0.04,
+        "{roll}"
+    );
+    let pitch = &v["jitter"]["attitude_pitch_deg"];
+    assert_eq!(pitch["peak_hz"], 3.75);
+    assert!(
+        (pitch["total_power"].as_f64().unwrap() - 0.125).abs() < 0.0025,
+        "{pitch}"
+    );
+    // 4 frames of jitter.csv (0.4 s, 81 IMU rows) are shorter than a segment
+    assert!(v["jitter"]["jitter_roll_deg"].is_null());
+    assert!(v["jitter"]["gyro_roll_rate"].is_null());
+    for png in ["domain.png", "class_distribution.png"] {
+        assert!(out.join(png).is_file(), "{png}");
+    }
+
+    // compare: a dataset with itself shows no gap
+    let same = d.join("same");
+    ok(&kennel()
+        .arg("compare")
+        .arg(&a)
+        .arg(&a)
+        .args(["--frame-stride", "4", "--out"])
+        .arg(&same)
+        .output()
+        .unwrap());
+    let g = json(&same.join("compare.json"))["gap"].clone();
+    assert_eq!(g["max_js_bits"], 0.0, "{g}");
+    for (k, e) in g.as_object().unwrap() {
+        if let Some(js) = e.get("js_bits") {
+            assert_eq!(js, 0.0, "{k}");
+            assert_eq!(e["tv"], 0.0, "{k}");
+        }
+    }
+    assert_eq!(g["lidar_points_per_frame"]["ratio_b_over_a"], 1.0);
+    assert_eq!(g["attitude_roll_psd"]["power_ratio_b_over_a"], 1.0);
+    assert_eq!(g["occupancy_vs_distance"]["mean_abs_difference"], 0.0);
+    assert!(same.join("compare.png").is_file());
+
+    // a copy 10 K warmer: the thermal histograms are disjoint, nothing else moves
+    let b = d.join("b");
+    copy_dir(&a, &b);
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_pixel(w, h, image::Luma([31000]))
+        .save(b.join("sequences/0000_campus_day/thermal_raw/000000.png"))
+        .unwrap();
+    let diff = d.join("diff");
+    ok(&kennel()
+        .arg("compare")
+        .arg(&a)
+        .arg(&b)
+        .args(["--frame-stride", "4", "--out"])
+        .arg(&diff)
+        .output()
+        .unwrap());
+    let g = json(&diff.join("compare.json"))["gap"].clone();
+    assert!(
+        (g["thermal_k"]["js_bits"].as_f64().unwrap() - 1.0).abs() < 1e-12,
+        "{g}"
+    );
+    assert_eq!(g["thermal_k"]["tv"], 1.0);
+    assert_eq!(
+        g["thermal_k"]["mean_b"].as_f64().unwrap() - g["thermal_k"]["mean_a"].as_f64().unwrap(),
+        10.0
+    );
+    assert_eq!(g["max_js_bits"], g["thermal_k"]["js_bits"]);
+    assert_eq!(g["dolp"]["js_bits"], 0.0);
+    assert_eq!(g["classes"]["js_bits"], 0.0);
+
+    // not a dataset: one line
+    fails_with(
+        &kennel()
+            .arg("stats")
+            .arg(d.join("nowhere"))
+            .output()
+            .unwrap(),
+        "is not a dataset",
+    );
+}

@@ -1,6 +1,7 @@
-//! Reading the numeric CSV tables of a dataset (poses.csv, jitter.csv,
+//! The numeric CSV tables of a dataset (poses.csv, jitter.csv,
 //! imu.csv): a header line, then rows of numbers; columns by name.
 
+use super::tables::parse_csv;
 use anyhow::{anyhow, Context, Result};
 use std::path::Path;
 
@@ -12,34 +13,9 @@ pub struct CsvTable {
 }
 
 impl CsvTable {
-    /// Parses `text`; `origin` names the file in errors.
+    /// Parses `text` (see `tables::parse_csv`); `origin` names the file in errors.
     pub fn parse(text: &str, origin: &str) -> Result<CsvTable> {
-        let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-        let header: Vec<String> = lines
-            .next()
-            .ok_or_else(|| anyhow!("{origin}: empty file"))?
-            .split(',')
-            .map(|h| h.trim().to_string())
-            .collect();
-        let rows = lines
-            .enumerate()
-            .map(|(i, l)| {
-                let row: Vec<f64> = l
-                    .split(',')
-                    .map(|v| v.trim().parse::<f64>())
-                    .collect::<Result<_, _>>()
-                    .map_err(|_| anyhow!("{origin}: line {}: not numbers: '{l}'", i + 2))?;
-                match row.len() == header.len() {
-                    true => Ok(row),
-                    false => Err(anyhow!(
-                        "{origin}: line {}: {} fields, the header has {}",
-                        i + 2,
-                        row.len(),
-                        header.len()
-                    )),
-                }
-            })
-            .collect::<Result<_>>()?;
+        let (header, rows) = parse_csv(text).map_err(|e| anyhow!("{origin}: {e}"))?;
         Ok(CsvTable { header, rows })
     }
 
@@ -68,10 +44,10 @@ mod tests {
         assert_eq!(t.column("b"), Some(vec![-2.0, 0.3]));
         assert_eq!(t.column("c"), None);
         let e = CsvTable::parse("a,b\n1,2\n3\n", "y.csv").unwrap_err();
-        assert_eq!(e.to_string(), "y.csv: line 3: 1 fields, the header has 2");
+        assert_eq!(e.to_string(), "y.csv: line 3: 1 columns, header has 2");
         let e = CsvTable::parse("a\nx\n", "z.csv").unwrap_err();
         assert!(
-            e.to_string().starts_with("z.csv: line 2: not numbers"),
+            e.to_string() == "z.csv: line 2: invalid float literal",
             "{e}"
         );
         assert!(CsvTable::parse("", "e.csv").is_err());

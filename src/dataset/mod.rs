@@ -13,5 +13,6 @@ pub mod layout;
 pub mod preview;
 pub mod rays;
 pub mod stats;
+pub mod stokes;
 pub mod tables;
 pub mod validate;

@@ -5,6 +5,7 @@
 use super::draw::draw_text;
 use super::index::dataset_config;
 use super::layout::frame_file;
+use super::stokes::{aolp, cell_stokes, dolp};
 use super::tables::parse_csv;
 use anyhow::{bail, Context, Result};
 use image::{imageops, Rgb, RgbImage};
@@ -39,21 +40,10 @@ fn polar_tiles(path: &Path) -> Result<[RgbImage; 3]> {
     ];
     for y in 0..h {
         for x in 0..w {
-            let mut i = [0f32; 4];
-            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                let p = im.get_pixel(2 * x + dx, 2 * y + dy).0;
-                for a in 0..4 {
-                    i[a] += p[a] as f32;
-                }
-            }
-            let s0 = (i[0] + i[1] + i[2] + i[3]) / 2.0;
-            let (s1, s2) = (i[0] - i[2], i[1] - i[3]);
-            let dolp = if s0 > 1.0 {
-                (s1 * s1 + s2 * s2).sqrt() / s0
-            } else {
-                0.0
-            };
-            let aolp = s2.atan2(s1) / 2.0; // -pi/2 .. pi/2
+            let s = cell_stokes(&im, x, y);
+            let s0 = s[0];
+            let dolp = dolp(s, 1.0).unwrap_or(0.0);
+            let aolp = aolp(s); // -pi/2 .. pi/2
             let g = (s0 / 8.0).clamp(0.0, 255.0) as u8;
             out[0].put_pixel(x, y, Rgb([g, g, g]));
             let d = (dolp * 4.0 * 255.0).clamp(0.0, 255.0) as u8;

@@ -1,0 +1,92 @@
+//! The domain gap between two datasets' statistics: distances between their
+//! distributions (Jensen-Shannon in bits and total variation, both 0 for
+//! the same distribution), ratios of their scalars (1 for the same).
+
+use super::domain::DomainStats;
+use super::histogram::{jensen_shannon, normalised, total_variation, Histogram};
+use super::psd::Spectrum;
+use serde_json::{json, Value};
+
+fn distances(p: &[f64], q: &[f64]) -> Value {
+    json!({"js_bits": jensen_shannon(p, q), "tv": total_variation(p, q)})
+}
+
+fn histogram_gap(a: &Histogram, b: &Histogram) -> Value {
+    if a.total() == 0 || b.total() == 0 {
+        return Value::Null;
+    }
+    let mut v = distances(&a.probabilities(), &b.probabilities());
+    v["mean_a"] = json!(a.mean());
+    v["mean_b"] = json!(b.mean());
+    v
+}
+
+fn ratio(a: f64, b: f64) -> Option<f64> {
+    (a != 0.0).then(|| b / a)
+}
+
+fn spectrum_gap(a: &Option<Spectrum>, b: &Option<Spectrum>) -> Value {
+    let (Some(a), Some(b)) = (a, b) else {
+        return Value::Null;
+    };
+    match (normalised(&a.power_per_hz), normalised(&b.power_per_hz)) {
+        (Some(p), Some(q)) if p.len() == q.len() => {
+            let mut v = distances(&p, &q);
+            v["power_ratio_b_over_a"] = json!(ratio(a.total_power, b.total_power));
+            v["peak_hz_a"] = json!(a.peak_hz);
+            v["peak_hz_b"] = json!(b.peak_hz);
+            v
+        }
+        _ => Value::Null,
+    }
+}
+
+/// The gap report: one entry per figure, plus the largest JS divergence.
+pub fn gap(a: &DomainStats, b: &DomainStats) -> Value {
+    let classes = match (
+        normalised(&a.classes.fraction_of_occupied),
+        normalised(&b.classes.fraction_of_occupied),
+    ) {
+        (Some(p), Some(q)) => {
+            let occ = |s: &DomainStats| {
+                let t: u64 = s.classes.voxels.iter().sum();
+                s.classes.voxels[1..].iter().sum::<u64>() as f64 / t.max(1) as f64
+            };
+            let mut v = distances(&p, &q);
+            v["occupied_fraction_a"] = json!(occ(a));
+            v["occupied_fraction_b"] = json!(occ(b));
+            v
+        }
+        _ => Value::Null,
+    };
+    let (pa, pb) = (a.lidar.points_per_frame.mean, b.lidar.points_per_frame.mean);
+    let da = &a.occupancy_vs_distance.occupied_fraction;
+    let db = &b.occupancy_vs_distance.occupied_fraction;
+    let mut v = json!({
+        "classes": classes,
+        "lidar_points_per_frame": {"mean_a": pa, "mean_b": pb, "ratio_b_over_a": ratio(pa, pb)},
+        "lidar_range_m": histogram_gap(&a.lidar.range_m, &b.lidar.range_m),
+        "lidar_intensity": histogram_gap(&a.lidar.intensity, &b.lidar.intensity),
+        "erp_luma": histogram_gap(&a.images.erp_luma, &b.images.erp_luma),
+        "thermal_k": histogram_gap(&a.images.thermal_k, &b.images.thermal_k),
+        "thermal_agc": histogram_gap(&a.images.thermal_agc, &b.images.thermal_agc),
+        "dolp": histogram_gap(&a.images.dolp, &b.images.dolp),
+        "attitude_roll_psd": spectrum_gap(&a.jitter.attitude_roll_deg, &b.jitter.attitude_roll_deg),
+        "attitude_pitch_psd": spectrum_gap(&a.jitter.attitude_pitch_deg, &b.jitter.attitude_pitch_deg),
+        "jitter_roll_psd": spectrum_gap(&a.jitter.jitter_roll_deg, &b.jitter.jitter_roll_deg),
+        "jitter_pitch_psd": spectrum_gap(&a.jitter.jitter_pitch_deg, &b.jitter.jitter_pitch_deg),
+        "gyro_roll_rate_psd": spectrum_gap(&a.jitter.gyro_roll_rate, &b.jitter.gyro_roll_rate),
+        "gyro_pitch_rate_psd": spectrum_gap(&a.jitter.gyro_pitch_rate, &b.jitter.gyro_pitch_rate),
+        "occupancy_vs_distance": {
+            "mean_abs_difference": da.iter().zip(db).map(|(x, y)| (x - y).abs()).sum::<f64>() / da.len().max(1) as f64
+        },
+    });
+    let max_js = v
+        .as_object()
+        .expect("object")
+        .values()
+        .filter_map(|e| e["js_bits"].as_f64())
+        .fold(0.0, f64::max);
+    v["max_js_bits"] = json!(max_js);
+    v
+}
