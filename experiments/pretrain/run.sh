@@ -22,25 +22,30 @@ mkdir -p "$work"
 "$kennel" train --data "$work/data-a" --model-config "$model" --out "$work/run-a" --steps "$pre_steps"
 # 2. A zero-shot on B
 "$kennel" eval --data "$work/data-b" --checkpoint "$work/run-a/final.bpk" --out "$work/eval-a-zero-shot"
-# 3. fine-tune A -> B, and B alone, for the same steps, at the model config's
-#    learning rate (1e-2) and at a tenth of it
-for lr in 1e-2 1e-3; do
-  cfg=$model
-  [ "$lr" = 1e-3 ] && cfg=$here/model-tiny-lr1e-3.toml
-  "$kennel" train --data "$work/data-b" --model-config "$cfg" --out "$work/run-a-to-b-lr$lr" --init "$work/run-a/final.bpk" --steps "$fine_steps"
-  "$kennel" train --data "$work/data-b" --model-config "$cfg" --out "$work/run-b-lr$lr" --steps "$fine_steps"
-  "$kennel" eval --data "$work/data-b" --checkpoint "$work/run-a-to-b-lr$lr/final.bpk" --out "$work/eval-a-to-b-lr$lr"
-  "$kennel" eval --data "$work/data-b" --checkpoint "$work/run-b-lr$lr/final.bpk" --out "$work/eval-b-lr$lr"
+# 3. fine-tune A -> B, and B alone, for the same steps, per learning rate and
+#    training seed (the seed sets the initialisation of B alone and the order
+#    of the samples)
+for lr in ${LRS:-1e-2 1e-3}; do
+  for seed in ${SEEDS:-0 1 2}; do
+    tag=lr$lr-seed$seed
+    cfg=$work/model-$tag.toml
+    sed -e "s/^lr = .*/lr = $lr/" -e "s/^seed = .*/seed = $seed/" "$model" > "$cfg"
+    "$kennel" train --data "$work/data-b" --model-config "$cfg" --out "$work/run-a-to-b-$tag" --init "$work/run-a/final.bpk" --steps "$fine_steps"
+    "$kennel" train --data "$work/data-b" --model-config "$cfg" --out "$work/run-b-$tag" --steps "$fine_steps"
+    "$kennel" eval --data "$work/data-b" --checkpoint "$work/run-a-to-b-$tag/final.bpk" --out "$work/eval-a-to-b-$tag"
+    "$kennel" eval --data "$work/data-b" --checkpoint "$work/run-b-$tag/final.bpk" --out "$work/eval-b-$tag"
+  done
 done
 
 python3 - "$work" <<'PY'
-import json, sys, os
+import glob, json, os, sys
 w = sys.argv[1]
-print("run,miou,iou_geometry")
-for name in ["eval-a-zero-shot"] + [f"eval-{r}-lr{lr}" for lr in ["1e-2", "1e-3"] for r in ["a-to-b", "b"]]:
-    m = json.load(open(os.path.join(w, name, "metrics.json")))
-    print(f"{name},{m['miou']:.4f},{m['iou_geometry']:.4f}")
-for run in [f"run-{r}-lr{lr}" for lr in ["1e-2", "1e-3"] for r in ["a-to-b", "b"]]:
-    print(run, "val mIoU per epoch:",
-          [round(json.loads(l)["val"]["miou"], 4) for l in open(os.path.join(w, run, "metrics.jsonl")) if json.loads(l).get("val")])
+print("run,miou,miou_truth_classes,iou_geometry,val_miou_per_epoch")
+for e in ["eval-a-zero-shot"] + sorted(os.path.basename(p) for p in glob.glob(os.path.join(w, "eval-*-lr*"))):
+    m = json.load(open(os.path.join(w, e, "metrics.json")))
+    run = os.path.join(w, "run-" + e[len("eval-"):], "metrics.jsonl")
+    curve = []
+    if os.path.exists(run):
+        curve = [round(json.loads(l)["val"]["miou"], 4) for l in open(run) if json.loads(l).get("val")]
+    print(f"{e},{m['miou']:.4f},{m['miou_truth_classes']:.4f},{m['iou_geometry']:.4f},{' '.join(map(str, curve))}")
 PY

@@ -19,8 +19,15 @@ pub struct Confusion {
 pub struct Scores {
     /// IoU of classes 0..12 (index 0 is free space); `None` where a class never occurs.
     pub iou_per_class: Vec<Option<f64>>,
-    /// Mean IoU over classes 1..12 that occur (fraction 0..1).
+    /// Mean IoU over classes 1..12 that occur in the truth or the prediction
+    /// (fraction 0..1; the SurroundOcc / Occ3D convention: a class predicted
+    /// but absent from the truth counts with IoU 0).
     pub miou: f64,
+    /// Mean IoU over the classes 1..12 that occur in the truth only: on a set
+    /// that lacks some classes, false alarms of those do not pull it down.
+    pub miou_truth_classes: f64,
+    /// Ground-truth voxels per class 0..12.
+    pub truth_voxels: Vec<u64>,
     /// Occupied-vs-free IoU (fraction 0..1).
     pub iou_geometry: f64,
 }
@@ -79,9 +86,20 @@ impl Confusion {
         } else {
             tp as f64 / (tp + fp + fn_) as f64
         };
+        let truth_voxels: Vec<u64> = c.iter().map(|row| row.iter().sum()).collect();
+        let in_truth: Vec<f64> = (1..NUM_CLASSES)
+            .filter(|&k| truth_voxels[k] > 0)
+            .filter_map(|k| iou[k])
+            .collect();
+        let miou_truth_classes = match in_truth.is_empty() {
+            true => 0.0,
+            false => in_truth.iter().sum::<f64>() / in_truth.len() as f64,
+        };
         Scores {
             iou_per_class: iou,
             miou,
+            miou_truth_classes,
+            truth_voxels,
             iou_geometry,
         }
     }
@@ -105,6 +123,15 @@ mod tests {
         // geometry: occupied truth {1,1,2,2} vs pred {1,2,2,0}: tp 3, fp 0, fn 1 -> 3/4
         assert!((s.iou_geometry - 0.75).abs() < 1e-12);
         assert_eq!(s.iou_per_class[5], None);
+        assert_eq!(s.truth_voxels[..4], [1, 2, 2, 0]);
+        assert_eq!(s.miou_truth_classes, s.miou);
+        // a false alarm of class 3, absent from the truth: IoU 0 enters the
+        // mIoU but not the truth-classes mean
+        c.add(&[0], &[3], None);
+        let s = c.scores();
+        assert_eq!(s.iou_per_class[3], Some(0.0));
+        assert!((s.miou - (0.5 + 1.0 / 3.0) / 3.0).abs() < 1e-12);
+        assert!((s.miou_truth_classes - (0.5 + 1.0 / 3.0) / 2.0).abs() < 1e-12);
     }
 
     #[test]

@@ -56,6 +56,8 @@ pub struct TrueJitter {
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Scores {
     pub miou: f64,
+    /// mIoU over the classes present in the truth (see kennel-model's metrics).
+    pub miou_truth_classes: f64,
     pub iou_geometry: f64,
     pub vjc_correlation: Option<f64>,
     pub vjc_mae_px: Option<f64>,
@@ -132,6 +134,7 @@ pub fn true_jitter(dir: &Path) -> Result<TrueJitter> {
 fn scores_of(m: &Value) -> Scores {
     Scores {
         miou: m["miou"].as_f64().unwrap_or(f64::NAN),
+        miou_truth_classes: m["miou_truth_classes"].as_f64().unwrap_or(f64::NAN),
         iou_geometry: m["iou_geometry"].as_f64().unwrap_or(f64::NAN),
         vjc_correlation: m["vjc"]["correlation_with_row_shift"].as_f64(),
         vjc_mae_px: m["vjc"]["mae_px"].as_f64(),
@@ -227,15 +230,16 @@ fn opt(v: Option<f64>) -> String {
 pub fn report_csv(rows: &[Row]) -> String {
     let mut s = String::from(
         "jitter_scale,frames,pitch_rms_deg,roll_rms_deg,heave_rms_m,row_shift_rms_px,\
-         row_shift_mean_abs_px,row_shift_max_abs_px,miou_vjc_on,iou_geometry_vjc_on,\
-         miou_vjc_off,iou_geometry_vjc_off,vjc_correlation,vjc_mae_px\n",
+         row_shift_mean_abs_px,row_shift_max_abs_px,miou_vjc_on,miou_truth_classes_vjc_on,\
+         iou_geometry_vjc_on,miou_vjc_off,miou_truth_classes_vjc_off,iou_geometry_vjc_off,\
+         vjc_correlation,vjc_mae_px\n",
     );
     for r in rows {
         let t = &r.truth;
         let on = r.vjc_on.as_ref();
         let off = r.vjc_off.as_ref();
         s.push_str(&format!(
-            "{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{}\n",
+            "{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{},{}\n",
             r.jitter_scale,
             t.frames,
             t.pitch_rms_deg,
@@ -245,8 +249,10 @@ pub fn report_csv(rows: &[Row]) -> String {
             t.row_shift_mean_abs_px,
             t.row_shift_max_abs_px,
             opt(on.map(|s| s.miou)),
+            opt(on.map(|s| s.miou_truth_classes)),
             opt(on.map(|s| s.iou_geometry)),
             opt(off.map(|s| s.miou)),
+            opt(off.map(|s| s.miou_truth_classes)),
             opt(off.map(|s| s.iou_geometry)),
             opt(on.and_then(|s| s.vjc_correlation)),
             opt(on.and_then(|s| s.vjc_mae_px)),
@@ -371,6 +377,7 @@ mod tests {
                 },
                 vjc_on: Some(Scores {
                     miou: 0.25,
+                    miou_truth_classes: 0.75,
                     iou_geometry: 0.5,
                     vjc_correlation: Some(0.9),
                     vjc_mae_px: Some(1.5),
@@ -392,9 +399,9 @@ mod tests {
         assert!(lines.iter().all(|l| l.split(',').count() == header));
         assert_eq!(
             lines[1],
-            "0,4,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.250000,0.500000,0.000000,0.000000,0.900000,1.500000"
+            "0,4,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.250000,0.750000,0.500000,0.000000,0.000000,0.000000,0.900000,1.500000"
         );
-        assert!(lines[2].ends_with(",,,,,,"), "{}", lines[2]);
+        assert!(lines[2].ends_with(",,,,,,,,"), "{}", lines[2]);
     }
 
     #[test]

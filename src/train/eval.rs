@@ -182,7 +182,13 @@ pub fn scores_json(s: &Scores) -> Value {
         .zip(&s.iou_per_class)
         .map(|(n, v)| (n, json!(v)))
         .collect();
-    json!({"miou": s.miou, "iou_geometry": s.iou_geometry, "iou_per_class": per_class})
+    let truth: serde_json::Map<String, Value> = class_names()
+        .into_iter()
+        .zip(&s.truth_voxels)
+        .map(|(n, v)| (n, json!(v)))
+        .collect();
+    json!({"miou": s.miou, "iou_geometry": s.iou_geometry, "iou_per_class": per_class,
+           "miou_truth_classes": s.miou_truth_classes, "truth_voxels_per_class": truth})
 }
 
 fn sectors_json(s: &SectorConfusion) -> Value {
