@@ -363,7 +363,7 @@ mod tests {
     }
 
     #[test]
-    fn without_vjc_reports_zero_offsets_and_a_fresh_vjc_is_the_identity() {
+    fn without_vjc_reports_zero_offsets_and_drops_a_trained_shift() {
         let d = Device::flex();
         let cfg = tiny("C");
         let model = cfg.init(&d).unwrap();
@@ -401,10 +401,49 @@ mod tests {
         let (rows_off, logits_off) = run(&plain);
         assert_eq!(rows_off, 0.0);
         // the regression starts at zero, so a fresh VJC is the identity: the
-        // same logits with and without it (a trained one differs; the sweep's
-        // test in tests/experiments.rs checks that through the offsets' error)
+        // same logits with and without it
         assert_eq!(rows_on, 0.0);
         assert_eq!(logits_on, logits_off);
+
+        // a few AdamW steps move the regression off zero; then dropping VJC
+        // changes the logits
+        use crate::losses::total_loss;
+        use burn::optim::{AdamWConfig, GradientsParams};
+        let da = Device::flex().autodiff();
+        let mut m = cfg.init(&da).unwrap();
+        let image_a = Tensor::<4>::from_data(image.to_data(), &da);
+        let mut l = vec![0i64; 64 * 64 * 16];
+        for c in l.iter_mut().step_by(16) {
+            *c = 7;
+        }
+        let labels = Tensor::<1, Int>::from_ints(l.as_slice(), &da).reshape([1, 64, 64, 16]);
+        let mut opt = AdamWConfig::new().init();
+        for _ in 0..3 {
+            let out = m.forward(
+                Inputs {
+                    images: vec![image_a.clone()],
+                    lidar: None,
+                },
+                &splats,
+            );
+            let loss = total_loss(out.logits, labels.clone());
+            let grads = GradientsParams::from_grads(loss.backward(), &m);
+            m = opt.step(1e-2, m, grads);
+        }
+        let trained = m.valid();
+        let (rows_on, logits_on) = run(&trained);
+        let (rows_off, logits_off) = run(&trained.without_vjc());
+        assert!(rows_on.abs() > 1e-4, "{rows_on}");
+        assert_eq!(rows_off, 0.0);
+        let diff = logits_on
+            .iter()
+            .zip(&logits_off)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(
+            diff > 1e-5,
+            "largest logit change {diff} for an offset of {rows_on} rows"
+        );
     }
 
     #[test]
