@@ -8,12 +8,14 @@ PY ?= python3
 
 .PHONY: demo test deps lint rust-test pycheck bench clean
 
-# System packages: Python 3 with numpy for the loader check. The renderer is a
-# CPU ray caster today, so no Vulkan driver is needed yet.
+# System packages: Python 3 with numpy for the loader check, and a Vulkan
+# driver for the wgpu renderer (rig.renderer = "wgpu") and its tests: Mesa's
+# lavapipe (mesa-vulkan-drivers) runs Vulkan on the CPU.
 deps:
 	@command -v $(CARGO) >/dev/null || { echo "kennel needs a Rust toolchain (cargo, rustc >= 1.85): see https://rustup.rs"; exit 1; }
 	@command -v $(PY) >/dev/null || { apt-get update -qq && apt-get install -y -qq python3 python3-pip; }
 	@$(PY) -c 'import numpy' 2>/dev/null || $(PY) -m pip install -q numpy 2>/dev/null || { apt-get update -qq && apt-get install -y -qq python3-numpy; }
+	@ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 || ls /usr/share/vulkan/icd.d/nvidia_icd.json >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq mesa-vulkan-drivers; }
 
 demo: deps
 	$(CARGO) build --release

@@ -49,6 +49,19 @@ pub enum GridFrame {
     Gravity,
 }
 
+/// How the cameras find what each pixel sees (`rig.renderer`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Renderer {
+    /// One BVH ray per pixel on the CPU (reproducible on every machine).
+    #[default]
+    Raycast,
+    /// Visibility rasterized with wgpu (lavapipe on a CPU, or a GPU), exact
+    /// hits on the CPU; differs from raycast on about 0.01-0.04 % of the
+    /// pixels (silhouettes finer than a texel).
+    Wgpu,
+}
+
 /// Image container of the PAL images.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -164,6 +177,9 @@ pub struct RigConfig {
     /// Optional MID-360 pattern table (CSV: index, azimuth_deg, zenith_deg; relative to the
     /// config file, saved absolute); "" = built-in pattern.
     pub lidar_pattern_file: String,
+    /// Camera G-buffers: "raycast" (default) or "wgpu".
+    #[serde(default)]
+    pub renderer: Renderer,
 }
 
 /// Command-line overrides of `kennel generate`.

@@ -600,3 +600,46 @@ fn user_gltf_assets_are_placed_and_labelled() {
         std::fs::read(placed.join(urban)).unwrap()
     );
 }
+
+#[test]
+fn the_wgpu_renderer_writes_a_valid_dataset_that_matches_the_ray_caster() {
+    let d = scratch("wgpu");
+    let wgpu_cfg = TINY.replace(r#"renderer = "raycast""#, r#"renderer = "wgpu""#);
+    assert_ne!(wgpu_cfg, TINY);
+    let cfg = write_config(&d, "tiny-wgpu.toml", &wgpu_cfg);
+    let (a, b) = (d.join("a"), d.join("b"));
+    let o = generate(&cfg, &a, &["--sequences", "1", "--frames", "3"]);
+    ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("renderer: wgpu on "),
+        "the adapter is logged: {err}"
+    );
+    ok(&run(kennel().arg("validate").arg(&a)));
+    // the same bytes again on the same machine and driver
+    ok(&generate(&cfg, &b, &["--sequences", "1", "--frames", "3"]));
+    assert_same_tree(&a, &b);
+    // against the ray caster: the camera ground truth agrees almost everywhere
+    let cfg_rc = write_config(&d, "tiny.toml", TINY);
+    let rc = d.join("raycast");
+    ok(&generate(
+        &cfg_rc,
+        &rc,
+        &["--sequences", "1", "--frames", "3"],
+    ));
+    let seq = "sequences/0000_campus_day/gt";
+    for cam in ["pal_erp", "thermal", "polar"] {
+        for k in 0..3 {
+            let f = format!("{seq}/{cam}_semantic/{k:06}.png");
+            let (x, y) = (
+                image::open(a.join(&f)).unwrap().to_luma8(),
+                image::open(rc.join(&f)).unwrap().to_luma8(),
+            );
+            let same = x.pixels().zip(y.pixels()).filter(|(p, q)| p == q).count();
+            let frac = same as f64 / x.pixels().len() as f64;
+            eprintln!("{f}: {frac:.5}");
+            // measured at 1/8 resolution: 0.9959-0.9997 (silhouettes finer than a texel)
+            assert!(frac > 0.99, "{f}: {frac}");
+        }
+    }
+}

@@ -2,12 +2,15 @@
 //!
 //! Camera models (OCam PAL with the ERP strip, Brown-Conrady pinholes),
 //! visible, thermal and polarization shading, and the MID-360 LiDAR. This
-//! version renders by casting one ray per pixel against the world at the
-//! capture time (kennel's BVH plus the actors) on the CPU (rayon); the wgpu rasterizer of the sensors issue will
-//! replace the G-buffer stage behind the same outputs (docs/ARCHITECTURE.md).
+//! version finds what each pixel sees (the G-buffer) either by casting one
+//! ray per pixel against the world at the capture time (kennel's BVH plus the
+//! actors) on the CPU (rayon), or with wgpu (`gpu/`: rasterized visibility on
+//! lavapipe or a GPU, exact hits on the CPU); shading runs on the CPU for both
+//! (docs/ARCHITECTURE.md).
 
 pub mod erp;
 pub mod gbuffer;
+pub mod gpu;
 pub mod lidar;
 pub mod ocam;
 pub mod pal;
@@ -24,6 +27,30 @@ use kennel_scenes::world::WorldAt;
 use kennel_scenes::Scene;
 use pinhole::PinholeModel;
 
+/// Where the cameras' G-buffers come from.
+#[derive(Debug, Default)]
+pub enum GBufferSource {
+    /// One BVH ray per pixel on the CPU.
+    #[default]
+    RayCast,
+    /// Visibility rasterized with wgpu, exact hits on the CPU (`gpu/`).
+    Wgpu(Box<GpuCameras>),
+}
+
+/// The wgpu device and the three cameras' views, made once.
+#[derive(Debug)]
+pub struct GpuCameras {
+    pub raster: gpu::GpuRasterizer,
+    pub pal: gpu::GpuCamera,
+    pub thermal: gpu::GpuCamera,
+    pub polar: gpu::GpuCamera,
+}
+
+/// Texels per ray spacing of the wgpu views (measured at full resolution on
+/// the urban street: 99.96-99.99 % of the pixels see what the ray caster sees,
+/// 1-6 % of the rays fall back to the BVH near edges).
+pub const GPU_OVERSAMPLE: f32 = 1.0;
+
 /// All renderers of the rig at one resolution, built once and reused per frame.
 #[derive(Debug)]
 pub struct SensorSuite {
@@ -35,6 +62,7 @@ pub struct SensorSuite {
     polar_rays: CameraRays,
     radiance: planck::RadianceTable,
     pub lidar_pattern: lidar::ScanPattern,
+    pub source: GBufferSource,
 }
 
 /// Everything the cameras saw in one frame.
@@ -48,7 +76,8 @@ pub struct CameraFrame {
     pub polar_gbuffer: GBuffer,
 }
 
-fn pinhole_rays(m: &PinholeModel) -> CameraRays {
+/// The pixel rays of a pinhole camera (undistorted, camera frame), row-major.
+pub fn pinhole_rays(m: &PinholeModel) -> CameraRays {
     let mut dirs = Vec::with_capacity((m.width * m.height) as usize);
     for v in 0..m.height {
         for u in 0..m.width {
@@ -84,6 +113,35 @@ impl SensorSuite {
             polar,
             radiance: planck::RadianceTable::default(),
             lidar_pattern,
+            source: GBufferSource::RayCast,
+        }
+    }
+
+    /// Switches the cameras' G-buffers to wgpu; returns the adapter in use.
+    pub fn use_wgpu(&mut self) -> Result<String, gpu::GpuError> {
+        let raster = gpu::GpuRasterizer::new()?;
+        let adapter = raster.adapter();
+        let cameras = GpuCameras {
+            pal: raster.camera(&self.pal.pano_rays, GPU_OVERSAMPLE),
+            thermal: raster.camera(&self.thermal_rays, GPU_OVERSAMPLE),
+            polar: raster.camera(&self.polar_rays, GPU_OVERSAMPLE),
+            raster,
+        };
+        self.source = GBufferSource::Wgpu(Box::new(cameras));
+        Ok(adapter)
+    }
+
+    /// The G-buffer of one camera's rays from the configured source.
+    fn gbuffer(
+        &self,
+        pick: fn(&GpuCameras) -> &gpu::GpuCamera,
+        world: &WorldAt,
+        world_from_camera: &Affine3A,
+        rays: &CameraRays,
+    ) -> GBuffer {
+        match &self.source {
+            GBufferSource::RayCast => GBuffer::render(world, world_from_camera, rays),
+            GBufferSource::Wgpu(g) => g.raster.gbuffer(pick(g), world, world_from_camera, rays),
         }
     }
 
@@ -94,7 +152,8 @@ impl SensorSuite {
         world_from_pal: &Affine3A,
         frame_key: u64,
     ) -> pal::PalImages {
-        self.pal.render(world, world_from_pal, frame_key ^ 0x1)
+        let g = self.gbuffer(|g| &g.pal, world, world_from_pal, &self.pal.pano_rays);
+        self.pal.images(world, g, frame_key ^ 0x1)
     }
 
     /// Renders the thermal camera; `sensor_seed` keys the fixed-pattern noise.
@@ -105,7 +164,12 @@ impl SensorSuite {
         sensor_seed: u64,
         frame_key: u64,
     ) -> (thermal::ThermalImages, GBuffer) {
-        let g = GBuffer::render(world, world_from_thermal, &self.thermal_rays);
+        let g = self.gbuffer(
+            |g| &g.thermal,
+            world,
+            world_from_thermal,
+            &self.thermal_rays,
+        );
         let img = thermal::thermal_images(
             &self.radiance,
             &world.scene.lighting,
@@ -123,7 +187,7 @@ impl SensorSuite {
         world_from_polar: &Affine3A,
         frame_key: u64,
     ) -> (Vec<u8>, GBuffer) {
-        let g = GBuffer::render(world, world_from_polar, &self.polar_rays);
+        let g = self.gbuffer(|g| &g.polar, world, world_from_polar, &self.polar_rays);
         let rgba = polar::polar_mosaic(
             &world.scene.lighting,
             &g.samples,

@@ -90,7 +90,8 @@ impl PalRenderer {
         }
     }
 
-    /// Renders the panorama G-buffer from `world_from_pal` (the OCam frame).
+    /// Renders the panorama G-buffer from `world_from_pal` (the OCam frame) by
+    /// ray casting, then the images.
     pub fn render(
         &self,
         world: &kennel_scenes::world::WorldAt,
@@ -98,6 +99,16 @@ impl PalRenderer {
         frame_key: u64,
     ) -> PalImages {
         let g = GBuffer::render(world, world_from_pal, &self.pano_rays);
+        self.images(world, g, frame_key)
+    }
+
+    /// The images from the panorama's G-buffer `g` (of `pano_rays`).
+    pub fn images(
+        &self,
+        world: &kennel_scenes::world::WorldAt,
+        g: GBuffer,
+        frame_key: u64,
+    ) -> PalImages {
         let l = &world.scene.lighting;
         let exposure = Exposure::for_lighting(l);
         let radiance: Vec<Vec3> = g

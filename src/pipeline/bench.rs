@@ -48,7 +48,7 @@ pub fn bench(
         |f: fn(&super::timing::StageTimes) -> f64| median(seq.frame_times.iter().map(f).collect());
     let n = frames as f64;
     let report = json!({
-        "config": {"resolution_divisor": cfg.rig.resolution_divisor, "frames": frames, "scene": cfg.scene_of(0).name(), "lighting": cfg.lighting_of(0).name(), "threads": rayon::current_num_threads()},
+        "config": {"resolution_divisor": cfg.rig.resolution_divisor, "frames": frames, "scene": cfg.scene_of(0).name(), "lighting": cfg.lighting_of(0).name(), "threads": rayon::current_num_threads(), "renderer": cfg.rig.renderer},
         "stages_ms": {
             "scene": seq.scene_ms / n,
             "physics": seq.physics_ms / n,

@@ -170,7 +170,14 @@ pub fn suite_of(cfg: &Config) -> Result<SensorSuite> {
         ScanPattern::from_csv(Path::new(&cfg.rig.lidar_pattern_file))
             .map_err(|e| anyhow::anyhow!("rig.lidar_pattern_file: {e}"))?
     };
-    Ok(SensorSuite::new(cfg.rig.resolution_divisor, pattern))
+    let mut suite = SensorSuite::new(cfg.rig.resolution_divisor, pattern);
+    if cfg.rig.renderer == crate::config::Renderer::Wgpu {
+        let adapter = suite
+            .use_wgpu()
+            .map_err(|e| anyhow::anyhow!("rig.renderer = \"wgpu\": {e}"))?;
+        eprintln!("renderer: wgpu on {adapter}");
+    }
+    Ok(suite)
 }
 
 /// Runs `kennel generate`.

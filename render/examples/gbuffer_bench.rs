@@ -1,0 +1,106 @@
+//! Times the G-buffer of each camera at a resolution divisor, on the ray
+//! caster and on wgpu (lavapipe here), and reports their agreement.
+//! `cargo run --release -p kennel-render --example gbuffer_bench -- [DIVISOR] [SCENE]`
+
+use glam::{Affine3A, Quat, Vec3};
+use kennel_render::gbuffer::{CameraRays, GBuffer};
+use kennel_render::gpu::GpuRasterizer;
+use kennel_render::pal::PalRenderer;
+use kennel_render::pinhole::PinholeModel;
+use kennel_render::pinhole_rays;
+use kennel_scenes::world::WorldAt;
+use kennel_scenes::{Lighting, Scene, SceneType};
+use std::time::Instant;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let divisor: u32 = args.get(1).map_or(1, |a| a.parse().expect("divisor"));
+    let scene_type: SceneType = args
+        .get(2)
+        .map_or(SceneType::UrbanStreet, |a| a.parse().expect("scene type"));
+    let gpu = GpuRasterizer::new().expect("wgpu adapter");
+    println!("adapter: {}", gpu.adapter());
+    let scene = Scene::generate(scene_type, Lighting::Day, 3).unwrap();
+    println!(
+        "{scene_type:?}: {} static triangles",
+        scene.mesh.triangles.len()
+    );
+    let p = scene.route_m[scene.route_m.len() / 3];
+    let ground = scene.terrain_height_m(p.x, p.y);
+    let pal_pose = Affine3A::from_rotation_translation(
+        Quat::from_rotation_z(0.4),
+        Vec3::new(p.x, p.y, ground + 0.75),
+    );
+    let fwd = Quat::from_rotation_z(0.4)
+        * Quat::from_mat3(&glam::Mat3::from_cols(Vec3::NEG_Y, Vec3::NEG_Z, Vec3::X));
+    let cam_pose = Affine3A::from_rotation_translation(fwd, Vec3::new(p.x, p.y, ground + 0.5));
+    let pal = PalRenderer::new(divisor);
+    let cams: Vec<(&str, CameraRays, Affine3A)> = vec![
+        ("PAL panorama", pal.pano_rays.clone(), pal_pose),
+        (
+            "thermal",
+            pinhole_rays(&PinholeModel::thermal(divisor)),
+            cam_pose,
+        ),
+        (
+            "polar",
+            pinhole_rays(&PinholeModel::polar(divisor)),
+            cam_pose,
+        ),
+    ];
+    let (mut total_cpu, mut total_gpu) = (0.0, 0.0);
+    for (name, rays, pose) in &cams {
+        let cam = gpu.camera(rays, 1.0);
+        let mut t_cpu = Vec::new();
+        let mut t_gpu = Vec::new();
+        let (mut g, mut c) = (None, None);
+        for k in 0..4 {
+            let world = WorldAt::new(&scene, 4.0 + k as f64 * 0.1);
+            let t = Instant::now();
+            g = Some(gpu.gbuffer(&cam, &world, pose, rays));
+            t_gpu.push(t.elapsed().as_secs_f64() * 1e3);
+            if std::env::var_os("GPU_ONLY").is_some() && k > 0 {
+                t_cpu.push(f64::NAN);
+                continue;
+            }
+            let t = Instant::now();
+            c = Some(GBuffer::render(&world, pose, rays));
+            t_cpu.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        let (g, c) = (g.unwrap(), c.unwrap());
+        let same = g
+            .samples
+            .iter()
+            .zip(&c.samples)
+            .filter(|(a, b)| {
+                a.is_invalid()
+                    || (a.surface == b.surface
+                        && (a.surface.is_none()
+                            || (a.range_m - b.range_m).abs() < 1e-4 * a.range_m))
+            })
+            .count() as f64
+            / g.samples.len() as f64;
+        let cpu_rays = cam.last_cpu_rays.load(std::sync::atomic::Ordering::Relaxed);
+        // the first run of each uploads the scene and warms the driver
+        let (mc, mg) = (median(t_cpu[1..].to_vec()), median(t_gpu[1..].to_vec()));
+        total_cpu += mc;
+        total_gpu += mg;
+        println!(
+            "{name}: {} rays, {} views / {} texels; ray caster {mc:.0} ms, wgpu {mg:.0} ms ({:.2}x); same hit {same:.5}; {:.3} of the rays cast on the CPU",
+            rays.dirs.len(),
+            cam.plan.views.len(),
+            cam.plan.texels(),
+            mc / mg,
+            cpu_rays as f64 / rays.dirs.len() as f64
+        );
+    }
+    println!(
+        "all three: ray caster {total_cpu:.0} ms, wgpu {total_gpu:.0} ms ({:.2}x)",
+        total_cpu / total_gpu
+    );
+}

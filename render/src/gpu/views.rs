@@ -1,0 +1,264 @@
+//! Which perspective views a camera's rays need, and where each ray lands.
+//!
+//! A camera's pixel rays (camera frame, fixed per camera) are split by their
+//! dominant axis into up to six cube-face directions. Each face in use gets a
+//! perspective view looking along that axis, cropped to the tangent-plane
+//! bounds of its rays and sampled at least as densely as the rays are
+//! (texels per radian from the rays' own spacing). Rasterizing those views
+//! tells, per texel, which triangle is visible; each ray then reads the
+//! texel it passes through. The same plan serves a fisheye panorama (PAL:
+//! four side faces and the top) and a narrow pinhole (one face).
+
+use crate::gbuffer::CameraRays;
+use glam::{Mat3, Vec3};
+
+/// Largest view side in texels (wgpu's default limit is 8192).
+pub const MAX_VIEW_TEXELS: u32 = 8192;
+
+/// One perspective view: looks along `axes[2]` (camera frame), image x along
+/// `axes[0]`, image y (up) along `axes[1]`; covers tangent coordinates
+/// u = x/z in [u0, u1], v = y/z in [v0, v1] with `width` x `height` texels,
+/// row 0 at v1 (top).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    /// camera_from_view: its columns are the view's x, y, z axes in the camera frame.
+    pub camera_from_view: Mat3,
+    pub u0: f32,
+    pub u1: f32,
+    pub v0: f32,
+    pub v1: f32,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl View {
+    /// The texel a view-frame direction passes through (None outside the view
+    /// or behind it).
+    pub fn texel(&self, d_view: Vec3) -> Option<(u32, u32)> {
+        if d_view.z <= 0.0 {
+            return None;
+        }
+        let (u, v) = (d_view.x / d_view.z, d_view.y / d_view.z);
+        let x = ((u - self.u0) / (self.u1 - self.u0) * self.width as f32).floor();
+        let y = ((self.v1 - v) / (self.v1 - self.v0) * self.height as f32).floor();
+        (x >= 0.0 && y >= 0.0 && x < self.width as f32 && y < self.height as f32)
+            .then_some((x as u32, y as u32))
+    }
+}
+
+/// The views of one camera and, per ray, the (view, texel index) it reads.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewPlan {
+    pub views: Vec<View>,
+    /// Per ray of the camera, `None` for invalid pixels.
+    pub lookup: Vec<Option<(u16, u32)>>,
+}
+
+/// The six face frames: (x, y, z) axes in the camera frame, right-handed.
+fn face_axes(face: usize) -> Mat3 {
+    let (x, y, z) = match face {
+        0 => (Vec3::NEG_Z, Vec3::Y, Vec3::X),
+        1 => (Vec3::Z, Vec3::Y, Vec3::NEG_X),
+        2 => (Vec3::X, Vec3::NEG_Z, Vec3::Y),
+        3 => (Vec3::X, Vec3::Z, Vec3::NEG_Y),
+        4 => (Vec3::X, Vec3::Y, Vec3::Z),
+        _ => (Vec3::NEG_X, Vec3::Y, Vec3::NEG_Z),
+    };
+    Mat3::from_cols(x, y, z)
+}
+
+/// The face a direction belongs to (its dominant axis).
+fn face_of(d: Vec3) -> usize {
+    let a = d.abs();
+    if a.x >= a.y && a.x >= a.z {
+        if d.x > 0.0 {
+            0
+        } else {
+            1
+        }
+    } else if a.y >= a.z {
+        if d.y > 0.0 {
+            2
+        } else {
+            3
+        }
+    } else if d.z > 0.0 {
+        4
+    } else {
+        5
+    }
+}
+
+/// Median angle (rad) between horizontally adjacent valid rays.
+fn ray_spacing_rad(rays: &CameraRays) -> f32 {
+    let w = rays.width as usize;
+    let mut a: Vec<f32> = rays
+        .dirs
+        .chunks(w)
+        .flat_map(|row| {
+            row.windows(2).filter_map(|p| match (p[0], p[1]) {
+                (Some(x), Some(y)) => Some(x.angle_between(y)),
+                _ => None,
+            })
+        })
+        .filter(|v| *v > 0.0 && v.is_finite())
+        .collect();
+    if a.is_empty() {
+        return 1e-3;
+    }
+    let mid = a.len() / 2;
+    *a.select_nth_unstable_by(mid, f32::total_cmp).1
+}
+
+impl ViewPlan {
+    /// Plans the views of `rays`, sampled at `oversample` texels per ray spacing.
+    pub fn new(rays: &CameraRays, oversample: f32) -> ViewPlan {
+        let texels_per_rad = oversample / ray_spacing_rad(rays);
+        // tangent bounds per face
+        let mut bounds = [[f32::MAX, f32::MIN, f32::MAX, f32::MIN]; 6];
+        let mut used = [false; 6];
+        for d in rays.dirs.iter().flatten() {
+            let f = face_of(*d);
+            let v = face_axes(f).transpose() * *d;
+            let (u, w) = (v.x / v.z, v.y / v.z);
+            let b = &mut bounds[f];
+            b[0] = b[0].min(u);
+            b[1] = b[1].max(u);
+            b[2] = b[2].min(w);
+            b[3] = b[3].max(w);
+            used[f] = true;
+        }
+        let mut views = Vec::new();
+        let mut view_of_face = [usize::MAX; 6];
+        for f in 0..6 {
+            if !used[f] {
+                continue;
+            }
+            let [u0, u1, v0, v1] = bounds[f];
+            // a margin of one texel keeps the extreme rays inside
+            let (w, h) = (
+                ((u1 - u0) * texels_per_rad).ceil() as u32 + 2,
+                ((v1 - v0) * texels_per_rad).ceil() as u32 + 2,
+            );
+            let (w, h) = (w.clamp(2, MAX_VIEW_TEXELS), h.clamp(2, MAX_VIEW_TEXELS));
+            let (mu, mv) = ((u1 - u0) / (w - 2) as f32, (v1 - v0) / (h - 2) as f32);
+            view_of_face[f] = views.len();
+            views.push(View {
+                camera_from_view: face_axes(f),
+                u0: u0 - mu.max(1e-6),
+                u1: u1 + mu.max(1e-6),
+                v0: v0 - mv.max(1e-6),
+                v1: v1 + mv.max(1e-6),
+                width: w,
+                height: h,
+            });
+        }
+        let lookup = rays
+            .dirs
+            .iter()
+            .map(|d| {
+                d.and_then(|d| {
+                    let k = view_of_face[face_of(d)];
+                    let v = &views[k];
+                    v.texel(v.camera_from_view.transpose() * d)
+                        .map(|(x, y)| (k as u16, y * v.width + x))
+                })
+            })
+            .collect();
+        ViewPlan { views, lookup }
+    }
+
+    /// Texels of all views.
+    pub fn texels(&self) -> u64 {
+        self.views
+            .iter()
+            .map(|v| v.width as u64 * v.height as u64)
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fan(width: u32, height: u32, hfov_rad: f32, vfov_rad: f32) -> CameraRays {
+        // a spherical grid around +x (azimuth about z, elevation)
+        let mut dirs = Vec::new();
+        for r in 0..height {
+            for c in 0..width {
+                let az = -hfov_rad / 2.0 + (c as f32 + 0.5) / width as f32 * hfov_rad;
+                let el = vfov_rad / 2.0 - (r as f32 + 0.5) / height as f32 * vfov_rad;
+                dirs.push(Some(Vec3::new(
+                    el.cos() * az.cos(),
+                    el.cos() * az.sin(),
+                    el.sin(),
+                )));
+            }
+        }
+        CameraRays {
+            width,
+            height,
+            dirs,
+        }
+    }
+
+    #[test]
+    fn face_frames_are_rotations_looking_along_their_axis() {
+        for f in 0..6 {
+            let m = face_axes(f);
+            assert!((m.determinant() - 1.0).abs() < 1e-6, "{f}");
+            assert_eq!(face_of(m.z_axis), f);
+        }
+    }
+
+    #[test]
+    fn a_panorama_uses_the_side_faces_and_every_ray_lands_in_its_view() {
+        let rays = fan(720, 110, std::f32::consts::TAU, 110f32.to_radians());
+        let plan = ViewPlan::new(&rays, 1.0);
+        // +-x, +-y sides and the top (elevation up to 55 deg), no bottom below -55?
+        // at -55 deg the corners reach the bottom face too
+        assert_eq!(plan.views.len(), 6);
+        for (d, l) in rays.dirs.iter().zip(&plan.lookup) {
+            let (k, i) = l.expect("every ray has a texel");
+            let v = &plan.views[k as usize];
+            assert!(i < v.width * v.height);
+            // the texel's centre direction is within one texel of the ray
+            let (x, y) = (i % v.width, i / v.width);
+            let u = v.u0 + (x as f32 + 0.5) / v.width as f32 * (v.u1 - v.u0);
+            let w = v.v1 - (y as f32 + 0.5) / v.height as f32 * (v.v1 - v.v0);
+            let centre = (v.camera_from_view * Vec3::new(u, w, 1.0)).normalize();
+            let texel_rad = (v.u1 - v.u0) / v.width as f32;
+            assert!(centre.angle_between(d.unwrap()) < 1.5 * texel_rad);
+        }
+        // sampled at the rays' density: 720 rays over 360 deg are 0.5 deg apart
+        // at the horizon and 0.5 cos(e) deg at elevation e; the median over the
+        // rows (|e| = 27.5 deg) is 0.4435 deg, 129.2 texels per rad, so a side
+        // face (its image x spans the elevation, tangents -1..1) is 2 x 129.2
+        // + 2 margin texels
+        let side = plan
+            .views
+            .iter()
+            .find(|v| v.camera_from_view.z_axis == Vec3::X)
+            .unwrap();
+        assert_eq!(side.width, 261);
+    }
+
+    #[test]
+    fn a_narrow_camera_needs_one_view_cropped_to_its_rays() {
+        let rays = fan(64, 48, 40f32.to_radians(), 30f32.to_radians());
+        let plan = ViewPlan::new(&rays, 1.0);
+        assert_eq!(plan.views.len(), 1);
+        let v = plan.views[0];
+        // the +x face: image x along -z (elevation, +-15 deg), y along y (azimuth, +-20 deg)
+        let (tu, tv) = (
+            2.0 * 15f32.to_radians().tan(),
+            2.0 * 20f32.to_radians().tan(),
+        );
+        assert!(v.u1 - v.u0 > tu && v.u1 - v.u0 < tu * 1.1, "{v:?}");
+        assert!(v.v1 - v.v0 > tv && v.v1 - v.v0 < tv * 1.1, "{v:?}");
+        assert!(plan.lookup.iter().all(|l| l.is_some()));
+        // behind the view and outside it: no texel
+        assert_eq!(v.texel(Vec3::new(0.0, 0.0, -1.0)), None);
+        assert_eq!(v.texel(Vec3::new(5.0, 0.0, 1.0)), None);
+    }
+}

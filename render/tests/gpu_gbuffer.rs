@@ -1,0 +1,112 @@
+//! The wgpu G-buffer against the ray caster, on lavapipe or a GPU: the same
+//! surfaces, ranges and normals except within a texel of silhouettes.
+
+use glam::{Affine3A, Quat, Vec3};
+use kennel_render::gbuffer::{CameraRays, GBuffer};
+use kennel_render::gpu::GpuRasterizer;
+use kennel_render::pal::PalRenderer;
+use kennel_render::pinhole::PinholeModel;
+use kennel_render::pinhole_rays;
+use kennel_scenes::world::WorldAt;
+use kennel_scenes::{Lighting, Scene, SceneType};
+
+/// Agreement of two G-buffers: the fraction of valid pixels that see the same
+/// surface at the same range (within 1e-4 relative) with the same normal
+/// (within 1e-3 rad).
+fn agreement(a: &GBuffer, b: &GBuffer) -> f64 {
+    let (mut same, mut n) = (0usize, 0usize);
+    for (x, y) in a.samples.iter().zip(&b.samples) {
+        if x.is_invalid() {
+            assert!(y.is_invalid());
+            continue;
+        }
+        n += 1;
+        let agree = x.surface == y.surface
+            && (x.surface.is_none()
+                || ((x.range_m - y.range_m).abs() < 1e-4 * x.range_m
+                    && x.normal_world.angle_between(y.normal_world) < 1e-3));
+        same += agree as usize;
+    }
+    same as f64 / n as f64
+}
+
+fn check(
+    gpu: &GpuRasterizer,
+    world: &WorldAt,
+    pose: &Affine3A,
+    rays: &CameraRays,
+    name: &str,
+    oversample: f32,
+) -> f64 {
+    let cam = gpu.camera(rays, oversample);
+    let g = gpu.gbuffer(&cam, world, pose, rays);
+    let c = GBuffer::render(world, pose, rays);
+    let same = agreement(&g, &c);
+    let hits = c.samples.iter().filter(|s| s.surface.is_some()).count();
+    let cpu = cam.last_cpu_rays.load(std::sync::atomic::Ordering::Relaxed);
+    eprintln!(
+        "{name} x{oversample}: {} views, {} texels, {hits} hits of {}; same hit {same:.6}, {:.3} of the rays cast on the CPU",
+        cam.plan.views.len(),
+        cam.plan.texels(),
+        rays.dirs.len(),
+        cpu as f64 / rays.dirs.len() as f64
+    );
+    assert!(hits > rays.dirs.len() / 4, "{name}: the camera sees little");
+    // measured at 1/8 and 1/4 resolution: 0.9982-0.9998 (the rest are rays near
+    // silhouettes finer than a texel); at full resolution 0.9996-0.9999
+    assert!(same > 0.997, "{name} x{oversample}: {same}");
+    same
+}
+
+#[test]
+fn the_gpu_gbuffer_matches_the_ray_caster() {
+    let gpu = GpuRasterizer::new().expect("a wgpu adapter (lavapipe: mesa-vulkan-drivers)");
+    eprintln!("adapter: {}", gpu.adapter());
+    for (t, lighting, seed) in [
+        (SceneType::UrbanStreet, Lighting::Day, 3),
+        (SceneType::Forest, Lighting::Night, 5),
+    ] {
+        let scene = Scene::generate(t, lighting, seed).unwrap();
+        let world = WorldAt::new(&scene, 4.0);
+        let p = scene.route_m[scene.route_m.len() / 3];
+        let ground = scene.terrain_height_m(p.x, p.y);
+        // the PAL looks up (its z), the pinholes forward (+x of the robot)
+        let pal_pose = Affine3A::from_rotation_translation(
+            Quat::from_rotation_z(0.4),
+            Vec3::new(p.x, p.y, ground + 0.75),
+        );
+        let pal = PalRenderer::new(8);
+        // denser views leave fewer rays near an edge
+        let same: Vec<f64> = [1.0, 4.0]
+            .iter()
+            .map(|&o| {
+                check(
+                    &gpu,
+                    &world,
+                    &pal_pose,
+                    &pal.pano_rays,
+                    &format!("{t:?} PAL"),
+                    o,
+                )
+            })
+            .collect();
+        assert!(same[1] >= same[0], "{same:?}");
+        let look_forward = Quat::from_rotation_z(0.4)
+            * Quat::from_mat3(&glam::Mat3::from_cols(Vec3::NEG_Y, Vec3::NEG_Z, Vec3::X));
+        let cam_pose =
+            Affine3A::from_rotation_translation(look_forward, Vec3::new(p.x, p.y, ground + 0.5));
+        for (m, name) in [
+            (PinholeModel::thermal(4), "thermal"),
+            (PinholeModel::polar(4), "polar"),
+        ] {
+            check(
+                &gpu,
+                &world,
+                &cam_pose,
+                &pinhole_rays(&m),
+                &format!("{t:?} {name}"),
+                1.0,
+            );
+        }
+    }
+}
