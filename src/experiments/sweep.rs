@@ -67,6 +67,10 @@ pub struct Scores {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Row {
     pub jitter_scale: f32,
+    /// (true ERP row shift, VJC's offset) in strip pixels per evaluated frame,
+    /// from the VJC-on evaluation's vjc.csv (for report.png; not in the JSON).
+    #[serde(skip)]
+    pub offsets_px: Vec<(f64, f64)>,
     pub data: String,
     pub truth: TrueJitter,
     pub vjc_on: Option<Scores>,
@@ -131,6 +135,30 @@ pub fn true_jitter(dir: &Path) -> Result<TrueJitter> {
     })
 }
 
+/// (true row shift, VJC's C offset) in strip pixels per line of an eval's vjc.csv.
+fn offsets_px(path: &Path) -> Result<Vec<(f64, f64)>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |n: &str| {
+        header
+            .iter()
+            .position(|h| *h == n)
+            .with_context(|| format!("{}: no column {n}", path.display()))
+    };
+    let (a, b) = (col("pal_erp_row_shift_px")?, col("vjc_C_px")?);
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let num = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok());
+            num(a)
+                .zip(num(b))
+                .with_context(|| format!("{}: bad line '{l}'", path.display()))
+        })
+        .collect()
+}
+
 fn scores_of(m: &Value) -> Scores {
     Scores {
         miou: m["miou"].as_f64().unwrap_or(f64::NAN),
@@ -169,6 +197,7 @@ pub fn sweep(opts: &SweepOptions) -> Result<Value> {
         }
         let mut row = Row {
             jitter_scale: scale,
+            offsets_px: Vec::new(),
             data: dir.display().to_string(),
             truth: true_jitter(&dir)?,
             vjc_on: None,
@@ -183,7 +212,7 @@ pub fn sweep(opts: &SweepOptions) -> Result<Value> {
                 let m = eval(&EvalOptions {
                     data: dir.clone(),
                     checkpoint: ckpt.clone(),
-                    out,
+                    out: out.clone(),
                     mask: opts.mask,
                     split: opts.split.clone(),
                     backend: opts.backend,
@@ -194,6 +223,9 @@ pub fn sweep(opts: &SweepOptions) -> Result<Value> {
                 if vjc && m["vjc"]["enabled"] != json!(true) {
                     // a checkpoint trained without VJC: only "off" exists
                     continue;
+                }
+                if vjc {
+                    row.offsets_px = offsets_px(&out.join("vjc.csv"))?;
                 }
                 *(if vjc {
                     &mut row.vjc_on
@@ -324,6 +356,23 @@ fn chart(rows: &[Row], png: &Path) -> Result<()> {
                 r.vjc_on.as_ref().and_then(|s| s.vjc_correlation)
             })],
         ),
+        Panel {
+            title: "VJC offset against the true ERP row shift, per frame".into(),
+            x_label: "true row shift (strip px)".into(),
+            y_label: "VJC offset (strip px)".into(),
+            series: rows
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| !r.offsets_px.is_empty())
+                .map(|(k, r)| Series {
+                    name: format!("jitter {}", r.jitter_scale),
+                    color: PALETTE[k % PALETTE.len()],
+                    style: Style::Points,
+                    points: r.offsets_px.clone(),
+                })
+                .collect(),
+            log_y: false,
+        },
         panel(
             "true body motion (jitter.csv)",
             "RMS (deg)",
@@ -383,9 +432,11 @@ mod tests {
                     vjc_mae_px: Some(1.5),
                 }),
                 vjc_off: Some(Scores::default()),
+                offsets_px: vec![],
             },
             Row {
                 jitter_scale: 2.0,
+                offsets_px: vec![],
                 data: "d2".into(),
                 truth: TrueJitter::default(),
                 vjc_on: None,
@@ -402,6 +453,23 @@ mod tests {
             "0,4,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.250000,0.750000,0.500000,0.000000,0.000000,0.000000,0.900000,1.500000"
         );
         assert!(lines[2].ends_with(",,,,,,,,"), "{}", lines[2]);
+    }
+
+    #[test]
+    fn offsets_come_from_the_named_columns_of_vjc_csv() {
+        let p = std::env::temp_dir().join(format!("kennel-vjc-{}.csv", std::process::id()));
+        std::fs::write(
+            &p,
+            "sequence,frame,pal_erp_row_shift_px,vjc_C_rows,vjc_C_px\n0000_campus_day,0,-0.5,0.25,2\n0000_campus_day,1,1.5,0.5,4\n",
+        )
+        .unwrap();
+        assert_eq!(offsets_px(&p).unwrap(), vec![(-0.5, 2.0), (1.5, 4.0)]);
+        std::fs::write(&p, "sequence,frame,vjc_C_px\n").unwrap();
+        assert!(offsets_px(&p)
+            .unwrap_err()
+            .to_string()
+            .ends_with("no column pal_erp_row_shift_px"));
+        std::fs::remove_file(&p).ok();
     }
 
     #[test]

@@ -25,6 +25,8 @@ pub enum Style {
     Line,
     /// A histogram outline: point i spans x_i .. x_{i+1} at height y_i.
     Steps,
+    /// Markers only (a scatter).
+    Points,
 }
 
 /// One data series.
@@ -231,6 +233,11 @@ fn draw_panel(img: &mut RgbImage, p: &Panel, ox: u32, oy: u32) {
                     for &(x, y) in &sp {
                         rect(img, x - 3, y - 3, 7, 7, s.color);
                     }
+                }
+            }
+            Style::Points => {
+                for &(x, y) in &sp {
+                    rect(img, x - 2, y - 2, 5, 5, s.color);
                 }
             }
             Style::Steps => {
