@@ -7,6 +7,10 @@ use rayon::prelude::*;
 
 /// Longest camera ray (m).
 pub const MAX_CAMERA_RANGE_M: f32 = 200.0;
+/// Start of a shadow ray above its surface (m) and its length (m): occluders
+/// further than that towards the sun are outside every scene.
+const SHADOW_OFFSET_M: f32 = 2e-3;
+const SHADOW_RANGE_M: f32 = 400.0;
 
 /// Unit rays of every pixel in the camera frame, row-major; `None` outside the valid image.
 #[derive(Clone, Debug)]
@@ -27,6 +31,10 @@ pub struct GSample {
     pub normal_world: Vec3,
     /// The surface hit, `None` for sky or invalid pixels.
     pub surface: Option<Surface>,
+    /// True when the sun reaches the hit point (a shadow ray towards the sun
+    /// hits nothing and the surface faces it); false at night, for sky and
+    /// before [`GBuffer::add_sun_shadows`] has run.
+    pub sun_visible: bool,
 }
 
 impl GSample {
@@ -60,6 +68,7 @@ impl GBuffer {
                     dir_world: Vec3::ZERO,
                     normal_world: Vec3::ZERO,
                     surface: None,
+                    sun_visible: false,
                 },
                 Some(d) => {
                     let dir_world = world_from_camera.transform_vector3(*d).normalize();
@@ -72,12 +81,14 @@ impl GBuffer {
                             dir_world,
                             normal_world: h.normal,
                             surface: Some(h.surface),
+                            sun_visible: false,
                         },
                         None => GSample {
                             range_m: f32::INFINITY,
                             dir_world,
                             normal_world: Vec3::ZERO,
                             surface: None,
+                            sun_visible: false,
                         },
                     }
                 }
@@ -89,6 +100,26 @@ impl GBuffer {
             origin_world_m: origin,
             samples,
         }
+    }
+
+    /// Casts a shadow ray towards the sun from every hit that faces it (by
+    /// day): the same for every G-buffer source, so both renderers shade alike.
+    pub fn add_sun_shadows(&mut self, world: &WorldAt) {
+        let l = &world.scene.lighting;
+        if l.sun_irradiance_rgb.max_element() <= 0.0 {
+            return;
+        }
+        let (origin, sun) = (self.origin_world_m, l.sun_direction);
+        self.samples
+            .par_iter_mut()
+            .with_min_len(1024)
+            .filter(|s| s.surface.is_some() && s.normal_world.dot(sun) > 0.0)
+            .for_each(|s| {
+                // start off the surface along its normal (which faces the camera
+                // and, here, the sun) so the ray does not hit its own triangle
+                let p = origin + s.dir_world * s.range_m + s.normal_world * SHADOW_OFFSET_M;
+                s.sun_visible = !world.occluded(p, sun, SHADOW_RANGE_M);
+            });
     }
 
     /// Per-pixel class ids (0 for sky and invalid pixels).

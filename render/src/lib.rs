@@ -139,10 +139,12 @@ impl SensorSuite {
         world_from_camera: &Affine3A,
         rays: &CameraRays,
     ) -> GBuffer {
-        match &self.source {
+        let mut g = match &self.source {
             GBufferSource::RayCast => GBuffer::render(world, world_from_camera, rays),
             GBufferSource::Wgpu(g) => g.raster.gbuffer(pick(g), world, world_from_camera, rays),
-        }
+        };
+        g.add_sun_shadows(world);
+        g
     }
 
     /// Renders the PAL camera (raw annular image and ERP strip).

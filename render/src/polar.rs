@@ -212,6 +212,7 @@ mod tests {
                     material: ids::CONCRETE,
                     instance: 0,
                 }),
+                sun_visible: true,
             };
             let st = stokes(&l, &s, Vec3::ZERO, &cam_from_world);
             let aolp = (st.s2.x.atan2(st.s1.x) / 2.0).to_degrees();

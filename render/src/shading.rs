@@ -73,7 +73,9 @@ pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> Surfa
     let n = s.normal_world;
     let albedo = Vec3::from_array(m.albedo_rgb) * (1.0 + m.texture_amplitude * texture(p));
     let mut irradiance = l.sky_irradiance_rgb * (0.6 + 0.4 * n.z);
-    irradiance += l.sun_irradiance_rgb * n.dot(l.sun_direction).max(0.0);
+    if s.sun_visible {
+        irradiance += l.sun_irradiance_rgb * n.dot(l.sun_direction).max(0.0);
+    }
     for lamp in &l.lamps {
         let d = lamp.position_m - p;
         let r2 = d.length_squared().max(0.25);

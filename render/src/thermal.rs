@@ -18,7 +18,8 @@ pub const FPN_K: f64 = 0.08;
 /// Radiance loss at the image corner from vignetting (fraction).
 pub const VIGNETTING_AT_CORNER: f64 = 0.03;
 
-/// Surface temperature (K) of a sample: sun-lit vs shaded by the sun's incidence.
+/// Surface temperature (K) of a sample: sun-lit (by the sun's incidence) or in
+/// shadow.
 pub fn surface_temperature_k(l: &SceneLighting, s: &GSample, origin: Vec3) -> f64 {
     let Some(surf) = s.surface else {
         return l.sky_temperature_c as f64 + 273.15;
@@ -27,7 +28,10 @@ pub fn surface_temperature_k(l: &SceneLighting, s: &GSample, origin: Vec3) -> f6
     let t = &m.temperature;
     let c = match l.lighting {
         Lighting::Day => {
-            let sun = s.normal_world.dot(l.sun_direction).max(0.0);
+            let sun = match s.sun_visible {
+                true => s.normal_world.dot(l.sun_direction).max(0.0),
+                false => 0.0,
+            };
             t.day_shaded_c + (t.day_sunlit_c - t.day_shaded_c) * sun
         }
         Lighting::Night => t.night_c,
@@ -155,6 +159,7 @@ mod tests {
                 material,
                 instance: 0,
             }),
+            sun_visible: true,
         }
     }
 
@@ -168,6 +173,15 @@ mod tests {
             table.brightness_temperature_k(at_sensor_radiance(&table, &l, s, Vec3::ZERO))
         };
         assert!(bt(&sunlit) > bt(&shaded) + 5.0);
+        // facing the sun but in a shadow: as cool as the shaded side
+        let in_shadow = GSample {
+            sun_visible: false,
+            ..sunlit
+        };
+        assert_eq!(
+            surface_temperature_k(&l, &in_shadow, Vec3::ZERO),
+            surface_temperature_k(&l, &shaded, Vec3::ZERO)
+        );
         // same temperature model, low emissivity metal mirrors the cooler surroundings
         let metal = sample(ids::METAL_POLE, l.sun_direction);
         assert!(bt(&metal) < surface_temperature_k(&l, &metal, Vec3::ZERO) - 3.0);

@@ -239,6 +239,11 @@ impl Scene {
         })
     }
 
+    /// True when a ray (unit `dir`) hits a static triangle within `max_range_m`.
+    pub fn occluded_ray(&self, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> bool {
+        self.bvh.occluded(origin_m, dir, max_range_m)
+    }
+
     /// True when the segment from `a_m` to `b_m` is blocked (shadow and visibility tests).
     pub fn occluded(&self, a_m: Vec3, b_m: Vec3) -> bool {
         let d = b_m - a_m;

@@ -102,6 +102,30 @@ impl<'a> WorldAt<'a> {
         best
     }
 
+    /// True when a ray (unit `dir`) hits anything, static or actor, within
+    /// `max_range_m`: an any-hit query (shadow rays), cheaper than [`Self::cast_ray`].
+    pub fn occluded(&self, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> bool {
+        if self.scene.occluded_ray(origin_m, dir, max_range_m) {
+            return true;
+        }
+        self.placed.iter().any(|p| {
+            let oc = p.center_m - origin_m;
+            let along = oc.dot(dir);
+            if along + p.radius_m < 0.0
+                || along - p.radius_m > max_range_m
+                || oc.length_squared() - along * along > p.radius_m * p.radius_m
+            {
+                return false;
+            }
+            let (_, bvh) = &self.scene.actors[p.actor].poses[p.pose];
+            bvh.occluded(
+                p.actor_from_world.transform_point3(origin_m),
+                p.actor_from_world.transform_vector3(dir),
+                max_range_m,
+            )
+        })
+    }
+
     /// Every actor triangle in the world frame with its surface, for voxelization.
     pub fn actor_triangles(&self) -> impl Iterator<Item = ([Vec3; 3], Surface)> + '_ {
         self.placed.iter().flat_map(move |p| {
@@ -148,5 +172,43 @@ mod tests {
         // at t = 0 the pedestrian is 5 m away: the ray reaches whatever is below
         let at0 = WorldAt::new(&s, 0.0);
         assert_ne!(down(&at0).map(|h| h.actor), Some(Some(0)));
+        // the any-hit query sees the pedestrian too: a ray from its side ending
+        // before the ground is blocked at t = 5 only
+        let side = |w: &WorldAt| w.occluded(Vec3::new(35.0, 27.0, ground + 1.0), Vec3::Y, 6.0);
+        assert!(side(&at5));
+        assert_eq!(
+            side(&at0),
+            at0.cast_ray(Vec3::new(35.0, 27.0, ground + 1.0), Vec3::Y, 6.0)
+                .is_some()
+        );
+    }
+
+    #[test]
+    fn occluded_agrees_with_cast_ray() {
+        let s = Scene::generate(SceneType::UrbanStreet, Lighting::Day, 4).unwrap();
+        let w = WorldAt::new(&s, 3.0);
+        let mut r = crate::rng::stream(7, &[1]);
+        use rand::Rng;
+        let p = s.route_m[s.route_m.len() / 2];
+        let (mut blocked, n) = (0, 2000);
+        for _ in 0..n {
+            let o = Vec3::new(
+                p.x + r.random_range(-20.0..20.0),
+                p.y + r.random_range(-20.0..20.0),
+                s.terrain_height_m(p.x, p.y) + r.random_range(0.2..6.0),
+            );
+            let d = Vec3::new(
+                r.random_range(-1.0..1.0),
+                r.random_range(-1.0..1.0),
+                r.random_range(-1.0..1.0),
+            )
+            .normalize_or(Vec3::Z);
+            let range = r.random_range(1.0..60.0);
+            let hit = w.cast_ray(o, d, range).is_some();
+            assert_eq!(w.occluded(o, d, range), hit, "{o} {d} {range}");
+            blocked += hit as usize;
+        }
+        // both outcomes occur
+        assert!(blocked > n / 10 && blocked < n * 9 / 10, "{blocked}");
     }
 }

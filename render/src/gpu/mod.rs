@@ -523,6 +523,7 @@ impl GpuRasterizer {
                         dir_world: Vec3::ZERO,
                         normal_world: Vec3::ZERO,
                         surface: None,
+                        sun_visible: false,
                     };
                 };
                 let dir_world = world_from_camera.transform_vector3(*d).normalize();
@@ -531,6 +532,7 @@ impl GpuRasterizer {
                     dir_world,
                     normal_world: Vec3::ZERO,
                     surface: None,
+                    sun_visible: false,
                 };
                 let cast = || {
                     cpu_rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -540,6 +542,7 @@ impl GpuRasterizer {
                             dir_world,
                             normal_world: h.hit.normal,
                             surface: Some(h.hit.surface),
+                            sun_visible: false,
                         },
                         None => sky,
                     }
@@ -596,6 +599,7 @@ impl GpuRasterizer {
                     dir_world,
                     normal_world: if n.dot(dir_world) > 0.0 { -n } else { n },
                     surface: Some(surface),
+                    sun_visible: false,
                 }
             })
             .collect();

@@ -1,0 +1,114 @@
+//! Sun shadows in the G-buffer: they grow as the sun sinks, darken the visible
+//! image and cool the thermal one, and both G-buffer sources cast them alike.
+
+use glam::{Affine3A, Quat, Vec3};
+use kennel_render::gbuffer::{GBuffer, GSample};
+use kennel_render::pal::PalRenderer;
+use kennel_render::shading::surface_radiance;
+use kennel_render::thermal::surface_temperature_k;
+use kennel_scenes::class::Class;
+use kennel_scenes::world::WorldAt;
+use kennel_scenes::{Lighting, Scene, SceneType};
+
+fn sun(elevation_deg: f32, azimuth_deg: f32) -> Vec3 {
+    let (e, a) = (elevation_deg.to_radians(), azimuth_deg.to_radians());
+    Vec3::new(e.cos() * a.cos(), e.cos() * a.sin(), e.sin())
+}
+
+#[test]
+fn shadows_grow_as_the_sun_sinks_and_darken_and_cool_the_ground() {
+    let mut scene = Scene::generate(SceneType::Residential, Lighting::Day, 3).unwrap();
+    let p = scene.route_m[scene.route_m.len() / 3];
+    let pose = Affine3A::from_rotation_translation(
+        Quat::IDENTITY,
+        Vec3::new(p.x, p.y, scene.terrain_height_m(p.x, p.y) + 0.75),
+    );
+    let rays = PalRenderer::new(8).pano_rays;
+    let mut shadowed_fraction = Vec::new();
+    for elevation in [70.0, 25.0] {
+        scene.lighting.sun_direction = sun(elevation, 30.0);
+        let world = WorldAt::new(&scene, 4.0);
+        let mut g = GBuffer::render(&world, &pose, &rays);
+        assert!(
+            g.samples.iter().all(|s| !s.sun_visible),
+            "not before the pass"
+        );
+        g.add_sun_shadows(&world);
+        let l = &scene.lighting;
+        // ground facing the sun: lit or in a shadow
+        let ground: Vec<GSample> = g
+            .samples
+            .iter()
+            .filter(|s| {
+                s.surface.is_some_and(|x| {
+                    matches!(
+                        x.class,
+                        Class::DriveableSurface | Class::Sidewalk | Class::Terrain
+                    )
+                }) && s.normal_world.dot(l.sun_direction) > 0.2
+            })
+            .copied()
+            .collect();
+        let (lit, dark): (Vec<GSample>, Vec<GSample>) = ground.iter().partition(|s| s.sun_visible);
+        let f = dark.len() as f64 / ground.len() as f64;
+        eprintln!(
+            "sun at {elevation} deg: {} ground samples, {f:.3} in shadow",
+            ground.len()
+        );
+        assert!(!lit.is_empty() && !dark.is_empty(), "{elevation}: {f}");
+        shadowed_fraction.push(f);
+        // for one material: shadowed ground is darker and cooler than lit ground
+        let material = dark[0].surface.unwrap().material;
+        let of = |v: &[GSample]| -> Vec<GSample> {
+            v.iter()
+                .filter(|s| s.surface.unwrap().material == material)
+                .copied()
+                .collect()
+        };
+        let (lit_m, dark_m) = (of(&lit), of(&dark));
+        assert!(
+            lit_m.len() >= 20 && dark_m.len() >= 20,
+            "{} {}",
+            lit_m.len(),
+            dark_m.len()
+        );
+        let mean = |v: &[GSample], f: &dyn Fn(&GSample) -> f64| {
+            v.iter().map(f).sum::<f64>() / v.len() as f64
+        };
+        let o = g.origin_world_m;
+        let luma = |s: &GSample| {
+            let r = surface_radiance(l, s, o).total();
+            (0.299 * r.x + 0.587 * r.y + 0.114 * r.z) as f64
+        };
+        let (lit_l, dark_l) = (mean(&lit_m, &luma), mean(&dark_m, &luma));
+        eprintln!("  luma: lit {lit_l:.4}, shadow {dark_l:.4}");
+        assert!(
+            dark_l < 0.6 * lit_l,
+            "{elevation}: shadow {dark_l} vs lit {lit_l}"
+        );
+        let temp = |s: &GSample| surface_temperature_k(l, s, o);
+        let (lit_t, dark_t) = (mean(&lit_m, &temp), mean(&dark_m, &temp));
+        eprintln!("  temperature: lit {lit_t:.2} K, shadow {dark_t:.2} K");
+        assert!(
+            dark_t < lit_t - 2.0,
+            "{elevation}: shadow {dark_t} K vs lit {lit_t} K"
+        );
+    }
+    // a low sun casts longer shadows
+    assert!(
+        shadowed_fraction[1] > shadowed_fraction[0],
+        "{shadowed_fraction:?}"
+    );
+}
+
+#[test]
+fn there_are_no_sun_shadows_at_night() {
+    let scene = Scene::generate(SceneType::Campus, Lighting::Night, 2).unwrap();
+    let p = scene.route_m[1];
+    let pose =
+        Affine3A::from_translation(Vec3::new(p.x, p.y, scene.terrain_height_m(p.x, p.y) + 0.75));
+    let world = WorldAt::new(&scene, 1.0);
+    let mut g = GBuffer::render(&world, &pose, &PalRenderer::new(8).pano_rays);
+    g.add_sun_shadows(&world);
+    assert!(g.samples.iter().all(|s| !s.sun_visible));
+}
