@@ -423,6 +423,43 @@ fn stats_of_a_hand_made_frame_and_compare_with_itself_and_a_changed_copy() {
     assert_eq!(g["dolp"]["js_bits"], 0.0);
     assert_eq!(g["classes"]["js_bits"], 0.0);
 
+    // a dataset without kennel's extras and with a modality missing (as real
+    // data may come): the other figures stay, the missing ones are empty
+    let c = d.join("c");
+    copy_dir(&a, &c);
+    let cseq = c.join("sequences/0000_campus_day");
+    for dir in ["thermal_raw", "gt"] {
+        std::fs::remove_dir_all(cseq.join(dir)).unwrap();
+    }
+    for f in ["trace.csv", "jitter.csv"] {
+        std::fs::remove_file(cseq.join(f)).unwrap();
+    }
+    let o = kennel()
+        .arg("stats")
+        .arg(&c)
+        .args(["--frame-stride", "4"])
+        .output()
+        .unwrap();
+    ok(&o);
+    let w: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(counts(&w["images"]["thermal_k"]).iter().sum::<u64>(), 0);
+    assert_eq!(w["lidar"], v["lidar"]);
+    assert_eq!(w["classes"], v["classes"]);
+    assert_eq!(w["images"]["dolp"], v["images"]["dolp"]);
+    assert!(w["jitter"]["jitter_roll_deg"].is_null());
+    let part = d.join("part");
+    ok(&kennel()
+        .arg("compare")
+        .arg(&a)
+        .arg(&c)
+        .args(["--frame-stride", "4", "--out"])
+        .arg(&part)
+        .output()
+        .unwrap());
+    let g = json(&part.join("compare.json"))["gap"].clone();
+    assert!(g["thermal_k"].is_null(), "{g}");
+    assert_eq!(g["lidar_range_m"]["js_bits"], 0.0);
+
     // not a dataset: one line
     fails_with(
         &kennel()
