@@ -32,21 +32,8 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "kennel-out")]
         out: PathBuf,
-        /// Number of sequences (overrides dataset.sequences).
-        #[arg(long)]
-        sequences: Option<u32>,
-        /// Frames per sequence at 10 Hz (overrides dataset.frames).
-        #[arg(long)]
-        frames: Option<u32>,
-        /// Master seed (overrides dataset.seed).
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Use this scene type for every sequence: campus, urban-street, residential, green-space, rural, forest.
-        #[arg(long)]
-        scene: Option<SceneType>,
-        /// Use this lighting for every sequence: day or night.
-        #[arg(long)]
-        lighting: Option<Lighting>,
+        #[command(flatten)]
+        dataset: DatasetArgs,
         /// Gait jitter scale 0..4 (overrides robot.jitter).
         #[arg(long)]
         jitter: Option<f32>,
@@ -206,6 +193,39 @@ enum Command {
     },
 }
 
+/// The dataset overrides shared by `generate` and `sweep jitter`.
+#[derive(clap::Args, Debug)]
+struct DatasetArgs {
+    /// Number of sequences (overrides dataset.sequences).
+    #[arg(long)]
+    sequences: Option<u32>,
+    /// Frames per sequence at 10 Hz (overrides dataset.frames).
+    #[arg(long)]
+    frames: Option<u32>,
+    /// Master seed (overrides dataset.seed).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Use this scene type for every sequence: campus, urban-street, residential, green-space, rural, forest.
+    #[arg(long)]
+    scene: Option<SceneType>,
+    /// Use this lighting for every sequence: day or night.
+    #[arg(long)]
+    lighting: Option<Lighting>,
+}
+
+impl DatasetArgs {
+    fn overrides(self, jitter: Option<f32>) -> Overrides {
+        Overrides {
+            sequences: self.sequences,
+            frames: self.frames,
+            seed: self.seed,
+            scene: self.scene,
+            lighting: self.lighting,
+            jitter,
+        }
+    }
+}
+
 /// `--mask`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum MaskArg {
@@ -281,21 +301,8 @@ enum SweepCommand {
         /// Config of the datasets (default: the embedded default); robot.jitter is swept.
         #[arg(long)]
         config: Option<PathBuf>,
-        /// Sequences per dataset (overrides dataset.sequences).
-        #[arg(long)]
-        sequences: Option<u32>,
-        /// Frames per sequence (overrides dataset.frames).
-        #[arg(long)]
-        frames: Option<u32>,
-        /// Master seed (overrides dataset.seed).
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Use this scene type for every sequence.
-        #[arg(long)]
-        scene: Option<SceneType>,
-        /// Use this lighting for every sequence.
-        #[arg(long)]
-        lighting: Option<Lighting>,
+        #[command(flatten)]
+        dataset: DatasetArgs,
         /// Checkpoint to evaluate (without it only the datasets and the true jitter are reported).
         #[arg(long)]
         checkpoint: Option<PathBuf>,
@@ -338,11 +345,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Generate {
             config,
             out,
-            sequences,
-            frames,
-            seed,
-            scene,
-            lighting,
+            dataset,
             jitter,
             shard,
             resume,
@@ -355,14 +358,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let opts = GenerateOptions {
                 config,
                 out: out.clone(),
-                overrides: Overrides {
-                    sequences,
-                    frames,
-                    seed,
-                    scene,
-                    lighting,
-                    jitter,
-                },
+                overrides: dataset.overrides(jitter),
                 shard,
                 resume,
                 progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
@@ -519,7 +515,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 backend,
                 batch,
                 vjc: !no_vjc,
-            })?;
+            })?
+            .metrics;
             eprintln!(
                 "mIoU {:.4}, geometry IoU {:.4}; wrote {}",
                 report["miou"].as_f64().unwrap_or(f64::NAN),
@@ -561,11 +558,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 SweepCommand::Jitter {
                     scales,
                     config,
-                    sequences,
-                    frames,
-                    seed,
-                    scene,
-                    lighting,
+                    dataset,
                     checkpoint,
                     split,
                     mask,
@@ -581,14 +574,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     scales: kennel::experiments::sweep::parse_scales(&scales)
                         .map_err(|e| anyhow::anyhow!("--scales: {e}"))?,
                     config,
-                    overrides: Overrides {
-                        sequences,
-                        frames,
-                        seed,
-                        scene,
-                        lighting,
-                        jitter: None,
-                    },
+                    overrides: dataset.overrides(None),
                     checkpoint,
                     out: out.clone(),
                     split,

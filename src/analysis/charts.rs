@@ -4,36 +4,18 @@
 use super::domain::DomainStats;
 use super::histogram::Histogram;
 use super::psd::Spectrum;
-use crate::report::chart::{render, Panel, Series, Style, PALETTE};
+use crate::report::chart::{render, Panel, Series, Style};
 use anyhow::Result;
 use std::path::Path;
 
 fn steps(name: &str, k: usize, h: &Histogram) -> Option<Series> {
-    (h.counts.iter().sum::<u64>() > 0).then(|| Series {
-        name: name.into(),
-        color: PALETTE[k % PALETTE.len()],
-        style: Style::Steps,
-        points: h.density_points(),
-    })
-}
-
-fn line(name: &str, k: usize, points: Vec<(f64, f64)>) -> Series {
-    Series {
-        name: name.into(),
-        color: PALETTE[k % PALETTE.len()],
-        // markers only where they stay apart
-        style: if points.len() <= 40 {
-            Style::LineMarkers
-        } else {
-            Style::Line
-        },
-        points,
-    }
+    (h.counts.iter().sum::<u64>() > 0)
+        .then(|| Series::new(name, k, Style::Steps, h.density_points()))
 }
 
 fn spectrum(name: &str, k: usize, s: &Option<Spectrum>) -> Option<Series> {
     s.as_ref().map(|s| {
-        line(
+        Series::line(
             name,
             k,
             s.freq_hz
@@ -76,7 +58,7 @@ pub fn domain_chart(title: &str, sets: &[(&str, &DomainStats)], png: &Path) -> R
             sets.iter()
                 .enumerate()
                 .map(|(k, (n, s))| {
-                    line(
+                    Series::line(
                         n,
                         k,
                         s.classes
@@ -98,7 +80,7 @@ pub fn domain_chart(title: &str, sets: &[(&str, &DomainStats)], png: &Path) -> R
                 .enumerate()
                 .map(|(k, (n, s))| {
                     let o = &s.occupancy_vs_distance;
-                    line(
+                    Series::line(
                         n,
                         k,
                         o.edges_m

@@ -13,7 +13,7 @@ use crate::config::Overrides;
 use crate::dataset::atomic::write_atomic;
 use crate::dataset::csv_table::CsvTable;
 use crate::pipeline::generate::{generate, GenerateOptions};
-use crate::report::chart::{render, Panel, Series, Style, PALETTE};
+use crate::report::chart::{render, Panel, Series, Style};
 use crate::train::backend::BackendKind;
 use crate::train::dataset::{Dataset, MaskKind};
 use crate::train::eval::{eval, EvalOptions};
@@ -68,7 +68,7 @@ pub struct Scores {
 pub struct Row {
     pub jitter_scale: f32,
     /// (true ERP row shift, VJC's offset) in strip pixels per evaluated frame,
-    /// from the VJC-on evaluation's vjc.csv (for report.png; not in the JSON).
+    /// from the VJC-on evaluation (for report.png; not in the JSON).
     #[serde(skip)]
     pub offsets_px: Vec<(f64, f64)>,
     pub data: String,
@@ -135,30 +135,6 @@ pub fn true_jitter(dir: &Path) -> Result<TrueJitter> {
     })
 }
 
-/// (true row shift, VJC's C offset) in strip pixels per line of an eval's vjc.csv.
-fn offsets_px(path: &Path) -> Result<Vec<(f64, f64)>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = |n: &str| {
-        header
-            .iter()
-            .position(|h| *h == n)
-            .with_context(|| format!("{}: no column {n}", path.display()))
-    };
-    let (a, b) = (col("pal_erp_row_shift_px")?, col("vjc_C_px")?);
-    lines
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            let num = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok());
-            num(a)
-                .zip(num(b))
-                .with_context(|| format!("{}: bad line '{l}'", path.display()))
-        })
-        .collect()
-}
-
 fn scores_of(m: &Value) -> Scores {
     Scores {
         miou: m["miou"].as_f64().unwrap_or(f64::NAN),
@@ -209,10 +185,10 @@ pub fn sweep(opts: &SweepOptions) -> Result<Value> {
                     "eval/jitter-{scale:.2}/vjc-{}",
                     if vjc { "on" } else { "off" }
                 ));
-                let m = eval(&EvalOptions {
+                let r = eval(&EvalOptions {
                     data: dir.clone(),
                     checkpoint: ckpt.clone(),
-                    out: out.clone(),
+                    out,
                     mask: opts.mask,
                     split: opts.split.clone(),
                     backend: opts.backend,
@@ -220,12 +196,13 @@ pub fn sweep(opts: &SweepOptions) -> Result<Value> {
                     vjc,
                 })
                 .with_context(|| format!("jitter {scale}"))?;
+                let m = r.metrics;
                 if vjc && m["vjc"]["enabled"] != json!(true) {
                     // a checkpoint trained without VJC: only "off" exists
                     continue;
                 }
                 if vjc {
-                    row.offsets_px = offsets_px(&out.join("vjc.csv"))?;
+                    row.offsets_px = r.vjc_px.iter().map(|&(vjc, shift)| (shift, vjc)).collect();
                 }
                 *(if vjc {
                     &mut row.vjc_on
@@ -294,15 +271,13 @@ pub fn report_csv(rows: &[Row]) -> String {
 }
 
 fn series(name: &str, k: usize, rows: &[Row], f: impl Fn(&Row) -> Option<f64>) -> Series {
-    Series {
-        name: name.into(),
-        color: PALETTE[k],
-        style: Style::LineMarkers,
-        points: rows
-            .iter()
+    Series::line(
+        name,
+        k,
+        rows.iter()
             .filter_map(|r| f(r).map(|y| (r.jitter_scale as f64, y)))
             .collect(),
-    }
+    )
 }
 
 /// report.png: the scores against the scale, VJC on and off; VJC's offset
@@ -364,11 +339,13 @@ fn chart(rows: &[Row], png: &Path) -> Result<()> {
                 .iter()
                 .enumerate()
                 .filter(|(_, r)| !r.offsets_px.is_empty())
-                .map(|(k, r)| Series {
-                    name: format!("jitter {}", r.jitter_scale),
-                    color: PALETTE[k % PALETTE.len()],
-                    style: Style::Points,
-                    points: r.offsets_px.clone(),
+                .map(|(k, r)| {
+                    Series::new(
+                        &format!("jitter {}", r.jitter_scale),
+                        k,
+                        Style::Points,
+                        r.offsets_px.clone(),
+                    )
                 })
                 .collect(),
             log_y: false,
@@ -453,23 +430,6 @@ mod tests {
             "0,4,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.250000,0.750000,0.500000,0.000000,0.000000,0.000000,0.900000,1.500000"
         );
         assert!(lines[2].ends_with(",,,,,,,,"), "{}", lines[2]);
-    }
-
-    #[test]
-    fn offsets_come_from_the_named_columns_of_vjc_csv() {
-        let p = std::env::temp_dir().join(format!("kennel-vjc-{}.csv", std::process::id()));
-        std::fs::write(
-            &p,
-            "sequence,frame,pal_erp_row_shift_px,vjc_C_rows,vjc_C_px\n0000_campus_day,0,-0.5,0.25,2\n0000_campus_day,1,1.5,0.5,4\n",
-        )
-        .unwrap();
-        assert_eq!(offsets_px(&p).unwrap(), vec![(-0.5, 2.0), (1.5, 4.0)]);
-        std::fs::write(&p, "sequence,frame,vjc_C_px\n").unwrap();
-        assert!(offsets_px(&p)
-            .unwrap_err()
-            .to_string()
-            .ends_with("no column pal_erp_row_shift_px"));
-        std::fs::remove_file(&p).ok();
     }
 
     #[test]

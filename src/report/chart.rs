@@ -38,6 +38,27 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
+impl Series {
+    /// A series in the `k`-th palette colour.
+    pub fn new(name: &str, k: usize, style: Style, points: Vec<(f64, f64)>) -> Series {
+        Series {
+            name: name.into(),
+            color: PALETTE[k % PALETTE.len()],
+            style,
+            points,
+        }
+    }
+
+    /// A line, with markers where they stay apart (40 points or fewer).
+    pub fn line(name: &str, k: usize, points: Vec<(f64, f64)>) -> Series {
+        let style = match points.len() <= 40 {
+            true => Style::LineMarkers,
+            false => Style::Line,
+        };
+        Series::new(name, k, style, points)
+    }
+}
+
 /// One chart.
 #[derive(Clone, Debug, Default)]
 pub struct Panel {

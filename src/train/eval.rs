@@ -223,8 +223,17 @@ pub fn agreement(pairs: &[(f64, f64)]) -> (Option<f64>, Option<f64>) {
     (corr, Some(mae))
 }
 
-/// Runs `kennel eval`; returns metrics.json's content.
-pub fn eval(opts: &EvalOptions) -> Result<Value> {
+/// What `kennel eval` found.
+#[derive(Clone, Debug)]
+pub struct EvalReport {
+    /// metrics.json's content.
+    pub metrics: Value,
+    /// Per frame, (VJC's C offset, true ERP row shift) in strip pixels, as in vjc.csv.
+    pub vjc_px: Vec<(f64, f64)>,
+}
+
+/// Runs `kennel eval`.
+pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
     let dev = device(opts.backend)?;
     let (model, file, step) = checkpoint::load(&opts.checkpoint, &dev)?;
     let model = match opts.vjc {
@@ -311,7 +320,10 @@ pub fn eval(opts: &EvalOptions) -> Result<Value> {
         "metrics.json",
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
-    Ok(report)
+    Ok(EvalReport {
+        metrics: report,
+        vjc_px: pairs,
+    })
 }
 
 #[cfg(test)]
