@@ -7,10 +7,6 @@ use rayon::prelude::*;
 
 /// Longest camera ray (m).
 pub const MAX_CAMERA_RANGE_M: f32 = 200.0;
-/// Start of a shadow ray above its surface (m) and its length (m): occluders
-/// further than that towards the sun are outside every scene.
-const SHADOW_OFFSET_M: f32 = 2e-3;
-const SHADOW_RANGE_M: f32 = 400.0;
 
 /// Unit rays of every pixel in the camera frame, row-major; `None` outside the valid image.
 #[derive(Clone, Debug)]
@@ -35,12 +31,51 @@ pub struct GSample {
     /// hits nothing and the surface faces it); false at night, for sky and
     /// before [`GBuffer::add_sun_shadows`] has run.
     pub sun_visible: bool,
+    /// Irradiance of the lamps and vehicle lights that reach the hit point,
+    /// shadows applied (linear RGB); zero before [`GBuffer::add_lamp_light`].
+    pub lamp_irradiance_rgb: Vec3,
 }
 
 impl GSample {
+    /// A pixel outside the valid image.
+    pub const INVALID: GSample = GSample {
+        range_m: f32::NAN,
+        dir_world: Vec3::ZERO,
+        normal_world: Vec3::ZERO,
+        surface: None,
+        sun_visible: false,
+        lamp_irradiance_rgb: Vec3::ZERO,
+    };
+
+    /// A ray that sees the sky.
+    pub fn sky(dir_world: Vec3) -> GSample {
+        GSample {
+            range_m: f32::INFINITY,
+            dir_world,
+            ..GSample::INVALID
+        }
+    }
+
+    /// A ray that hits `surface` at `range_m`, its normal facing the camera.
+    pub fn hit(range_m: f32, dir_world: Vec3, normal_world: Vec3, surface: Surface) -> GSample {
+        GSample {
+            range_m,
+            dir_world,
+            normal_world,
+            surface: Some(surface),
+            sun_visible: false,
+            lamp_irradiance_rgb: Vec3::ZERO,
+        }
+    }
+
     /// True for pixels outside the valid image.
     pub fn is_invalid(&self) -> bool {
         self.range_m.is_nan()
+    }
+
+    /// The hit point in the world frame (camera at `origin_m`).
+    pub fn point_m(&self, origin_m: Vec3) -> Vec3 {
+        origin_m + self.dir_world * self.range_m
     }
 }
 
@@ -63,34 +98,10 @@ impl GBuffer {
             .par_iter()
             .with_min_len(1024)
             .map(|d| match d {
-                None => GSample {
-                    range_m: f32::NAN,
-                    dir_world: Vec3::ZERO,
-                    normal_world: Vec3::ZERO,
-                    surface: None,
-                    sun_visible: false,
-                },
+                None => GSample::INVALID,
                 Some(d) => {
                     let dir_world = world_from_camera.transform_vector3(*d).normalize();
-                    match world
-                        .cast_ray(origin, dir_world, MAX_CAMERA_RANGE_M)
-                        .map(|w| w.hit)
-                    {
-                        Some(h) => GSample {
-                            range_m: h.range_m,
-                            dir_world,
-                            normal_world: h.normal,
-                            surface: Some(h.surface),
-                            sun_visible: false,
-                        },
-                        None => GSample {
-                            range_m: f32::INFINITY,
-                            dir_world,
-                            normal_world: Vec3::ZERO,
-                            surface: None,
-                            sun_visible: false,
-                        },
-                    }
+                    cast_sample(world, origin, dir_world)
                 }
             })
             .collect();
@@ -100,26 +111,6 @@ impl GBuffer {
             origin_world_m: origin,
             samples,
         }
-    }
-
-    /// Casts a shadow ray towards the sun from every hit that faces it (by
-    /// day): the same for every G-buffer source, so both renderers shade alike.
-    pub fn add_sun_shadows(&mut self, world: &WorldAt) {
-        let l = &world.scene.lighting;
-        if l.sun_irradiance_rgb.max_element() <= 0.0 {
-            return;
-        }
-        let (origin, sun) = (self.origin_world_m, l.sun_direction);
-        self.samples
-            .par_iter_mut()
-            .with_min_len(1024)
-            .filter(|s| s.surface.is_some() && s.normal_world.dot(sun) > 0.0)
-            .for_each(|s| {
-                // start off the surface along its normal (which faces the camera
-                // and, here, the sun) so the ray does not hit its own triangle
-                let p = origin + s.dir_world * s.range_m + s.normal_world * SHADOW_OFFSET_M;
-                s.sun_visible = !world.occluded(p, sun, SHADOW_RANGE_M);
-            });
     }
 
     /// Per-pixel class ids (0 for sky and invalid pixels).
@@ -135,6 +126,14 @@ impl GBuffer {
     /// Per-pixel depth in millimetres; see [`depth_mm_image`].
     pub fn depth_mm_image(&self, along: Option<Vec3>) -> Vec<u16> {
         depth_mm_image(&self.samples, along)
+    }
+}
+
+/// The G-buffer sample of one ray cast against the world.
+pub fn cast_sample(world: &WorldAt, origin: Vec3, dir_world: Vec3) -> GSample {
+    match world.cast_ray(origin, dir_world, MAX_CAMERA_RANGE_M) {
+        Some(w) => GSample::hit(w.hit.range_m, dir_world, w.hit.normal, w.hit.surface),
+        None => GSample::sky(dir_world),
     }
 }
 

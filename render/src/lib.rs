@@ -19,6 +19,8 @@ pub mod planck;
 pub mod polar;
 pub mod rig;
 pub mod shading;
+pub mod shadow_fill;
+pub mod shadows;
 pub mod thermal;
 
 use gbuffer::{CameraRays, GBuffer};
@@ -63,6 +65,8 @@ pub struct SensorSuite {
     radiance: planck::RadianceTable,
     pub lidar_pattern: lidar::ScanPattern,
     pub source: GBufferSource,
+    /// Which pixels get exact shadow tests.
+    pub shadow_sampling: shadows::ShadowSampling,
 }
 
 /// Everything the cameras saw in one frame.
@@ -114,7 +118,18 @@ impl SensorSuite {
             radiance: planck::RadianceTable::default(),
             lidar_pattern,
             source: GBufferSource::RayCast,
+            shadow_sampling: Default::default(),
         }
+    }
+
+    /// The thermal camera's pixel rays (camera frame).
+    pub fn thermal_rays(&self) -> &CameraRays {
+        &self.thermal_rays
+    }
+
+    /// The polarization camera's pixel rays (camera frame).
+    pub fn polar_rays(&self) -> &CameraRays {
+        &self.polar_rays
     }
 
     /// Switches the cameras' G-buffers to wgpu; returns the adapter in use.
@@ -143,8 +158,14 @@ impl SensorSuite {
             GBufferSource::RayCast => GBuffer::render(world, world_from_camera, rays),
             GBufferSource::Wgpu(g) => g.raster.gbuffer(pick(g), world, world_from_camera, rays),
         };
-        g.add_sun_shadows(world);
+        g.add_shadows(world, self.lamp_face(), self.shadow_sampling);
         g
+    }
+
+    /// Texels per side of the lamps' shadow cube maps at this resolution
+    /// (512 at full resolution: 0.22 deg texels, 8 cm at 20 m).
+    pub fn lamp_face(&self) -> u32 {
+        (512 / self.divisor).max(64)
     }
 
     /// Renders the PAL camera (raw annular image and ERP strip).
@@ -174,7 +195,7 @@ impl SensorSuite {
         );
         let img = thermal::thermal_images(
             &self.radiance,
-            &world.scene.lighting,
+            &world.lighting,
             &g,
             sensor_seed,
             frame_key ^ 0x2,
@@ -191,7 +212,7 @@ impl SensorSuite {
     ) -> (Vec<u8>, GBuffer) {
         let g = self.gbuffer(|g| &g.polar, world, world_from_polar, &self.polar_rays);
         let rgba = polar::polar_mosaic(
-            &world.scene.lighting,
+            &world.lighting,
             &g.samples,
             g.origin_world_m,
             &world_from_polar.inverse(),

@@ -109,7 +109,7 @@ impl PalRenderer {
         g: GBuffer,
         frame_key: u64,
     ) -> PalImages {
-        let l = &world.scene.lighting;
+        let l = &world.lighting;
         let exposure = Exposure::for_lighting(l);
         let radiance: Vec<Vec3> = g
             .samples

@@ -76,12 +76,7 @@ pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> Surfa
     if s.sun_visible {
         irradiance += l.sun_irradiance_rgb * n.dot(l.sun_direction).max(0.0);
     }
-    for lamp in &l.lamps {
-        let d = lamp.position_m - p;
-        let r2 = d.length_squared().max(0.25);
-        let cos = n.dot(d / r2.sqrt()).max(0.0);
-        irradiance += lamp.intensity_rgb * cos / r2;
-    }
+    irradiance += s.lamp_irradiance_rgb;
     let mirror = s.dir_world - 2.0 * s.dir_world.dot(n) * n;
     let emitted = match l.lighting {
         kennel_scenes::Lighting::Night => Vec3::from_array(m.night_emission_rgb),

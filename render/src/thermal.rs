@@ -160,6 +160,7 @@ mod tests {
                 instance: 0,
             }),
             sun_visible: true,
+            lamp_irradiance_rgb: Vec3::ZERO,
         }
     }
 

@@ -5,6 +5,7 @@ use glam::{Affine3A, Quat, Vec3};
 use kennel_render::gbuffer::{GBuffer, GSample};
 use kennel_render::pal::PalRenderer;
 use kennel_render::shading::surface_radiance;
+use kennel_render::shadows::ShadowSampling;
 use kennel_render::thermal::surface_temperature_k;
 use kennel_scenes::class::Class;
 use kennel_scenes::world::WorldAt;
@@ -33,7 +34,7 @@ fn shadows_grow_as_the_sun_sinks_and_darken_and_cool_the_ground() {
             g.samples.iter().all(|s| !s.sun_visible),
             "not before the pass"
         );
-        g.add_sun_shadows(&world);
+        g.add_sun_shadows(&world, ShadowSampling::EveryPixel);
         let l = &scene.lighting;
         // ground facing the sun: lit or in a shadow
         let ground: Vec<GSample> = g
@@ -109,6 +110,6 @@ fn there_are_no_sun_shadows_at_night() {
         Affine3A::from_translation(Vec3::new(p.x, p.y, scene.terrain_height_m(p.x, p.y) + 0.75));
     let world = WorldAt::new(&scene, 1.0);
     let mut g = GBuffer::render(&world, &pose, &PalRenderer::new(8).pano_rays);
-    g.add_sun_shadows(&world);
+    g.add_sun_shadows(&world, ShadowSampling::EveryPixel);
     assert!(g.samples.iter().all(|s| !s.sun_visible));
 }

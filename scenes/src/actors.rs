@@ -103,6 +103,8 @@ pub struct Actor {
     /// Radius of a sphere around the local origin containing every pose (m).
     pub radius_m: f32,
     pub trajectory: Trajectory,
+    /// Its lights (headlights and tail lights at night), in its own frame.
+    pub lights: Vec<crate::lighting::PointLight>,
 }
 
 impl Actor {
@@ -127,7 +129,14 @@ impl Actor {
             stride_m,
             radius_m,
             trajectory,
+            lights: Vec::new(),
         }
+    }
+
+    /// The actor with these lights (its own frame).
+    pub fn with_lights(mut self, lights: Vec<crate::lighting::PointLight>) -> Actor {
+        self.lights = lights;
+        self
     }
 
     /// world_from_actor and the pose index at `t_s`; `terrain` gives the ground height at (x, y).

@@ -83,6 +83,14 @@ impl Ctx<'_> {
     fn night(&self) -> bool {
         self.lighting.lighting == Lighting::Night
     }
+    /// A running car with its lights on at night.
+    fn car_lights(&self, car: actors::Actor) -> actors::Actor {
+        match self.night() {
+            true => car.with_lights(o::running_car_lights()),
+            false => car,
+        }
+    }
+
     fn lamp(&mut self, x: f32, y: f32) {
         let i = self.inst();
         let g = self.ground(x, y);
@@ -113,13 +121,15 @@ impl Ctx<'_> {
         let x0 = self.rng.random_range(-HALF_EXTENT_M..HALF_EXTENT_M);
         let start = Vec2::new(-sign * HALF_EXTENT_M, lane);
         let offset = (x0 + HALF_EXTENT_M) * sign;
-        self.actors.push(actors::driving_car(
+        let car = actors::driving_car(
             i,
             start + Vec2::X * offset,
             Vec2::X * sign,
             speed,
             2.0 * HALF_EXTENT_M,
-        ));
+        );
+        let car = self.car_lights(car);
+        self.actors.push(car);
     }
 
     /// A cyclist riding between (x0, y) and (x1, y).
@@ -362,13 +372,15 @@ fn urban_street(c: &mut Ctx) {
     c.driver(-1.6, 1.0, 7.0);
     // a car that drives up the lane and parks at the kerb
     let i = c.inst();
-    c.actors.push(actors::parking_car(
+    let car = actors::parking_car(
         i,
         Vec2::new(-HALF_EXTENT_M, -1.6),
         Vec2::new(PARKING_SPOT_X_M, -2.9),
         6.0,
         c.rng.random_range(2.0..20.0),
-    ));
+    );
+    let car = c.car_lights(car);
+    c.actors.push(car);
     c.walker(-30.0, 30.0, -5.2, 0.12);
     c.walker(-20.0, 25.0, -6.8, 0.12);
 }

@@ -10,6 +10,7 @@ pub mod bvh;
 pub mod class;
 pub mod gltf_export;
 pub mod gltf_import;
+pub mod lamp_shadow;
 pub mod layout;
 pub mod lighting;
 pub mod material;

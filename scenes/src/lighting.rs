@@ -6,10 +6,60 @@ use glam::Vec3;
 /// A point light (street lamp, vehicle light).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PointLight {
-    /// Position in the world frame (m).
+    /// Position in the world frame (m) (in the actor's frame for an actor's lights).
     pub position_m: Vec3,
-    /// Radiant intensity, linear RGB (arbitrary units, ~1 lights a surface at 1 m like the sun).
+    /// Radiant intensity, linear RGB (arbitrary units, ~1 lights a surface at 1 m
+    /// like the sun); on the beam's axis for a spot.
     pub intensity_rgb: Vec3,
+    /// A beam (headlights, tail lights); `None` shines alike in every direction.
+    pub spot: Option<Spot>,
+}
+
+/// A light's beam: full intensity within `cos_full` of the axis, falling
+/// smoothly to zero at `cos_cutoff`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Spot {
+    /// Unit axis of the beam (same frame as the light's position).
+    pub axis: Vec3,
+    pub cos_full: f32,
+    pub cos_cutoff: f32,
+}
+
+impl PointLight {
+    /// A light shining alike in every direction.
+    pub fn omni(position_m: Vec3, intensity_rgb: Vec3) -> PointLight {
+        PointLight {
+            position_m,
+            intensity_rgb,
+            spot: None,
+        }
+    }
+
+    /// Radiant intensity towards the unit direction `dir_from_light`.
+    #[inline]
+    pub fn intensity_towards(&self, dir_from_light: Vec3) -> Vec3 {
+        let Some(s) = self.spot else {
+            return self.intensity_rgb;
+        };
+        let c = dir_from_light.dot(s.axis);
+        if c <= s.cos_cutoff {
+            return Vec3::ZERO;
+        }
+        let x = ((c - s.cos_cutoff) / (s.cos_full - s.cos_cutoff)).min(1.0);
+        self.intensity_rgb * (x * x * (3.0 - 2.0 * x))
+    }
+
+    /// The light moved into another frame (`to_from_light` maps its frame into the new one).
+    pub fn transformed(&self, to_from_light: &glam::Affine3A) -> PointLight {
+        PointLight {
+            position_m: to_from_light.transform_point3(self.position_m),
+            intensity_rgb: self.intensity_rgb,
+            spot: self.spot.map(|s| Spot {
+                axis: to_from_light.transform_vector3(s.axis).normalize(),
+                ..s
+            }),
+        }
+    }
 }
 
 /// The light sources of a scene.

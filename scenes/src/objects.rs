@@ -343,10 +343,39 @@ pub fn street_lamp(m: &mut Mesh, base: Vec3, inst: u16) -> PointLight {
         0.0,
         s(Class::Manmade, ids::LAMP_HEAD, inst),
     );
-    PointLight {
-        position_m: top - Vec3::Z * 0.1,
-        intensity_rgb: Vec3::new(3.0, 2.6, 1.9),
+    // under the head, clear of the pole, so that the pole and the head cast
+    // their shadows as a real lamp's do
+    PointLight::omni(top + Vec3::new(0.2, 0.0, -0.03), Vec3::new(3.0, 2.6, 1.9))
+}
+
+/// The lights of a running car (`running_car` at the origin, yaw 0, facing
+/// +x): two low-beam headlights aimed 3 degrees down and two red tail lights,
+/// each just outside its lamp's box.
+pub fn running_car_lights() -> Vec<PointLight> {
+    let mut out = Vec::new();
+    let down = 3f32.to_radians();
+    for dy in [0.62f32, -0.62] {
+        out.push(PointLight {
+            position_m: Vec3::new(2.25, dy, 0.75),
+            intensity_rgb: Vec3::new(9.0, 8.6, 7.4),
+            spot: Some(crate::lighting::Spot {
+                axis: Vec3::new(down.cos(), 0.0, -down.sin()),
+                cos_full: 20f32.to_radians().cos(),
+                cos_cutoff: 40f32.to_radians().cos(),
+            }),
+        });
+        out.push(PointLight {
+            position_m: Vec3::new(-2.25, dy, 0.8),
+            // a tail light is about a thousandth of a low beam
+            intensity_rgb: Vec3::new(0.012, 0.0012, 0.0006),
+            spot: Some(crate::lighting::Spot {
+                axis: Vec3::NEG_X,
+                cos_full: 45f32.to_radians().cos(),
+                cos_cutoff: 85f32.to_radians().cos(),
+            }),
+        });
     }
+    out
 }
 
 /// A column or utility pole (pillar).

@@ -48,6 +48,8 @@ pub struct Scene {
     /// Phases of the terrain relief (see [`layout::terrain_height_m`]).
     pub terrain_phases: [f32; 3],
     bvh: TriangleBvh,
+    /// The static lamps' shadow cube maps, cast on first use.
+    lamp_maps: std::sync::OnceLock<Vec<crate::lamp_shadow::LampDepthMap>>,
 }
 
 impl Scene {
@@ -86,6 +88,19 @@ impl Scene {
         layout::terrain_height_m(self.scene_type, self.terrain_phases, x, y)
     }
 
+    /// The shadow cube maps of `lighting.lamps` (static geometry only), with
+    /// `face` texels per face side; cast on the first call, whose `face` holds
+    /// for the scene's lifetime.
+    pub fn lamp_depth_maps(&self, face: u32) -> &[crate::lamp_shadow::LampDepthMap] {
+        self.lamp_maps.get_or_init(|| {
+            self.lighting
+                .lamps
+                .iter()
+                .map(|l| crate::lamp_shadow::LampDepthMap::build(self, l.position_m, face))
+                .collect()
+        })
+    }
+
     /// The world at time `t_s`: static geometry plus the actors placed at t.
     pub fn at(&self, t_s: f64) -> WorldAt<'_> {
         WorldAt::new(self, t_s)
@@ -119,6 +134,7 @@ impl Scene {
             actors: Vec::new(),
             terrain_phases: [0.0; 3],
             bvh,
+            lamp_maps: Default::default(),
         })
     }
 
@@ -214,6 +230,7 @@ impl Scene {
             .map(|i| self.mesh.triangle_m(i))
             .collect();
         self.bvh = TriangleBvh::build(&tris);
+        self.lamp_maps = Default::default();
         Ok(())
     }
 

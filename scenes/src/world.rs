@@ -1,9 +1,11 @@
 //! The world at one instant: the static BVH plus every actor placed at t.
 
 use crate::actors::Actor;
+use crate::lighting::SceneLighting;
 use crate::mesh::Surface;
 use crate::scene::{Hit, Scene};
 use glam::{Affine3A, Vec3};
+use std::borrow::Cow;
 
 /// An actor placed at one time.
 #[derive(Clone, Copy, Debug)]
@@ -23,6 +25,10 @@ pub struct WorldAt<'a> {
     pub scene: &'a Scene,
     pub t_s: f64,
     pub placed: Vec<Placed>,
+    /// The scene's lighting with the actors' lights at t (world frame)
+    /// appended to its lamps: `lighting.lamps[..scene.lighting.lamps.len()]`
+    /// are the static lamps.
+    pub lighting: Cow<'a, SceneLighting>,
 }
 
 /// A hit in the world at t: which actor it was on, if any.
@@ -52,8 +58,27 @@ impl<'a> WorldAt<'a> {
                     radius_m: a.radius_m,
                 }
             })
-            .collect();
-        WorldAt { scene, t_s, placed }
+            .collect::<Vec<Placed>>();
+        let mut lighting = Cow::Borrowed(&scene.lighting);
+        for p in &placed {
+            let lights = &scene.actors[p.actor].lights;
+            if !lights.is_empty() {
+                let l = lighting.to_mut();
+                l.lamps
+                    .extend(lights.iter().map(|x| x.transformed(&p.world_from_actor)));
+            }
+        }
+        WorldAt {
+            scene,
+            t_s,
+            placed,
+            lighting,
+        }
+    }
+
+    /// True when lamp `i` of [`Self::lighting`] is one of the scene's static lamps.
+    pub fn is_static_lamp(&self, i: usize) -> bool {
+        i < self.scene.lighting.lamps.len()
     }
 
     /// Closest hit of a ray (unit `dir`) against the static scene and the actors.
@@ -105,9 +130,12 @@ impl<'a> WorldAt<'a> {
     /// True when a ray (unit `dir`) hits anything, static or actor, within
     /// `max_range_m`: an any-hit query (shadow rays), cheaper than [`Self::cast_ray`].
     pub fn occluded(&self, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> bool {
-        if self.scene.occluded_ray(origin_m, dir, max_range_m) {
-            return true;
-        }
+        self.scene.occluded_ray(origin_m, dir, max_range_m)
+            || self.occluded_by_actors(origin_m, dir, max_range_m)
+    }
+
+    /// True when a ray (unit `dir`) hits an actor within `max_range_m`.
+    pub fn occluded_by_actors(&self, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> bool {
         self.placed.iter().any(|p| {
             let oc = p.center_m - origin_m;
             let along = oc.dot(dir);

@@ -15,7 +15,7 @@
 
 pub mod views;
 
-use crate::gbuffer::{CameraRays, GBuffer, GSample, MAX_CAMERA_RANGE_M};
+use crate::gbuffer::{cast_sample, CameraRays, GBuffer, GSample, MAX_CAMERA_RANGE_M};
 use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
 use kennel_scenes::world::WorldAt;
@@ -518,34 +518,13 @@ impl GpuRasterizer {
             .with_min_len(1024)
             .map(|(d, l)| {
                 let Some(d) = d else {
-                    return GSample {
-                        range_m: f32::NAN,
-                        dir_world: Vec3::ZERO,
-                        normal_world: Vec3::ZERO,
-                        surface: None,
-                        sun_visible: false,
-                    };
+                    return GSample::INVALID;
                 };
                 let dir_world = world_from_camera.transform_vector3(*d).normalize();
-                let sky = GSample {
-                    range_m: f32::INFINITY,
-                    dir_world,
-                    normal_world: Vec3::ZERO,
-                    surface: None,
-                    sun_visible: false,
-                };
+                let sky = GSample::sky(dir_world);
                 let cast = || {
                     cpu_rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    match world.cast_ray(origin, dir_world, MAX_CAMERA_RANGE_M) {
-                        Some(h) => GSample {
-                            range_m: h.hit.range_m,
-                            dir_world,
-                            normal_world: h.hit.normal,
-                            surface: Some(h.hit.surface),
-                            sun_visible: false,
-                        },
-                        None => sky,
-                    }
+                    cast_sample(world, origin, dir_world)
                 };
                 let Some((k, i)) = *l else {
                     return cast();
@@ -594,13 +573,8 @@ impl GpuRasterizer {
                 }
                 let n = (b - a).cross(c - a);
                 let n = n.normalize();
-                GSample {
-                    range_m: t,
-                    dir_world,
-                    normal_world: if n.dot(dir_world) > 0.0 { -n } else { n },
-                    surface: Some(surface),
-                    sun_visible: false,
-                }
+                let n = if n.dot(dir_world) > 0.0 { -n } else { n };
+                GSample::hit(t, dir_world, n, surface)
             })
             .collect();
         cam.last_cpu_rays

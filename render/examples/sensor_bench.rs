@@ -1,0 +1,136 @@
+//! Times each sensor of one frame at a resolution divisor, phase by phase
+//! (G-buffer, sun shadows, shading and encoding), on the ray caster or on
+//! wgpu (lavapipe on a CPU machine), and the LiDAR sweep.
+//! `cargo run --release -p kennel-render --example sensor_bench -- [DIVISOR] [SCENE] [raycast|wgpu] [day|night]`
+
+use glam::{Affine3A, Quat, Vec3};
+use kennel_render::gbuffer::GBuffer;
+use kennel_render::lidar::ScanPattern;
+use kennel_render::{polar, thermal, SensorSuite};
+use kennel_scenes::world::WorldAt;
+use kennel_scenes::{Lighting, Scene, SceneType};
+use std::time::Instant;
+
+const RUNS: usize = 5;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Milliseconds of `f`, and its result.
+fn timed<T>(f: impl FnOnce() -> T) -> (f64, T) {
+    let t = Instant::now();
+    let out = f();
+    (t.elapsed().as_secs_f64() * 1e3, out)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let divisor: u32 = args.get(1).map_or(1, |a| a.parse().expect("divisor"));
+    let scene_type: SceneType = args
+        .get(2)
+        .map_or(SceneType::UrbanStreet, |a| a.parse().expect("scene type"));
+    let wgpu = args.get(3).is_none_or(|a| a == "wgpu");
+    let lighting = match args.get(4).map(String::as_str) {
+        Some("night") => Lighting::Night,
+        _ => Lighting::Day,
+    };
+    let mut suite = SensorSuite::new(divisor, ScanPattern::Synthetic);
+    if wgpu {
+        println!("adapter: {}", suite.use_wgpu().expect("wgpu adapter"));
+    }
+    let scene = Scene::generate(scene_type, lighting, 3).unwrap();
+    let p = scene.route_m[scene.route_m.len() / 3];
+    let ground = scene.terrain_height_m(p.x, p.y);
+    let pal_pose = Affine3A::from_rotation_translation(
+        Quat::from_rotation_z(0.4),
+        Vec3::new(p.x, p.y, ground + 0.75),
+    );
+    let fwd = Quat::from_rotation_z(0.4)
+        * Quat::from_mat3(&glam::Mat3::from_cols(Vec3::NEG_Y, Vec3::NEG_Z, Vec3::X));
+    let cam_pose = Affine3A::from_rotation_translation(fwd, Vec3::new(p.x, p.y, ground + 0.5));
+    let lidar_pose = Affine3A::from_translation(Vec3::new(p.x, p.y, ground + 0.45));
+    // phase name -> per-run milliseconds
+    let mut phases: Vec<(&str, Vec<f64>)> = Vec::new();
+    let mut record = |name: &'static str, ms: f64| match phases.iter_mut().find(|p| p.0 == name) {
+        Some(p) => p.1.push(ms),
+        None => phases.push((name, vec![ms])),
+    };
+    let t = Instant::now();
+    let maps = scene.lamp_depth_maps(suite.lamp_face()).len();
+    println!(
+        "{maps} lamp shadow maps of {} texels a side: {:.0} ms",
+        suite.lamp_face(),
+        t.elapsed().as_secs_f64() * 1e3
+    );
+    for k in 0..=RUNS {
+        let world = WorldAt::new(&scene, 4.0 + k as f64 * 0.1);
+        let mut run: Vec<(&'static str, f64)> = Vec::new();
+        let g =
+            |rays, pick: fn(&kennel_render::GpuCameras) -> &kennel_render::gpu::GpuCamera, pose| {
+                match &suite.source {
+                    kennel_render::GBufferSource::Wgpu(c) => {
+                        c.raster.gbuffer(pick(c), &world, pose, rays)
+                    }
+                    kennel_render::GBufferSource::RayCast => GBuffer::render(&world, pose, rays),
+                }
+            };
+        let (ms, mut pg) = timed(|| g(&suite.pal.pano_rays, |c| &c.pal, &pal_pose));
+        run.push(("pal g-buffer", ms));
+        run.push((
+            "pal shadows",
+            timed(|| pg.add_shadows(&world, suite.lamp_face(), suite.shadow_sampling)).0,
+        ));
+        run.push(("pal shading", timed(|| suite.pal.images(&world, pg, 1)).0));
+        let (ms, mut tg) = timed(|| g(suite.thermal_rays(), |c| &c.thermal, &cam_pose));
+        run.push(("thermal g-buffer", ms));
+        run.push((
+            "thermal shadows",
+            timed(|| tg.add_shadows(&world, suite.lamp_face(), suite.shadow_sampling)).0,
+        ));
+        let radiance = kennel_render::planck::RadianceTable::default();
+        run.push((
+            "thermal shading",
+            timed(|| thermal::thermal_images(&radiance, &world.lighting, &tg, 7, 2)).0,
+        ));
+        let (ms, mut og) = timed(|| g(suite.polar_rays(), |c| &c.polar, &cam_pose));
+        run.push(("polar g-buffer", ms));
+        run.push((
+            "polar shadows",
+            timed(|| og.add_shadows(&world, suite.lamp_face(), suite.shadow_sampling)).0,
+        ));
+        let cam_from_world = cam_pose.inverse();
+        run.push((
+            "polar shading",
+            timed(|| {
+                polar::polar_mosaic(
+                    &world.lighting,
+                    &og.samples,
+                    og.origin_world_m,
+                    &cam_from_world,
+                    og.width,
+                    3,
+                )
+            })
+            .0,
+        ));
+        let (ms, pts) =
+            timed(|| suite.scan_lidar(&scene, k as u64, 4.0 + k as f64 * 0.1, &|_| lidar_pose, 5));
+        run.push(("lidar", ms));
+        if k == 0 {
+            println!("{scene_type:?} {lighting:?}, divisor {divisor}, {} LiDAR points; first run (warm-up) not counted", pts.len());
+            continue;
+        }
+        for (name, ms) in run {
+            record(name, ms);
+        }
+    }
+    let mut total = 0.0;
+    for (name, v) in &phases {
+        let m = median(v.clone());
+        total += m;
+        println!("{name:>18}: {m:8.1} ms");
+    }
+    println!("{:>18}: {total:8.1} ms (sum of the medians)", "all sensors");
+}

@@ -1,0 +1,296 @@
+//! Sun shadows and lamp light on a G-buffer, the same for every G-buffer
+//! source so that both renderers shade alike.
+//!
+//! Sun: a hit facing the sun casts an any-hit ray towards it. Lamps (street
+//! lamps, headlights, tail lights; [`WorldAt::lighting`]): a static lamp is
+//! tested against the static scene through its shadow cube map
+//! ([`kennel_scenes::Scene::lamp_depth_maps`]) and against the actors by an
+//! exact ray; a moving light by an exact ray against everything. Lamps that
+//! would add less than [`LAMP_MIN_IRRADIANCE`] are not tested but added
+//! unshadowed, as are lamps from the 64th on. With [`ShadowSampling::Anchored`]
+//! the tests run on a 2 x 2 lattice of pixels and are filled in between
+//! ([`crate::shadow_fill`]).
+
+use crate::gbuffer::{GBuffer, GSample};
+use crate::shadow_fill::fill_from_anchors;
+use glam::Vec3;
+use kennel_scenes::lighting::PointLight;
+use kennel_scenes::world::WorldAt;
+use rayon::prelude::*;
+
+/// Start of a shadow ray above its surface (m) and the sun ray's length (m):
+/// occluders further than that towards the sun are outside every scene.
+const SHADOW_OFFSET_M: f32 = 2e-3;
+const SUN_RANGE_M: f32 = 400.0;
+/// Lamp light below this irradiance (linear RGB, largest channel; 10 % of
+/// the night sky's) is not shadow-tested: 55 m from a street lamp, 95 m down
+/// a low beam.
+pub const LAMP_MIN_IRRADIANCE: f32 = 1e-3;
+/// A lamp shadow ray ends this far (m) before the lamp: its housing is no shadow.
+const LAMP_CLEARANCE_M: f32 = 0.05;
+/// Normals of two pixels that may stand for each other differ by less than
+/// about 18 degrees.
+const SAME_SURFACE_COS: f32 = 0.95;
+/// Lamps with a shadow bit per pixel.
+const TESTED_LAMPS: usize = 64;
+
+/// Which pixels get an exact shadow test.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ShadowSampling {
+    /// Anchors of a 2 x 2 lattice, edges and silhouettes (about a third of them).
+    #[default]
+    Anchored,
+    /// Every pixel (the reference the anchored fill is measured against).
+    EveryPixel,
+}
+
+/// Pixels `i` and `j` are on one surface, facing alike.
+fn same_surface(samples: &[GSample], i: usize, j: usize) -> bool {
+    let (a, b) = (&samples[i], &samples[j]);
+    a.surface == b.surface && a.normal_world.dot(b.normal_world) > SAME_SURFACE_COS
+}
+
+/// Runs `exact` on the candidates, every one or anchored.
+fn sampled<T, E>(
+    g: &GBuffer,
+    sampling: ShadowSampling,
+    candidate: impl Fn(&GSample) -> bool + Sync,
+    exact: E,
+) -> Vec<Option<T>>
+where
+    T: Copy + PartialEq + Send + Sync,
+    E: Fn(usize) -> T + Sync,
+{
+    let s = &g.samples;
+    match sampling {
+        ShadowSampling::EveryPixel => s
+            .par_iter()
+            .enumerate()
+            .with_min_len(1024)
+            .map(|(i, x)| candidate(x).then(|| exact(i)))
+            .collect(),
+        ShadowSampling::Anchored => fill_from_anchors(
+            g.width,
+            g.height,
+            |i| candidate(&s[i]),
+            |i, j| same_surface(s, i, j),
+            exact,
+        ),
+    }
+}
+
+/// Irradiance (linear RGB, largest channel) below which a lamp is not even
+/// added: 0.2 % of the night sky's.
+const LAMP_NEGLIGIBLE_IRRADIANCE: f32 = LAMP_MIN_IRRADIANCE / 50.0;
+
+/// A lamp prepared for many per-pixel queries.
+#[derive(Clone, Copy, Debug)]
+struct Lamp {
+    position_m: Vec3,
+    light: PointLight,
+    /// Its largest intensity channel, on the beam's axis for a spot.
+    peak: f32,
+}
+
+impl Lamp {
+    fn new(light: &PointLight) -> Lamp {
+        Lamp {
+            position_m: light.position_m,
+            light: *light,
+            peak: light.intensity_rgb.max_element(),
+        }
+    }
+
+    /// False when the lamp lights no point within `radius_m` of `c_m` with
+    /// [`LAMP_NEGLIGIBLE_IRRADIANCE`] or more (too far, or outside its beam).
+    fn may_light_sphere(&self, c_m: Vec3, radius_m: f32) -> bool {
+        let d = c_m - self.position_m;
+        let dist = d.length();
+        if dist <= radius_m {
+            return true;
+        }
+        let near = (dist - radius_m).max(0.5);
+        if self.peak < LAMP_NEGLIGIBLE_IRRADIANCE * near * near {
+            return false;
+        }
+        let Some(spot) = self.light.spot else {
+            return true;
+        };
+        // the sphere subtends asin(radius / dist) around d
+        let off_axis = (d.dot(spot.axis) / dist).clamp(-1.0, 1.0).acos();
+        off_axis - (radius_m / dist).asin() < spot.cos_cutoff.acos()
+    }
+
+    /// Unit direction and distance (m) from `p` to the lamp when it lights
+    /// `p` (the normal `n` faces it) with at least `min_irradiance`, and its
+    /// irradiance there (linear RGB); None otherwise. The cheap rejections
+    /// (behind the surface, too far for the lamp's peak, outside the beam)
+    /// come before the square root.
+    #[inline]
+    fn reach(&self, p: Vec3, n: Vec3, min_irradiance: f32) -> Option<(Vec3, f32, Vec3)> {
+        let d = self.position_m - p;
+        let along_n = n.dot(d);
+        if along_n <= 0.0 {
+            return None;
+        }
+        let r2 = d.length_squared();
+        let falloff = r2.max(0.25);
+        if r2 < 1e-6 || self.peak < min_irradiance * falloff {
+            return None;
+        }
+        if let Some(spot) = self.light.spot {
+            // -d . axis = r cos(angle off the beam's axis)
+            let c_r = -d.dot(spot.axis);
+            if c_r <= 0.0 || c_r * c_r <= spot.cos_cutoff * spot.cos_cutoff * r2 {
+                return None;
+            }
+        }
+        let r = r2.sqrt();
+        let dir = d / r;
+        let e = self.light.intensity_towards(-dir) * (along_n / r / falloff);
+        (e.max_element() >= min_irradiance).then_some((dir, r, e))
+    }
+}
+
+/// Side of the square pixel tiles over which lamps are culled.
+const TILE_PX: usize = 16;
+
+/// Per tile of [`TILE_PX`] pixels, the lamps that may light any of its points
+/// noticeably (at least [`LAMP_NEGLIGIBLE_IRRADIANCE`]): a conservative test
+/// of each lamp against a sphere around the tile's hit points.
+struct TileLamps {
+    tiles_x: usize,
+    width: usize,
+    lists: Vec<Vec<u16>>,
+}
+
+impl TileLamps {
+    fn new(g: &GBuffer, lamps: &[Lamp]) -> TileLamps {
+        let (w, h) = (g.width as usize, g.height as usize);
+        let (tiles_x, tiles_y) = (w.div_ceil(TILE_PX), h.div_ceil(TILE_PX));
+        let lists = (0..tiles_x * tiles_y)
+            .into_par_iter()
+            .map(|t| {
+                let (tx, ty) = (t % tiles_x, t / tiles_x);
+                let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+                for y in ty * TILE_PX..((ty + 1) * TILE_PX).min(h) {
+                    for s in &g.samples[y * w + tx * TILE_PX..y * w + ((tx + 1) * TILE_PX).min(w)] {
+                        if s.surface.is_some() {
+                            let p = s.point_m(g.origin_world_m);
+                            (lo, hi) = (lo.min(p), hi.max(p));
+                        }
+                    }
+                }
+                if lo.x > hi.x {
+                    return Vec::new();
+                }
+                let (c, radius) = ((lo + hi) * 0.5, (hi - lo).length() * 0.5);
+                (0..lamps.len() as u16)
+                    .filter(|&k| lamps[k as usize].may_light_sphere(c, radius))
+                    .collect()
+            })
+            .collect();
+        TileLamps {
+            tiles_x,
+            width: w,
+            lists,
+        }
+    }
+
+    /// The lamps of pixel `i`'s tile.
+    fn of_pixel(&self, i: usize) -> &[u16] {
+        let (x, y) = (i % self.width, i / self.width);
+        &self.lists[(y / TILE_PX) * self.tiles_x + x / TILE_PX]
+    }
+}
+
+impl GBuffer {
+    /// Sun shadows, then lamp light with shadows (lamp maps of `lamp_face` texels a side).
+    pub fn add_shadows(&mut self, world: &WorldAt, lamp_face: u32, sampling: ShadowSampling) {
+        self.add_sun_shadows(world, sampling);
+        self.add_lamp_light(world, lamp_face, sampling);
+    }
+
+    /// Sets `sun_visible` of every hit that faces the sun and whose ray
+    /// towards it is free (by day).
+    pub fn add_sun_shadows(&mut self, world: &WorldAt, sampling: ShadowSampling) {
+        let l = &world.lighting;
+        if l.sun_irradiance_rgb.max_element() <= 0.0 {
+            return;
+        }
+        let (origin, sun) = (self.origin_world_m, l.sun_direction);
+        let faces_sun = |s: &GSample| s.surface.is_some() && s.normal_world.dot(sun) > 0.0;
+        let lit = sampled(self, sampling, faces_sun, |i| {
+            let s = &self.samples[i];
+            // start off the surface along its normal (which faces the camera
+            // and, here, the sun) so the ray does not hit its own triangle
+            let p = s.point_m(origin) + s.normal_world * SHADOW_OFFSET_M;
+            !world.occluded(p, sun, SUN_RANGE_M)
+        });
+        for (s, lit) in self.samples.iter_mut().zip(lit) {
+            s.sun_visible = lit == Some(true);
+        }
+    }
+
+    /// Sets `lamp_irradiance_rgb` of every hit: the light of the world's lamps
+    /// that reach it.
+    pub fn add_lamp_light(&mut self, world: &WorldAt, lamp_face: u32, sampling: ShadowSampling) {
+        if world.lighting.lamps.is_empty() {
+            return;
+        }
+        let lamps: Vec<Lamp> = world.lighting.lamps.iter().map(Lamp::new).collect();
+        let maps = world.scene.lamp_depth_maps(lamp_face);
+        let origin = self.origin_world_m;
+        let tiles = TileLamps::new(self, &lamps);
+        // bit k: lamp k lights the pixel noticeably but is blocked
+        let blocked = sampled(
+            self,
+            sampling,
+            |s| s.surface.is_some(),
+            |i| {
+                let s = &self.samples[i];
+                let (p, n) = (s.point_m(origin), s.normal_world);
+                let mut mask = 0u64;
+                for &k in tiles.of_pixel(i) {
+                    let k = k as usize;
+                    if k >= TESTED_LAMPS {
+                        break;
+                    }
+                    let Some((dir, range, _)) = lamps[k].reach(p, n, LAMP_MIN_IRRADIANCE) else {
+                        continue;
+                    };
+                    let from = p + n * SHADOW_OFFSET_M;
+                    let len = range - LAMP_CLEARANCE_M;
+                    let shadowed = match world.is_static_lamp(k) {
+                        true => !maps[k].lit(p, n) || world.occluded_by_actors(from, dir, len),
+                        false => world.occluded(from, dir, len),
+                    };
+                    mask |= u64::from(shadowed) << k;
+                }
+                mask
+            },
+        );
+        self.samples
+            .par_iter_mut()
+            .zip(blocked)
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(i, (s, blocked))| {
+                let Some(blocked) = blocked else {
+                    return;
+                };
+                let (p, n) = (s.point_m(origin), s.normal_world);
+                let mut e = Vec3::ZERO;
+                for &k in tiles.of_pixel(i) {
+                    let k = k as usize;
+                    if k < TESTED_LAMPS && blocked & (1u64 << k) != 0 {
+                        continue;
+                    }
+                    if let Some((_, _, ek)) = lamps[k].reach(p, n, LAMP_NEGLIGIBLE_IRRADIANCE) {
+                        e += ek;
+                    }
+                }
+                s.lamp_irradiance_rgb = e;
+            });
+    }
+}
