@@ -5,7 +5,7 @@
 use crate::erp::ErpStrip;
 use crate::gbuffer::{CameraRays, GBuffer};
 use crate::ocam::{OcamModel, VALID_THETA_DEG};
-use crate::shading::{sky_radiance, surface_radiance, Exposure};
+use crate::shading::{floor_i32, sky_radiance, surface_radiance, Exposure};
 use glam::{DVec3, Vec3};
 use kennel_scenes::lighting::SceneLighting;
 use rayon::prelude::*;
@@ -162,13 +162,13 @@ fn shade(l: &SceneLighting, s: &crate::gbuffer::GSample, origin: Vec3) -> Vec3 {
 
 /// Bilinear sample of a row-major image, wrapping in x, clamping in y.
 fn bilinear_wrap(img: &[Vec3], w: usize, h: usize, x: f32, y: f32) -> Vec3 {
-    let (x0, y0) = (x.floor(), y.floor());
-    let (fx, fy) = (x - x0, y - y0);
-    let xi = |k: f32| (k as i64).rem_euclid(w as i64) as usize;
-    let yi = |k: f32| (k as i64).clamp(0, h as i64 - 1) as usize;
-    let p = |xx: f32, yy: f32| img[yi(yy) * w + xi(xx)];
-    let top = p(x0, y0).lerp(p(x0 + 1.0, y0), fx);
-    let bot = p(x0, y0 + 1.0).lerp(p(x0 + 1.0, y0 + 1.0), fx);
+    let (x0, y0) = (floor_i32(x), floor_i32(y));
+    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+    let xi = |k: i32| k.rem_euclid(w as i32) as usize;
+    let yi = |k: i32| k.clamp(0, h as i32 - 1) as usize;
+    let p = |xx: i32, yy: i32| img[yi(yy) * w + xi(xx)];
+    let top = p(x0, y0).lerp(p(x0 + 1, y0), fx);
+    let bot = p(x0, y0 + 1).lerp(p(x0 + 1, y0 + 1), fx);
     top.lerp(bot, fy)
 }
 

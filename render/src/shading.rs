@@ -5,7 +5,7 @@ use crate::gbuffer::GSample;
 use glam::Vec3;
 use kennel_scenes::lighting::SceneLighting;
 use kennel_scenes::material::material;
-use kennel_scenes::rng::{hash_normal3_fast, mix64};
+use kennel_scenes::rng::hash_normal3_fast;
 use std::sync::OnceLock;
 
 /// Linear RGB radiance of the sky seen along `dir_world`.
@@ -21,25 +21,38 @@ pub fn texture(p: Vec3) -> f32 {
     0.6 * value_noise(p * 4.0) + 0.4 * value_noise(p)
 }
 
-fn lattice(q: [i64; 3]) -> f32 {
-    let key = mix64(
-        ((q[0] as u64).wrapping_mul(73_856_093))
-            ^ ((q[1] as u64).wrapping_mul(19_349_663))
-            ^ ((q[2] as u64).wrapping_mul(83_492_791)),
-    );
-    (key >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+/// A value in [-1, 1) for an integer lattice point: a 32-bit multiply-xorshift
+/// hash of its coordinates (the lattice wraps every 2^32 cells).
+#[inline]
+fn lattice(x: i32, y: i32, z: i32) -> f32 {
+    let mut h = (x as u32).wrapping_mul(0x8DA6_B343)
+        ^ (y as u32).wrapping_mul(0xD816_3841)
+        ^ (z as u32).wrapping_mul(0xCB1A_B31F);
+    h ^= h >> 15;
+    h = h.wrapping_mul(0x2C1B_3C6D);
+    h ^= h >> 12;
+    h = h.wrapping_mul(0x297A_2D39);
+    h ^= h >> 15;
+    (h >> 8) as f32 / (1u32 << 23) as f32 - 1.0
+}
+
+/// floor(x) as an integer without a libm call (x86-64 without SSE4.1 has no
+/// rounding instruction); exact for |x| < 2^31.
+#[inline]
+pub fn floor_i32(x: f32) -> i32 {
+    let t = x as i32;
+    t - i32::from((t as f32) > x)
 }
 
 fn value_noise(p: Vec3) -> f32 {
-    let f = p.floor();
-    let (x0, y0, z0) = (f.x as i64, f.y as i64, f.z as i64);
-    let t = p - f;
+    let (x0, y0, z0) = (floor_i32(p.x), floor_i32(p.y), floor_i32(p.z));
+    let t = p - Vec3::new(x0 as f32, y0 as f32, z0 as f32);
     let s = t * t * (Vec3::splat(3.0) - 2.0 * t);
     let mut acc = 0.0;
     for (dx, wx) in [(0, 1.0 - s.x), (1, s.x)] {
         for (dy, wy) in [(0, 1.0 - s.y), (1, s.y)] {
             for (dz, wz) in [(0, 1.0 - s.z), (1, s.z)] {
-                acc += wx * wy * wz * lattice([x0 + dx, y0 + dy, z0 + dz]);
+                acc += wx * wy * wz * lattice(x0 + dx, y0 + dy, z0 + dz);
             }
         }
     }
@@ -150,6 +163,23 @@ pub fn tone_curve(v: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fast_floor_and_texture_range() {
+        for x in [-3.5f32, -3.0, -0.25, 0.0, 0.25, 2.0, 2.999, 1e6 + 0.5] {
+            assert_eq!(floor_i32(x), x.floor() as i32, "{x}");
+        }
+        let (mut lo, mut hi, mut sum) = (f32::MAX, f32::MIN, 0.0f64);
+        let n = 20_000;
+        for k in 0..n {
+            let p = Vec3::new(k as f32 * 0.37, (k % 97) as f32 * 0.11, -(k as f32) * 0.05);
+            let v = texture(p);
+            (lo, hi, sum) = (lo.min(v), hi.max(v), sum + v as f64);
+        }
+        // within [-1, 1], spread over most of it, mean near zero
+        assert!(lo >= -1.0 && hi <= 1.0 && hi - lo > 1.0, "{lo} {hi}");
+        assert!((sum / n as f64).abs() < 0.05, "{}", sum / n as f64);
+    }
 
     #[test]
     fn tone_table_matches_the_power_law() {

@@ -154,18 +154,19 @@ fn headlights_light_the_road_ahead_and_not_behind() {
     // outside the beams and beside the tail lights: nothing
     assert_eq!(e[1], Vec3::ZERO);
     // behind: only the dim red tail lights
-    assert!(e[2].x > 0.0 && e[2].x < 1e-3 && e[2].z < e[2].x / 10.0, "{}", e[2]);
+    assert!(
+        e[2].x > 0.0 && e[2].x < 1e-3 && e[2].z < e[2].x / 10.0,
+        "{}",
+        e[2]
+    );
     assert!(close(e[2], inverse_square(lights, behind)));
 }
 
 /// Fraction of pixels whose anchored result equals the exact one.
 fn agreement(scene: &Scene, t: f64) -> (f64, f64) {
     let p = scene.route_m[scene.route_m.len() / 3];
-    let pose = Affine3A::from_translation(Vec3::new(
-        p.x,
-        p.y,
-        scene.terrain_height_m(p.x, p.y) + 0.75,
-    ));
+    let pose =
+        Affine3A::from_translation(Vec3::new(p.x, p.y, scene.terrain_height_m(p.x, p.y) + 0.75));
     let world = WorldAt::new(scene, t);
     let rays = PalRenderer::new(4).pano_rays;
     let base = GBuffer::render(&world, &pose, &rays);

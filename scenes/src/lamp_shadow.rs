@@ -153,7 +153,10 @@ mod tests {
             }
         }
         eprintln!("{n} points, {shadowed} in shadow, {same} agree");
-        assert!(shadowed > n / 20 && shadowed < n * 19 / 20, "{shadowed} of {n}");
+        assert!(
+            shadowed > n / 20 && shadowed < n * 19 / 20,
+            "{shadowed} of {n}"
+        );
         assert!(same as f64 > 0.97 * n as f64, "{same} of {n}");
     }
 
