@@ -180,6 +180,13 @@ pub struct RigConfig {
     /// Camera G-buffers: "raycast" (default) or "wgpu".
     #[serde(default)]
     pub renderer: Renderer,
+    /// Supersample the cameras' edge pixels (default true).
+    #[serde(default = "yes")]
+    pub antialias: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// Command-line overrides of `kennel generate`.

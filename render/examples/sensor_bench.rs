@@ -1,12 +1,11 @@
 //! Times each sensor of one frame at a resolution divisor, phase by phase
-//! (G-buffer, sun shadows, shading and encoding), on the ray caster or on
+//! (G-buffer, shadows and lamp light, anti-aliasing, shading and encoding), on the ray caster or on
 //! wgpu (lavapipe on a CPU machine), and the LiDAR sweep.
 //! `cargo run --release -p kennel-render --example sensor_bench -- [DIVISOR] [SCENE] [raycast|wgpu] [day|night]`
 
 use glam::{Affine3A, Quat, Vec3};
-use kennel_render::gbuffer::GBuffer;
 use kennel_render::lidar::ScanPattern;
-use kennel_render::{polar, thermal, SensorSuite};
+use kennel_render::{polar, thermal, Camera, SensorSuite};
 use kennel_scenes::world::WorldAt;
 use kennel_scenes::{Lighting, Scene, SceneType};
 use std::time::Instant;
@@ -52,8 +51,8 @@ fn main() {
     let cam_pose = Affine3A::from_rotation_translation(fwd, Vec3::new(p.x, p.y, ground + 0.5));
     let lidar_pose = Affine3A::from_translation(Vec3::new(p.x, p.y, ground + 0.45));
     // phase name -> per-run milliseconds
-    let mut phases: Vec<(&str, Vec<f64>)> = Vec::new();
-    let mut record = |name: &'static str, ms: f64| match phases.iter_mut().find(|p| p.0 == name) {
+    let mut phases: Vec<(String, Vec<f64>)> = Vec::new();
+    let mut record = |name: String, ms: f64| match phases.iter_mut().find(|p| p.0 == name) {
         Some(p) => p.1.push(ms),
         None => phases.push((name, vec![ms])),
     };
@@ -64,49 +63,41 @@ fn main() {
         suite.lamp_face(),
         t.elapsed().as_secs_f64() * 1e3
     );
+    let mut edge_fraction: Vec<(&str, f64)> = Vec::new();
     for k in 0..=RUNS {
         let world = WorldAt::new(&scene, 4.0 + k as f64 * 0.1);
-        let mut run: Vec<(&'static str, f64)> = Vec::new();
-        let g =
-            |rays, pick: fn(&kennel_render::GpuCameras) -> &kennel_render::gpu::GpuCamera, pose| {
-                match &suite.source {
-                    kennel_render::GBufferSource::Wgpu(c) => {
-                        c.raster.gbuffer(pick(c), &world, pose, rays)
-                    }
-                    kennel_render::GBufferSource::RayCast => GBuffer::render(&world, pose, rays),
-                }
+        let mut run: Vec<(String, f64)> = Vec::new();
+        let mut gbuffer =
+            |name: &'static str, c: Camera, pose: &Affine3A, run: &mut Vec<(String, f64)>| {
+                let (g, aa, t) = suite.camera_gbuffer(c, &world, pose);
+                run.extend([
+                    (format!("{name} g-buffer"), t.gbuffer_ms),
+                    (format!("{name} shadows"), t.shadows_ms),
+                    (format!("{name} anti-aliasing"), t.antialias_ms),
+                ]);
+                edge_fraction.push((name, aa.edge_pixels() as f64 / g.samples.len() as f64));
+                (g, aa)
             };
-        let (ms, mut pg) = timed(|| g(&suite.pal.pano_rays, |c| &c.pal, &pal_pose));
-        run.push(("pal g-buffer", ms));
+        let (pg, pa) = gbuffer("pal", Camera::Pal, &pal_pose, &mut run);
         run.push((
-            "pal shadows",
-            timed(|| pg.add_shadows(&world, suite.lamp_face(), suite.shadow_sampling)).0,
+            "pal shading".into(),
+            timed(|| suite.pal.images(&world, pg, &pa, 1)).0,
         ));
-        run.push(("pal shading", timed(|| suite.pal.images(&world, pg, 1)).0));
-        let (ms, mut tg) = timed(|| g(suite.thermal_rays(), |c| &c.thermal, &cam_pose));
-        run.push(("thermal g-buffer", ms));
-        run.push((
-            "thermal shadows",
-            timed(|| tg.add_shadows(&world, suite.lamp_face(), suite.shadow_sampling)).0,
-        ));
+        let (tg, ta) = gbuffer("thermal", Camera::Thermal, &cam_pose, &mut run);
         let radiance = kennel_render::planck::RadianceTable::default();
         run.push((
-            "thermal shading",
-            timed(|| thermal::thermal_images(&radiance, &world.lighting, &tg, 7, 2)).0,
+            "thermal shading".into(),
+            timed(|| thermal::thermal_images(&radiance, &world.lighting, &tg, &ta, 7, 2)).0,
         ));
-        let (ms, mut og) = timed(|| g(suite.polar_rays(), |c| &c.polar, &cam_pose));
-        run.push(("polar g-buffer", ms));
-        run.push((
-            "polar shadows",
-            timed(|| og.add_shadows(&world, suite.lamp_face(), suite.shadow_sampling)).0,
-        ));
+        let (og, oa) = gbuffer("polar", Camera::Polar, &cam_pose, &mut run);
         let cam_from_world = cam_pose.inverse();
         run.push((
-            "polar shading",
+            "polar shading".into(),
             timed(|| {
                 polar::polar_mosaic(
                     &world.lighting,
                     &og.samples,
+                    &oa,
                     og.origin_world_m,
                     &cam_from_world,
                     og.width,
@@ -117,9 +108,15 @@ fn main() {
         ));
         let (ms, pts) =
             timed(|| suite.scan_lidar(&scene, k as u64, 4.0 + k as f64 * 0.1, &|_| lidar_pose, 5));
-        run.push(("lidar", ms));
+        run.push(("lidar".into(), ms));
         if k == 0 {
-            println!("{scene_type:?} {lighting:?}, divisor {divisor}, {} LiDAR points; first run (warm-up) not counted", pts.len());
+            for (cam, f) in &edge_fraction {
+                println!("{cam}: {:.2} % of the pixels supersampled", f * 100.0);
+            }
+            println!(
+                "{scene_type:?} {lighting:?}, divisor {divisor}, {} LiDAR points; first run (warm-up) not counted",
+                pts.len()
+            );
             continue;
         }
         for (name, ms) in run {

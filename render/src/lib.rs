@@ -8,6 +8,8 @@
 //! lavapipe or a GPU, exact hits on the CPU); shading runs on the CPU for both
 //! (docs/ARCHITECTURE.md).
 
+pub mod antialias;
+pub mod camera_gbuffer;
 pub mod erp;
 pub mod gbuffer;
 pub mod gpu;
@@ -23,6 +25,7 @@ pub mod shadow_fill;
 pub mod shadows;
 pub mod thermal;
 
+pub use camera_gbuffer::Camera;
 use gbuffer::{CameraRays, GBuffer};
 use glam::{Affine3A, Vec3};
 use kennel_scenes::world::WorldAt;
@@ -67,6 +70,8 @@ pub struct SensorSuite {
     pub source: GBufferSource,
     /// Which pixels get exact shadow tests.
     pub shadow_sampling: shadows::ShadowSampling,
+    /// Supersample the cameras' edge pixels ([`antialias`]).
+    pub antialias: bool,
 }
 
 /// Everything the cameras saw in one frame.
@@ -119,17 +124,8 @@ impl SensorSuite {
             lidar_pattern,
             source: GBufferSource::RayCast,
             shadow_sampling: Default::default(),
+            antialias: true,
         }
-    }
-
-    /// The thermal camera's pixel rays (camera frame).
-    pub fn thermal_rays(&self) -> &CameraRays {
-        &self.thermal_rays
-    }
-
-    /// The polarization camera's pixel rays (camera frame).
-    pub fn polar_rays(&self) -> &CameraRays {
-        &self.polar_rays
     }
 
     /// Switches the cameras' G-buffers to wgpu; returns the adapter in use.
@@ -146,22 +142,6 @@ impl SensorSuite {
         Ok(adapter)
     }
 
-    /// The G-buffer of one camera's rays from the configured source.
-    fn gbuffer(
-        &self,
-        pick: fn(&GpuCameras) -> &gpu::GpuCamera,
-        world: &WorldAt,
-        world_from_camera: &Affine3A,
-        rays: &CameraRays,
-    ) -> GBuffer {
-        let mut g = match &self.source {
-            GBufferSource::RayCast => GBuffer::render(world, world_from_camera, rays),
-            GBufferSource::Wgpu(g) => g.raster.gbuffer(pick(g), world, world_from_camera, rays),
-        };
-        g.add_shadows(world, self.lamp_face(), self.shadow_sampling);
-        g
-    }
-
     /// Texels per side of the lamps' shadow cube maps at this resolution
     /// (512 at full resolution: 0.22 deg texels, 8 cm at 20 m).
     pub fn lamp_face(&self) -> u32 {
@@ -175,8 +155,8 @@ impl SensorSuite {
         world_from_pal: &Affine3A,
         frame_key: u64,
     ) -> pal::PalImages {
-        let g = self.gbuffer(|g| &g.pal, world, world_from_pal, &self.pal.pano_rays);
-        self.pal.images(world, g, frame_key ^ 0x1)
+        let (g, aa, _) = self.camera_gbuffer(Camera::Pal, world, world_from_pal);
+        self.pal.images(world, g, &aa, frame_key ^ 0x1)
     }
 
     /// Renders the thermal camera; `sensor_seed` keys the fixed-pattern noise.
@@ -187,16 +167,12 @@ impl SensorSuite {
         sensor_seed: u64,
         frame_key: u64,
     ) -> (thermal::ThermalImages, GBuffer) {
-        let g = self.gbuffer(
-            |g| &g.thermal,
-            world,
-            world_from_thermal,
-            &self.thermal_rays,
-        );
+        let (g, aa, _) = self.camera_gbuffer(Camera::Thermal, world, world_from_thermal);
         let img = thermal::thermal_images(
             &self.radiance,
             &world.lighting,
             &g,
+            &aa,
             sensor_seed,
             frame_key ^ 0x2,
         );
@@ -210,10 +186,11 @@ impl SensorSuite {
         world_from_polar: &Affine3A,
         frame_key: u64,
     ) -> (Vec<u8>, GBuffer) {
-        let g = self.gbuffer(|g| &g.polar, world, world_from_polar, &self.polar_rays);
+        let (g, aa, _) = self.camera_gbuffer(Camera::Polar, world, world_from_polar);
         let rgba = polar::polar_mosaic(
             &world.lighting,
             &g.samples,
+            &aa,
             g.origin_world_m,
             &world_from_polar.inverse(),
             g.width,

@@ -2,6 +2,7 @@
 //! the ERP strip is cut exactly and the raw annular image remapped through
 //! the OCam model.
 
+use crate::antialias::EdgeSamples;
 use crate::erp::ErpStrip;
 use crate::gbuffer::{CameraRays, GBuffer};
 use crate::ocam::{OcamModel, VALID_THETA_DEG};
@@ -99,14 +100,16 @@ impl PalRenderer {
         frame_key: u64,
     ) -> PalImages {
         let g = GBuffer::render(world, world_from_pal, &self.pano_rays);
-        self.images(world, g, frame_key)
+        self.images(world, g, &EdgeSamples::none(), frame_key)
     }
 
-    /// The images from the panorama's G-buffer `g` (of `pano_rays`).
+    /// The images from the panorama's G-buffer `g` (of `pano_rays`) and its
+    /// edge pixels' extra samples `aa`.
     pub fn images(
         &self,
         world: &kennel_scenes::world::WorldAt,
         g: GBuffer,
+        aa: &EdgeSamples,
         frame_key: u64,
     ) -> PalImages {
         let l = &world.lighting;
@@ -114,7 +117,8 @@ impl PalRenderer {
         let radiance: Vec<Vec3> = g
             .samples
             .par_iter()
-            .map(|s| shade(l, s, g.origin_world_m))
+            .enumerate()
+            .map(|(i, s)| aa.mean(i, s, |x| shade(l, x, g.origin_world_m)))
             .collect();
         let (w, rows) = (
             self.pano_rays.width as usize,

@@ -37,6 +37,27 @@ pub struct Stokes {
 }
 
 impl Stokes {
+    /// The mean of Stokes vectors (of sub-pixel samples): intensities add.
+    pub fn mean(all: impl Iterator<Item = Stokes>) -> Stokes {
+        let (mut sum, mut n) = (
+            Stokes {
+                s0: Vec3::ZERO,
+                s1: Vec3::ZERO,
+                s2: Vec3::ZERO,
+            },
+            0.0f32,
+        );
+        for s in all {
+            (sum.s0, sum.s1, sum.s2, n) = (sum.s0 + s.s0, sum.s1 + s.s1, sum.s2 + s.s2, n + 1.0);
+        }
+        let k = 1.0 / n.max(1.0);
+        Stokes {
+            s0: sum.s0 * k,
+            s1: sum.s1 * k,
+            s2: sum.s2 * k,
+        }
+    }
+
     /// Intensity behind a polarizer at `angle_rad`: (S0 + S1 cos 2a + S2 sin 2a) / 2.
     pub fn intensity(&self, angle_rad: f32) -> Vec3 {
         (self.s0 + self.s1 * (2.0 * angle_rad).cos() + self.s2 * (2.0 * angle_rad).sin()) * 0.5
@@ -107,6 +128,7 @@ pub fn polar_gain(l: &SceneLighting) -> f32 {
 pub fn polar_mosaic(
     l: &SceneLighting,
     samples: &[GSample],
+    aa: &crate::antialias::EdgeSamples,
     origin: Vec3,
     camera_from_world: &Affine3A,
     width: u32,
@@ -120,7 +142,12 @@ pub fn polar_mosaic(
         .flat_map_iter(|(i, s)| {
             let (x, y) = (i as u32 % width, i as u32 / width);
             let ch = bayer_rg_channel(x, y);
-            let st = stokes(l, s, origin, camera_from_world);
+            let st = match aa.of_pixel(i) {
+                None => stokes(l, s, origin, camera_from_world),
+                Some(sub) => {
+                    Stokes::mean(sub.iter().map(|x| stokes(l, x, origin, camera_from_world)))
+                }
+            };
             let key = frame_key ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
             let (n012, n3) = (hash_normal3_fast(key), hash_normal3_fast(key ^ 1)[0]);
             let noise = [n012[0], n012[1], n012[2], n3];

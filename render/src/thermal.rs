@@ -73,6 +73,7 @@ pub fn thermal_images(
     table: &RadianceTable,
     l: &SceneLighting,
     g: &crate::gbuffer::GBuffer,
+    aa: &crate::antialias::EdgeSamples,
     sensor_seed: u64,
     frame_key: u64,
 ) -> ThermalImages {
@@ -89,8 +90,16 @@ pub fn thermal_images(
             let r2 = ((u - w * 0.5) / (w * 0.5)).powi(2) * 0.5
                 + ((v - h * 0.5) / (h * 0.5)).powi(2) * 0.5;
             let vignette = 1.0 - VIGNETTING_AT_CORNER * r2;
-            let t =
-                table.brightness_temperature_k(at_sensor_radiance(table, l, s, origin) * vignette);
+            let radiance = match aa.of_pixel(i) {
+                None => at_sensor_radiance(table, l, s, origin),
+                Some(sub) => {
+                    sub.iter()
+                        .map(|x| at_sensor_radiance(table, l, x, origin))
+                        .sum::<f64>()
+                        / sub.len() as f64
+                }
+            };
+            let t = table.brightness_temperature_k(radiance * vignette);
             t + NETD_K * hash_normal3_fast(frame_key ^ (i as u64) << 8)[0] as f64
                 + FPN_K * hash_normal3_fast(sensor_seed ^ (i as u64) << 8)[1] as f64
         })

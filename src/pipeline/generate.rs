@@ -171,6 +171,7 @@ pub fn suite_of(cfg: &Config) -> Result<SensorSuite> {
             .map_err(|e| anyhow::anyhow!("rig.lidar_pattern_file: {e}"))?
     };
     let mut suite = SensorSuite::new(cfg.rig.resolution_divisor, pattern);
+    suite.antialias = cfg.rig.antialias;
     if cfg.rig.renderer == crate::config::Renderer::Wgpu {
         let adapter = suite
             .use_wgpu()

@@ -21,6 +21,7 @@ use kennel_scenes::mesh::Surface;
 use kennel_scenes::world::WorldAt;
 use kennel_scenes::Scene;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use views::{View, ViewPlan};
 use wgpu::util::DeviceExt;
@@ -507,78 +508,24 @@ impl GpuRasterizer {
     ) -> GBuffer {
         let actors: Vec<([Vec3; 3], Surface)> = world.actor_triangles().collect();
         let ids = self.visibility(cam, world, world_from_camera, &actors);
+        let vis = Visibility { ids, actors };
         let origin = Vec3::from(world_from_camera.translation);
-        let mesh = &world.scene.mesh;
-        let n_static = mesh.triangles.len();
-        let cpu_rays = std::sync::atomic::AtomicUsize::new(0);
+        let cpu_rays = AtomicUsize::new(0);
         let samples = rays
             .dirs
             .par_iter()
             .zip(&cam.plan.lookup)
             .with_min_len(1024)
-            .map(|(d, l)| {
-                let Some(d) = d else {
-                    return GSample::INVALID;
-                };
-                let dir_world = world_from_camera.transform_vector3(*d).normalize();
-                let sky = GSample::sky(dir_world);
-                let cast = || {
-                    cpu_rays.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    cast_sample(world, origin, dir_world)
-                };
-                let Some((k, i)) = *l else {
-                    return cast();
-                };
-                let (view_ids, v) = (&ids[k as usize], &cam.plan.views[k as usize]);
-                // the ray crosses its texel off the centre, so near a silhouette
-                // or an edge between triangles it may see a neighbour's triangle:
-                // it is intersected with every triangle of the 3 x 3 texels
-                // around it and keeps the nearest hit
-                let (own, other, more) = neighbourhood(view_ids, v.width, v.height, i);
-                // three or more triangles around: small ones, which a texel
-                // centre may miss altogether
-                if more {
-                    return cast();
+            .map(|(d, l)| match d {
+                None => GSample::INVALID,
+                Some(d) => {
+                    let dir_world = world_from_camera.transform_vector3(*d).normalize();
+                    resolve(world, &vis, &cam.plan, origin, dir_world, *l, &cpu_rays)
                 }
-                let tri = |id: u32| {
-                    let t = id as usize - 1;
-                    match t < n_static {
-                        true => (mesh.triangle_m(t), mesh.surfaces[t]),
-                        false => actors[t - n_static],
-                    }
-                };
-                let mut best: Option<(f32, [Vec3; 3], Surface)> = None;
-                for id in std::iter::once(own).chain(other) {
-                    if id == 0 {
-                        continue;
-                    }
-                    let (abc, surface) = tri(id);
-                    if let Some(t) = ray_triangle_m(origin, dir_world, abc) {
-                        if best.is_none_or(|b| t < b.0) {
-                            best = Some((t, abc, surface));
-                        }
-                    }
-                }
-                let Some((t, [a, b, c], surface)) = best else {
-                    // no neighbour's triangle is on the ray: sky when every
-                    // texel around is sky, else a silhouette or a gap: exactly
-                    return if own == 0 && other.is_none() {
-                        sky
-                    } else {
-                        cast()
-                    };
-                };
-                if t > MAX_CAMERA_RANGE_M {
-                    return sky;
-                }
-                let n = (b - a).cross(c - a);
-                let n = n.normalize();
-                let n = if n.dot(dir_world) > 0.0 { -n } else { n };
-                GSample::hit(t, dir_world, n, surface)
             })
             .collect();
         cam.last_cpu_rays
-            .store(cpu_rays.into_inner(), std::sync::atomic::Ordering::Relaxed);
+            .store(cpu_rays.into_inner(), Ordering::Relaxed);
         GBuffer {
             width: rays.width,
             height: rays.height,
@@ -586,6 +533,83 @@ impl GpuRasterizer {
             samples,
         }
     }
+}
+
+/// What a camera's views saw in one frame: per view the triangle id + 1 of
+/// each texel, and the actors' triangles (world frame) that the ids above the
+/// static scene's count refer to.
+struct Visibility {
+    ids: Vec<Vec<u32>>,
+    actors: Vec<([Vec3; 3], Surface)>,
+}
+
+/// The sample of one ray that crosses texel `lookup` (view, texel index) of
+/// `plan`'s views: intersected exactly with the triangles seen around that
+/// texel, or cast against the BVH where they cannot tell (counted in `cpu_rays`).
+fn resolve(
+    world: &WorldAt,
+    vis: &Visibility,
+    plan: &ViewPlan,
+    origin: Vec3,
+    dir_world: Vec3,
+    lookup: Option<(u16, u32)>,
+    cpu_rays: &AtomicUsize,
+) -> GSample {
+    let mesh = &world.scene.mesh;
+    let n_static = mesh.triangles.len();
+    let sky = GSample::sky(dir_world);
+    let cast = || {
+        cpu_rays.fetch_add(1, Ordering::Relaxed);
+        cast_sample(world, origin, dir_world)
+    };
+    let Some((k, i)) = lookup else {
+        return cast();
+    };
+    let (view_ids, v) = (&vis.ids[k as usize], &plan.views[k as usize]);
+    // the ray crosses its texel off the centre, so near a silhouette
+    // or an edge between triangles it may see a neighbour's triangle:
+    // it is intersected with every triangle of the 3 x 3 texels
+    // around it and keeps the nearest hit
+    let (own, other, more) = neighbourhood(view_ids, v.width, v.height, i);
+    // three or more triangles around: small ones, which a texel
+    // centre may miss altogether
+    if more {
+        return cast();
+    }
+    let tri = |id: u32| {
+        let t = id as usize - 1;
+        match t < n_static {
+            true => (mesh.triangle_m(t), mesh.surfaces[t]),
+            false => vis.actors[t - n_static],
+        }
+    };
+    let mut best: Option<(f32, [Vec3; 3], Surface)> = None;
+    for id in std::iter::once(own).chain(other) {
+        if id == 0 {
+            continue;
+        }
+        let (abc, surface) = tri(id);
+        if let Some(t) = ray_triangle_m(origin, dir_world, abc) {
+            if best.is_none_or(|b| t < b.0) {
+                best = Some((t, abc, surface));
+            }
+        }
+    }
+    let Some((t, [a, b, c], surface)) = best else {
+        // no neighbour's triangle is on the ray: sky when every
+        // texel around is sky, else a silhouette or a gap: exactly
+        return if own == 0 && other.is_none() {
+            sky
+        } else {
+            cast()
+        };
+    };
+    if t > MAX_CAMERA_RANGE_M {
+        return sky;
+    }
+    let n = (b - a).cross(c - a).normalize();
+    let n = if n.dot(dir_world) > 0.0 { -n } else { n };
+    GSample::hit(t, dir_world, n, surface)
 }
 
 #[cfg(test)]

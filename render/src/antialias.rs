@@ -1,0 +1,231 @@
+//! Anti-aliasing by supersampling the edges of a camera's G-buffer.
+//!
+//! One ray per pixel leaves stair steps wherever a pixel straddles two
+//! surfaces. The pixels next to a change of surface (another object, the
+//! sky), a jump in range or a crease in the normal get three more rays,
+//! which with the centre's make four samples spread evenly over the pixel
+//! (the three on a circle of 0.35 pixel, 120 degrees apart); their radiance
+//! (RGB, thermal, Stokes) is averaged, the pixel's coverage-weighted colour
+//! to within the four samples. The sub-pixel rays are the pixel's ray moved
+//! along the central differences of its neighbours' rays, so any camera
+//! model works without knowing it. A sub-pixel sample on the centre's
+//! surface (same surface, range within 5 %, normal within 18 degrees) takes
+//! the centre's sun shadow and lamp light; the others get their own tests.
+//! The labels (class, instance, depth) keep the pixel centre's sample.
+
+use crate::gbuffer::{CameraRays, GBuffer, GSample};
+use crate::shadows::ShadowSampling;
+use glam::Vec3;
+use kennel_scenes::world::WorldAt;
+use rayon::prelude::*;
+
+/// Sub-pixel offsets (pixels, x right and y down) of the extra samples.
+pub const OFFSETS: [(f32, f32); 3] = [(0.0, -0.35), (0.303_109, 0.175), (-0.303_109, 0.175)];
+/// Neighbours whose ranges differ by more than this fraction mark an edge.
+const RANGE_JUMP: f32 = 0.05;
+/// Neighbours whose normals differ by more than about 18 degrees mark an edge.
+const CREASE_COS: f32 = 0.95;
+
+/// The extra samples of a G-buffer's edge pixels.
+#[derive(Clone, Debug, Default)]
+pub struct EdgeSamples {
+    /// Per pixel, the index of its first sample in `samples` (`u32::MAX`: none).
+    slot: Vec<u32>,
+    /// Per edge pixel its centre sample, then one per [`OFFSETS`]; shadows
+    /// and lamp light applied.
+    pub samples: Vec<GSample>,
+}
+
+/// Samples per edge pixel: the centre and the extra ones.
+const PER_PIXEL: usize = OFFSETS.len() + 1;
+
+/// True when sample `x` lies on the surface of the centre sample `c`, close
+/// enough to share its shadows.
+fn on_same_surface(x: &GSample, c: &GSample) -> bool {
+    x.surface.is_some()
+        && x.surface == c.surface
+        && (x.range_m - c.range_m).abs() <= RANGE_JUMP * c.range_m
+        && x.normal_world.dot(c.normal_world) >= CREASE_COS
+}
+
+/// True when pixels `a` and `b` see different things (see the module's notes).
+fn differ(a: &GSample, b: &GSample) -> bool {
+    if a.is_invalid() || b.is_invalid() {
+        return false;
+    }
+    if a.surface != b.surface {
+        return true;
+    }
+    a.surface.is_some()
+        && ((a.range_m - b.range_m).abs() > RANGE_JUMP * a.range_m.min(b.range_m)
+            || a.normal_world.dot(b.normal_world) < CREASE_COS)
+}
+
+impl EdgeSamples {
+    /// No extra samples (anti-aliasing off).
+    pub fn none() -> EdgeSamples {
+        EdgeSamples::default()
+    }
+
+    /// The extra samples of `g`'s edge pixels (`rays`: the camera-frame rays
+    /// `g` was made from), with sun shadows and lamp light. `cast(pixel, dir)`
+    /// gives the sample of a camera-frame ray through `pixel`.
+    pub fn new(
+        world: &WorldAt,
+        rays: &CameraRays,
+        g: &GBuffer,
+        lamp_face: u32,
+        cast: &(dyn Fn(usize, Vec3) -> GSample + Sync),
+    ) -> EdgeSamples {
+        let (w, h) = (g.width as usize, g.height as usize);
+        let s = &g.samples;
+        let is_edge = |i: usize| {
+            let (x, y) = (i % w, i / w);
+            (x > 0 && differ(&s[i], &s[i - 1]))
+                || (x + 1 < w && differ(&s[i], &s[i + 1]))
+                || (y > 0 && differ(&s[i], &s[i - w]))
+                || (y + 1 < h && differ(&s[i], &s[i + w]))
+        };
+        let edges: Vec<usize> = (0..w * h)
+            .into_par_iter()
+            .with_min_len(4096)
+            .filter(|&i| is_edge(i))
+            .collect();
+        let mut slot = vec![u32::MAX; w * h];
+        for (k, &i) in edges.iter().enumerate() {
+            slot[i] = (k * PER_PIXEL) as u32;
+        }
+        let origin = g.origin_world_m;
+        let mut samples: Vec<GSample> = edges
+            .par_iter()
+            .with_min_len(256)
+            .flat_map_iter(|&i| {
+                let c = s[i];
+                let extra = subpixel_rays(rays, i).map(|d| match d {
+                    Some(d) => {
+                        let mut x = cast(i, d);
+                        if on_same_surface(&x, &c) {
+                            (x.sun_visible, x.lamp_irradiance_rgb) =
+                                (c.sun_visible, c.lamp_irradiance_rgb);
+                        }
+                        x
+                    }
+                    None => c,
+                });
+                std::iter::once(c).chain(extra)
+            })
+            .collect();
+        // shadows and lamp light of the samples off the centre's surface
+        let own: Vec<usize> = (0..samples.len())
+            .filter(|&k| {
+                let c = k - k % PER_PIXEL;
+                k != c && !on_same_surface(&samples[k], &samples[c])
+            })
+            .collect();
+        let mut sub = GBuffer {
+            width: own.len() as u32,
+            height: 1,
+            origin_world_m: origin,
+            samples: own.iter().map(|&k| samples[k]).collect(),
+        };
+        sub.add_shadows(world, lamp_face, ShadowSampling::EveryPixel);
+        for (&k, x) in own.iter().zip(sub.samples) {
+            samples[k] = x;
+        }
+        EdgeSamples { slot, samples }
+    }
+
+    /// Pixels with extra samples.
+    pub fn edge_pixels(&self) -> usize {
+        self.samples.len() / PER_PIXEL
+    }
+
+    /// The samples of pixel `i` (its centre first), if it has extra ones.
+    #[inline]
+    pub fn of_pixel(&self, i: usize) -> Option<&[GSample]> {
+        let k = *self.slot.get(i)?;
+        (k != u32::MAX).then(|| &self.samples[k as usize..k as usize + PER_PIXEL])
+    }
+
+    /// `f` of pixel `i`: the mean over its samples, or of `center`.
+    #[inline]
+    pub fn mean<T>(&self, i: usize, center: &GSample, f: impl Fn(&GSample) -> T) -> T
+    where
+        T: std::ops::Add<Output = T> + std::ops::Mul<f32, Output = T>,
+    {
+        match self.of_pixel(i) {
+            None => f(center),
+            Some(sub) => {
+                let mut acc = f(&sub[0]);
+                for x in &sub[1..] {
+                    acc = acc + f(x);
+                }
+                acc * (1.0 / sub.len() as f32)
+            }
+        }
+    }
+}
+
+/// The camera-frame rays through [`OFFSETS`] of pixel `i`: its ray moved
+/// along the central differences of its neighbours' (one-sided at borders);
+/// None where a neighbour is outside the valid image.
+fn subpixel_rays(rays: &CameraRays, i: usize) -> [Option<Vec3>; OFFSETS.len()] {
+    let (w, h) = (rays.width as usize, rays.height as usize);
+    let (x, y) = (i % w, i / w);
+    let d = |xx: usize, yy: usize| rays.dirs[yy * w + xx];
+    let diff = |a: Option<Vec3>, b: Option<Vec3>, span: f32| Some((b? - a?) / span);
+    let along = |lo: usize, hi: usize, at: &dyn Fn(usize) -> Option<Vec3>| {
+        diff(at(lo), at(hi), (hi - lo) as f32)
+    };
+    let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
+    let (y0, y1) = (y.saturating_sub(1), (y + 1).min(h - 1));
+    let (Some(c), Some(dx), Some(dy)) = (
+        d(x, y),
+        (x1 > x0).then(|| along(x0, x1, &|k| d(k, y))).flatten(),
+        (y1 > y0).then(|| along(y0, y1, &|k| d(x, k))).flatten(),
+    ) else {
+        return [None; OFFSETS.len()];
+    };
+    OFFSETS.map(|(ox, oy)| Some((c + dx * ox + dy * oy).normalize()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_samples_with_the_centre_are_centred_and_spread_evenly() {
+        let (sx, sy) = OFFSETS
+            .iter()
+            .fold((0.0, 0.0), |a, o| (a.0 + o.0, a.1 + o.1));
+        assert!(sx.abs() < 1e-6 && sy.abs() < 1e-6);
+        for (k, a) in OFFSETS.iter().enumerate() {
+            assert!(((a.0 * a.0 + a.1 * a.1).sqrt() - 0.35).abs() < 1e-5);
+            let b = OFFSETS[(k + 1) % 3];
+            // 120 degrees apart on the circle: chord 0.35 sqrt(3)
+            let chord = ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt();
+            assert!((chord - 0.35 * 3f32.sqrt()).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn subpixel_rays_interpolate_a_pinhole_exactly_to_first_order() {
+        // a pinhole with focal length 100 px: pixel (u, v) looks along (u, v, 100)
+        let (w, h) = (9u32, 7u32);
+        let ray = |u: f32, v: f32| Vec3::new(u - 4.0, v - 3.0, 100.0).normalize();
+        let rays = CameraRays {
+            width: w,
+            height: h,
+            dirs: (0..w * h)
+                .map(|i| Some(ray((i % w) as f32, (i / w) as f32)))
+                .collect(),
+        };
+        for i in [0usize, 31, 62] {
+            let (u, v) = ((i % w as usize) as f32, (i / w as usize) as f32);
+            for (d, (ox, oy)) in subpixel_rays(&rays, i).iter().zip(OFFSETS) {
+                let want = ray(u + ox, v + oy);
+                assert!(d.unwrap().angle_between(want) < 1e-5, "{i}");
+            }
+        }
+    }
+}

@@ -1,0 +1,89 @@
+//! One camera's G-buffer for a frame, from the configured source, with sun
+//! shadows, lamp light and the edge pixels' extra samples (anti-aliasing).
+
+use crate::antialias::EdgeSamples;
+use crate::gbuffer::{cast_sample, CameraRays, GBuffer};
+use crate::{GBufferSource, SensorSuite};
+use glam::{Affine3A, Vec3};
+use kennel_scenes::world::WorldAt;
+use std::time::Instant;
+
+/// The rig's cameras.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Camera {
+    /// The PAL panorama (the ERP strip and the raw image are cut from it).
+    Pal,
+    Thermal,
+    Polar,
+}
+
+/// Wall milliseconds of the phases of [`SensorSuite::camera_gbuffer`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GBufferTimes {
+    pub gbuffer_ms: f64,
+    pub shadows_ms: f64,
+    pub antialias_ms: f64,
+}
+
+fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+impl SensorSuite {
+    /// A camera's pixel rays (camera frame).
+    pub fn camera_rays(&self, c: Camera) -> &CameraRays {
+        match c {
+            Camera::Pal => &self.pal.pano_rays,
+            Camera::Thermal => &self.thermal_rays,
+            Camera::Polar => &self.polar_rays,
+        }
+    }
+
+    /// The G-buffer of camera `c` at `world_from_camera`, shadows and lamp
+    /// light applied, its edge pixels' extra samples (none with
+    /// `antialias` off) and the time of each phase.
+    pub fn camera_gbuffer(
+        &self,
+        c: Camera,
+        world: &WorldAt,
+        world_from_camera: &Affine3A,
+    ) -> (GBuffer, EdgeSamples, GBufferTimes) {
+        let rays = self.camera_rays(c);
+        let face = self.lamp_face();
+        let mut times = GBufferTimes::default();
+        let t = Instant::now();
+        let mut g = match &self.source {
+            GBufferSource::RayCast => GBuffer::render(world, world_from_camera, rays),
+            GBufferSource::Wgpu(cams) => {
+                let cam = match c {
+                    Camera::Pal => &cams.pal,
+                    Camera::Thermal => &cams.thermal,
+                    Camera::Polar => &cams.polar,
+                };
+                cams.raster.gbuffer(cam, world, world_from_camera, rays)
+            }
+        };
+        times.gbuffer_ms = ms_since(t);
+        let t = Instant::now();
+        g.add_shadows(world, face, self.shadow_sampling);
+        times.shadows_ms = ms_since(t);
+        let t = Instant::now();
+        let origin = Vec3::from(world_from_camera.translation);
+        // sub-pixel rays by BVH for both sources: edge pixels are where the
+        // wgpu path's texel neighbourhoods cannot tell either (measured: no
+        // faster through them)
+        let cast = |_: usize, d: Vec3| {
+            cast_sample(
+                world,
+                origin,
+                world_from_camera.transform_vector3(d).normalize(),
+            )
+        };
+        let aa = match self.antialias {
+            true => EdgeSamples::new(world, rays, &g, face, &cast),
+            false => EdgeSamples::none(),
+        };
+        times.antialias_ms = ms_since(t);
+        (g, aa, times)
+    }
+}

@@ -1,0 +1,143 @@
+//! Edge supersampling: the pixels a silhouette crosses are found, and the
+//! coverage their samples give is much closer to the true coverage (a 16 x 16
+//! grid inside each pixel) than the centre sample's 0 or 1.
+
+use glam::{Quat, Vec2, Vec3};
+use kennel_render::antialias::EdgeSamples;
+use kennel_render::gbuffer::{cast_sample, CameraRays, GBuffer};
+use kennel_scenes::class::Class;
+use kennel_scenes::lighting::SceneLighting;
+use kennel_scenes::material::ids;
+use kennel_scenes::mesh::{Mesh, Surface};
+use kennel_scenes::world::WorldAt;
+use kennel_scenes::{Lighting, Scene, SceneType};
+
+const W: u32 = 48;
+const F_PX: f32 = 50.0;
+const BOX: u16 = 7;
+
+/// The camera-frame ray through image point (x, y) (pixel centres at +0.5):
+/// a pinhole at the origin looking along +x, image x to -y, image y to -z.
+fn ray(x: f32, y: f32) -> Vec3 {
+    let c = W as f32 * 0.5;
+    Vec3::new(F_PX, -(x - c), -(y - c)).normalize()
+}
+
+/// A wall 12 m ahead and, 8 m ahead, a box rolled by 25 degrees so that its
+/// edges cross the image at a slant.
+fn scene() -> Scene {
+    let mut m = Mesh::default();
+    let wall = Surface {
+        class: Class::Building,
+        material: ids::CONCRETE,
+        instance: 1,
+    };
+    m.add_quad(
+        Vec3::new(12.0, 20.0, -20.0),
+        Vec3::new(12.0, -20.0, -20.0),
+        Vec3::new(12.0, -20.0, 20.0),
+        Vec3::new(12.0, 20.0, 20.0),
+        wall,
+    );
+    m.add_oriented_box(
+        Vec3::new(8.0, 0.3, -0.2),
+        Vec3::new(0.5, 2.2, 1.6),
+        Quat::from_rotation_x(25f32.to_radians()),
+        Surface {
+            class: Class::Car,
+            material: ids::CAR_PAINT,
+            instance: BOX,
+        },
+    );
+    Scene::from_mesh(
+        SceneType::UrbanStreet,
+        Lighting::Day,
+        0,
+        m,
+        SceneLighting::new(Lighting::Day, 0.0),
+        vec![Vec2::ZERO, Vec2::X],
+        1.0,
+    )
+    .unwrap()
+}
+
+#[test]
+fn edge_samples_estimate_the_coverage_of_a_slanted_silhouette() {
+    let scene = scene();
+    let world = WorldAt::new(&scene, 0.0);
+    let rays = CameraRays {
+        width: W,
+        height: W,
+        dirs: (0..W * W)
+            .map(|i| Some(ray((i % W) as f32 + 0.5, (i / W) as f32 + 0.5)))
+            .collect(),
+    };
+    let pose = glam::Affine3A::IDENTITY;
+    let g = GBuffer::render(&world, &pose, &rays);
+    let on_box = |s: &kennel_render::gbuffer::GSample| s.surface.is_some_and(|x| x.instance == BOX);
+    let cast = |_: usize, d: Vec3| cast_sample(&world, Vec3::ZERO, d);
+    let aa = EdgeSamples::new(&world, &rays, &g, 64, &cast);
+    let (mut err_aa, mut err_centre, mut partial, mut found) = (0.0, 0.0, 0, 0);
+    for i in 0..(W * W) as usize {
+        let (x, y) = ((i % W as usize) as f32, (i / W as usize) as f32);
+        // true coverage of the box: a 16 x 16 grid of rays inside the pixel
+        let n = 16;
+        let hits = (0..n * n)
+            .filter(|k| {
+                let (ox, oy) = ((k % n) as f32 + 0.5, (k / n) as f32 + 0.5);
+                let d = ray(x + ox / n as f32, y + oy / n as f32);
+                on_box(&cast_sample(&world, Vec3::ZERO, d))
+            })
+            .count();
+        let truth = hits as f64 / (n * n) as f64;
+        let centre = f64::from(u8::from(on_box(&g.samples[i])));
+        let estimate = aa.mean(i, &g.samples[i], |s| f32::from(u8::from(on_box(s)))) as f64;
+        if truth > 0.0 && truth < 1.0 {
+            partial += 1;
+            found += usize::from(aa.of_pixel(i).is_some());
+            err_aa += (estimate - truth).abs();
+            err_centre += (centre - truth).abs();
+        } else if aa.of_pixel(i).is_none() {
+            // away from the silhouette nothing changes
+            assert_eq!(estimate, centre, "pixel {i}");
+        }
+    }
+    let (err_aa, err_centre) = (err_aa / partial as f64, err_centre / partial as f64);
+    eprintln!(
+        "{partial} pixels on the silhouette, {found} supersampled; coverage error {err_aa:.3} with, {err_centre:.3} without; {} edge pixels in all",
+        aa.edge_pixels()
+    );
+    assert!(partial > 40, "{partial}");
+    // a pixel the silhouette barely touches may show no change at its centre and neighbours
+    assert!(found as f64 >= 0.9 * partial as f64, "{found} of {partial}");
+    assert!(err_aa < 0.6 * err_centre, "{err_aa} vs {err_centre}");
+}
+
+#[test]
+fn a_plain_wall_has_no_edge_pixels() {
+    let scene = scene();
+    let world = WorldAt::new(&scene, 0.0);
+    // a small field of view to the side of the box: only the wall
+    let rays = CameraRays {
+        width: 16,
+        height: 16,
+        dirs: (0..256)
+            .map(|i| {
+                Some(ray(
+                    2.0 + (i % 16) as f32 * 0.2,
+                    2.0 + (i / 16) as f32 * 0.2,
+                ))
+            })
+            .collect(),
+    };
+    let g = GBuffer::render(&world, &glam::Affine3A::IDENTITY, &rays);
+    assert!(g
+        .samples
+        .iter()
+        .all(|s| s.surface.is_some_and(|x| x.instance == 1)));
+    let cast = |_: usize, d: Vec3| cast_sample(&world, Vec3::ZERO, d);
+    assert_eq!(
+        EdgeSamples::new(&world, &rays, &g, 64, &cast).edge_pixels(),
+        0
+    );
+}
