@@ -325,4 +325,77 @@ mod tests {
             assert!((got - want).abs() < 1e-5, "{l:?}: {got} vs {want}");
         }
     }
+
+    /// Softmax rows of `logits` (N x C, row-major) on the host.
+    fn host_softmax(logits: &[f32], c: usize) -> Vec<Vec<f64>> {
+        logits
+            .chunks_exact(c)
+            .map(|r| {
+                let m = r.iter().cloned().fold(f32::MIN, f32::max) as f64;
+                let e: Vec<f64> = r.iter().map(|&x| (x as f64 - m).exp()).collect();
+                let z: f64 = e.iter().sum();
+                e.iter().map(|v| v / z).collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn lovasz_and_semantic_affinity_match_per_class_host_loops() {
+        // 40 voxels of 5 classes: class 3 absent, a few ignored
+        let (n, c) = (40usize, 5usize);
+        let logits: Vec<f32> = (0..n * c)
+            .map(|k| (((k * 37 + 11) % 23) as f32 - 11.0) * 0.21)
+            .collect();
+        let l: Vec<i64> = (0..n)
+            .map(|i| match i % 9 {
+                8 => IGNORE,
+                k => [0, 1, 2, 4, 0, 4, 1, 0][k],
+            })
+            .collect();
+        let probs = host_softmax(&logits, c);
+        let valid: Vec<usize> = (0..n).filter(|&i| l[i] != IGNORE).collect();
+        let present: Vec<usize> = (0..c)
+            .filter(|&k| valid.iter().any(|&i| l[i] == k as i64))
+            .collect();
+        assert_eq!(present, [0, 1, 2, 4]);
+        let (mut lovasz, mut sem) = (0.0f64, 0.0f64);
+        for &k in &present {
+            let t: Vec<f64> = valid
+                .iter()
+                .map(|&i| (l[i] == k as i64) as u8 as f64)
+                .collect();
+            let p: Vec<f64> = valid.iter().map(|&i| probs[i][k]).collect();
+            // Lovasz: errors sorted descending, dotted with the Jaccard gradient
+            let mut order: Vec<usize> = (0..p.len()).collect();
+            let err = |j: usize| (t[j] - p[j]).abs();
+            order.sort_by(|&a, &b| err(b).total_cmp(&err(a)));
+            let fg: Vec<f32> = order.iter().map(|&j| t[j] as f32).collect();
+            let g = lovasz_grad(&fg);
+            lovasz += order
+                .iter()
+                .zip(&g)
+                .map(|(&j, &gj)| err(j) * gj as f64)
+                .sum::<f64>();
+            // MonoScene's terms
+            let inter: f64 = p.iter().zip(&t).map(|(a, b)| a * b).sum();
+            let ln = |x: f64| -x.max(EPS).ln();
+            let (ts, nts) = (
+                t.iter().sum::<f64>(),
+                t.len() as f64 - t.iter().sum::<f64>(),
+            );
+            let tn: f64 = p.iter().zip(&t).map(|(a, b)| (1.0 - a) * (1.0 - b)).sum();
+            sem += ln(inter / p.iter().sum::<f64>().max(EPS)) + ln(inter / ts) + ln(tn / nts);
+        }
+        let k = present.len() as f64;
+        let d = device();
+        let lg = Tensor::<1>::from_floats(logits.as_slice(), &d).reshape([n, c]);
+        let got_lovasz = scalar(lovasz_softmax(lg.clone(), labels(&l))) as f64;
+        let got_sem = scalar(sem_scal_loss(lg, labels(&l))) as f64;
+        assert!(
+            (got_lovasz - lovasz / k).abs() < 1e-5,
+            "{got_lovasz} vs {}",
+            lovasz / k
+        );
+        assert!((got_sem - sem / k).abs() < 1e-4, "{got_sem} vs {}", sem / k);
+    }
 }
