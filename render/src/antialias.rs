@@ -105,8 +105,8 @@ impl EdgeSamples {
                     Some(d) => {
                         let mut x = cast(i, d);
                         if on_same_surface(&x, &c) {
-                            (x.sun_visible, x.lamp_irradiance_rgb) =
-                                (c.sun_visible, c.lamp_irradiance_rgb);
+                            (x.sun_visible, x.lamp_irradiance_rgb, x.lamp_glint_rgb) =
+                                (c.sun_visible, c.lamp_irradiance_rgb, c.lamp_glint_rgb);
                         }
                         x
                     }

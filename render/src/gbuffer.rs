@@ -34,6 +34,10 @@ pub struct GSample {
     /// Irradiance of the lamps and vehicle lights that reach the hit point,
     /// shadows applied (linear RGB); zero before [`GBuffer::add_lamp_light`].
     pub lamp_irradiance_rgb: Vec3,
+    /// The lamps' specular reflection towards the camera per unit of the
+    /// material's specular fraction (linear RGB radiance; [`crate::shading::glint`]);
+    /// zero before [`GBuffer::add_lamp_light`].
+    pub lamp_glint_rgb: Vec3,
 }
 
 impl GSample {
@@ -45,6 +49,7 @@ impl GSample {
         surface: None,
         sun_visible: false,
         lamp_irradiance_rgb: Vec3::ZERO,
+        lamp_glint_rgb: Vec3::ZERO,
     };
 
     /// A ray that sees the sky.
@@ -65,6 +70,7 @@ impl GSample {
             surface: Some(surface),
             sun_visible: false,
             lamp_irradiance_rgb: Vec3::ZERO,
+            lamp_glint_rgb: Vec3::ZERO,
         }
     }
 

@@ -241,6 +241,7 @@ mod tests {
                 }),
                 sun_visible: true,
                 lamp_irradiance_rgb: Vec3::ZERO,
+                lamp_glint_rgb: Vec3::ZERO,
             };
             let st = stokes(&l, &s, Vec3::ZERO, &cam_from_world);
             let aolp = (st.s2.x.atan2(st.s1.x) / 2.0).to_degrees();

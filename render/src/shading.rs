@@ -91,15 +91,47 @@ pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> Surfa
     }
     irradiance += s.lamp_irradiance_rgb;
     let mirror = s.dir_world - 2.0 * s.dir_world.dot(n) * n;
+    // the sun's and the lamps' specular highlights
+    let mut glints = s.lamp_glint_rgb;
+    if s.sun_visible {
+        glints += l.sun_irradiance_rgb * glint(n, s.dir_world, l.sun_direction, m.roughness);
+    }
     let emitted = match l.lighting {
         kennel_scenes::Lighting::Night => Vec3::from_array(m.night_emission_rgb),
         kennel_scenes::Lighting::Day => Vec3::ZERO,
     };
     SurfaceRadiance {
         diffuse: albedo * irradiance * (1.0 - m.specular_fraction),
-        specular: sky_radiance(l, mirror) * m.specular_fraction * 0.5,
+        specular: (sky_radiance(l, mirror) * 0.5 + glints) * m.specular_fraction,
         emitted,
     }
+}
+
+/// Specular lobe exponent of a material roughness (0 mirror, 1 matte): the
+/// Blinn-Phong exponent of a Beckmann slope of that roughness, 2 / r^2 - 2
+/// (Walter et al., EGSR 2007), within 1 .. 2000.
+pub fn lobe_exponent(roughness: f32) -> f32 {
+    let r = roughness.max(0.03);
+    (2.0 / (r * r) - 2.0).clamp(1.0, 2000.0)
+}
+
+/// The specular radiance a unit irradiance from direction `to_light`
+/// (unit, towards the light) sends along the view ray `view_dir` (unit, camera
+/// to surface) off a surface with normal `n` facing the camera: a normalized
+/// Phong lobe (m + 2) / (2 pi) cos^m around the mirror direction, times the
+/// light's cosine on the surface; zero when the light is behind it.
+pub fn glint(n: Vec3, view_dir: Vec3, to_light: Vec3, roughness: f32) -> f32 {
+    let cos_i = n.dot(to_light);
+    if cos_i <= 0.0 {
+        return 0.0;
+    }
+    let mirror = view_dir - 2.0 * view_dir.dot(n) * n;
+    let c = mirror.dot(to_light);
+    if c <= 0.0 {
+        return 0.0;
+    }
+    let m = lobe_exponent(roughness);
+    (m + 2.0) / std::f32::consts::TAU * c.powf(m) * cos_i
 }
 
 /// Camera exposure: linear radiance to [0, 1] before the tone curve.
@@ -163,6 +195,31 @@ pub fn tone_curve(v: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn glints_peak_at_the_mirror_direction_and_sharpen_with_smoothness() {
+        let n = Vec3::Z;
+        let sun = Vec3::new(50f32.to_radians().cos(), 0.0, 50f32.to_radians().sin());
+        // the camera looks down at the mirror image of the sun
+        let view = Vec3::new(sun.x, 0.0, -sun.z);
+        let off = Vec3::new(sun.x, 0.8, -sun.z).normalize();
+        for roughness in [0.1f32, 0.3] {
+            let (at, aside) = (
+                glint(n, view, sun, roughness),
+                glint(n, off, sun, roughness),
+            );
+            assert!(at > 10.0 * aside, "{roughness}: {at} vs {aside}");
+            // on the mirror direction: (m + 2) / 2 pi times cos(incidence)
+            let m = lobe_exponent(roughness);
+            let want = (m + 2.0) / std::f32::consts::TAU * sun.z;
+            assert!((at - want).abs() < 1e-3 * want, "{at} vs {want}");
+        }
+        assert!(glint(n, view, sun, 0.1) > glint(n, view, sun, 0.3));
+        // a light below the surface gives none
+        assert_eq!(glint(n, view, -sun, 0.1), 0.0);
+        assert_eq!(lobe_exponent(1.0), 1.0);
+        assert_eq!(lobe_exponent(0.0), 2000.0);
+    }
 
     #[test]
     fn fast_floor_and_texture_range() {

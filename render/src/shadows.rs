@@ -12,9 +12,11 @@
 //! ([`crate::shadow_fill`]).
 
 use crate::gbuffer::{GBuffer, GSample};
+use crate::shading::glint;
 use crate::shadow_fill::fill_from_anchors;
 use glam::Vec3;
 use kennel_scenes::lighting::PointLight;
+use kennel_scenes::material::material;
 use kennel_scenes::world::WorldAt;
 use rayon::prelude::*;
 
@@ -232,8 +234,8 @@ impl GBuffer {
         }
     }
 
-    /// Sets `lamp_irradiance_rgb` of every hit: the light of the world's lamps
-    /// that reach it.
+    /// Sets `lamp_irradiance_rgb` of every hit, the light of the world's
+    /// lamps that reach it, and `lamp_glint_rgb`, their specular highlight.
     pub fn add_lamp_light(&mut self, world: &WorldAt, lamp_face: u32, sampling: ShadowSampling) {
         if world.lighting.lamps.is_empty() {
             return;
@@ -280,17 +282,25 @@ impl GBuffer {
                     return;
                 };
                 let (p, n) = (s.point_m(origin), s.normal_world);
-                let mut e = Vec3::ZERO;
+                let m = s.surface.map(|x| material(x.material));
+                let glossy = m.filter(|m| m.specular_fraction > 0.0);
+                let (mut e, mut glints) = (Vec3::ZERO, Vec3::ZERO);
                 for &k in tiles.of_pixel(i) {
                     let k = k as usize;
                     if k < TESTED_LAMPS && blocked & (1u64 << k) != 0 {
                         continue;
                     }
-                    if let Some((_, _, ek)) = lamps[k].reach(p, n, LAMP_NEGLIGIBLE_IRRADIANCE) {
+                    if let Some((dir, _, ek)) = lamps[k].reach(p, n, LAMP_NEGLIGIBLE_IRRADIANCE) {
                         e += ek;
+                        if let Some(m) = glossy {
+                            // ek carries the cosine on the surface, glint() too
+                            let cos_i = n.dot(dir).max(1e-6);
+                            glints += ek / cos_i * glint(n, s.dir_world, dir, m.roughness);
+                        }
                     }
                 }
                 s.lamp_irradiance_rgb = e;
+                s.lamp_glint_rgb = glints;
             });
     }
 }

@@ -170,6 +170,7 @@ mod tests {
             }),
             sun_visible: true,
             lamp_irradiance_rgb: Vec3::ZERO,
+            lamp_glint_rgb: Vec3::ZERO,
         }
     }
 

@@ -130,6 +130,54 @@ fn a_street_lamp_lights_by_the_inverse_square_law_and_its_pole_and_a_box_cast_sh
     assert!(close(e[0], inverse_square(&lamps, open)));
 }
 
+/// One glossy ground sample at `p` seen from `origin`, lamp-lit: its glint.
+fn lamp_glint(world: &WorldAt, origin: Vec3, p: Vec3) -> Vec3 {
+    let d = p - origin;
+    let paint = Surface {
+        class: Class::Car,
+        material: ids::CAR_PAINT,
+        instance: 0,
+    };
+    let mut g = GBuffer {
+        width: 1,
+        height: 1,
+        origin_world_m: origin,
+        samples: vec![GSample::hit(d.length(), d.normalize(), Vec3::Z, paint)],
+    };
+    g.add_lamp_light(world, FACE, ShadowSampling::EveryPixel);
+    g.samples[0].lamp_glint_rgb
+}
+
+#[test]
+fn a_glossy_surface_mirrors_the_lamp_unless_it_is_in_shadow() {
+    let scene = lamp_scene();
+    let world = WorldAt::new(&scene, 0.0);
+    let lamp = scene.lighting.lamps[0];
+    let roughness = kennel_scenes::material::material(ids::CAR_PAINT).roughness;
+    // a camera on the line from the lamp's mirror image below the ground
+    // through the point, so that the point mirrors the lamp into it
+    let below = lamp.position_m * Vec3::new(1.0, 1.0, -1.0);
+    let mirror_camera = |p: Vec3| p + (p - below) * 0.5;
+    let open = Vec3::new(3.0, 2.0, 0.0);
+    let o = mirror_camera(open);
+    let got = lamp_glint(&world, o, open);
+    let d = lamp.position_m - open;
+    let want = lamp.intensity_rgb / d.length_squared()
+        * kennel_render::shading::glint(Vec3::Z, (open - o).normalize(), d.normalize(), roughness);
+    eprintln!("glint {got} (want {want})");
+    assert!(want.x > 0.05, "{want}");
+    assert!(close(got, want), "{got} vs {want}");
+    // seen from the side, far off the mirror direction: much weaker
+    let aside = lamp_glint(&world, open + Vec3::new(-6.0, 4.0, 2.0), open);
+    assert!(aside.x < 0.05 * got.x, "{aside}");
+    // behind the box the lamp is hidden: no glint either
+    let hidden = Vec3::new(6.0, 0.0, 0.0);
+    assert_eq!(
+        lamp_glint(&world, mirror_camera(hidden), hidden),
+        Vec3::ZERO
+    );
+}
+
 #[test]
 fn headlights_light_the_road_ahead_and_not_behind() {
     let mut scene = lamp_scene();
