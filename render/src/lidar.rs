@@ -7,6 +7,7 @@ use glam::{Affine3A, Vec3};
 use kennel_scenes::material::material;
 use kennel_scenes::rng::{hash_normal, hash_unit};
 use kennel_scenes::Scene;
+use rayon::prelude::*;
 use std::path::Path;
 
 /// Points per second (RIG.md).
@@ -134,56 +135,72 @@ pub fn scan_frame(
     noise_key: u64,
 ) -> Vec<LidarPoint> {
     let n = (POINT_RATE_HZ * FRAME_PERIOD_S).round() as u64;
-    let mut out = Vec::with_capacity(n as usize);
-    // the sensor pose and the actors are updated every 100 points (0.5 ms)
-    let mut pose = world_from_lidar_at(frame_time_s - FRAME_PERIOD_S);
-    let mut world = scene.at(frame_time_s - FRAME_PERIOD_S);
-    for i in 0..n {
-        let dt = -FRAME_PERIOD_S + (i + 1) as f64 / POINT_RATE_HZ;
-        if i % 100 == 0 {
-            pose = world_from_lidar_at(frame_time_s + dt);
-            world = scene.at(frame_time_s + dt);
-        }
-        let g = frame * n + i;
-        let key = noise_key ^ g.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        let ideal = pattern.direction(g);
-        let (u, v) = ideal.any_orthonormal_pair();
-        let ang = ANGULAR_NOISE_DEG.to_radians();
-        let dir =
-            (ideal + u * ang * hash_normal(key ^ 1) + v * ang * hash_normal(key ^ 2)).normalize();
-        let origin: Vec3 = pose.translation.into();
-        let dir_world = pose.transform_vector3(dir);
-        let Some(wh) = world.cast_ray(origin, dir_world, 90.0) else {
-            continue;
-        };
-        let hit = wh.hit;
-        let refl = material(hit.surface.material).lidar_reflectivity;
-        let r_max = max_range_m(refl);
-        if hit.range_m < BLIND_ZONE_M || hit.range_m > r_max {
-            continue;
-        }
-        // dropout rises over the last 20 % of the reachable range, plus 0.5 % everywhere
-        let near_max = ((hit.range_m / r_max - 0.8) / 0.2).clamp(0.0, 1.0);
-        if hash_unit(key ^ 3) < 0.005 + 0.9 * near_max {
-            continue;
-        }
-        let cos_inc = hit.normal.dot(-dir_world).clamp(0.0, 1.0);
-        let range = hit.range_m + range_sigma_m(hit.range_m) * hash_normal(key ^ 4);
-        let intensity = (refl * 255.0 * (0.55 + 0.45 * cos_inc) * (1.0 - hit.range_m / 300.0)
-            + 2.0 * hash_normal(key ^ 5))
-        .clamp(0.0, 255.0);
-        out.push(LidarPoint {
-            xyz_m: dir * range,
-            intensity,
-            dt_s: dt as f32,
-            line: (g % 4) as u8,
-            world_hit_m: hit.point_m,
-            world_origin_m: origin,
-            class: hit.surface.class.id(),
-            actor: wh.actor.map(|a| a as u16),
-        });
+    // the sensor pose and the actors are updated every 100 points (0.5 ms);
+    // the blocks run in parallel, their points concatenated in order
+    (0..n.div_ceil(POSE_BLOCK))
+        .into_par_iter()
+        .flat_map_iter(|b| {
+            let first = b * POSE_BLOCK;
+            let t0 = frame_time_s - FRAME_PERIOD_S + (first + 1) as f64 / POINT_RATE_HZ;
+            let pose = world_from_lidar_at(t0);
+            let world = scene.at(t0);
+            (first..(first + POSE_BLOCK).min(n))
+                .filter_map(|i| {
+                    let dt = -FRAME_PERIOD_S + (i + 1) as f64 / POINT_RATE_HZ;
+                    scan_point(&world, &pose, pattern, frame * n + i, dt, noise_key)
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// Points per sensor pose and actor update.
+const POSE_BLOCK: u64 = 100;
+
+/// Point `g` of the endless pattern, `dt` before the frame's end, cast from
+/// `pose` into `world`; None when it returns nothing.
+fn scan_point(
+    world: &kennel_scenes::world::WorldAt,
+    pose: &Affine3A,
+    pattern: &ScanPattern,
+    g: u64,
+    dt: f64,
+    noise_key: u64,
+) -> Option<LidarPoint> {
+    let key = noise_key ^ g.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    let ideal = pattern.direction(g);
+    let (u, v) = ideal.any_orthonormal_pair();
+    let ang = ANGULAR_NOISE_DEG.to_radians();
+    let dir = (ideal + u * ang * hash_normal(key ^ 1) + v * ang * hash_normal(key ^ 2)).normalize();
+    let origin: Vec3 = pose.translation.into();
+    let dir_world = pose.transform_vector3(dir);
+    let wh = world.cast_ray(origin, dir_world, 90.0)?;
+    let hit = wh.hit;
+    let refl = material(hit.surface.material).lidar_reflectivity;
+    let r_max = max_range_m(refl);
+    if hit.range_m < BLIND_ZONE_M || hit.range_m > r_max {
+        return None;
     }
-    out
+    // dropout rises over the last 20 % of the reachable range, plus 0.5 % everywhere
+    let near_max = ((hit.range_m / r_max - 0.8) / 0.2).clamp(0.0, 1.0);
+    if hash_unit(key ^ 3) < 0.005 + 0.9 * near_max {
+        return None;
+    }
+    let cos_inc = hit.normal.dot(-dir_world).clamp(0.0, 1.0);
+    let range = hit.range_m + range_sigma_m(hit.range_m) * hash_normal(key ^ 4);
+    let intensity = (refl * 255.0 * (0.55 + 0.45 * cos_inc) * (1.0 - hit.range_m / 300.0)
+        + 2.0 * hash_normal(key ^ 5))
+    .clamp(0.0, 255.0);
+    Some(LidarPoint {
+        xyz_m: dir * range,
+        intensity,
+        dt_s: dt as f32,
+        line: (g % 4) as u8,
+        world_hit_m: hit.point_m,
+        world_origin_m: origin,
+        class: hit.surface.class.id(),
+        actor: wh.actor.map(|a| a as u16),
+    })
 }
 
 /// Fraction of a (azimuth x elevation) grid of `cell_deg` cells hit by the
