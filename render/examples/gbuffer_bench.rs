@@ -2,7 +2,7 @@
 //! caster and on wgpu (lavapipe here), and reports their agreement.
 //! `cargo run --release -p kennel-render --example gbuffer_bench -- [DIVISOR] [SCENE]`
 
-use glam::{Affine3A, Quat, Vec3};
+use glam::Affine3A;
 use kennel_render::gbuffer::{CameraRays, GBuffer};
 use kennel_render::gpu::GpuRasterizer;
 use kennel_render::pal::PalRenderer;
@@ -12,10 +12,8 @@ use kennel_scenes::world::WorldAt;
 use kennel_scenes::{Lighting, Scene, SceneType};
 use std::time::Instant;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
+mod common;
+use common::{bench_poses, median};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -30,15 +28,8 @@ fn main() {
         "{scene_type:?}: {} static triangles",
         scene.mesh.triangles.len()
     );
-    let p = scene.route_m[scene.route_m.len() / 3];
-    let ground = scene.terrain_height_m(p.x, p.y);
-    let pal_pose = Affine3A::from_rotation_translation(
-        Quat::from_rotation_z(0.4),
-        Vec3::new(p.x, p.y, ground + 0.75),
-    );
-    let fwd = Quat::from_rotation_z(0.4)
-        * Quat::from_mat3(&glam::Mat3::from_cols(Vec3::NEG_Y, Vec3::NEG_Z, Vec3::X));
-    let cam_pose = Affine3A::from_rotation_translation(fwd, Vec3::new(p.x, p.y, ground + 0.5));
+    let poses = bench_poses(&scene);
+    let (pal_pose, cam_pose) = (poses.pal, poses.camera);
     let pal = PalRenderer::new(divisor);
     let cams: Vec<(&str, CameraRays, Affine3A)> = vec![
         ("PAL panorama", pal.pano_rays.clone(), pal_pose),

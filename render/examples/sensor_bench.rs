@@ -3,7 +3,7 @@
 //! wgpu (lavapipe on a CPU machine), and the LiDAR sweep.
 //! `cargo run --release -p kennel-render --example sensor_bench -- [DIVISOR] [SCENE] [raycast|wgpu] [day|night]`
 
-use glam::{Affine3A, Quat, Vec3};
+use glam::Affine3A;
 use kennel_render::lidar::ScanPattern;
 use kennel_render::{polar, thermal, Camera, SensorSuite};
 use kennel_scenes::world::WorldAt;
@@ -12,10 +12,8 @@ use std::time::Instant;
 
 const RUNS: usize = 5;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
+mod common;
+use common::{bench_poses, median};
 
 /// Milliseconds of `f`, and its result.
 fn timed<T>(f: impl FnOnce() -> T) -> (f64, T) {
@@ -40,16 +38,9 @@ fn main() {
         println!("adapter: {}", suite.use_wgpu().expect("wgpu adapter"));
     }
     let scene = Scene::generate(scene_type, lighting, 3).unwrap();
-    let p = scene.route_m[scene.route_m.len() / 3];
-    let ground = scene.terrain_height_m(p.x, p.y);
-    let pal_pose = Affine3A::from_rotation_translation(
-        Quat::from_rotation_z(0.4),
-        Vec3::new(p.x, p.y, ground + 0.75),
-    );
-    let fwd = Quat::from_rotation_z(0.4)
-        * Quat::from_mat3(&glam::Mat3::from_cols(Vec3::NEG_Y, Vec3::NEG_Z, Vec3::X));
-    let cam_pose = Affine3A::from_rotation_translation(fwd, Vec3::new(p.x, p.y, ground + 0.5));
-    let lidar_pose = Affine3A::from_translation(Vec3::new(p.x, p.y, ground + 0.45));
+    let poses = bench_poses(&scene);
+    let (pal_pose, cam_pose) = (poses.pal, poses.camera);
+    let lidar_pose = poses.lidar;
     // phase name -> per-run milliseconds
     let mut phases: Vec<(String, Vec<f64>)> = Vec::new();
     let mut record = |name: String, ms: f64| match phases.iter_mut().find(|p| p.0 == name) {

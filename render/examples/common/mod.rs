@@ -1,0 +1,36 @@
+//! What the render benchmarks share: the rig's poses at a fixed point of a
+//! scene's route, and the median.
+
+// each example uses part of it
+#![allow(dead_code)]
+
+use glam::{Affine3A, Quat, Vec3};
+use kennel_scenes::Scene;
+
+/// The sensors' poses a third of the way along the route, facing yaw 0.4 rad.
+#[derive(Clone, Copy, Debug)]
+pub struct BenchPoses {
+    /// The PAL (OCam frame: optical axis up), 0.75 m above the ground.
+    pub pal: Affine3A,
+    /// The forward cameras (x right, y down, z forward), 0.5 m above the ground.
+    pub camera: Affine3A,
+    /// The LiDAR, 0.45 m above the ground.
+    pub lidar: Affine3A,
+}
+
+pub fn bench_poses(scene: &Scene) -> BenchPoses {
+    let p = scene.route_m[scene.route_m.len() / 3];
+    let ground = scene.terrain_height_m(p.x, p.y);
+    let yaw = Quat::from_rotation_z(0.4);
+    let forward = yaw * Quat::from_mat3(&glam::Mat3::from_cols(Vec3::NEG_Y, Vec3::NEG_Z, Vec3::X));
+    BenchPoses {
+        pal: Affine3A::from_rotation_translation(yaw, Vec3::new(p.x, p.y, ground + 0.75)),
+        camera: Affine3A::from_rotation_translation(forward, Vec3::new(p.x, p.y, ground + 0.5)),
+        lidar: Affine3A::from_translation(Vec3::new(p.x, p.y, ground + 0.45)),
+    }
+}
+
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
