@@ -12,6 +12,14 @@ use kennel_scenes::{Lighting, SceneType};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// mimalloc (v3) instead of the system allocator. burn's flex backend
+/// allocates and frees its large buffers (im2col tiles, activations) on every
+/// op; glibc hands blocks above its mmap threshold back to the kernel each
+/// time, so the next step faults them in again: mimalloc's reuse made the tiny
+/// config's training step 7 % faster (model/benches/step.rs, 170 -> 159 ms).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Synthetic PanoMMOcc-style datasets: a Unitree Go2 with gait jitter carrying a
 /// PAL panoramic camera, a thermal camera, a polarization camera and a Livox
 /// MID-360 through procedural scenes, with semantic occupancy ground truth.

@@ -4,6 +4,10 @@
 //! `cargo bench -p kennel-model --bench step`.
 
 use burn::optim::{AdamWConfig, GradientsParams};
+
+// the allocator of the kennel binary (src/main.rs)
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use burn::prelude::*;
 use criterion::{criterion_group, criterion_main, Criterion};
 use kennel_model::losses::total_loss;

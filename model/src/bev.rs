@@ -1,6 +1,7 @@
 //! The BEV encoder (SECOND with its FPN neck, Yan et al. 2018) and the
 //! occupancy head that reshapes BEV channels into 16 height bins x 13 classes.
 
+use crate::conv_rows::ForwardRows;
 use crate::grid::{GRID_Z, NUM_CLASSES};
 use burn::nn::conv::{Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
@@ -38,7 +39,7 @@ impl ConvBnRelu {
     }
 
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        relu(self.bn.forward(self.conv.forward(x)))
+        relu(self.bn.forward(self.conv.forward_rows(x)))
     }
 }
 
@@ -86,8 +87,8 @@ impl BevEncoder {
         for l in &self.stage2 {
             b = l.forward(b);
         }
-        let neck = Tensor::cat(vec![self.up1.forward(a), self.up2.forward(b)], 1);
-        let logits = self.head.forward(neck);
+        let neck = Tensor::cat(vec![self.up1.forward_rows(a), self.up2.forward_rows(b)], 1);
+        let logits = self.head.forward_rows(neck);
         let [n, _, x, y] = logits.dims();
         // channels are (height bin, class): (B, Z, 13, X, Y) -> (B, 13, X, Y, Z)
         logits

@@ -3,6 +3,7 @@
 //! The paper's config is ResNet-18 (width 64, 2 blocks per stage); the tiny
 //! config narrows and shortens it for CPU tests.
 
+use crate::conv_rows::ForwardRows;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::interpolate::{Interpolate2d, Interpolate2dConfig, InterpolateMode};
 use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
@@ -61,10 +62,10 @@ impl BasicBlock {
     }
 
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let y = relu(self.bn1.forward(self.conv1.forward(x.clone())));
-        let y = self.bn2.forward(self.conv2.forward(y));
+        let y = relu(self.bn1.forward(self.conv1.forward_rows(x.clone())));
+        let y = self.bn2.forward(self.conv2.forward_rows(y));
         let skip = match &self.down {
-            Some((c, b)) => b.forward(c.forward(x)),
+            Some((c, b)) => b.forward(c.forward_rows(x)),
             None => x,
         };
         relu(y + skip)
@@ -128,7 +129,7 @@ impl Encoder {
     pub fn forward(&self, image: Tensor<4>) -> Tensor<4> {
         let mut x = self
             .pool
-            .forward(relu(self.stem_bn.forward(self.stem.forward(image))));
+            .forward(relu(self.stem_bn.forward(self.stem.forward_rows(image))));
         let mut levels = Vec::new();
         for stage in &self.stages {
             for block in stage {
@@ -137,10 +138,10 @@ impl Encoder {
             levels.push(x.clone());
         }
         // top-down: 1/32 -> 1/16 -> 1/8
-        let mut top = self.lateral[2].forward(levels[3].clone());
-        top = self.up.forward(top) + self.lateral[1].forward(levels[2].clone());
-        top = self.up.forward(top) + self.lateral[0].forward(levels[1].clone());
-        self.smooth.forward(top)
+        let mut top = self.lateral[2].forward_rows(levels[3].clone());
+        top = self.up.forward(top) + self.lateral[1].forward_rows(levels[2].clone());
+        top = self.up.forward(top) + self.lateral[0].forward_rows(levels[1].clone());
+        self.smooth.forward_rows(top)
     }
 }
 

@@ -12,6 +12,7 @@
 pub use burn;
 
 pub mod bev;
+pub mod conv_rows;
 pub mod encoder;
 pub mod grid;
 pub mod lidar;

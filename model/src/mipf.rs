@@ -7,6 +7,7 @@
 //! channels; M = sigmoid(gamma(F_attn)), gamma a 1x1 conv; F_f = F_l~ + M * F_l~.
 //! Paper's best: prompt dimension 8, 8 heads.
 
+use crate::conv_rows::ForwardRows;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
@@ -86,14 +87,14 @@ impl Mipf {
             self.branches.len(),
             "one map per image modality"
         );
-        let f_l = self.phi_l.forward(lidar);
+        let f_l = self.phi_l.forward_rows(lidar);
         let [b, d, x, y] = f_l.dims();
         let prompts: Vec<Tensor<2>> = self
             .branches
             .iter()
             .zip(images)
             .map(|(br, f_m)| {
-                let g = br.phi.forward(f_m).mean_dims(&[2, 3]).reshape([b, d]);
+                let g = br.phi.forward_rows(f_m).mean_dims(&[2, 3]).reshape([b, d]);
                 br.mlp2.forward(relu(br.mlp1.forward(g)))
             })
             .collect();
@@ -106,7 +107,7 @@ impl Mipf {
             self.heads,
         );
         let f_attn = attn.swap_dims(1, 2).reshape([b, d, x, y]);
-        let gate = sigmoid(self.gamma.forward(f_attn));
+        let gate = sigmoid(self.gamma.forward_rows(f_attn));
         f_l.clone() + gate * f_l
     }
 }

@@ -8,6 +8,7 @@
 //! The rays are data (`RayTable`, built by the caller from the calibration);
 //! the cell of every (depth bin, pixel) is precomputed once (`SplatIndex`).
 
+use crate::conv_rows::ForwardRows;
 use crate::grid::{voxel_of, GRID_XY};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::prelude::*;
@@ -121,7 +122,7 @@ impl LiftSplat {
             "splat index for another size"
         );
         let device = features.device();
-        let out = self.head.forward(features);
+        let out = self.head.forward_rows(features);
         let depth = softmax(out.clone().narrow(1, 0, self.bins), 1); // (B, D, H, W)
         let context = out.narrow(1, self.bins, self.channels); // (B, C, H, W)
         let c = self.channels;

@@ -9,6 +9,7 @@
 //! pixel centres (align_corners = false, so 2 / H is exactly one row).
 //! The regression layer starts at zero, so an untrained VJC is the identity.
 
+use crate::conv_rows::ForwardRows;
 use burn::nn::conv::{Conv1d, Conv1dConfig};
 use burn::nn::pool::{AdaptiveAvgPool1d, AdaptiveAvgPool1dConfig};
 use burn::nn::{Initializer, Linear, LinearConfig, PaddingConfig1d};
@@ -58,7 +59,7 @@ impl Vjc {
     pub fn offset_rows(&self, f: Tensor<4>) -> Tensor<1> {
         let [b, c, h, _] = f.dims();
         let f_v = f.mean_dim(3).reshape([b, c, h]);
-        let e = relu(self.conv2.forward(relu(self.conv1.forward(f_v))));
+        let e = relu(self.conv2.forward_rows(relu(self.conv1.forward_rows(f_v))));
         let pooled = self.pool.forward(e);
         let [_, hidden, _] = pooled.dims();
         self.regress
