@@ -1,0 +1,36 @@
+//! The LiDAR sweep alone: one full-rate MID-360 frame (20,000 rays, motion
+//! and noise as generated) against a scene, repeated; prints the median
+//! milliseconds (first frame not counted) and the returns of the last frame.
+//! `cargo run --release -p kennel-render --example lidar_bench -- [SCENE] [FRAMES]`
+
+use kennel_render::lidar::ScanPattern;
+use kennel_render::SensorSuite;
+use kennel_scenes::{Lighting, Scene, SceneType};
+use std::time::Instant;
+mod common;
+use common::{bench_poses, median};
+
+fn main() {
+    let st: SceneType = std::env::args()
+        .nth(1)
+        .map_or(SceneType::Forest, |a| a.parse().unwrap());
+    let n: usize = std::env::args().nth(2).map_or(40, |a| a.parse().unwrap());
+    let suite = SensorSuite::new(1, ScanPattern::Synthetic);
+    let scene = Scene::generate(st, Lighting::Day, 3).unwrap();
+    let pose = bench_poses(&scene).lidar;
+    let mut ms = Vec::new();
+    let mut pts = 0;
+    for k in 0..n {
+        let t = Instant::now();
+        pts = suite
+            .scan_lidar(&scene, k as u64, 4.0 + k as f64 * 0.1, &|_| pose, 5)
+            .len();
+        ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    println!(
+        "{st:?}: {pts} returns, median {:.2} ms per frame over {} frames, {} static triangles",
+        median(ms[1..].to_vec()),
+        n - 1,
+        scene.mesh.triangles.len()
+    );
+}
