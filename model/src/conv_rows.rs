@@ -14,12 +14,21 @@
 //! The path applies only to 2-D convolutions with a depth of 1; with the rows
 //! on the depth axis flex uses im2col + GEMM in the forward and both
 //! backward passes. The sums are the same convolution.
+//!
+//! Only on flex: other backends (cubecl's wgpu and CUDA) run `forward`
+//! unchanged, since their 2-D kernels have no such path and their 3-D ones
+//! are not tuned as their 2-D ones are.
 
 use burn::nn::conv::{Conv1d, Conv2d, ConvTranspose2d};
 use burn::nn::{PaddingConfig1d, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::module::{conv3d, conv_transpose3d};
 use burn::tensor::ops::{ConvOptions, ConvTransposeOptions, PadMode};
+
+/// True when `x` lives on the flex (CPU) backend, with or without autodiff.
+fn on_flex<const D: usize>(x: &Tensor<D>) -> bool {
+    x.device().as_dispatch() == Device::flex().as_dispatch()
+}
 
 /// "Same" padding as burn-nn (and TensorFlow's SAME) define it, whose
 /// function is private to burn-nn: the output has ceil(size / stride)
@@ -54,6 +63,9 @@ pub trait ForwardRows<const D: usize> {
 impl ForwardRows<4> for Conv2d {
     /// `[b, c, h, w]` as `[b, c, h, 1, w]`, the kernel as `[o, i, kh, 1, kw]`.
     fn forward_rows(&self, input: Tensor<4>) -> Tensor<4> {
+        if !on_flex(&input) {
+            return self.forward(input);
+        }
         let [b, c, h, w] = input.dims();
         let ((top, bottom), (left, right)) = match self.padding {
             PaddingConfig2d::Valid => ((0, 0), (0, 0)),
@@ -88,6 +100,9 @@ impl ForwardRows<4> for Conv2d {
 impl ForwardRows<3> for Conv1d {
     /// `[b, c, l]` as `[b, c, l, 1, 1]`, the kernel as `[o, i, k, 1, 1]`.
     fn forward_rows(&self, input: Tensor<3>) -> Tensor<3> {
+        if !on_flex(&input) {
+            return self.forward(input);
+        }
         let [b, c, l] = input.dims();
         let (begin, end) = match self.padding {
             PaddingConfig1d::Valid => (0, 0),
@@ -119,6 +134,9 @@ impl ForwardRows<3> for Conv1d {
 impl ForwardRows<4> for ConvTranspose2d {
     /// `[b, c, h, w]` as `[b, c, h, 1, w]`, the kernel as `[i, o, kh, 1, kw]`.
     fn forward_rows(&self, input: Tensor<4>) -> Tensor<4> {
+        if !on_flex(&input) {
+            return self.forward(input);
+        }
         let [b, c, h, w] = input.dims();
         let options = ConvTransposeOptions::new(
             [self.stride[0], 1, self.stride[1]],
@@ -220,6 +238,13 @@ mod tests {
         assert_eq!(y.dims(), [1, 3, 10, 14]);
         y.into_data()
             .assert_approx_eq::<f32>(&conv.forward(x).into_data(), Tolerance::absolute(1e-5));
+    }
+
+    #[test]
+    fn the_rows_path_is_taken_on_flex_with_and_without_autodiff() {
+        for d in [Device::flex(), Device::flex().autodiff()] {
+            assert!(on_flex(&Tensor::<2>::zeros([1, 1], &d)));
+        }
     }
 
     #[test]
