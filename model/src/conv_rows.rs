@@ -43,15 +43,31 @@ fn same_padding(kernel: usize, stride: usize, size_in: usize) -> (usize, usize) 
     (total / 2, total - total / 2)
 }
 
-/// burn's `conv3d` takes symmetric padding only: an asymmetric padding is
-/// applied to the input as zeros, and the convolution gets none.
-fn symmetric(input: Tensor<5>, padding: [(usize, usize); 3]) -> (Tensor<5>, [usize; 3]) {
-    if padding.iter().all(|(begin, end)| begin == end) {
-        return (input, padding.map(|(begin, _)| begin));
-    }
-    let [d, h, w] = padding;
-    let padded = input.pad([(0, 0), (0, 0), d, h, w], PadMode::Constant(0.0));
-    (padded, [0; 3])
+/// `conv3d` with a (begin, end) padding per axis. burn's `conv3d` takes
+/// symmetric padding only: an asymmetric one is applied to the input as zeros.
+fn conv3d_padded(
+    input: Tensor<5>,
+    weight: Tensor<5>,
+    bias: Option<Tensor<1>>,
+    stride: [usize; 3],
+    padding: [(usize, usize); 3],
+    dilation: [usize; 3],
+    groups: usize,
+) -> Tensor<5> {
+    let (input, padding) = match padding.iter().all(|(begin, end)| begin == end) {
+        true => (input, padding.map(|(begin, _)| begin)),
+        false => {
+            let [d, h, w] = padding;
+            let zeros = PadMode::Constant(0.0);
+            (input.pad([(0, 0), (0, 0), d, h, w], zeros), [0; 3])
+        }
+    };
+    conv3d(
+        input,
+        weight,
+        bias,
+        ConvOptions::new(stride, padding, dilation, groups),
+    )
 }
 
 /// A convolution module evaluated with its long axis on the depth axis.
@@ -75,22 +91,15 @@ impl ForwardRows<4> for Conv2d {
                 same_padding(self.kernel_size[1], self.stride[1], w),
             ),
         };
-        let (input, padding) = symmetric(
-            input.reshape([b, c, h, 1, w]),
-            [(top, bottom), (0, 0), (left, right)],
-        );
-        let options = ConvOptions::new(
-            [self.stride[0], 1, self.stride[1]],
-            padding,
-            [self.dilation[0], 1, self.dilation[1]],
-            self.groups,
-        );
         let [o, i, kh, kw] = self.weight.dims();
-        let out = conv3d(
-            input,
+        let out = conv3d_padded(
+            input.reshape([b, c, h, 1, w]),
             self.weight.val().reshape([o, i, kh, 1, kw]),
             self.bias.as_ref().map(|bias| bias.val()),
-            options,
+            [self.stride[0], 1, self.stride[1]],
+            [(top, bottom), (0, 0), (left, right)],
+            [self.dilation[0], 1, self.dilation[1]],
+            self.groups,
         );
         let [_, _, ho, _, wo] = out.dims();
         out.reshape([b, o, ho, wo])
@@ -109,22 +118,15 @@ impl ForwardRows<3> for Conv1d {
             PaddingConfig1d::Explicit(begin, end) => (begin, end),
             PaddingConfig1d::Same => same_padding(self.kernel_size, self.stride, l),
         };
-        let (input, padding) = symmetric(
-            input.reshape([b, c, l, 1, 1]),
-            [(begin, end), (0, 0), (0, 0)],
-        );
-        let options = ConvOptions::new(
-            [self.stride, 1, 1],
-            padding,
-            [self.dilation, 1, 1],
-            self.groups,
-        );
         let [o, i, k] = self.weight.dims();
-        let out = conv3d(
-            input,
+        let out = conv3d_padded(
+            input.reshape([b, c, l, 1, 1]),
             self.weight.val().reshape([o, i, k, 1, 1]),
             self.bias.as_ref().map(|bias| bias.val()),
-            options,
+            [self.stride, 1, 1],
+            [(begin, end), (0, 0), (0, 0)],
+            [self.dilation, 1, 1],
+            self.groups,
         );
         let lo = out.dims()[2];
         out.reshape([b, o, lo])

@@ -13,14 +13,11 @@ use kennel_scenes::{Lighting, Scene, SceneType};
 use std::time::Instant;
 
 mod common;
-use common::{bench_poses, median};
+use common::{arg, bench_poses, median};
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let divisor: u32 = args.get(1).map_or(1, |a| a.parse().expect("divisor"));
-    let scene_type: SceneType = args
-        .get(2)
-        .map_or(SceneType::UrbanStreet, |a| a.parse().expect("scene type"));
+    let divisor: u32 = arg(1, "divisor", 1);
+    let scene_type: SceneType = arg(2, "scene type", SceneType::UrbanStreet);
     let gpu = GpuRasterizer::new().expect("wgpu adapter");
     println!("adapter: {}", gpu.adapter());
     let scene = Scene::generate(scene_type, Lighting::Day, 3).unwrap();

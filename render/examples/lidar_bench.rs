@@ -8,13 +8,11 @@ use kennel_render::SensorSuite;
 use kennel_scenes::{Lighting, Scene, SceneType};
 use std::time::Instant;
 mod common;
-use common::{bench_poses, median};
+use common::{arg, bench_poses, median};
 
 fn main() {
-    let st: SceneType = std::env::args()
-        .nth(1)
-        .map_or(SceneType::Forest, |a| a.parse().unwrap());
-    let n: usize = std::env::args().nth(2).map_or(40, |a| a.parse().unwrap());
+    let st: SceneType = arg(1, "scene type", SceneType::Forest);
+    let n: usize = arg(2, "frames", 40);
     let suite = SensorSuite::new(1, ScanPattern::Synthetic);
     let scene = Scene::generate(st, Lighting::Day, 3).unwrap();
     let pose = bench_poses(&scene).lidar;

@@ -13,7 +13,7 @@ use std::time::Instant;
 const RUNS: usize = 5;
 
 mod common;
-use common::{bench_poses, median};
+use common::{arg, bench_poses, median};
 
 /// Milliseconds of `f`, and its result.
 fn timed<T>(f: impl FnOnce() -> T) -> (f64, T) {
@@ -23,14 +23,11 @@ fn timed<T>(f: impl FnOnce() -> T) -> (f64, T) {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let divisor: u32 = args.get(1).map_or(1, |a| a.parse().expect("divisor"));
-    let scene_type: SceneType = args
-        .get(2)
-        .map_or(SceneType::UrbanStreet, |a| a.parse().expect("scene type"));
-    let wgpu = args.get(3).is_none_or(|a| a == "wgpu");
-    let lighting = match args.get(4).map(String::as_str) {
-        Some("night") => Lighting::Night,
+    let divisor: u32 = arg(1, "divisor", 1);
+    let scene_type: SceneType = arg(2, "scene type", SceneType::UrbanStreet);
+    let wgpu = arg(3, "renderer", "wgpu".to_string()) == "wgpu";
+    let lighting = match arg(4, "lighting", "day".to_string()).as_str() {
+        "night" => Lighting::Night,
         _ => Lighting::Day,
     };
     let mut suite = SensorSuite::new(divisor, ScanPattern::Synthetic);

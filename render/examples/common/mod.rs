@@ -1,11 +1,27 @@
-//! What the render benchmarks share: the rig's poses at a fixed point of a
-//! scene's route, and the median.
+//! What the render benchmarks share: their positional arguments, the rig's
+//! poses at a fixed point of a scene's route, and the median.
 
 // each example uses part of it
 #![allow(dead_code)]
 
 use glam::{Affine3A, Quat, Vec3};
 use kennel_scenes::Scene;
+use std::fmt::Debug;
+use std::str::FromStr;
+
+/// Positional argument `i` (1 = the first) parsed, `default` when absent;
+/// exits with the argument's `name` when it does not parse.
+pub fn arg<T: FromStr>(i: usize, name: &str, default: T) -> T
+where
+    T::Err: Debug,
+{
+    match std::env::args().nth(i) {
+        None => default,
+        Some(a) => a
+            .parse()
+            .unwrap_or_else(|e| panic!("argument {i} ({name}) {a:?}: {e:?}")),
+    }
+}
 
 /// The sensors' poses a third of the way along the route, facing yaw 0.4 rad.
 #[derive(Clone, Copy, Debug)]
