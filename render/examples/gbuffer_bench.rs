@@ -13,6 +13,10 @@ use kennel_scenes::{Lighting, Scene, SceneType};
 use std::time::Instant;
 
 mod common;
+
+/// The `kennel` binary's allocator, so the figures are the pipeline's.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use common::{arg, bench_poses, median};
 
 fn main() {

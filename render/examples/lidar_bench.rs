@@ -8,6 +8,10 @@ use kennel_render::SensorSuite;
 use kennel_scenes::{Lighting, Scene, SceneType};
 use std::time::Instant;
 mod common;
+
+/// The `kennel` binary's allocator, so the figures are the pipeline's.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use common::{arg, bench_poses, median};
 
 fn main() {

@@ -13,6 +13,10 @@ use std::time::Instant;
 const RUNS: usize = 5;
 
 mod common;
+
+/// The `kennel` binary's allocator, so the figures are the pipeline's.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use common::{arg, bench_poses, median};
 
 /// Milliseconds of `f`, and its result.

@@ -13,6 +13,7 @@
 //! once and reused; the static scene is uploaded once per scene, the actors
 //! per frame.
 
+pub mod texture;
 pub mod views;
 
 use crate::gbuffer::{cast_sample, CameraRays, GBuffer, GSample, MAX_CAMERA_RANGE_M};
