@@ -23,6 +23,7 @@ pub mod rig;
 pub mod shading;
 pub mod shadow_fill;
 pub mod shadows;
+pub mod surface_texture;
 pub mod thermal;
 
 pub use camera_gbuffer::Camera;

@@ -8,32 +8,13 @@ use kennel_scenes::material::material;
 use kennel_scenes::rng::hash_normal3_fast;
 use std::sync::OnceLock;
 
+pub use crate::surface_texture::texture;
+
 /// Linear RGB radiance of the sky seen along `dir_world`.
 pub fn sky_radiance(l: &SceneLighting, dir_world: Vec3) -> Vec3 {
     let up = dir_world.z.clamp(-1.0, 1.0);
     let horizon = l.sky_radiance_rgb * Vec3::new(1.25, 1.1, 0.95);
     horizon.lerp(l.sky_radiance_rgb, up.max(0.0).sqrt())
-}
-
-/// A deterministic texture value in [-1, 1] for a world point: two octaves of
-/// trilinearly interpolated value noise (0.25 m and 1 m lattices).
-pub fn texture(p: Vec3) -> f32 {
-    0.6 * value_noise(p * 4.0) + 0.4 * value_noise(p)
-}
-
-/// A value in [-1, 1) for an integer lattice point: a 32-bit multiply-xorshift
-/// hash of its coordinates (the lattice wraps every 2^32 cells).
-#[inline]
-fn lattice(x: i32, y: i32, z: i32) -> f32 {
-    let mut h = (x as u32).wrapping_mul(0x8DA6_B343)
-        ^ (y as u32).wrapping_mul(0xD816_3841)
-        ^ (z as u32).wrapping_mul(0xCB1A_B31F);
-    h ^= h >> 15;
-    h = h.wrapping_mul(0x2C1B_3C6D);
-    h ^= h >> 12;
-    h = h.wrapping_mul(0x297A_2D39);
-    h ^= h >> 15;
-    (h >> 8) as f32 / (1u32 << 23) as f32 - 1.0
 }
 
 /// floor(x) as an integer without a libm call (x86-64 without SSE4.1 has no
@@ -42,21 +23,6 @@ fn lattice(x: i32, y: i32, z: i32) -> f32 {
 pub fn floor_i32(x: f32) -> i32 {
     let t = x as i32;
     t - i32::from((t as f32) > x)
-}
-
-fn value_noise(p: Vec3) -> f32 {
-    let (x0, y0, z0) = (floor_i32(p.x), floor_i32(p.y), floor_i32(p.z));
-    let t = p - Vec3::new(x0 as f32, y0 as f32, z0 as f32);
-    let s = t * t * (Vec3::splat(3.0) - 2.0 * t);
-    let mut acc = 0.0;
-    for (dx, wx) in [(0, 1.0 - s.x), (1, s.x)] {
-        for (dy, wy) in [(0, 1.0 - s.y), (1, s.y)] {
-            for (dz, wz) in [(0, 1.0 - s.z), (1, s.z)] {
-                acc += wx * wy * wz * lattice(x0 + dx, y0 + dy, z0 + dz);
-            }
-        }
-    }
-    acc
 }
 
 /// Radiance (linear RGB) leaving a surface towards the camera, by kind:
