@@ -79,17 +79,23 @@ impl EdgeSamples {
     ) -> EdgeSamples {
         let (w, h) = (g.width as usize, g.height as usize);
         let s = &g.samples;
-        let is_edge = |i: usize| {
-            let (x, y) = (i % w, i / w);
-            (x > 0 && differ(&s[i], &s[i - 1]))
-                || (x + 1 < w && differ(&s[i], &s[i + 1]))
-                || (y > 0 && differ(&s[i], &s[i - w]))
-                || (y + 1 < h && differ(&s[i], &s[i + w]))
-        };
-        let edges: Vec<usize> = (0..w * h)
+        // row by row, so that no pixel needs a division for its column and row
+        let edges: Vec<usize> = (0..h)
             .into_par_iter()
-            .with_min_len(4096)
-            .filter(|&i| is_edge(i))
+            .flat_map_iter(|y| {
+                let row = &s[y * w..(y + 1) * w];
+                let above = (y > 0).then(|| &s[(y - 1) * w..y * w]);
+                let below = (y + 1 < h).then(|| &s[(y + 1) * w..(y + 2) * w]);
+                (0..w)
+                    .filter(move |&x| {
+                        let c = &row[x];
+                        (x > 0 && differ(c, &row[x - 1]))
+                            || (x + 1 < w && differ(c, &row[x + 1]))
+                            || above.is_some_and(|a| differ(c, &a[x]))
+                            || below.is_some_and(|b| differ(c, &b[x]))
+                    })
+                    .map(move |x| y * w + x)
+            })
             .collect();
         let mut slot = vec![u32::MAX; w * h];
         for (k, &i) in edges.iter().enumerate() {

@@ -30,56 +30,81 @@ where
     K: Fn(usize, usize) -> bool + Sync,
 {
     let (w, h) = (width as usize, height as usize);
-    let is_anchor = |i: usize| (i % w).is_multiple_of(2) && (i / w).is_multiple_of(2);
-    let anchors: Vec<Option<T>> = (0..w * h)
-        .into_par_iter()
-        .with_min_len(1024)
-        .map(|i| (is_anchor(i) && candidate(i)).then(|| exact(i)))
-        .collect();
-    (0..w * h)
-        .into_par_iter()
-        .with_min_len(1024)
-        .map(|i| {
-            if is_anchor(i) {
-                return anchors[i];
-            }
-            if !candidate(i) {
-                return None;
-            }
-            let (x, y) = (i % w, i / w);
-            let (odd_x, odd_y) = (x % 2 == 1, y % 2 == 1);
-            let mut around = [(0i64, 0i64); 4];
-            let n = match (odd_x, odd_y) {
-                (true, false) => {
-                    around[..2].copy_from_slice(&[(-1, 0), (1, 0)]);
-                    2
-                }
-                (false, true) => {
-                    around[..2].copy_from_slice(&[(0, -1), (0, 1)]);
-                    2
-                }
-                _ => {
-                    around = [(-1, -1), (1, -1), (-1, 1), (1, 1)];
-                    4
-                }
-            };
-            let mut common: Option<T> = None;
-            for &(dx, dy) in &around[..n] {
-                let (ax, ay) = (x as i64 + dx, y as i64 + dy);
-                if ax < 0 || ay < 0 || ax >= w as i64 || ay >= h as i64 {
-                    return Some(exact(i));
-                }
-                let a = ay as usize * w + ax as usize;
-                match anchors[a] {
-                    Some(v) if compatible(i, a) && common.is_none_or(|c| c == v) => {
-                        common = Some(v)
-                    }
-                    _ => return Some(exact(i)),
+    // row by row, so that no pixel needs a division for its column and row
+    // (the divisions were a visible share of the shadow phase)
+    let mut anchors: Vec<Option<T>> = vec![None; w * h];
+    anchors
+        .par_chunks_mut(w.max(1))
+        .enumerate()
+        .filter(|(y, _)| y % 2 == 0)
+        .for_each(|(y, row)| {
+            for x in (0..w).step_by(2) {
+                let i = y * w + x;
+                if candidate(i) {
+                    row[x] = Some(exact(i));
                 }
             }
-            Some(common.unwrap_or_else(|| exact(i)))
-        })
-        .collect()
+        });
+    let mut out: Vec<Option<T>> = vec![None; w * h];
+    out.par_chunks_mut(w.max(1))
+        .enumerate()
+        .for_each(|(y, row)| {
+            for (x, px) in row.iter_mut().enumerate() {
+                *px = fill_pixel(x, y, w, h, &anchors, &candidate, &compatible, &exact);
+            }
+        });
+    out
+}
+
+/// Pixel (x, y)'s value from its anchors `anchors` (see [`fill_from_anchors`]).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn fill_pixel<T: Copy + PartialEq>(
+    x: usize,
+    y: usize,
+    w: usize,
+    h: usize,
+    anchors: &[Option<T>],
+    candidate: &impl Fn(usize) -> bool,
+    compatible: &impl Fn(usize, usize) -> bool,
+    exact: &impl Fn(usize) -> T,
+) -> Option<T> {
+    let i = y * w + x;
+    let (odd_x, odd_y) = (x % 2 == 1, y % 2 == 1);
+    if !odd_x && !odd_y {
+        return anchors[i];
+    }
+    if !candidate(i) {
+        return None;
+    }
+    let mut around = [(0i64, 0i64); 4];
+    let n = match (odd_x, odd_y) {
+        (true, false) => {
+            around[..2].copy_from_slice(&[(-1, 0), (1, 0)]);
+            2
+        }
+        (false, true) => {
+            around[..2].copy_from_slice(&[(0, -1), (0, 1)]);
+            2
+        }
+        _ => {
+            around = [(-1, -1), (1, -1), (-1, 1), (1, 1)];
+            4
+        }
+    };
+    let mut common: Option<T> = None;
+    for &(dx, dy) in &around[..n] {
+        let (ax, ay) = (x as i64 + dx, y as i64 + dy);
+        if ax < 0 || ay < 0 || ax >= w as i64 || ay >= h as i64 {
+            return Some(exact(i));
+        }
+        let a = ay as usize * w + ax as usize;
+        match anchors[a] {
+            Some(v) if compatible(i, a) && common.is_none_or(|c| c == v) => common = Some(v),
+            _ => return Some(exact(i)),
+        }
+    }
+    Some(common.unwrap_or_else(|| exact(i)))
 }
 
 #[cfg(test)]

@@ -37,9 +37,6 @@ pub fn bench(
         progress: false,
         ..Default::default()
     };
-    let t_suite = Instant::now();
-    let _ = super::generate::suite_of(&cfg)?;
-    let suite_ms = t_suite.elapsed().as_secs_f64() * 1e3;
     let t0 = Instant::now();
     let rep = generate(&opts)?;
     let wall_s = t0.elapsed().as_secs_f64();
@@ -63,9 +60,11 @@ pub fn bench(
         },
         "stages_note": "median per frame over the run's frames (wall time on the frame's thread; frames run in parallel); scene, physics and the protocol pre-pass are per sequence, divided by its frames",
         "scene_build_ms": seq.scene_ms,
-        "sensor_tables_build_ms": suite_ms,
+        "setup_ms": rep.setup_ms,
         "wall_s": wall_s,
-        "frames_per_s": n / wall_s,
+        "frames_per_s": n / (wall_s - rep.setup_ms * 1e-3),
+        "frames_per_s_with_setup": n / wall_s,
+        "frames_per_s_note": "frames_per_s: the frames over the sequence's wall time (scene, walk, every frame, its files), which is what a long run sustains; frames_per_s_with_setup adds the one-off setup (sensor lookup tables, wgpu device) of this short run",
     });
     std::fs::remove_file(&cfg_path).ok();
     std::fs::remove_dir_all(&dir).ok();

@@ -69,6 +69,9 @@ pub struct GenerateReport {
     pub sequences: Vec<(String, SequenceReport)>,
     pub indexed: bool,
     pub interrupted: bool,
+    /// Milliseconds before the first sequence started: the sensors' lookup
+    /// tables, the wgpu device, the assets and OUT's preparation.
+    pub setup_ms: f64,
 }
 
 /// The effective config of a run.
@@ -183,6 +186,7 @@ pub fn suite_of(cfg: &Config) -> Result<SensorSuite> {
 
 /// Runs `kennel generate`.
 pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
+    let t_setup = std::time::Instant::now();
     let cfg = effective_config(opts)?;
     let cfg_toml = cfg.to_toml();
     let suite = suite_of(&cfg)?;
@@ -219,7 +223,10 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
             .with_style(style.clone())
             .with_prefix("all sequences"),
     );
-    let mut report = GenerateReport::default();
+    let mut report = GenerateReport {
+        setup_ms: t_setup.elapsed().as_secs_f64() * 1e3,
+        ..Default::default()
+    };
     for &i in &mine {
         let name = cfg.sequence_name(i);
         let bar = multi.add(

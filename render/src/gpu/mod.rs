@@ -109,7 +109,8 @@ fn vertex_bytes<'a>(tris: impl Iterator<Item = [Vec3; 3]> + 'a, first_id: u32) -
 /// there is one, and whether there are more than two distinct ids.
 fn neighbourhood(ids: &[u32], width: u32, height: u32, i: u32) -> (u32, Option<u32>, bool) {
     let (w, h) = (width as usize, height as usize);
-    let (x, y) = (i as usize % w, i as usize / w);
+    // a 32-bit division (texel indices fit): the 64-bit one is 2-3x slower
+    let (x, y) = ((i % width) as usize, (i / width) as usize);
     let own = ids[i as usize];
     let (mut other, mut more) = (None, false);
     let mut see = |id: u32| {
