@@ -5,6 +5,11 @@ CARGO ?= cargo
 OUT ?= kennel-out
 DEMO_FRAMES ?= 10
 PY ?= python3
+# mimalloc keeps freed memory instead of handing it back to the kernel 10 ms
+# later: each frame reuses its 0.5 GB of buffers instead of faulting in
+# zeroed pages (kennel bench: 0.614-0.622 -> 0.631-0.649 frames/s, peak
+# memory +5 %). A value in the environment wins.
+export MIMALLOC_PURGE_DELAY ?= -1
 
 .PHONY: demo test deps lint rust-test pycheck bench clean
 

@@ -22,6 +22,9 @@ spec:
             - >-
               exec kennel generate --out /data/kennel-out
               --shard "${JOB_COMPLETION_INDEX}/16" --resume --threads 8
+          env:
+            # mimalloc keeps freed buffers for the next frame (README, Performance)
+            - {name: MIMALLOC_PURGE_DELAY, value: "-1"}
           resources:
             requests: {cpu: "8", memory: 16Gi}
           volumeMounts:

@@ -16,5 +16,7 @@ N=${SLURM_ARRAY_TASK_COUNT:?run as an array job (sbatch --array=0-N)}
 I=${SLURM_ARRAY_TASK_ID:?}
 args=(generate --out "$OUT" --shard "$I/$N" --resume --threads "${SLURM_CPUS_PER_TASK:-1}")
 [ -n "$CONFIG" ] && args+=(--config "$CONFIG")
+# mimalloc keeps freed buffers for the next frame (3-4 % faster; README, Performance)
+export MIMALLOC_PURGE_DELAY=${MIMALLOC_PURGE_DELAY:--1}
 # --resume makes a requeued task continue where it stopped
 exec kennel "${args[@]}"
