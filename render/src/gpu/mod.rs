@@ -106,34 +106,24 @@ fn vertex_bytes<'a>(tris: impl Iterator<Item = [Vec3; 3]> + 'a, first_id: u32) -
 }
 
 /// The ids of the 3 x 3 texels around texel `i`: its own, another one if
-/// there is one, and whether there are more than two distinct ids.
+/// there is one (the first in row-major order), and whether there are more
+/// than two distinct ids. Without branches on the ids: the nine are
+/// gathered (coordinates clamped at the borders, which only repeats texels)
+/// and compared as a whole; the branchy scan mispredicted on every edge.
 fn neighbourhood(ids: &[u32], width: u32, height: u32, i: u32) -> (u32, Option<u32>, bool) {
-    let (w, h) = (width as usize, height as usize);
+    let w = width as usize;
     // a 32-bit division (texel indices fit): the 64-bit one is 2-3x slower
     let (x, y) = ((i % width) as usize, (i / width) as usize);
-    let own = ids[i as usize];
-    let (mut other, mut more) = (None, false);
-    let mut see = |id: u32| {
-        if id != own {
-            match other {
-                None => other = Some(id),
-                Some(o) if o != id => more = true,
-                _ => {}
-            }
-        }
-    };
-    let (x0, x1, y0, y1) = (
-        x.saturating_sub(1),
-        (x + 1).min(w - 1),
-        y.saturating_sub(1),
-        (y + 1).min(h - 1),
-    );
-    for yy in y0..=y1 {
-        for &id in &ids[yy * w + x0..=yy * w + x1] {
-            see(id);
-        }
-    }
-    (own, other, more)
+    let cols = [x.saturating_sub(1), x, (x + 1).min(w - 1)];
+    let rows = [y.saturating_sub(1), y, (y + 1).min(height as usize - 1)];
+    let around: [u32; 9] = std::array::from_fn(|k| ids[rows[k / 3] * w + cols[k % 3]]);
+    let own = around[4];
+    // the first id that is not `own` (own when there is none)
+    let other = around
+        .iter()
+        .fold(own, |o, &id| if o == own && id != own { id } else { o });
+    let more = around.iter().any(|&id| id != own && id != other);
+    (own, (other != own).then_some(other), more)
 }
 
 /// Range (m) along a unit ray to its hit inside a triangle (Moller-Trumbore),
@@ -617,6 +607,44 @@ fn resolve(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_neighbourhood_finds_own_other_and_more_as_a_scan_does() {
+        // the reference: scan the clamped 3 x 3 block in row-major order
+        let scan = |ids: &[u32], w: usize, h: usize, i: usize| {
+            let (x, y) = (i % w, i / w);
+            let own = ids[i];
+            let (mut other, mut more) = (None, false);
+            for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+                for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+                    let id = ids[yy * w + xx];
+                    match other {
+                        _ if id == own => {}
+                        None => other = Some(id),
+                        Some(o) if o != id => more = true,
+                        _ => {}
+                    }
+                }
+            }
+            (own, other, more)
+        };
+        let (w, h) = (7usize, 5usize);
+        // ids 0..3 in a pattern with uniform areas, two-id edges and corners
+        let ids: Vec<u32> = (0..w * h)
+            .map(|i| ((i % w) / 3 + (i / w) / 2 * 2) as u32 % 4)
+            .collect();
+        let (mut twos, mut mores) = (0, 0);
+        for i in 0..w * h {
+            let got = neighbourhood(&ids, w as u32, h as u32, i as u32);
+            assert_eq!(got, scan(&ids, w, h, i), "texel {i}");
+            twos += usize::from(got.1.is_some());
+            mores += usize::from(got.2);
+        }
+        // the pattern has all three cases
+        assert!(twos > 0 && mores > 0 && twos < w * h);
+        // one texel: only itself
+        assert_eq!(neighbourhood(&[5], 1, 1, 0), (5, None, false));
+    }
 
     #[test]
     fn the_shader_is_valid_wgsl() {
