@@ -130,9 +130,10 @@ impl Exposure {
     /// Linear radiance to an sRGB-like 8-bit code with noise keyed by `key`.
     pub fn encode(&self, radiance: Vec3, key: u64) -> [u8; 3] {
         let noise = hash_normal3_fast(key);
+        let table = tone_table();
         let mut out = [0u8; 3];
         for c in 0..3 {
-            let v = tone_curve((radiance[c] * self.gain).clamp(0.0, 1.0));
+            let v = tone_from(table, (radiance[c] * self.gain).clamp(0.0, 1.0));
             let sigma = (self.read_noise * self.read_noise + self.shot * v).sqrt();
             out[c] = (v + sigma * noise[c] + 0.5).clamp(0.0, 255.0) as u8;
         }
@@ -146,12 +147,22 @@ const TONE_TABLE_LEN: usize = 4096;
 /// The display tone curve v^(1/2.2) * 255, by table with linear interpolation
 /// (max error below 0.01 codes above the first table cell).
 pub fn tone_curve(v: f32) -> f32 {
+    tone_from(tone_table(), v)
+}
+
+/// The tone curve's table, built on first use.
+fn tone_table() -> &'static [f32] {
     static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
-    let t = TABLE.get_or_init(|| {
+    TABLE.get_or_init(|| {
         (0..=TONE_TABLE_LEN)
             .map(|i| (i as f32 / TONE_TABLE_LEN as f32).powf(1.0 / 2.2) * 255.0)
             .collect()
-    });
+    })
+}
+
+/// [`tone_curve`] from its table `t` (fetched once per pixel, not per channel).
+#[inline]
+fn tone_from(t: &[f32], v: f32) -> f32 {
     let u = v.clamp(0.0, 1.0) * TONE_TABLE_LEN as f32;
     let i = (u as usize).min(TONE_TABLE_LEN - 1);
     let f = u - i as f32;

@@ -5,6 +5,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 /// splitmix64 finaliser: a bijective 64-bit mix.
+#[inline]
 pub fn mix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -45,6 +46,7 @@ pub fn hash_normal(key: u64) -> f32 {
 /// Three approximately standard normal numbers from one integer key: each the
 /// sum of four 16-bit uniforms (Irwin-Hall, scaled to unit variance; tails cut
 /// at +-3.46 sigma). For per-pixel sensor noise, where Box-Muller is too slow.
+#[inline]
 pub fn hash_normal3_fast(key: u64) -> [f32; 3] {
     let (a, b) = (mix64(key), mix64(key ^ 0xA5A5_A5A5_A5A5_A5A5));
     let lanes = |h: u64, i: u32| ((h >> (16 * i)) & 0xFFFF) as f32;
