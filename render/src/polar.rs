@@ -14,18 +14,36 @@ use rayon::prelude::*;
 
 /// RIG.md: degree of linear polarization of specular reflection.
 pub fn specular_dolp(n: f64, theta: f64) -> f64 {
-    let (s, c) = (theta.sin(), theta.cos());
-    let s2 = s * s;
+    specular_dolp_cos(n, theta.cos())
+}
+
+/// [`specular_dolp`] from the cosine of the incidence angle (no trigonometry).
+pub fn specular_dolp_cos(n: f64, c: f64) -> f64 {
+    let s2 = 1.0 - c * c;
     let root = (n * n - s2).sqrt();
     2.0 * s2 * c * root / (n * n - s2 - n * n * s2 + 2.0 * s2 * s2)
 }
 
 /// RIG.md: degree of linear polarization of diffuse reflection.
 pub fn diffuse_dolp(n: f64, theta: f64) -> f64 {
-    let (s, c) = (theta.sin(), theta.cos());
-    let s2 = s * s;
+    diffuse_dolp_cos(n, theta.cos())
+}
+
+/// [`diffuse_dolp`] from the cosine of the emergence angle (no trigonometry).
+pub fn diffuse_dolp_cos(n: f64, c: f64) -> f64 {
+    let s2 = 1.0 - c * c;
     let root = (n * n - s2).sqrt();
     (n - 1.0 / n).powi(2) * s2 / (2.0 + 2.0 * n * n - (n + 1.0 / n).powi(2) * s2 + 4.0 * c * root)
+}
+
+/// (cos 2 phi, sin 2 phi) of the angle phi of the image vector (x, y), by
+/// the double-angle identities ((1, 0) for the zero vector, as atan2(0, 0) = 0).
+fn double_angle(x: f32, y: f32) -> (f32, f32) {
+    let r2 = x * x + y * y;
+    if r2 <= 0.0 {
+        return (1.0, 0.0);
+    }
+    ((x * x - y * y) / r2, 2.0 * x * y / r2)
 }
 
 /// Linear Stokes vector (S0, S1, S2) per colour channel.
@@ -82,16 +100,17 @@ pub fn stokes(
     let m = material(surf.material);
     let r = surface_radiance(l, s, origin);
     let (diffuse, specular) = (r.diffuse, r.specular);
-    let theta = s.normal_world.dot(-s.dir_world).clamp(-1.0, 1.0).acos() as f64;
+    // the cosine of the angle between normal and view, without acos / sin / cos
+    let cos_theta = s.normal_world.dot(-s.dir_world).clamp(-1.0, 1.0) as f64;
     let n = m.refractive_index as f64;
     let (rho_d, rho_s) = (
-        diffuse_dolp(n, theta) as f32,
-        specular_dolp(n, theta).clamp(0.0, 1.0) as f32,
+        diffuse_dolp_cos(n, cos_theta) as f32,
+        specular_dolp_cos(n, cos_theta).clamp(0.0, 1.0) as f32,
     );
-    // AoLP: diffuse along the azimuth of the normal projected into the image, specular + 90 deg
+    // AoLP: diffuse along the azimuth phi of the normal projected into the
+    // image (from +x towards -y), specular + 90 deg
     let nc = camera_from_world.transform_vector3(s.normal_world);
-    let phi_d = (-nc.y).atan2(nc.x);
-    let (c2, s2) = ((2.0 * phi_d).cos(), (2.0 * phi_d).sin());
+    let (c2, s2) = double_angle(nc.x, -nc.y);
     // specular AoLP = phi_d + 90 deg flips the sign of both cos 2phi and sin 2phi
     let pol = diffuse * rho_d - specular * rho_s;
     Stokes {
@@ -183,6 +202,39 @@ mod tests {
         assert_eq!(diffuse_dolp(n, t), want);
         assert!(diffuse_dolp(n, 0.0).abs() < 1e-12);
         assert!(diffuse_dolp(n, 1.4) > diffuse_dolp(n, 0.7));
+    }
+
+    #[test]
+    fn the_trigonometry_free_forms_equal_the_angle_forms() {
+        for k in 0..=89 {
+            let t = (k as f64).to_radians();
+            for n in [1.33, 1.5, 1.6] {
+                assert!(
+                    (specular_dolp_cos(n, t.cos()) - {
+                        let (s, c) = (t.sin(), t.cos());
+                        2.0 * s * s * c * (n * n - s * s).sqrt()
+                            / (n * n - s * s - n * n * s * s + 2.0 * s.powi(4))
+                    })
+                    .abs()
+                        < 1e-12
+                );
+                let diffuse = {
+                    let (s2, c) = (t.sin().powi(2), t.cos());
+                    (n - 1.0 / n).powi(2) * s2
+                        / (2.0 + 2.0 * n * n - (n + 1.0 / n).powi(2) * s2
+                            + 4.0 * c * (n * n - s2).sqrt())
+                };
+                assert!((diffuse_dolp_cos(n, t.cos()) - diffuse).abs() < 1e-12);
+            }
+        }
+        for k in 0..72 {
+            let phi = (k as f32 * 5.0 + 1.0).to_radians();
+            let (x, y) = (0.7 * phi.cos(), 0.7 * phi.sin());
+            let (c2, s2) = double_angle(x, y);
+            assert!((c2 - (2.0 * phi).cos()).abs() < 1e-6, "{k}");
+            assert!((s2 - (2.0 * phi).sin()).abs() < 1e-6, "{k}");
+        }
+        assert_eq!(double_angle(0.0, 0.0), (1.0, 0.0));
     }
 
     #[test]
