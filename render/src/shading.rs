@@ -97,7 +97,10 @@ pub fn glint(n: Vec3, view_dir: Vec3, to_light: Vec3, roughness: f32) -> f32 {
         return 0.0;
     }
     let m = lobe_exponent(roughness);
-    (m + 2.0) / std::f32::consts::TAU * c.powf(m) * cos_i
+    // matte materials (roughness above 0.82) have m = 1, where c^m = c
+    // exactly: no powf for most of a scene's pixels
+    let lobe = if m == 1.0 { c } else { c.powf(m) };
+    (m + 2.0) / std::f32::consts::TAU * lobe * cos_i
 }
 
 /// Camera exposure: linear radiance to [0, 1] before the tone curve.
@@ -195,6 +198,12 @@ mod tests {
         // a light below the surface gives none
         assert_eq!(glint(n, view, -sun, 0.1), 0.0);
         assert_eq!(lobe_exponent(1.0), 1.0);
+        // a matte lobe (m = 1) skips powf and gives its value to the bit
+        let off_mirror = Vec3::new(sun.x, 0.3, -sun.z).normalize();
+        let mirror = off_mirror - 2.0 * off_mirror.dot(n) * n;
+        let c = mirror.dot(sun);
+        let want = 3.0 / std::f32::consts::TAU * c.powf(1.0) * sun.z;
+        assert_eq!(glint(n, off_mirror, sun, 0.9).to_bits(), want.to_bits());
         assert_eq!(lobe_exponent(0.0), 2000.0);
     }
 
