@@ -168,7 +168,12 @@ fn shade(l: &SceneLighting, s: &crate::gbuffer::GSample, origin: Vec3) -> Vec3 {
 fn bilinear_wrap(img: &[Vec3], w: usize, h: usize, x: f32, y: f32) -> Vec3 {
     let (x0, y0) = (floor_i32(x), floor_i32(y));
     let (fx, fy) = (x - x0 as f32, y - y0 as f32);
-    let xi = |k: i32| k.rem_euclid(w as i32) as usize;
+    // x0 lies within -1 .. w - 1 (lookups within -0.5 .. w): one wrap at
+    // most, without rem_euclid's integer division
+    let xi = |k: i32| {
+        let k = if k < 0 { k + w as i32 } else { k };
+        (if k >= w as i32 { k - w as i32 } else { k }) as usize
+    };
     let yi = |k: i32| k.clamp(0, h as i32 - 1) as usize;
     let p = |xx: i32, yy: i32| img[yi(yy) * w + xi(xx)];
     let top = p(x0, y0).lerp(p(x0 + 1, y0), fx);
