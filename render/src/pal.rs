@@ -11,6 +11,9 @@ use glam::{DVec3, Vec3};
 use kennel_scenes::lighting::SceneLighting;
 use rayon::prelude::*;
 
+/// Side of the square tiles the raw image is remapped in (pixels).
+const RAW_TILE: usize = 64;
+
 /// The PAL renderer: rays and remap tables, built once per resolution.
 #[derive(Debug)]
 pub struct PalRenderer {
@@ -120,10 +123,7 @@ impl PalRenderer {
             .enumerate()
             .map(|(i, s)| aa.mean(i, s, |x| shade(l, x, g.origin_world_m)))
             .collect();
-        let (w, rows) = (
-            self.pano_rays.width as usize,
-            self.pano_rays.height as usize,
-        );
+        let w = self.pano_rays.width as usize;
         // ERP strip: rows_above .. rows_above + H of the panorama
         let h = self.strip.height as usize;
         let r0 = self.rows_above as usize;
@@ -131,24 +131,50 @@ impl PalRenderer {
             .into_par_iter()
             .flat_map_iter(|i| exposure.encode(radiance[r0 * w + i], frame_key ^ (i as u64) << 1))
             .collect();
-        let raw_rgb: Vec<u8> = self
-            .raw_lut
-            .par_iter()
-            .enumerate()
-            .flat_map_iter(|(i, lut)| match lut {
-                None => [0u8; 3],
-                Some((x, y)) => exposure.encode(
-                    bilinear_wrap(&radiance, w, rows, *x, *y),
-                    frame_key ^ ((i as u64) << 1 | 1),
-                ),
-            })
-            .collect();
+        let raw_rgb = self.remap_raw(&radiance, &exposure, frame_key);
         PalImages {
             raw_rgb,
             erp_rgb,
             pano_gbuffer: g,
             erp_samples: r0 * w..(r0 + h) * w,
         }
+    }
+
+    /// The raw image from the panorama's radiance (linear RGB, `pano_rays`'
+    /// layout): each valid raw pixel samples it bilinearly through the OCam
+    /// lookup and is exposed with its own noise; black outside the band.
+    fn remap_raw(&self, radiance: &[Vec3], exposure: &Exposure, frame_key: u64) -> Vec<u8> {
+        let (w, rows) = (
+            self.pano_rays.width as usize,
+            self.pano_rays.height as usize,
+        );
+        // in tiles of RAW_TILE x RAW_TILE pixels: a raw row crosses the
+        // panorama's rows at the sides of the ring, so row order jumped a
+        // panorama row (48 KB) per pixel there; a tile reads a compact patch
+        let raw_w = self.ocam.width as usize;
+        let mut raw_rgb = vec![0u8; self.raw_lut.len() * 3];
+        raw_rgb
+            .par_chunks_mut(raw_w * 3 * RAW_TILE)
+            .enumerate()
+            .for_each(|(band, out)| {
+                let band_rows = out.len() / (raw_w * 3);
+                for x0 in (0..raw_w).step_by(RAW_TILE) {
+                    for r in 0..band_rows {
+                        for col in x0..(x0 + RAW_TILE).min(raw_w) {
+                            let i = (band * RAW_TILE + r) * raw_w + col;
+                            if let Some((x, y)) = self.raw_lut[i] {
+                                let px = exposure.encode(
+                                    bilinear_wrap(radiance, w, rows, x, y),
+                                    frame_key ^ ((i as u64) << 1 | 1),
+                                );
+                                let o = (r * raw_w + col) * 3;
+                                out[o..o + 3].copy_from_slice(&px);
+                            }
+                        }
+                    }
+                }
+            });
+        raw_rgb
     }
 
     /// The OCam-frame direction of an ERP pixel centre (for masks and tests).
@@ -184,6 +210,33 @@ fn bilinear_wrap(img: &[Vec3], w: usize, h: usize, x: f32, y: f32) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_tiled_raw_remap_equals_the_per_pixel_definition() {
+        // divisor 8: 306 x 256 raw pixels, tiles cut at the right and bottom
+        let r = PalRenderer::new(8);
+        let n = r.pano_rays.dirs.len();
+        let radiance: Vec<Vec3> = (0..n)
+            .map(|i| Vec3::new((i % 97) as f32 / 97.0, (i % 13) as f32 / 20.0, 0.3))
+            .collect();
+        let e = Exposure {
+            gain: 1.4,
+            read_noise: 1.0,
+            shot: 0.25,
+        };
+        let (w, rows) = (r.pano_rays.width as usize, r.pano_rays.height as usize);
+        let want: Vec<u8> = (0..r.raw_lut.len())
+            .flat_map(|i| match r.raw_lut[i] {
+                None => [0u8; 3],
+                Some((x, y)) => e.encode(
+                    bilinear_wrap(&radiance, w, rows, x, y),
+                    9 ^ ((i as u64) << 1 | 1),
+                ),
+            })
+            .collect();
+        assert_eq!(r.remap_raw(&radiance, &e, 9), want);
+        assert!(want.iter().any(|&v| v > 0));
+    }
 
     #[test]
     fn raw_band_is_a_ring_and_lut_points_into_the_panorama() {
