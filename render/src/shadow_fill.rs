@@ -45,66 +45,54 @@ where
                 }
             }
         });
+    // pixel (x, y)'s value from its anchors
+    let fill = |x: usize, y: usize| -> Option<T> {
+        let i = y * w + x;
+        let (odd_x, odd_y) = (x % 2 == 1, y % 2 == 1);
+        if !odd_x && !odd_y {
+            return anchors[i];
+        }
+        if !candidate(i) {
+            return None;
+        }
+        let mut around = [(0i64, 0i64); 4];
+        let n = match (odd_x, odd_y) {
+            (true, false) => {
+                around[..2].copy_from_slice(&[(-1, 0), (1, 0)]);
+                2
+            }
+            (false, true) => {
+                around[..2].copy_from_slice(&[(0, -1), (0, 1)]);
+                2
+            }
+            _ => {
+                around = [(-1, -1), (1, -1), (-1, 1), (1, 1)];
+                4
+            }
+        };
+        let mut common: Option<T> = None;
+        for &(dx, dy) in &around[..n] {
+            let (ax, ay) = (x as i64 + dx, y as i64 + dy);
+            if ax < 0 || ay < 0 || ax >= w as i64 || ay >= h as i64 {
+                return Some(exact(i));
+            }
+            let a = ay as usize * w + ax as usize;
+            match anchors[a] {
+                Some(v) if compatible(i, a) && common.is_none_or(|c| c == v) => common = Some(v),
+                _ => return Some(exact(i)),
+            }
+        }
+        Some(common.unwrap_or_else(|| exact(i)))
+    };
     let mut out: Vec<Option<T>> = vec![None; w * h];
     out.par_chunks_mut(w.max(1))
         .enumerate()
         .for_each(|(y, row)| {
             for (x, px) in row.iter_mut().enumerate() {
-                *px = fill_pixel(x, y, w, h, &anchors, &candidate, &compatible, &exact);
+                *px = fill(x, y);
             }
         });
     out
-}
-
-/// Pixel (x, y)'s value from its anchors `anchors` (see [`fill_from_anchors`]).
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn fill_pixel<T: Copy + PartialEq>(
-    x: usize,
-    y: usize,
-    w: usize,
-    h: usize,
-    anchors: &[Option<T>],
-    candidate: &impl Fn(usize) -> bool,
-    compatible: &impl Fn(usize, usize) -> bool,
-    exact: &impl Fn(usize) -> T,
-) -> Option<T> {
-    let i = y * w + x;
-    let (odd_x, odd_y) = (x % 2 == 1, y % 2 == 1);
-    if !odd_x && !odd_y {
-        return anchors[i];
-    }
-    if !candidate(i) {
-        return None;
-    }
-    let mut around = [(0i64, 0i64); 4];
-    let n = match (odd_x, odd_y) {
-        (true, false) => {
-            around[..2].copy_from_slice(&[(-1, 0), (1, 0)]);
-            2
-        }
-        (false, true) => {
-            around[..2].copy_from_slice(&[(0, -1), (0, 1)]);
-            2
-        }
-        _ => {
-            around = [(-1, -1), (1, -1), (-1, 1), (1, 1)];
-            4
-        }
-    };
-    let mut common: Option<T> = None;
-    for &(dx, dy) in &around[..n] {
-        let (ax, ay) = (x as i64 + dx, y as i64 + dy);
-        if ax < 0 || ay < 0 || ax >= w as i64 || ay >= h as i64 {
-            return Some(exact(i));
-        }
-        let a = ay as usize * w + ax as usize;
-        match anchors[a] {
-            Some(v) if compatible(i, a) && common.is_none_or(|c| c == v) => common = Some(v),
-            _ => return Some(exact(i)),
-        }
-    }
-    Some(common.unwrap_or_else(|| exact(i)))
 }
 
 #[cfg(test)]

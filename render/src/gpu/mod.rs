@@ -646,20 +646,20 @@ mod tests {
         assert_eq!(neighbourhood(&[5], 1, 1, 0), (5, None, false));
     }
 
-    #[test]
-    fn the_shader_is_valid_wgsl() {
-        let module = naga::front::wgsl::parse_str(VISIBILITY_WGSL).expect("parses");
+    /// Parses and validates a WGSL source with naga; its entry points' names.
+    pub(crate) fn validated_entry_points(wgsl: &str) -> Vec<String> {
+        let module = naga::front::wgsl::parse_str(wgsl).expect("parses");
         naga::valid::Validator::new(
             naga::valid::ValidationFlags::all(),
             naga::valid::Capabilities::all(),
         )
         .validate(&module)
         .expect("validates");
-        let entry: Vec<&str> = module
-            .entry_points
-            .iter()
-            .map(|e| e.name.as_str())
-            .collect();
-        assert_eq!(entry, ["vs", "fs"]);
+        module.entry_points.iter().map(|e| e.name.clone()).collect()
+    }
+
+    #[test]
+    fn the_shader_is_valid_wgsl() {
+        assert_eq!(validated_entry_points(VISIBILITY_WGSL), ["vs", "fs"]);
     }
 }

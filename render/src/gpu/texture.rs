@@ -128,18 +128,7 @@ mod tests {
 
     #[test]
     fn the_shader_is_valid_wgsl() {
-        let module = naga::front::wgsl::parse_str(TEXTURE_WGSL).expect("parses");
-        naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::all(),
-        )
-        .validate(&module)
-        .expect("validates");
-        let entry: Vec<&str> = module
-            .entry_points
-            .iter()
-            .map(|e| e.name.as_str())
-            .collect();
+        let entry = crate::gpu::tests::validated_entry_points(TEXTURE_WGSL);
         assert_eq!(entry, ["texture_points"]);
     }
 
