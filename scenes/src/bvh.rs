@@ -1,33 +1,30 @@
 //! A bounding volume hierarchy over the scene's triangles for fast ray casts.
 //!
-//! Binned SAH build (12 bins, leaves of at most 4 triangles), depth-first
-//! node order, closest-hit traversal with precomputed inverse directions and
-//! branch-free slab tests, Moller-Trumbore triangle tests. parry3d's generic
-//! BVH measured about 3x slower on the scenes' camera rays (see
-//! docs/ARCHITECTURE.md); parry stays the reference the tests check against.
+//! A binned SAH binary tree collapsed into four-wide nodes ([`crate::bvh_build`]):
+//! each node tests a ray against its four children's boxes at once and each
+//! leaf holds packets of four triangles tested at once ([`crate::bvh_lanes`]),
+//! nearest child first, with Moller-Trumbore per triangle. Measured against
+//! the binary tree this replaced, and parry3d's generic BVH (about 3x slower
+//! than the binary tree), in docs/ARCHITECTURE.md; parry stays the reference
+//! the tests check against.
 
+use crate::bvh_build::{binary_sah, collapse};
+use crate::bvh_lanes::{child, intersect4, slab4, BoxRay, Child, Node4, TriPacket, EMPTY};
 use glam::Vec3;
+use std::cell::RefCell;
 
-const BINS: usize = 12;
-const MAX_LEAF: usize = 4;
-
-#[derive(Clone, Copy, Debug)]
-struct Node {
-    min: Vec3,
-    max: Vec3,
-    /// Leaf: first triangle index; interior: index of the left child (right = left + 1).
-    first_or_left: u32,
-    /// Triangles in a leaf; 0 for interior nodes.
-    count: u32,
+thread_local! {
+    /// Each thread's traversal stack, kept between rays: a fresh array per ray
+    /// would be zeroed every time (8 % of a frame's profile).
+    static STACK: RefCell<Vec<(u32, f32)>> = const { RefCell::new(Vec::new()) };
 }
 
 /// A triangle BVH. Triangle ids in hits are the caller's ids.
 #[derive(Clone, Debug)]
 pub struct TriangleBvh {
-    nodes: Vec<Node>,
-    /// Per (reordered) triangle: v0, edge1, edge2.
-    tris: Vec<[Vec3; 3]>,
-    ids: Vec<u32>,
+    /// Interior nodes, root first.
+    nodes: Vec<Node4>,
+    packets: Vec<TriPacket>,
 }
 
 /// A closest hit.
@@ -39,161 +36,22 @@ pub struct BvhHit {
     pub triangle: u32,
 }
 
-#[derive(Clone, Copy)]
-struct Bounds {
-    min: Vec3,
-    max: Vec3,
-}
-
-impl Bounds {
-    const EMPTY: Bounds = Bounds {
-        min: Vec3::splat(f32::INFINITY),
-        max: Vec3::splat(f32::NEG_INFINITY),
-    };
-    fn grow(&mut self, p: Vec3) {
-        self.min = self.min.min(p);
-        self.max = self.max.max(p);
-    }
-    fn union(&mut self, o: &Bounds) {
-        self.min = self.min.min(o.min);
-        self.max = self.max.max(o.max);
-    }
-    fn area(&self) -> f32 {
-        let d = (self.max - self.min).max(Vec3::ZERO);
-        d.x * d.y + d.y * d.z + d.z * d.x
-    }
-}
-
 impl TriangleBvh {
     /// Builds the hierarchy over triangles given as corner triples.
     pub fn build(triangles: &[[Vec3; 3]]) -> TriangleBvh {
-        let n = triangles.len();
-        let mut order: Vec<u32> = (0..n as u32).collect();
-        let boxes: Vec<Bounds> = triangles
-            .iter()
-            .map(|t| {
-                let mut b = Bounds::EMPTY;
-                t.iter().for_each(|&p| b.grow(p));
-                b
-            })
-            .collect();
-        let centroids: Vec<Vec3> = boxes.iter().map(|b| (b.min + b.max) * 0.5).collect();
-        let mut nodes = Vec::with_capacity(2 * n.max(1));
-        nodes.push(Node {
-            min: Vec3::ZERO,
-            max: Vec3::ZERO,
-            first_or_left: 0,
-            count: n as u32,
-        });
-        let mut stack = vec![0usize];
-        while let Some(ni) = stack.pop() {
-            let (first, count) = (nodes[ni].first_or_left as usize, nodes[ni].count as usize);
-            let mut b = Bounds::EMPTY;
-            let mut cb = Bounds::EMPTY;
-            for &t in &order[first..first + count] {
-                b.union(&boxes[t as usize]);
-                cb.grow(centroids[t as usize]);
-            }
-            nodes[ni].min = b.min;
-            nodes[ni].max = b.max;
-            if count <= MAX_LEAF {
-                continue;
-            }
-            // binned SAH over the centroid bounds' axes
-            let mut best = (f32::INFINITY, 0usize, 0usize);
-            let extent = cb.max - cb.min;
-            for axis in 0..3 {
-                if extent[axis] <= 1e-9 {
-                    continue;
-                }
-                let mut bins = [(Bounds::EMPTY, 0usize); BINS];
-                let scale = BINS as f32 / extent[axis];
-                for &t in &order[first..first + count] {
-                    let k = (((centroids[t as usize][axis] - cb.min[axis]) * scale) as usize)
-                        .min(BINS - 1);
-                    bins[k].0.union(&boxes[t as usize]);
-                    bins[k].1 += 1;
-                }
-                let mut right_area = [0.0f32; BINS];
-                let mut right_count = [0usize; BINS];
-                let (mut acc, mut cnt) = (Bounds::EMPTY, 0usize);
-                for k in (1..BINS).rev() {
-                    acc.union(&bins[k].0);
-                    cnt += bins[k].1;
-                    right_area[k] = acc.area();
-                    right_count[k] = cnt;
-                }
-                let (mut acc, mut cnt) = (Bounds::EMPTY, 0usize);
-                for k in 0..BINS - 1 {
-                    acc.union(&bins[k].0);
-                    cnt += bins[k].1;
-                    if cnt == 0 || right_count[k + 1] == 0 {
-                        continue;
-                    }
-                    let cost =
-                        acc.area() * cnt as f32 + right_area[k + 1] * right_count[k + 1] as f32;
-                    if cost < best.0 {
-                        best = (cost, axis, k + 1);
-                    }
-                }
-            }
-            let leaf_cost = b.area() * count as f32;
-            if best.0 >= leaf_cost && count <= 16 {
-                continue;
-            }
-            let mid = if best.0.is_finite() {
-                let (axis, split) = (best.1, best.2);
-                let scale = BINS as f32 / extent[axis];
-                let slice = &mut order[first..first + count];
-                let mut i = 0;
-                for j in 0..slice.len() {
-                    let k = (((centroids[slice[j] as usize][axis] - cb.min[axis]) * scale)
-                        as usize)
-                        .min(BINS - 1);
-                    if k < split {
-                        slice.swap(i, j);
-                        i += 1;
-                    }
-                }
-                i
-            } else {
-                count / 2 // all centroids coincide: split in the middle
-            };
-            let left = nodes.len();
-            nodes.push(Node {
-                min: Vec3::ZERO,
-                max: Vec3::ZERO,
-                first_or_left: first as u32,
-                count: mid as u32,
-            });
-            nodes.push(Node {
-                min: Vec3::ZERO,
-                max: Vec3::ZERO,
-                first_or_left: (first + mid) as u32,
-                count: (count - mid) as u32,
-            });
-            nodes[ni].first_or_left = left as u32;
-            nodes[ni].count = 0;
-            stack.push(left + 1);
-            stack.push(left);
-        }
-        let tris = order.iter().map(|&t| {
-            let [a, b, c] = triangles[t as usize];
-            [a, b - a, c - a]
-        });
+        let wide = collapse(&binary_sah(triangles), triangles);
         TriangleBvh {
-            nodes,
-            tris: tris.collect(),
-            ids: order,
+            nodes: wide.nodes,
+            packets: wide.packets,
         }
     }
 
-    /// Number of nodes.
+    /// Number of (four-wide) nodes.
     pub fn node_count(&self) -> usize {
         self.nodes.len()
     }
 
-    /// The closest hit with t in (0, t_max] of the ray origin + t dir; both faces count.
+    /// The closest hit with t in (0, t_max) of the ray origin + t dir; both faces count.
     pub fn cast(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<BvhHit> {
         self.traverse(origin, dir, t_max, false)
     }
@@ -204,110 +62,92 @@ impl TriangleBvh {
     }
 
     fn traverse(&self, origin: Vec3, dir: Vec3, t_max: f32, any: bool) -> Option<BvhHit> {
-        if self.tris.is_empty() {
+        if self.nodes.is_empty() {
             return None;
         }
-        let inv = Vec3::ONE / dir;
+        let ray = BoxRay::new(origin, dir);
         let mut best_t = t_max;
         let mut best: Option<u32> = None;
-        let mut stack = [0u32; 64];
-        let mut sp = 0usize;
-        let mut node = 0usize;
-        slab(&self.nodes[0], origin, inv, best_t)?;
-        loop {
-            let n = &self.nodes[node];
-            if n.count > 0 {
-                let first = n.first_or_left as usize;
-                for i in first..first + n.count as usize {
-                    if let Some(t) = intersect(&self.tris[i], origin, dir, best_t) {
-                        best_t = t;
-                        best = Some(i as u32);
-                        if any {
-                            return Some(BvhHit {
-                                t,
-                                triangle: self.ids[i],
-                            });
-                        }
-                    }
-                }
-            } else {
-                let l = n.first_or_left as usize;
-                let (tl, tr) = (
-                    slab(&self.nodes[l], origin, inv, best_t),
-                    slab(&self.nodes[l + 1], origin, inv, best_t),
-                );
-                match (tl, tr) {
-                    (Some(a), Some(b)) => {
-                        let (near, far) = if a <= b { (l, l + 1) } else { (l + 1, l) };
-                        if sp < stack.len() {
-                            stack[sp] = far as u32;
-                            sp += 1;
-                        }
-                        node = near;
-                        continue;
-                    }
-                    (Some(_), None) => {
-                        node = l;
-                        continue;
-                    }
-                    (None, Some(_)) => {
-                        node = l + 1;
-                        continue;
-                    }
-                    (None, None) => {}
-                }
-            }
-            // pop, skipping nodes that cannot beat the current best
+        STACK.with_borrow_mut(|stack| {
+            // children waiting: (reference, entry distance)
+            stack.clear();
+            let mut cur = 0u32;
             loop {
-                if sp == 0 {
-                    return best.map(|i| BvhHit {
-                        t: best_t,
-                        triangle: self.ids[i as usize],
-                    });
+                match child(cur) {
+                    Child::Node(i) => {
+                        let n = &self.nodes[i];
+                        let (t_near, mask) = slab4(n, &ray, best_t);
+                        if mask != 0 {
+                            let k = mask.trailing_zeros() as usize;
+                            let rest = mask & (mask - 1);
+                            if rest == 0 {
+                                // one child entered: descend, nothing to keep
+                                cur = n.child[k];
+                                continue;
+                            }
+                            let k2 = rest.trailing_zeros() as usize;
+                            if rest & (rest - 1) == 0 {
+                                // two: descend into the nearer, keep the farther
+                                let (near, far) = if t_near[k2] < t_near[k] {
+                                    (k2, k)
+                                } else {
+                                    (k, k2)
+                                };
+                                stack.push((n.child[far], t_near[far]));
+                                cur = n.child[near];
+                                continue;
+                            }
+                            // three or four: keep them farthest first, descend into the top
+                            let base = stack.len();
+                            let mut m = mask;
+                            while m != 0 {
+                                let k = m.trailing_zeros() as usize;
+                                m &= m - 1;
+                                stack.push((n.child[k], t_near[k]));
+                                let mut j = stack.len() - 1;
+                                while j > base && stack[j - 1].1 < stack[j].1 {
+                                    stack.swap(j - 1, j);
+                                    j -= 1;
+                                }
+                            }
+                            cur = stack.pop().map_or(EMPTY, |e| e.0);
+                            continue;
+                        }
+                    }
+                    Child::Leaf { first, count } => {
+                        for p in &self.packets[first..first + count] {
+                            let t = intersect4(p, origin, dir, best_t);
+                            for k in 0..4 {
+                                if t[k] < best_t {
+                                    best_t = t[k];
+                                    best = Some(p.id[k]);
+                                    if any {
+                                        return;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    Child::Empty => {}
                 }
-                sp -= 1;
-                let cand = stack[sp] as usize;
-                if slab(&self.nodes[cand], origin, inv, best_t).is_some() {
-                    node = cand;
-                    break;
+                // next: the nearest kept child that can still beat the best hit
+                loop {
+                    match stack.pop() {
+                        None => return,
+                        Some((r, t_enter)) if t_enter <= best_t => {
+                            cur = r;
+                            break;
+                        }
+                        Some(_) => {}
+                    }
                 }
             }
-        }
+        });
+        best.map(|triangle| BvhHit {
+            t: best_t,
+            triangle,
+        })
     }
-}
-
-/// Entry distance of the ray into the node's box if below `t_max`.
-#[inline(always)]
-fn slab(n: &Node, origin: Vec3, inv: Vec3, t_max: f32) -> Option<f32> {
-    let t0 = (n.min - origin) * inv;
-    let t1 = (n.max - origin) * inv;
-    let tmin = t0.min(t1).max_element().max(0.0);
-    let tmax = t0.max(t1).min_element().min(t_max);
-    (tmin <= tmax).then_some(tmin)
-}
-
-/// Moller-Trumbore; both faces; t in (1e-6, t_max).
-#[inline(always)]
-fn intersect(tri: &[Vec3; 3], origin: Vec3, dir: Vec3, t_max: f32) -> Option<f32> {
-    let [v0, e1, e2] = *tri;
-    let p = dir.cross(e2);
-    let det = e1.dot(p);
-    if det.abs() < 1e-12 {
-        return None;
-    }
-    let inv_det = 1.0 / det;
-    let s = origin - v0;
-    let u = s.dot(p) * inv_det;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
-    }
-    let q = s.cross(e1);
-    let v = dir.dot(q) * inv_det;
-    if v < 0.0 || u + v > 1.0 {
-        return None;
-    }
-    let t = e2.dot(q) * inv_det;
-    (t > 1e-6 && t < t_max).then_some(t)
 }
 
 #[cfg(test)]
@@ -379,5 +219,40 @@ mod tests {
         assert!(b.cast(Vec3::new(3.0, 0.0, 0.0), Vec3::X, 10.0).is_none());
         assert!(!b.occluded(Vec3::new(-1.0, 0.0, 0.0), Vec3::X, 0.5));
         assert!(b.occluded(Vec3::new(-1.0, 0.0, 0.0), Vec3::X, 1.5));
+    }
+
+    #[test]
+    fn a_ray_in_a_box_face_plane_hits_the_edge_on_it() {
+        // ground strips of 4 x 1 m on one side of y = 0, where the tree's boxes
+        // have faces; the ray runs in that plane (origin and direction y exactly
+        // 0) and meets the strips' edge. The binary tree missed it when the
+        // faces were the boxes' minimum (0 * inf = NaN in its slab test).
+        for side in [1.0f32, -1.0] {
+            let tris: Vec<[Vec3; 3]> = (0..16)
+                .flat_map(|k| {
+                    let (y0, y1) = (side * k as f32, side * (k + 1) as f32);
+                    [
+                        [
+                            Vec3::new(0.0, y0, 0.0),
+                            Vec3::new(4.0, y0, 0.0),
+                            Vec3::new(4.0, y1, 0.0),
+                        ],
+                        [
+                            Vec3::new(0.0, y0, 0.0),
+                            Vec3::new(4.0, y1, 0.0),
+                            Vec3::new(0.0, y1, 0.0),
+                        ],
+                    ]
+                })
+                .collect();
+            let b = TriangleBvh::build(&tris);
+            let (o, d) = (
+                Vec3::new(0.5, 0.0, 1.0),
+                Vec3::new(2.0, 0.0, -1.0).normalize(),
+            );
+            let h = b.cast(o, d, 10.0).expect("the edge is hit");
+            assert!((h.t - 5f32.sqrt()).abs() < 1e-5, "{side}: {}", h.t);
+            assert!(b.occluded(o, d, 10.0));
+        }
     }
 }

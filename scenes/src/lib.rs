@@ -7,6 +7,8 @@
 
 pub mod actors;
 pub mod bvh;
+mod bvh_build;
+mod bvh_lanes;
 pub mod class;
 pub mod gltf_export;
 pub mod gltf_import;
