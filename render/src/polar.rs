@@ -5,11 +5,12 @@
 //! Angles are measured in the image from the +x (right) axis towards -y (up).
 
 use crate::gbuffer::GSample;
+use crate::shading::round_to_u8;
 use crate::shading::{sky_radiance, surface_radiance};
 use glam::{Affine3A, Vec3};
 use kennel_scenes::lighting::SceneLighting;
 use kennel_scenes::material::material;
-use kennel_scenes::rng::hash_normal3_fast;
+use kennel_scenes::rng::hash_normal4_fast;
 use rayon::prelude::*;
 
 /// RIG.md: degree of linear polarization of specular reflection.
@@ -154,33 +155,32 @@ pub fn polar_mosaic(
     frame_key: u64,
 ) -> Vec<u8> {
     let gain = polar_gain(l);
-    samples
-        .par_iter()
-        .enumerate()
-        .with_min_len(1024)
-        .flat_map_iter(|(i, s)| {
-            let (x, y) = (i as u32 % width, i as u32 / width);
-            let ch = bayer_rg_channel(x, y);
+    let w = width as usize;
+    // row by row, so that no pixel needs a division for its column and row
+    let mut out = vec![0u8; samples.len() * 4];
+    out.par_chunks_mut(w * 4).enumerate().for_each(|(y, row)| {
+        for (x, px) in row.chunks_exact_mut(4).enumerate() {
+            let i = y * w + x;
+            let ch = bayer_rg_channel(x as u32, y as u32);
             let st = match aa.of_pixel(i) {
-                None => stokes(l, s, origin, camera_from_world),
+                None => stokes(l, &samples[i], origin, camera_from_world),
                 Some(sub) => {
                     Stokes::mean(sub.iter().map(|x| stokes(l, x, origin, camera_from_world)))
                 }
             };
             let key = frame_key ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-            let (n012, n3) = (hash_normal3_fast(key), hash_normal3_fast(key ^ 1)[0]);
-            let noise = [n012[0], n012[1], n012[2], n3];
-            let mut px = [0u8; 4];
+            let noise = hash_normal4_fast(key);
             let (s0, s1, s2) = (st.s0[ch], st.s1[ch], st.s2[ch]);
-            for (k, (c2, s2a)) in CHANNEL_COS_SIN_2A.iter().enumerate() {
+            for k in 0..4 {
+                let (c2, s2a) = CHANNEL_COS_SIN_2A[k];
                 // I_a = (S0 + S1 cos 2a + S2 sin 2a) / 2 for this pixel's Bayer colour
                 let v = 0.5 * (s0 + s1 * c2 + s2 * s2a) * gain * 255.0;
-                let sigma = (1.0 + 0.25 * v.max(0.0)).sqrt();
-                px[k] = (v + sigma * noise[k] + 0.5).clamp(0.0, 255.0) as u8;
+                let sigma = (1.0 + 0.25 * if v > 0.0 { v } else { 0.0 }).sqrt();
+                px[k] = round_to_u8(v + sigma * noise[k]);
             }
-            px
-        })
-        .collect()
+        }
+    });
+    out
 }
 
 #[cfg(test)]

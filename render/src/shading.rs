@@ -130,18 +130,43 @@ impl Exposure {
         }
     }
 
-    /// Linear radiance to an sRGB-like 8-bit code with noise keyed by `key`.
+    /// Linear radiance to an sRGB-like 8-bit code with noise keyed by `key`:
+    /// the tone curve, then read and shot noise, rounded to the nearest code.
+    ///
+    /// Written lane by lane over the three channels (the compiler packs the
+    /// arithmetic and the square roots), with float-to-integer steps by the
+    /// 2^23 rounding trick instead of Rust's saturating casts, each of which
+    /// costs seven instructions and two branches.
+    #[inline]
     pub fn encode(&self, radiance: Vec3, key: u64) -> [u8; 3] {
-        let noise = hash_normal3_fast(key);
+        let n = hash_normal3_fast(key);
+        let noise = [n[0], n[1], n[2], 0.0];
+        let linear = [radiance.x, radiance.y, radiance.z, 0.0];
         let table = tone_table();
-        let mut out = [0u8; 3];
+        let mut v = [0.0f32; 4];
         for c in 0..3 {
-            let v = tone_from(table, (radiance[c] * self.gain).clamp(0.0, 1.0));
-            let sigma = (self.read_noise * self.read_noise + self.shot * v).sqrt();
-            out[c] = (v + sigma * noise[c] + 0.5).clamp(0.0, 255.0) as u8;
+            v[c] = tone_from(table, linear[c] * self.gain);
         }
-        out
+        let read2 = self.read_noise * self.read_noise;
+        let mut code = [0u8; 4];
+        for c in 0..4 {
+            let sigma = (read2 + self.shot * v[c]).sqrt();
+            code[c] = round_to_u8(v[c] + sigma * noise[c]);
+        }
+        [code[0], code[1], code[2]]
     }
+}
+
+/// 2^23: adding it to a float in [0, 2^23) rounds it to an integer (to the
+/// nearest, ties to even) held in the low mantissa bits.
+const ROUNDER: f32 = 8_388_608.0;
+
+/// `x` clamped to 0 ..= 255 and rounded to the nearest integer (ties to even).
+#[inline(always)]
+pub(crate) fn round_to_u8(x: f32) -> u8 {
+    let x = if x > 0.0 { x } else { 0.0 };
+    let x = if x < 255.0 { x } else { 255.0 };
+    (x + ROUNDER).to_bits() as u8
 }
 
 /// Entries of the tone-curve table over linear [0, 1].
@@ -154,20 +179,29 @@ pub fn tone_curve(v: f32) -> f32 {
 }
 
 /// The tone curve's table, built on first use.
-fn tone_table() -> &'static [f32] {
-    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
+#[inline]
+fn tone_table() -> &'static [f32; TONE_TABLE_LEN + 1] {
+    static TABLE: OnceLock<[f32; TONE_TABLE_LEN + 1]> = OnceLock::new();
     TABLE.get_or_init(|| {
-        (0..=TONE_TABLE_LEN)
-            .map(|i| (i as f32 / TONE_TABLE_LEN as f32).powf(1.0 / 2.2) * 255.0)
-            .collect()
+        std::array::from_fn(|i| (i as f32 / TONE_TABLE_LEN as f32).powf(1.0 / 2.2) * 255.0)
     })
 }
 
-/// [`tone_curve`] from its table `t` (fetched once per pixel, not per channel).
-#[inline]
-fn tone_from(t: &[f32], v: f32) -> f32 {
-    let u = v.clamp(0.0, 1.0) * TONE_TABLE_LEN as f32;
-    let i = (u as usize).min(TONE_TABLE_LEN - 1);
+/// [`tone_curve`] from its table `t` (fetched once per pixel, not per channel);
+/// `v` is clamped to [0, 1].
+#[inline(always)]
+fn tone_from(t: &[f32; TONE_TABLE_LEN + 1], v: f32) -> f32 {
+    let u = v * TONE_TABLE_LEN as f32;
+    let u = if u > 0.0 { u } else { 0.0 };
+    let u = if u < TONE_TABLE_LEN as f32 {
+        u
+    } else {
+        TONE_TABLE_LEN as f32
+    };
+    // floor(u) as the rounding of u - 0.5; at an integer u this may give
+    // u - 1 with weight 1 on the next entry, the same value
+    let below = if u > 0.5 { u - 0.5 } else { 0.0 };
+    let i = (((below + ROUNDER).to_bits() & 0x7F_FFFF) as usize).min(TONE_TABLE_LEN - 1);
     let f = u - i as f32;
     t[i] + (t[i + 1] - t[i]) * f
 }
@@ -222,6 +256,63 @@ mod tests {
         // within [-1, 1], spread over most of it, mean near zero
         assert!(lo >= -1.0 && hi <= 1.0 && hi - lo > 1.0, "{lo} {hi}");
         assert!((sum / n as f64).abs() < 0.05, "{}", sum / n as f64);
+    }
+
+    #[test]
+    fn rounding_to_codes_clamps_and_rounds_to_nearest() {
+        for (x, want) in [
+            (-3.0f32, 0u8),
+            (0.49, 0),
+            (0.51, 1),
+            (2.5, 2),
+            (3.5, 4),
+            (127.2, 127),
+            (254.6, 255),
+            (300.0, 255),
+            (f32::NAN, 0),
+        ] {
+            assert_eq!(round_to_u8(x), want, "{x}");
+        }
+        // the table lookup at both ends and on its nodes
+        let t = tone_table();
+        assert_eq!(tone_from(t, 0.0), 0.0);
+        assert_eq!(tone_from(t, -1.0), 0.0);
+        assert_eq!(tone_from(t, 1.0), 255.0);
+        assert_eq!(tone_from(t, 7.0), 255.0);
+        for i in [1usize, 17, 2048, 4095] {
+            let v = i as f32 / TONE_TABLE_LEN as f32;
+            assert!((tone_from(t, v) - t[i]).abs() <= 1e-4 * t[i], "{i}");
+        }
+    }
+
+    #[test]
+    fn encoded_codes_are_the_tone_curve_plus_the_noise_model() {
+        // per channel: mean = tone curve (rounding to nearest is unbiased),
+        // variance = read^2 + shot * v + 1/12 (the rounding)
+        let e = Exposure {
+            gain: 1.0,
+            read_noise: 2.0,
+            shot: 0.5,
+        };
+        let radiance = Vec3::new(0.02, 0.2, 0.7);
+        let n = 100_000u64;
+        let codes: Vec<[u8; 3]> = (0..n).map(|k| e.encode(radiance, k)).collect();
+        for c in 0..3 {
+            let v = tone_curve(radiance[c]);
+            let mean = codes.iter().map(|x| x[c] as f64).sum::<f64>() / n as f64;
+            let var = codes
+                .iter()
+                .map(|x| (x[c] as f64 - mean).powi(2))
+                .sum::<f64>()
+                / n as f64;
+            let want_var = (4.0 + 0.5 * v + 1.0 / 12.0) as f64;
+            // standard errors: mean sqrt(var / n) < 0.03, variance ~0.5 %
+            assert!((mean - v as f64).abs() < 0.05, "{c}: mean {mean} vs {v}");
+            assert!(
+                (var / want_var - 1.0).abs() < 0.03,
+                "{c}: var {var} vs {want_var}"
+            );
+        }
     }
 
     #[test]
