@@ -85,47 +85,70 @@ fn corners(cell: [i32; 3], octave: Octave) -> [f32; 8] {
     })
 }
 
-/// Trilinear interpolation of the lattice values with smoothstep weights.
+/// Trilinear interpolation of the lattice values with smoothstep weights, as
+/// lerps along x (four lanes at once), then y, then z: a short dependency
+/// chain where a sum of eight weighted corners was one long one.
 fn value_noise(p: Vec3, octave: Octave) -> f32 {
     let (x0, y0, z0) = (floor_i32(p.x), floor_i32(p.y), floor_i32(p.z));
     let t = p - Vec3::new(x0 as f32, y0 as f32, z0 as f32);
     let s = t * t * (Vec3::splat(3.0) - 2.0 * t);
-    let values = corners([x0, y0, z0], octave);
-    let mut acc = 0.0;
-    let mut k = 0;
-    for wx in [1.0 - s.x, s.x] {
-        for wy in [1.0 - s.y, s.y] {
-            for wz in [1.0 - s.z, s.z] {
-                acc += wx * wy * wz * values[k];
-                k += 1;
-            }
-        }
+    let v = corners([x0, y0, z0], octave);
+    // corner k = 4 dx + 2 dy + dz: lanes (dy, dz) = 00, 01, 10, 11
+    let mut along_x = [0.0f32; 4];
+    for k in 0..4 {
+        along_x[k] = v[k] + (v[k + 4] - v[k]) * s.x;
     }
-    acc
+    let z0 = along_x[0] + (along_x[2] - along_x[0]) * s.y;
+    let z1 = along_x[1] + (along_x[3] - along_x[1]) * s.y;
+    z0 + (z1 - z0) * s.z
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// The texture without the memo, every corner hashed.
-    fn direct(p: Vec3) -> f32 {
-        let noise = |p: Vec3| {
-            let c = p.floor();
-            let t = p - c;
-            let s = t * t * (Vec3::splat(3.0) - 2.0 * t);
-            let mut acc = 0.0;
-            for (dx, wx) in [(0, 1.0 - s.x), (1, s.x)] {
-                for (dy, wy) in [(0, 1.0 - s.y), (1, s.y)] {
-                    for (dz, wz) in [(0, 1.0 - s.z), (1, s.z)] {
-                        let (x, y, z) = (c.x as i32, c.y as i32, c.z as i32);
-                        acc += wx * wy * wz * lattice(x + dx, y + dy, z + dz);
-                    }
+    /// One octave without the memo, every corner hashed: by lerps (`lerps`,
+    /// the arithmetic of [`value_noise`]) or as the weighted sum of the eight
+    /// corners (the definition of trilinear interpolation).
+    fn direct_noise(p: Vec3, lerps: bool) -> f32 {
+        let c = p.floor();
+        let t = p - c;
+        let s = t * t * (Vec3::splat(3.0) - 2.0 * t);
+        let (x, y, z) = (c.x as i32, c.y as i32, c.z as i32);
+        let v = |dx: i32, dy: i32, dz: i32| lattice(x + dx, y + dy, z + dz);
+        if lerps {
+            let lx = |dy, dz| v(0, dy, dz) + (v(1, dy, dz) - v(0, dy, dz)) * s.x;
+            let z0 = lx(0, 0) + (lx(1, 0) - lx(0, 0)) * s.y;
+            let z1 = lx(0, 1) + (lx(1, 1) - lx(0, 1)) * s.y;
+            return z0 + (z1 - z0) * s.z;
+        }
+        let mut acc = 0.0;
+        for (dx, wx) in [(0, 1.0 - s.x), (1, s.x)] {
+            for (dy, wy) in [(0, 1.0 - s.y), (1, s.y)] {
+                for (dz, wz) in [(0, 1.0 - s.z), (1, s.z)] {
+                    acc += wx * wy * wz * v(dx, dy, dz);
                 }
             }
-            acc
-        };
-        0.6 * noise(p * 4.0) + 0.4 * noise(p)
+        }
+        acc
+    }
+
+    /// The texture without the memo.
+    fn direct(p: Vec3) -> f32 {
+        0.6 * direct_noise(p * 4.0, true) + 0.4 * direct_noise(p, true)
+    }
+
+    #[test]
+    fn the_lerps_are_trilinear_interpolation() {
+        for k in 0..5000 {
+            let p = Vec3::new(
+                k as f32 * 0.173 - 400.0,
+                (k % 89) as f32 * 0.31,
+                k as f32 * -0.057,
+            );
+            let (a, b) = (direct_noise(p, true), direct_noise(p, false));
+            assert!((a - b).abs() < 1e-6, "{p}: {a} vs {b}");
+        }
     }
 
     #[test]

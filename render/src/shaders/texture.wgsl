@@ -15,21 +15,24 @@ fn lattice_value(mixed: u32) -> f32 {
     return f32(h >> 8u) / 8388608.0 - 1.0;
 }
 
+fn corner(cell: vec3<i32>, d: vec3<i32>) -> f32 {
+    let q = bitcast<vec3<u32>>(cell + d);
+    return lattice_value((q.x * 0x8DA6B343u) ^ (q.y * 0xD8163841u) ^ (q.z * 0xCB1AB31Fu));
+}
+
+// trilinear interpolation as the CPU does it: lerps along x, then y, then z
 fn value_noise(p: vec3<f32>) -> f32 {
     let c = floor(p);
     let t = p - c;
     let s = t * t * (vec3(3.0) - 2.0 * t);
     let cell = vec3<i32>(c);
-    var acc = 0.0;
-    // corner k = 4 dx + 2 dy + dz, the CPU's loop order
-    for (var k = 0u; k < 8u; k++) {
-        let d = vec3<u32>(k >> 2u, (k >> 1u) & 1u, k & 1u);
-        let q = bitcast<vec3<u32>>(cell + vec3<i32>(d));
-        let h = (q.x * 0x8DA6B343u) ^ (q.y * 0xD8163841u) ^ (q.z * 0xCB1AB31Fu);
-        let w = select(1.0 - s, s, d == vec3(1u));
-        acc += w.x * w.y * w.z * lattice_value(h);
-    }
-    return acc;
+    // lanes (dy, dz) = 00, 01, 10, 11
+    let lo = vec4(corner(cell, vec3(0, 0, 0)), corner(cell, vec3(0, 0, 1)), corner(cell, vec3(0, 1, 0)), corner(cell, vec3(0, 1, 1)));
+    let hi = vec4(corner(cell, vec3(1, 0, 0)), corner(cell, vec3(1, 0, 1)), corner(cell, vec3(1, 1, 0)), corner(cell, vec3(1, 1, 1)));
+    let x = lo + (hi - lo) * s.x;
+    let z0 = x.x + (x.z - x.x) * s.y;
+    let z1 = x.y + (x.w - x.y) * s.y;
+    return z0 + (z1 - z0) * s.z;
 }
 
 // in [-1, 1], for a world point (m)
