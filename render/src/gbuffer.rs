@@ -1,5 +1,6 @@
 //! Per-pixel rays and the G-buffer: what each pixel of a camera sees.
 
+use crate::packed_rgb::PackedRgb;
 use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
 use kennel_scenes::world::WorldAt;
@@ -32,12 +33,12 @@ pub struct GSample {
     /// before [`GBuffer::add_sun_shadows`] has run.
     pub sun_visible: bool,
     /// Irradiance of the lamps and vehicle lights that reach the hit point,
-    /// shadows applied (linear RGB); zero before [`GBuffer::add_lamp_light`].
-    pub lamp_irradiance_rgb: Vec3,
+    /// shadows applied (linear RGB, packed); zero before [`GBuffer::add_lamp_light`].
+    pub lamp_irradiance_rgb: PackedRgb,
     /// The lamps' specular reflection towards the camera per unit of the
     /// material's specular fraction (linear RGB radiance; [`crate::shading::glint`]);
-    /// zero before [`GBuffer::add_lamp_light`].
-    pub lamp_glint_rgb: Vec3,
+    /// packed; zero before [`GBuffer::add_lamp_light`].
+    pub lamp_glint_rgb: PackedRgb,
 }
 
 impl GSample {
@@ -48,8 +49,8 @@ impl GSample {
         normal_world: Vec3::ZERO,
         surface: None,
         sun_visible: false,
-        lamp_irradiance_rgb: Vec3::ZERO,
-        lamp_glint_rgb: Vec3::ZERO,
+        lamp_irradiance_rgb: PackedRgb::ZERO,
+        lamp_glint_rgb: PackedRgb::ZERO,
     };
 
     /// A ray that sees the sky.
@@ -69,8 +70,8 @@ impl GSample {
             normal_world,
             surface: Some(surface),
             sun_visible: false,
-            lamp_irradiance_rgb: Vec3::ZERO,
-            lamp_glint_rgb: Vec3::ZERO,
+            lamp_irradiance_rgb: PackedRgb::ZERO,
+            lamp_glint_rgb: PackedRgb::ZERO,
         }
     }
 

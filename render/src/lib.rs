@@ -15,6 +15,7 @@ pub mod gbuffer;
 pub mod gpu;
 pub mod lidar;
 pub mod ocam;
+pub mod packed_rgb;
 pub mod pal;
 pub mod pinhole;
 pub mod planck;

@@ -292,8 +292,8 @@ mod tests {
                     instance: 0,
                 }),
                 sun_visible: true,
-                lamp_irradiance_rgb: Vec3::ZERO,
-                lamp_glint_rgb: Vec3::ZERO,
+                lamp_irradiance_rgb: crate::packed_rgb::PackedRgb::ZERO,
+                lamp_glint_rgb: crate::packed_rgb::PackedRgb::ZERO,
             };
             let st = stokes(&l, &s, Vec3::ZERO, &cam_from_world);
             let aolp = (st.s2.x.atan2(st.s1.x) / 2.0).to_degrees();

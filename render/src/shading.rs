@@ -55,10 +55,10 @@ pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> Surfa
     if s.sun_visible {
         irradiance += l.sun_irradiance_rgb * n.dot(l.sun_direction).max(0.0);
     }
-    irradiance += s.lamp_irradiance_rgb;
+    irradiance += s.lamp_irradiance_rgb.unpack();
     let mirror = s.dir_world - 2.0 * s.dir_world.dot(n) * n;
     // the sun's and the lamps' specular highlights
-    let mut glints = s.lamp_glint_rgb;
+    let mut glints = s.lamp_glint_rgb.unpack();
     if s.sun_visible {
         glints += l.sun_irradiance_rgb * glint(n, s.dir_world, l.sun_direction, m.roughness);
     }

@@ -12,6 +12,7 @@
 //! ([`crate::shadow_fill`]).
 
 use crate::gbuffer::{GBuffer, GSample};
+use crate::packed_rgb::PackedRgb;
 use crate::shading::glint;
 use crate::shadow_fill::fill_from_anchors;
 use glam::Vec3;
@@ -299,8 +300,8 @@ impl GBuffer {
                         }
                     }
                 }
-                s.lamp_irradiance_rgb = e;
-                s.lamp_glint_rgb = glints;
+                s.lamp_irradiance_rgb = PackedRgb::pack(e);
+                s.lamp_glint_rgb = PackedRgb::pack(glints);
             });
     }
 }

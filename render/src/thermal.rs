@@ -169,8 +169,8 @@ mod tests {
                 instance: 0,
             }),
             sun_visible: true,
-            lamp_irradiance_rgb: Vec3::ZERO,
-            lamp_glint_rgb: Vec3::ZERO,
+            lamp_irradiance_rgb: crate::packed_rgb::PackedRgb::ZERO,
+            lamp_glint_rgb: crate::packed_rgb::PackedRgb::ZERO,
         }
     }
 

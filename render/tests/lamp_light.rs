@@ -80,7 +80,10 @@ fn lamp_irradiance(world: &WorldAt, points: &[Vec3]) -> Vec<Vec3> {
         samples,
     };
     g.add_lamp_light(world, FACE, ShadowSampling::EveryPixel);
-    g.samples.iter().map(|s| s.lamp_irradiance_rgb).collect()
+    g.samples
+        .iter()
+        .map(|s| s.lamp_irradiance_rgb.unpack())
+        .collect()
 }
 
 /// The unshadowed irradiance of `lights` on upward-facing ground at `p`.
@@ -95,8 +98,10 @@ fn inverse_square(lights: &[PointLight], p: Vec3) -> Vec3 {
         .sum()
 }
 
+/// Equal to the G-buffer's storage precision: lamp light is kept as RGB9E5
+/// (`PackedRgb`), each channel within 2^-10 of the largest.
 fn close(a: Vec3, b: Vec3) -> bool {
-    (a - b).length() <= 1e-4 * b.length() + 1e-9
+    (a - b).length() <= 2e-3 * b.length() + 1e-7
 }
 
 #[test]
@@ -145,7 +150,7 @@ fn lamp_glint(world: &WorldAt, origin: Vec3, p: Vec3) -> Vec3 {
         samples: vec![GSample::hit(d.length(), d.normalize(), Vec3::Z, paint)],
     };
     g.add_lamp_light(world, FACE, ShadowSampling::EveryPixel);
-    g.samples[0].lamp_glint_rgb
+    g.samples[0].lamp_glint_rgb.unpack()
 }
 
 #[test]
@@ -232,7 +237,12 @@ fn agreement(scene: &Scene, t: f64) -> (f64, f64) {
     };
     (
         frac(&|a, b| a.sun_visible == b.sun_visible),
-        frac(&|a, b| close(b.lamp_irradiance_rgb, a.lamp_irradiance_rgb)),
+        frac(&|a, b| {
+            close(
+                b.lamp_irradiance_rgb.unpack(),
+                a.lamp_irradiance_rgb.unpack(),
+            )
+        }),
     )
 }
 
