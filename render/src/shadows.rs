@@ -13,7 +13,7 @@
 
 use crate::gbuffer::{GBuffer, GSample};
 use crate::packed_rgb::PackedRgb;
-use crate::shading::glint;
+use crate::shading::lobe_exponent;
 use crate::shadow_fill::fill_from_anchors;
 use glam::Vec3;
 use kennel_scenes::lighting::PointLight;
@@ -93,6 +93,8 @@ struct Lamp {
     light: PointLight,
     /// Its largest intensity channel, on the beam's axis for a spot.
     peak: f32,
+    /// A spot's 1 / (cos_full - cos_cutoff), for its falloff without a division.
+    inv_spot_span: f32,
 }
 
 impl Lamp {
@@ -101,6 +103,9 @@ impl Lamp {
             position_m: light.position_m,
             light: *light,
             peak: light.intensity_rgb.max_element(),
+            inv_spot_span: light
+                .spot
+                .map_or(0.0, |s| 1.0 / (s.cos_full - s.cos_cutoff)),
         }
     }
 
@@ -148,10 +153,25 @@ impl Lamp {
                 return None;
             }
         }
-        let r = r2.sqrt();
-        let dir = d / r;
-        let e = self.light.intensity_towards(-dir) * (along_n / r / falloff);
-        (e.max_element() >= min_irradiance).then_some((dir, r, e))
+        // one division per lamp and pixel: 1 / r gives the direction, the
+        // cosine off the beam's axis and 1 / falloff (1 / r^2 beyond 0.5 m)
+        let inv_r = 1.0 / r2.sqrt();
+        let dir = d * inv_r;
+        let intensity = match self.light.spot {
+            None => self.light.intensity_rgb,
+            Some(spot) => {
+                // PointLight::intensity_towards(-dir) with the span's inverse kept
+                let c = -dir.dot(spot.axis);
+                if c <= spot.cos_cutoff {
+                    return None;
+                }
+                let x = ((c - spot.cos_cutoff) * self.inv_spot_span).min(1.0);
+                self.light.intensity_rgb * (x * x * (3.0 - 2.0 * x))
+            }
+        };
+        let inv_falloff = if r2 > 0.25 { inv_r * inv_r } else { 4.0 };
+        let e = intensity * (along_n * inv_r * inv_falloff);
+        (e.max_element() >= min_irradiance).then_some((dir, r2 * inv_r, e))
     }
 }
 
@@ -200,9 +220,15 @@ impl TileLamps {
         }
     }
 
-    /// The lamps of pixel `i`'s tile.
+    /// The lamps of pixel `i`'s tile (one 32-bit division for its column and row).
     fn of_pixel(&self, i: usize) -> &[u16] {
-        let (x, y) = (i % self.width, i / self.width);
+        let (i, w) = (i as u32, self.width as u32);
+        self.of_xy((i % w) as usize, (i / w) as usize)
+    }
+
+    /// The lamps of pixel (x, y)'s tile.
+    #[inline]
+    fn of_xy(&self, x: usize, y: usize) -> &[u16] {
         &self.lists[(y / TILE_PX) * self.tiles_x + x / TILE_PX]
     }
 }
@@ -273,35 +299,70 @@ impl GBuffer {
                 mask
             },
         );
+        let w = self.width as usize;
+        // row by row, so that no pixel needs a division for its tile
         self.samples
-            .par_iter_mut()
-            .zip(blocked)
+            .par_chunks_mut(w)
+            .zip(blocked.par_chunks(w))
             .enumerate()
-            .with_min_len(1024)
-            .for_each(|(i, (s, blocked))| {
-                let Some(blocked) = blocked else {
-                    return;
-                };
-                let (p, n) = (s.point_m(origin), s.normal_world);
-                let m = s.surface.map(|x| material(x.material));
-                let glossy = m.filter(|m| m.specular_fraction > 0.0);
-                let (mut e, mut glints) = (Vec3::ZERO, Vec3::ZERO);
-                for &k in tiles.of_pixel(i) {
-                    let k = k as usize;
-                    if k < TESTED_LAMPS && blocked & (1u64 << k) != 0 {
+            .for_each(|(y, (row, blocked_row))| {
+                for (x, (s, blocked)) in row.iter_mut().zip(blocked_row).enumerate() {
+                    let Some(blocked) = *blocked else {
                         continue;
-                    }
-                    if let Some((dir, _, ek)) = lamps[k].reach(p, n, LAMP_NEGLIGIBLE_IRRADIANCE) {
-                        e += ek;
-                        if let Some(m) = glossy {
-                            // ek carries the cosine on the surface, glint() too
-                            let cos_i = n.dot(dir).max(1e-6);
-                            glints += ek / cos_i * glint(n, s.dir_world, dir, m.roughness);
-                        }
-                    }
+                    };
+                    let (e, glints) = lamp_light(s, origin, &lamps, tiles.of_xy(x, y), blocked);
+                    s.lamp_irradiance_rgb = PackedRgb::pack(e);
+                    s.lamp_glint_rgb = PackedRgb::pack(glints);
                 }
-                s.lamp_irradiance_rgb = PackedRgb::pack(e);
-                s.lamp_glint_rgb = PackedRgb::pack(glints);
             });
     }
+}
+
+/// A lobe value c^m below this is left out of a glint (at most 3e-5 of the
+/// lamp's irradiance with the sharpest lobe's factor (m + 2) / 2 pi = 318).
+const NEGLIGIBLE_LOBE: f32 = 1e-7;
+
+/// The lamp irradiance (linear RGB) and glint (per unit specular fraction) of
+/// hit `s` from its tile's `lamps`, leaving out those whose bit is set in
+/// `blocked`. The glint is [`glint`] per lamp with the surface's lobe
+/// exponent and mirror direction computed once: `e / cos_i * glint` is
+/// `e (m + 2) / 2 pi c^m`; c^m is not evaluated where m (c - 1) shows it
+/// below [`NEGLIGIBLE_LOBE`] (c^m <= e^(m (c - 1))).
+fn lamp_light(
+    s: &GSample,
+    origin: Vec3,
+    lamps: &[Lamp],
+    tile: &[u16],
+    blocked: u64,
+) -> (Vec3, Vec3) {
+    let (p, n) = (s.point_m(origin), s.normal_world);
+    let glossy = s
+        .surface
+        .map(|x| material(x.material))
+        .filter(|m| m.specular_fraction > 0.0)
+        .map(|m| {
+            let exponent = lobe_exponent(m.roughness);
+            let mirror = s.dir_world - 2.0 * s.dir_world.dot(n) * n;
+            (exponent, (exponent + 2.0) / std::f32::consts::TAU, mirror)
+        });
+    let log_negligible = NEGLIGIBLE_LOBE.ln();
+    let (mut e, mut glints) = (Vec3::ZERO, Vec3::ZERO);
+    for &k in tile {
+        let k = k as usize;
+        if k < TESTED_LAMPS && blocked & (1u64 << k) != 0 {
+            continue;
+        }
+        let Some((dir, _, ek)) = lamps[k].reach(p, n, LAMP_NEGLIGIBLE_IRRADIANCE) else {
+            continue;
+        };
+        e += ek;
+        if let Some((m, norm, mirror)) = glossy {
+            let c = mirror.dot(dir);
+            if c > 0.0 && m * (c - 1.0) >= log_negligible {
+                let lobe = if m == 1.0 { c } else { c.powf(m) };
+                glints += ek * (norm * lobe);
+            }
+        }
+    }
+    (e, glints)
 }
