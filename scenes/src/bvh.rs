@@ -85,6 +85,17 @@ impl TriangleBvh {
                                 cur = n.child[k];
                                 continue;
                             }
+                            if any {
+                                // any hit: order does not matter, keep the rest as they come
+                                let mut m = rest;
+                                while m != 0 {
+                                    let j = m.trailing_zeros() as usize;
+                                    m &= m - 1;
+                                    stack.push((n.child[j], t_near[j]));
+                                }
+                                cur = n.child[k];
+                                continue;
+                            }
                             let k2 = rest.trailing_zeros() as usize;
                             if rest & (rest - 1) == 0 {
                                 // two: descend into the nearer, keep the farther
