@@ -24,17 +24,36 @@ pub struct RadianceTable {
     t0_k: f64,
     step_k: f64,
     radiance: Vec<f64>,
+    /// For the inverse: the radiance axis cut into equal buckets, each
+    /// holding the first table index whose radiance reaches the bucket's
+    /// start, so a lookup scans a few entries instead of bisecting 6001.
+    bucket_start: Vec<u32>,
+    /// Buckets per unit radiance, and the radiance of bucket 0's start.
+    buckets_per_radiance: f64,
 }
+
+/// Buckets of the inverse's index (about 1.5 table entries each).
+const BUCKETS: usize = 4096;
 
 impl Default for RadianceTable {
     fn default() -> Self {
         let (t0_k, step_k, n) = (150.0, 0.05, 6001);
+        let radiance: Vec<f64> = (0..n)
+            .map(|i| band_radiance(t0_k + i as f64 * step_k))
+            .collect();
+        let buckets_per_radiance = BUCKETS as f64 / (radiance[n - 1] - radiance[0]);
+        let bucket_start = (0..BUCKETS)
+            .map(|b| {
+                let start = radiance[0] + b as f64 / buckets_per_radiance;
+                radiance.partition_point(|&x| x < start) as u32
+            })
+            .collect();
         RadianceTable {
             t0_k,
             step_k,
-            radiance: (0..n)
-                .map(|i| band_radiance(t0_k + i as f64 * step_k))
-                .collect(),
+            radiance,
+            bucket_start,
+            buckets_per_radiance,
         }
     }
 }
@@ -43,7 +62,8 @@ impl RadianceTable {
     /// L(T) by linear interpolation.
     pub fn radiance(&self, t_k: f64) -> f64 {
         let u = ((t_k - self.t0_k) / self.step_k).clamp(0.0, (self.radiance.len() - 1) as f64);
-        let i = (u.floor() as usize).min(self.radiance.len() - 2);
+        // u >= 0: truncation is the floor, without libm's floor call
+        let i = (u as usize).min(self.radiance.len() - 2);
         let f = u - i as f64;
         self.radiance[i] * (1.0 - f) + self.radiance[i + 1] * f
     }
@@ -51,7 +71,7 @@ impl RadianceTable {
     /// Brightness temperature (K) of a band radiance.
     pub fn brightness_temperature_k(&self, l: f64) -> f64 {
         let r = &self.radiance;
-        let i = r.partition_point(|&x| x < l).clamp(1, r.len() - 1);
+        let i = self.first_reaching(l).clamp(1, r.len() - 1);
         let (a, b) = (r[i - 1], r[i]);
         let f = if b > a {
             ((l - a) / (b - a)).clamp(0.0, 1.0)
@@ -59,6 +79,25 @@ impl RadianceTable {
             0.0
         };
         self.t0_k + (i as f64 - 1.0 + f) * self.step_k
+    }
+}
+
+impl RadianceTable {
+    /// The first table index whose radiance is at least `l` (the table's
+    /// length if none): `partition_point(|x| x < l)`, started from `l`'s bucket.
+    fn first_reaching(&self, l: f64) -> usize {
+        let r = &self.radiance;
+        let u = (l - r[0]) * self.buckets_per_radiance;
+        if u.is_nan() || u < 0.0 {
+            // below the table, or NaN
+            return r.partition_point(|&x| x < l);
+        }
+        let b = (u as usize).min(BUCKETS - 1);
+        let mut i = self.bucket_start[b] as usize;
+        while i < r.len() && r[i] < l {
+            i += 1;
+        }
+        i
     }
 }
 
@@ -78,6 +117,22 @@ mod tests {
         ] {
             let got = band_radiance(273.15 + c);
             assert!((got - want).abs() < 0.05, "{c} C: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn the_bucketed_search_equals_bisection() {
+        let t = RadianceTable::default();
+        let r = &t.radiance;
+        let (lo, hi) = (r[0], r[r.len() - 1]);
+        // table entries themselves, values between them, and beyond both ends
+        let probes = r
+            .iter()
+            .copied()
+            .chain((0..20_000).map(|k| lo - 1.0 + (hi - lo + 2.0) * k as f64 / 20_000.0))
+            .chain([f64::NAN, -1.0, 1e9]);
+        for l in probes {
+            assert_eq!(t.first_reaching(l), r.partition_point(|&x| x < l), "{l}");
         }
     }
 

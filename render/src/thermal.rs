@@ -47,14 +47,41 @@ pub fn at_sensor_radiance(
     s: &GSample,
     origin: Vec3,
 ) -> f64 {
+    at_sensor_radiance_in(table, l, Surroundings::new(table, l), s, origin)
+}
+
+/// The band radiance of the sky and of the air around, which surfaces
+/// reflect: the same for every pixel of a frame.
+#[derive(Clone, Copy, Debug)]
+struct Surroundings {
+    sky: f64,
+    air: f64,
+}
+
+impl Surroundings {
+    fn new(table: &RadianceTable, l: &SceneLighting) -> Surroundings {
+        Surroundings {
+            sky: table.radiance(l.sky_temperature_c as f64 + 273.15),
+            air: table.radiance(l.air_temperature_c as f64 + 273.15),
+        }
+    }
+}
+
+/// [`at_sensor_radiance`] with the frame's surroundings looked up once.
+fn at_sensor_radiance_in(
+    table: &RadianceTable,
+    l: &SceneLighting,
+    around: Surroundings,
+    s: &GSample,
+    origin: Vec3,
+) -> f64 {
     let t_s = surface_temperature_k(l, s, origin);
     let Some(surf) = s.surface else {
         return table.radiance(t_s);
     };
     let eps = material(surf.material).emissivity as f64;
     let up = s.normal_world.z.max(0.0) as f64;
-    let l_refl = up * table.radiance(l.sky_temperature_c as f64 + 273.15)
-        + (1.0 - up) * table.radiance(l.air_temperature_c as f64 + 273.15);
+    let l_refl = up * around.sky + (1.0 - up) * around.air;
     eps * table.radiance(t_s) + (1.0 - eps) * l_refl
 }
 
@@ -78,6 +105,7 @@ pub fn thermal_images(
     frame_key: u64,
 ) -> ThermalImages {
     let (samples, origin, width) = (&g.samples, g.origin_world_m, g.width);
+    let around = Surroundings::new(table, l);
     let (w, h) = (g.width as f64, g.height as f64);
     let raw_k: Vec<f64> = samples
         .par_iter()
@@ -91,10 +119,10 @@ pub fn thermal_images(
                 + ((v - h * 0.5) / (h * 0.5)).powi(2) * 0.5;
             let vignette = 1.0 - VIGNETTING_AT_CORNER * r2;
             let radiance = match aa.of_pixel(i) {
-                None => at_sensor_radiance(table, l, s, origin),
+                None => at_sensor_radiance_in(table, l, around, s, origin),
                 Some(sub) => {
                     sub.iter()
-                        .map(|x| at_sensor_radiance(table, l, x, origin))
+                        .map(|x| at_sensor_radiance_in(table, l, around, x, origin))
                         .sum::<f64>()
                         / sub.len() as f64
                 }
