@@ -34,6 +34,9 @@ pub struct BvhHit {
     pub t: f32,
     /// The caller's triangle id.
     pub triangle: u32,
+    /// The hit triangle's geometric normal, not normalized: (b - a) x (c - a)
+    /// of its corners a, b, c as given to [`TriangleBvh::build`].
+    pub normal: Vec3,
 }
 
 impl TriangleBvh {
@@ -67,7 +70,8 @@ impl TriangleBvh {
         }
         let ray = BoxRay::new(origin, dir);
         let mut best_t = t_max;
-        let mut best: Option<u32> = None;
+        // (packet, lane) of the best hit
+        let mut best: Option<(usize, usize)> = None;
         STACK.with_borrow_mut(|stack| {
             // children waiting: (reference, entry distance)
             stack.clear();
@@ -126,12 +130,12 @@ impl TriangleBvh {
                         }
                     }
                     Child::Leaf { first, count } => {
-                        for p in &self.packets[first..first + count] {
+                        for (j, p) in self.packets[first..first + count].iter().enumerate() {
                             let t = intersect4(p, origin, dir, best_t);
                             for k in 0..4 {
                                 if t[k] < best_t {
                                     best_t = t[k];
-                                    best = Some(p.id[k]);
+                                    best = Some((first + j, k));
                                     if any {
                                         return;
                                     }
@@ -154,9 +158,15 @@ impl TriangleBvh {
                 }
             }
         });
-        best.map(|triangle| BvhHit {
-            t: best_t,
-            triangle,
+        best.map(|(j, k)| {
+            let p = &self.packets[j];
+            let e1 = Vec3::new(p.e1[0][k], p.e1[1][k], p.e1[2][k]);
+            let e2 = Vec3::new(p.e2[0][k], p.e2[1][k], p.e2[2][k]);
+            BvhHit {
+                t: best_t,
+                triangle: p.id[k],
+                normal: e1.cross(e2),
+            }
         })
     }
 }
@@ -198,6 +208,9 @@ mod tests {
                 match (ours, theirs) {
                     (Some(a), Some(b)) => {
                         assert!((a.t - b).abs() < 1e-3, "{t}: {} vs {b}", a.t);
+                        // the normal is the hit triangle's (b - a) x (c - a), to the bit
+                        let [p, q, r] = tris[a.triangle as usize];
+                        assert_eq!(a.normal, (q - p).cross(r - p));
                         hits += 1;
                     }
                     (None, None) => {}

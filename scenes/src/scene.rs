@@ -243,8 +243,7 @@ impl Scene {
     pub fn cast_ray(&self, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> Option<Hit> {
         let hit = self.bvh.cast(origin_m, dir, max_range_m)?;
         let tri = hit.triangle as usize;
-        let [a, b, c] = self.mesh.triangle_m(tri);
-        let mut n = (b - a).cross(c - a).normalize_or_zero();
+        let mut n = hit.normal.normalize_or_zero();
         if n.dot(dir) > 0.0 {
             n = -n;
         }

@@ -104,10 +104,9 @@ impl<'a> WorldAt<'a> {
             let d = p.actor_from_world.transform_vector3(dir);
             if let Some(h) = bvh.cast(o, d, limit) {
                 let tri = h.triangle as usize;
-                let [a, b, c] = mesh.triangle_m(tri);
                 let mut n = p
                     .world_from_actor
-                    .transform_vector3((b - a).cross(c - a))
+                    .transform_vector3(h.normal)
                     .normalize_or_zero();
                 if n.dot(dir) > 0.0 {
                     n = -n;
