@@ -56,7 +56,7 @@ pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> Surfa
         irradiance += l.sun_irradiance_rgb * n.dot(l.sun_direction).max(0.0);
     }
     irradiance += s.lamp_irradiance_rgb.unpack();
-    let mirror = s.dir_world - 2.0 * s.dir_world.dot(n) * n;
+    let mirror = mirror(s.dir_world, n);
     // the sun's and the lamps' specular highlights
     let mut glints = s.lamp_glint_rgb.unpack();
     if s.sun_visible {
@@ -71,6 +71,12 @@ pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> Surfa
         specular: (sky_radiance(l, mirror) * 0.5 + glints) * m.specular_fraction,
         emitted,
     }
+}
+
+/// The view ray `view_dir` mirrored at a surface of unit normal `n`.
+#[inline]
+pub fn mirror(view_dir: Vec3, n: Vec3) -> Vec3 {
+    view_dir - 2.0 * view_dir.dot(n) * n
 }
 
 /// Specular lobe exponent of a material roughness (0 mirror, 1 matte): the
@@ -91,7 +97,7 @@ pub fn glint(n: Vec3, view_dir: Vec3, to_light: Vec3, roughness: f32) -> f32 {
     if cos_i <= 0.0 {
         return 0.0;
     }
-    let mirror = view_dir - 2.0 * view_dir.dot(n) * n;
+    let mirror = mirror(view_dir, n);
     let c = mirror.dot(to_light);
     if c <= 0.0 {
         return 0.0;

@@ -13,7 +13,7 @@
 
 use crate::gbuffer::{GBuffer, GSample};
 use crate::packed_rgb::PackedRgb;
-use crate::shading::lobe_exponent;
+use crate::shading::{lobe_exponent, mirror};
 use crate::shadow_fill::fill_from_anchors;
 use glam::Vec3;
 use kennel_scenes::lighting::PointLight;
@@ -93,7 +93,7 @@ struct Lamp {
     light: PointLight,
     /// Its largest intensity channel, on the beam's axis for a spot.
     peak: f32,
-    /// A spot's 1 / (cos_full - cos_cutoff), for its falloff without a division.
+    /// A spot's [`kennel_scenes::lighting::Spot::inverse_span`], kept.
     inv_spot_span: f32,
 }
 
@@ -103,9 +103,7 @@ impl Lamp {
             position_m: light.position_m,
             light: *light,
             peak: light.intensity_rgb.max_element(),
-            inv_spot_span: light
-                .spot
-                .map_or(0.0, |s| 1.0 / (s.cos_full - s.cos_cutoff)),
+            inv_spot_span: light.spot.map_or(0.0, |s| s.inverse_span()),
         }
     }
 
@@ -157,16 +155,11 @@ impl Lamp {
         // cosine off the beam's axis and 1 / falloff (1 / r^2 beyond 0.5 m)
         let inv_r = 1.0 / r2.sqrt();
         let dir = d * inv_r;
+        // PointLight::intensity_towards(-dir) with the beam's span inverse kept
         let intensity = match self.light.spot {
             None => self.light.intensity_rgb,
             Some(spot) => {
-                // PointLight::intensity_towards(-dir) with the span's inverse kept
-                let c = -dir.dot(spot.axis);
-                if c <= spot.cos_cutoff {
-                    return None;
-                }
-                let x = ((c - spot.cos_cutoff) * self.inv_spot_span).min(1.0);
-                self.light.intensity_rgb * (x * x * (3.0 - 2.0 * x))
+                self.light.intensity_rgb * spot.falloff(-dir.dot(spot.axis), self.inv_spot_span)
             }
         };
         let inv_falloff = if r2 > 0.25 { inv_r * inv_r } else { 4.0 };
@@ -324,7 +317,7 @@ const NEGLIGIBLE_LOBE: f32 = 1e-7;
 
 /// The lamp irradiance (linear RGB) and glint (per unit specular fraction) of
 /// hit `s` from its tile's `lamps`, leaving out those whose bit is set in
-/// `blocked`. The glint is [`glint`] per lamp with the surface's lobe
+/// `blocked`. The glint is [`crate::shading::glint`] per lamp with the surface's lobe
 /// exponent and mirror direction computed once: `e / cos_i * glint` is
 /// `e (m + 2) / 2 pi c^m`; c^m is not evaluated where m (c - 1) shows it
 /// below [`NEGLIGIBLE_LOBE`] (c^m <= e^(m (c - 1))).
@@ -342,7 +335,7 @@ fn lamp_light(
         .filter(|m| m.specular_fraction > 0.0)
         .map(|m| {
             let exponent = lobe_exponent(m.roughness);
-            let mirror = s.dir_world - 2.0 * s.dir_world.dot(n) * n;
+            let mirror = mirror(s.dir_world, n);
             (exponent, (exponent + 2.0) / std::f32::consts::TAU, mirror)
         });
     let log_negligible = NEGLIGIBLE_LOBE.ln();

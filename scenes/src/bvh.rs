@@ -9,7 +9,7 @@
 //! the tests check against.
 
 use crate::bvh_build::{binary_sah, collapse};
-use crate::bvh_lanes::{child, intersect4, slab4, BoxRay, Child, Node4, TriPacket, EMPTY};
+use crate::bvh_lanes::{child, intersect4, slab4, BoxRay, Child, Lanes, Node4, TriPacket, EMPTY};
 use glam::Vec3;
 use std::cell::RefCell;
 
@@ -37,6 +37,60 @@ pub struct BvhHit {
     /// The hit triangle's geometric normal, not normalized: (b - a) x (c - a)
     /// of its corners a, b, c as given to [`TriangleBvh::build`].
     pub normal: Vec3,
+}
+
+/// Enters node `n`'s children in `mask` (entry distances `t_near`): returns
+/// the one to visit next and keeps the others on `stack`. A closest hit goes
+/// nearest first (the others sorted farthest deepest); an any hit keeps
+/// them as they come, since order cannot change whether something is hit.
+#[inline(always)]
+fn enter_children(
+    n: &Node4,
+    t_near: Lanes,
+    mask: u32,
+    any: bool,
+    stack: &mut Vec<(u32, f32)>,
+) -> u32 {
+    let k = mask.trailing_zeros() as usize;
+    let rest = mask & (mask - 1);
+    if rest == 0 {
+        // one child entered: nothing to keep
+        return n.child[k];
+    }
+    if any {
+        let mut m = rest;
+        while m != 0 {
+            let j = m.trailing_zeros() as usize;
+            m &= m - 1;
+            stack.push((n.child[j], t_near[j]));
+        }
+        return n.child[k];
+    }
+    let k2 = rest.trailing_zeros() as usize;
+    if rest & (rest - 1) == 0 {
+        // two: the nearer next, the farther kept
+        let (near, far) = if t_near[k2] < t_near[k] {
+            (k2, k)
+        } else {
+            (k, k2)
+        };
+        stack.push((n.child[far], t_near[far]));
+        return n.child[near];
+    }
+    // three or four: kept farthest first, the top one next
+    let base = stack.len();
+    let mut m = mask;
+    while m != 0 {
+        let j = m.trailing_zeros() as usize;
+        m &= m - 1;
+        stack.push((n.child[j], t_near[j]));
+        let mut i = stack.len() - 1;
+        while i > base && stack[i - 1].1 < stack[i].1 {
+            stack.swap(i - 1, i);
+            i -= 1;
+        }
+    }
+    stack.pop().map_or(EMPTY, |e| e.0)
 }
 
 impl TriangleBvh {
@@ -82,50 +136,7 @@ impl TriangleBvh {
                         let n = &self.nodes[i];
                         let (t_near, mask) = slab4(n, &ray, best_t);
                         if mask != 0 {
-                            let k = mask.trailing_zeros() as usize;
-                            let rest = mask & (mask - 1);
-                            if rest == 0 {
-                                // one child entered: descend, nothing to keep
-                                cur = n.child[k];
-                                continue;
-                            }
-                            if any {
-                                // any hit: order does not matter, keep the rest as they come
-                                let mut m = rest;
-                                while m != 0 {
-                                    let j = m.trailing_zeros() as usize;
-                                    m &= m - 1;
-                                    stack.push((n.child[j], t_near[j]));
-                                }
-                                cur = n.child[k];
-                                continue;
-                            }
-                            let k2 = rest.trailing_zeros() as usize;
-                            if rest & (rest - 1) == 0 {
-                                // two: descend into the nearer, keep the farther
-                                let (near, far) = if t_near[k2] < t_near[k] {
-                                    (k2, k)
-                                } else {
-                                    (k, k2)
-                                };
-                                stack.push((n.child[far], t_near[far]));
-                                cur = n.child[near];
-                                continue;
-                            }
-                            // three or four: keep them farthest first, descend into the top
-                            let base = stack.len();
-                            let mut m = mask;
-                            while m != 0 {
-                                let k = m.trailing_zeros() as usize;
-                                m &= m - 1;
-                                stack.push((n.child[k], t_near[k]));
-                                let mut j = stack.len() - 1;
-                                while j > base && stack[j - 1].1 < stack[j].1 {
-                                    stack.swap(j - 1, j);
-                                    j -= 1;
-                                }
-                            }
-                            cur = stack.pop().map_or(EMPTY, |e| e.0);
+                            cur = enter_children(n, t_near, mask, any, stack);
                             continue;
                         }
                     }

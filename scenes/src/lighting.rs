@@ -25,6 +25,26 @@ pub struct Spot {
     pub cos_cutoff: f32,
 }
 
+impl Spot {
+    /// 1 / (cos_full - cos_cutoff), the falloff's scale, for callers that
+    /// evaluate one beam many times.
+    pub fn inverse_span(&self) -> f32 {
+        1.0 / (self.cos_full - self.cos_cutoff)
+    }
+
+    /// The beam's relative intensity at cosine `c` off its axis: 0 outside
+    /// the cut-off, 1 within `cos_full`, a smoothstep between
+    /// (`inverse_span` from [`Spot::inverse_span`]).
+    #[inline]
+    pub fn falloff(&self, c: f32, inverse_span: f32) -> f32 {
+        if c <= self.cos_cutoff {
+            return 0.0;
+        }
+        let x = ((c - self.cos_cutoff) * inverse_span).min(1.0);
+        x * x * (3.0 - 2.0 * x)
+    }
+}
+
 impl PointLight {
     /// A light shining alike in every direction.
     pub fn omni(position_m: Vec3, intensity_rgb: Vec3) -> PointLight {
@@ -41,12 +61,7 @@ impl PointLight {
         let Some(s) = self.spot else {
             return self.intensity_rgb;
         };
-        let c = dir_from_light.dot(s.axis);
-        if c <= s.cos_cutoff {
-            return Vec3::ZERO;
-        }
-        let x = ((c - s.cos_cutoff) / (s.cos_full - s.cos_cutoff)).min(1.0);
-        self.intensity_rgb * (x * x * (3.0 - 2.0 * x))
+        self.intensity_rgb * s.falloff(dir_from_light.dot(s.axis), s.inverse_span())
     }
 
     /// The light moved into another frame (`to_from_light` maps its frame into the new one).
