@@ -3,27 +3,28 @@
 //! The scene's triangles are rasterized into the perspective views a
 //! camera's rays need (`views.rs`); each texel holds the id of the visible
 //! triangle. Each pixel ray then reads its texel and its 3 x 3 neighbours
-//! and is intersected exactly with their triangles (at most nine; the ray
-//! crosses its texel off the centre, so near a silhouette or an edge it may
-//! see a neighbour's triangle), keeping the nearest hit; only a ray that hits
-//! none of them while no neighbour is sky (a gap finer than a texel) is cast
-//! against the BVH. The result is the ray caster's G-buffer (tests measure
-//! the agreement); the GPU replaces the BVH traversal. Runs on lavapipe (Mesa's CPU Vulkan driver) and on
-//! any GPU. The context, the pipeline and each camera's targets are created
-//! once and reused; the static scene is uploaded once per scene, the actors
-//! per frame.
+//! and is intersected exactly with the triangles they saw (`resolve.rs`);
+//! only where they cannot tell (three or more triangles, a gap finer than a
+//! texel) is it cast against the BVH. The result is the ray caster's
+//! G-buffer (tests measure the agreement); the GPU replaces the BVH
+//! traversal. Runs on lavapipe (Mesa's CPU Vulkan driver) and on any GPU.
+//! The context, the pipeline and each camera's targets are created once and
+//! reused; the static scene is uploaded once per scene (with its triangles'
+//! planes), the actors per frame.
 
+mod resolve;
 pub mod texture;
 pub mod views;
 
-use crate::gbuffer::{cast_sample, CameraRays, GBuffer, GSample, MAX_CAMERA_RANGE_M};
+use crate::gbuffer::{CameraRays, GBuffer, GSample};
 use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
 use kennel_scenes::world::WorldAt;
 use kennel_scenes::Scene;
 use rayon::prelude::*;
+use resolve::{resolve, TrianglePlane, Visibility};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use views::{View, ViewPlan};
 use wgpu::util::DeviceExt;
 
@@ -50,6 +51,8 @@ struct SceneGeometry {
     key: (usize, u64, usize),
     vertices: wgpu::Buffer,
     triangles: u32,
+    /// The triangles' planes, for the exact hits.
+    planes: Arc<[TrianglePlane]>,
 }
 
 /// The device, the pipeline and the current scene.
@@ -103,45 +106,6 @@ fn vertex_bytes<'a>(tris: impl Iterator<Item = [Vec3; 3]> + 'a, first_id: u32) -
         }
     }
     out
-}
-
-/// The ids of the 3 x 3 texels around texel `i`: its own, another one if
-/// there is one (the first in row-major order), and whether there are more
-/// than two distinct ids. Without branches on the ids: the nine are
-/// gathered (coordinates clamped at the borders, which only repeats texels)
-/// and compared as a whole; the branchy scan mispredicted on every edge.
-fn neighbourhood(ids: &[u32], width: u32, height: u32, i: u32) -> (u32, Option<u32>, bool) {
-    let w = width as usize;
-    // a 32-bit division (texel indices fit): the 64-bit one is 2-3x slower
-    let (x, y) = ((i % width) as usize, (i / width) as usize);
-    let cols = [x.saturating_sub(1), x, (x + 1).min(w - 1)];
-    let rows = [y.saturating_sub(1), y, (y + 1).min(height as usize - 1)];
-    let around: [u32; 9] = std::array::from_fn(|k| ids[rows[k / 3] * w + cols[k % 3]]);
-    let own = around[4];
-    // the first id that is not `own` (own when there is none)
-    let other = around
-        .iter()
-        .fold(own, |o, &id| if o == own && id != own { id } else { o });
-    let more = around.iter().any(|&id| id != own && id != other);
-    (own, (other != own).then_some(other), more)
-}
-
-/// Range (m) along a unit ray to its hit inside a triangle (Moller-Trumbore),
-/// None when it misses or grazes.
-fn ray_triangle_m(origin: Vec3, dir: Vec3, [a, b, c]: [Vec3; 3]) -> Option<f32> {
-    let (e1, e2) = (b - a, c - a);
-    let p = dir.cross(e2);
-    let det = e1.dot(p);
-    if det.abs() < 1e-12 * e1.length_squared().max(e2.length_squared()) {
-        return None;
-    }
-    let s = origin - a;
-    let u = s.dot(p) / det;
-    let q = s.cross(e1);
-    let v = dir.dot(q) / det;
-    let t = e2.dot(q) / det;
-    let tol = 1e-5;
-    (u >= -tol && v >= -tol && u + v <= 1.0 + tol && t > 0.0 && t.is_finite()).then_some(t)
 }
 
 impl GpuRasterizer {
@@ -337,10 +301,16 @@ impl GpuRasterizer {
                 contents: &bytes,
                 usage: wgpu::BufferUsages::VERTEX,
             });
+        let planes = (0..n)
+            .into_par_iter()
+            .map(|i| TrianglePlane::of(scene.mesh.triangle_m(i)))
+            .collect::<Vec<_>>()
+            .into();
         *cur = Some(SceneGeometry {
             key: scene_key(scene),
             vertices,
             triangles: n as u32,
+            planes,
         });
     }
 
@@ -351,12 +321,13 @@ impl GpuRasterizer {
         cam: &GpuCamera,
         world: &WorldAt,
         world_from_camera: &Affine3A,
-        actors: &[([Vec3; 3], Surface)],
-    ) -> Vec<Vec<u32>> {
+        actors: Vec<([Vec3; 3], Surface)>,
+    ) -> Visibility {
         self.upload_scene(world.scene);
         let scene = self.scene.lock().expect("scene lock");
         let geo = scene.as_ref().expect("uploaded");
         let actor_bytes = vertex_bytes(actors.iter().map(|a| a.0), geo.triangles + 1);
+        let planes = geo.planes.clone();
         let actor_buf = (!actor_bytes.is_empty()).then(|| {
             self.device
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -469,7 +440,7 @@ impl GpuRasterizer {
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
             .expect("wgpu device lost");
-        targets
+        let ids = targets
             .iter()
             .map(|t| {
                 let data = t.readback.slice(..).get_mapped_range().expect("mapped");
@@ -486,7 +457,8 @@ impl GpuRasterizer {
                 t.readback.unmap();
                 ids
             })
-            .collect()
+            .collect();
+        Visibility::new(ids, actors, planes)
     }
 
     /// The G-buffer of `rays` (the rays `cam` was planned from) at the camera
@@ -499,8 +471,7 @@ impl GpuRasterizer {
         rays: &CameraRays,
     ) -> GBuffer {
         let actors: Vec<([Vec3; 3], Surface)> = world.actor_triangles().collect();
-        let ids = self.visibility(cam, world, world_from_camera, &actors);
-        let vis = Visibility { ids, actors };
+        let vis = self.visibility(cam, world, world_from_camera, actors);
         let origin = Vec3::from(world_from_camera.translation);
         let cpu_rays = AtomicUsize::new(0);
         let samples = rays
@@ -527,124 +498,9 @@ impl GpuRasterizer {
     }
 }
 
-/// What a camera's views saw in one frame: per view the triangle id + 1 of
-/// each texel, and the actors' triangles (world frame) that the ids above the
-/// static scene's count refer to.
-struct Visibility {
-    ids: Vec<Vec<u32>>,
-    actors: Vec<([Vec3; 3], Surface)>,
-}
-
-/// The sample of one ray that crosses texel `lookup` (view, texel index) of
-/// `plan`'s views: intersected exactly with the triangles seen around that
-/// texel, or cast against the BVH where they cannot tell (counted in `cpu_rays`).
-fn resolve(
-    world: &WorldAt,
-    vis: &Visibility,
-    plan: &ViewPlan,
-    origin: Vec3,
-    dir_world: Vec3,
-    lookup: Option<(u16, u32)>,
-    cpu_rays: &AtomicUsize,
-) -> GSample {
-    let mesh = &world.scene.mesh;
-    let n_static = mesh.triangles.len();
-    let sky = GSample::sky(dir_world);
-    let cast = || {
-        cpu_rays.fetch_add(1, Ordering::Relaxed);
-        cast_sample(world, origin, dir_world)
-    };
-    let Some((k, i)) = lookup else {
-        return cast();
-    };
-    let (view_ids, v) = (&vis.ids[k as usize], &plan.views[k as usize]);
-    // the ray crosses its texel off the centre, so near a silhouette
-    // or an edge between triangles it may see a neighbour's triangle:
-    // it is intersected with every triangle of the 3 x 3 texels
-    // around it and keeps the nearest hit
-    let (own, other, more) = neighbourhood(view_ids, v.width, v.height, i);
-    // three or more triangles around: small ones, which a texel
-    // centre may miss altogether
-    if more {
-        return cast();
-    }
-    let tri = |id: u32| {
-        let t = id as usize - 1;
-        match t < n_static {
-            true => (mesh.triangle_m(t), mesh.surfaces[t]),
-            false => vis.actors[t - n_static],
-        }
-    };
-    let mut best: Option<(f32, [Vec3; 3], Surface)> = None;
-    for id in std::iter::once(own).chain(other) {
-        if id == 0 {
-            continue;
-        }
-        let (abc, surface) = tri(id);
-        if let Some(t) = ray_triangle_m(origin, dir_world, abc) {
-            if best.is_none_or(|b| t < b.0) {
-                best = Some((t, abc, surface));
-            }
-        }
-    }
-    let Some((t, [a, b, c], surface)) = best else {
-        // no neighbour's triangle is on the ray: sky when every
-        // texel around is sky, else a silhouette or a gap: exactly
-        return if own == 0 && other.is_none() {
-            sky
-        } else {
-            cast()
-        };
-    };
-    if t > MAX_CAMERA_RANGE_M {
-        return sky;
-    }
-    let n = (b - a).cross(c - a).normalize();
-    let n = if n.dot(dir_world) > 0.0 { -n } else { n };
-    GSample::hit(t, dir_world, n, surface)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_neighbourhood_finds_own_other_and_more_as_a_scan_does() {
-        // the reference: scan the clamped 3 x 3 block in row-major order
-        let scan = |ids: &[u32], w: usize, h: usize, i: usize| {
-            let (x, y) = (i % w, i / w);
-            let own = ids[i];
-            let (mut other, mut more) = (None, false);
-            for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
-                for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
-                    let id = ids[yy * w + xx];
-                    match other {
-                        _ if id == own => {}
-                        None => other = Some(id),
-                        Some(o) if o != id => more = true,
-                        _ => {}
-                    }
-                }
-            }
-            (own, other, more)
-        };
-        let (w, h) = (7usize, 5usize);
-        // ids 0..3 in a pattern with uniform areas, two-id edges and corners
-        let ids: Vec<u32> = (0..w * h)
-            .map(|i| ((i % w) / 3 + (i / w) / 2 * 2) as u32 % 4)
-            .collect();
-        let (mut twos, mut mores) = (0, 0);
-        for i in 0..w * h {
-            let got = neighbourhood(&ids, w as u32, h as u32, i as u32);
-            assert_eq!(got, scan(&ids, w, h, i), "texel {i}");
-            twos += usize::from(got.1.is_some());
-            mores += usize::from(got.2);
-        }
-        // the pattern has all three cases
-        assert!(twos > 0 && mores > 0 && twos < w * h);
-        // one texel: only itself
-        assert_eq!(neighbourhood(&[5], 1, 1, 0), (5, None, false));
-    }
 
     /// Parses and validates a WGSL source with naga; its entry points' names.
     pub(crate) fn validated_entry_points(wgsl: &str) -> Vec<String> {

@@ -1,0 +1,328 @@
+//! One camera ray against what the visibility views saw: exact hits with
+//! the triangles seen around the ray's texel.
+//!
+//! The ray crosses its texel off the centre, so near a silhouette or an
+//! edge between triangles it may see a neighbour's triangle. Where all nine
+//! texels around see one triangle, the ray's point lies inside the square
+//! of the outer texel centres (it is within half a texel of the middle
+//! one), which that triangle covers, being convex: only its plane is
+//! intersected, from a plane made once per triangle. Where two triangles
+//! are seen, both are intersected exactly (Moller-Trumbore) and the nearer
+//! hit kept; with three or more (small triangles a texel centre may miss)
+//! or a gap finer than a texel the ray is cast against the BVH.
+
+use super::views::ViewPlan;
+use crate::gbuffer::{cast_sample, GSample, MAX_CAMERA_RANGE_M};
+use glam::Vec3;
+use kennel_scenes::mesh::Surface;
+use kennel_scenes::world::WorldAt;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+
+/// Below this |cosine| between a ray and a triangle's normal, the plane's
+/// range is left to the exact triangle test (1e-4: within 0.006 degrees of
+/// grazing).
+const GRAZING_COS: f32 = 1e-4;
+
+/// A triangle's plane: the unit normal of (b - a) x (c - a), as the hit
+/// normal is defined, and the offset n . a (m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct TrianglePlane {
+    pub normal: Vec3,
+    pub offset_m: f32,
+}
+
+impl TrianglePlane {
+    /// The plane of triangle (a, b, c); NaN for a triangle without area.
+    pub fn of([a, b, c]: [Vec3; 3]) -> TrianglePlane {
+        let normal = (b - a).cross(c - a).normalize();
+        TrianglePlane {
+            normal,
+            offset_m: normal.dot(a),
+        }
+    }
+
+    /// Range (m) along the unit ray `dir` from `origin` to the plane; None
+    /// behind the origin, for a (nearly) grazing ray and for a triangle
+    /// without area.
+    #[inline]
+    pub fn range_m(&self, origin: Vec3, dir: Vec3) -> Option<f32> {
+        let cos = self.normal.dot(dir);
+        // a NaN normal (no area) is refused too
+        if cos.abs() < GRAZING_COS || cos.is_nan() {
+            return None;
+        }
+        let t = (self.offset_m - self.normal.dot(origin)) / cos;
+        (t > 0.0 && t.is_finite()).then_some(t)
+    }
+}
+
+/// What a camera's views saw in one frame: per view the triangle id + 1 of
+/// each texel, and the actors' triangles (world frame) that the ids above the
+/// static scene's count refer to, with the planes of both.
+pub(super) struct Visibility {
+    pub ids: Vec<Vec<u32>>,
+    pub actors: Vec<([Vec3; 3], Surface)>,
+    /// The static triangles' planes, by triangle index (made once per scene).
+    pub static_planes: Arc<[TrianglePlane]>,
+    pub actor_planes: Vec<TrianglePlane>,
+}
+
+impl Visibility {
+    pub fn new(
+        ids: Vec<Vec<u32>>,
+        actors: Vec<([Vec3; 3], Surface)>,
+        static_planes: Arc<[TrianglePlane]>,
+    ) -> Visibility {
+        let actor_planes = actors.iter().map(|a| TrianglePlane::of(a.0)).collect();
+        Visibility {
+            ids,
+            actors,
+            static_planes,
+            actor_planes,
+        }
+    }
+}
+
+/// The ids of the 3 x 3 texels around texel `i`: its own, another one if
+/// there is one (the first in row-major order), and whether there are more
+/// than two distinct ids. Without branches on the ids: the nine are
+/// gathered (coordinates clamped at the borders, which only repeats texels)
+/// and compared as a whole; the branchy scan mispredicted on every edge.
+fn neighbourhood(ids: &[u32], width: u32, height: u32, i: u32) -> (u32, Option<u32>, bool) {
+    let w = width as usize;
+    // a 32-bit division (texel indices fit): the 64-bit one is 2-3x slower
+    let (x, y) = ((i % width) as usize, (i / width) as usize);
+    let cols = [x.saturating_sub(1), x, (x + 1).min(w - 1)];
+    let rows = [y.saturating_sub(1), y, (y + 1).min(height as usize - 1)];
+    let around: [u32; 9] = std::array::from_fn(|k| ids[rows[k / 3] * w + cols[k % 3]]);
+    let own = around[4];
+    // the first id that is not `own` (own when there is none)
+    let other = around
+        .iter()
+        .fold(own, |o, &id| if o == own && id != own { id } else { o });
+    let more = around.iter().any(|&id| id != own && id != other);
+    (own, (other != own).then_some(other), more)
+}
+
+/// Range (m) along a unit ray to its hit inside a triangle (Moller-Trumbore),
+/// None when it misses or grazes.
+fn ray_triangle_m(origin: Vec3, dir: Vec3, [a, b, c]: [Vec3; 3]) -> Option<f32> {
+    let (e1, e2) = (b - a, c - a);
+    let p = dir.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-12 * e1.length_squared().max(e2.length_squared()) {
+        return None;
+    }
+    let s = origin - a;
+    let u = s.dot(p) / det;
+    let q = s.cross(e1);
+    let v = dir.dot(q) / det;
+    let t = e2.dot(q) / det;
+    let tol = 1e-5;
+    (u >= -tol && v >= -tol && u + v <= 1.0 + tol && t > 0.0 && t.is_finite()).then_some(t)
+}
+
+/// The sample of one ray that crosses texel `lookup` (view, texel index) of
+/// `plan`'s views (see the module's notes); the rays cast against the BVH
+/// are counted in `cpu_rays`.
+pub(super) fn resolve(
+    world: &WorldAt,
+    vis: &Visibility,
+    plan: &ViewPlan,
+    origin: Vec3,
+    dir_world: Vec3,
+    lookup: Option<(u16, u32)>,
+    cpu_rays: &AtomicUsize,
+) -> GSample {
+    let mesh = &world.scene.mesh;
+    let n_static = mesh.triangles.len();
+    let cast = || {
+        cpu_rays.fetch_add(1, Ordering::Relaxed);
+        cast_sample(world, origin, dir_world)
+    };
+    let Some((k, i)) = lookup else {
+        return cast();
+    };
+    let (view_ids, v) = (&vis.ids[k as usize], &plan.views[k as usize]);
+    let (own, other, more) = neighbourhood(view_ids, v.width, v.height, i);
+    if more {
+        return cast();
+    }
+    let plane = |id: u32| {
+        let t = id as usize - 1;
+        match t < n_static {
+            true => (vis.static_planes[t], mesh.surfaces[t]),
+            false => (vis.actor_planes[t - n_static], vis.actors[t - n_static].1),
+        }
+    };
+    let hit = |t: f32, normal: Vec3, surface: Surface| {
+        if t > MAX_CAMERA_RANGE_M {
+            return GSample::sky(dir_world);
+        }
+        let n = if normal.dot(dir_world) > 0.0 {
+            -normal
+        } else {
+            normal
+        };
+        GSample::hit(t, dir_world, n, surface)
+    };
+    if own != 0 && other.is_none() {
+        let (p, surface) = plane(own);
+        if let Some(t) = p.range_m(origin, dir_world) {
+            return hit(t, p.normal, surface);
+        }
+    }
+    let corners = |id: u32| {
+        let t = id as usize - 1;
+        match t < n_static {
+            true => mesh.triangle_m(t),
+            false => vis.actors[t - n_static].0,
+        }
+    };
+    let mut best: Option<(f32, u32)> = None;
+    for id in std::iter::once(own).chain(other) {
+        if id == 0 {
+            continue;
+        }
+        if let Some(t) = ray_triangle_m(origin, dir_world, corners(id)) {
+            if best.is_none_or(|b| t < b.0) {
+                best = Some((t, id));
+            }
+        }
+    }
+    match best {
+        Some((t, id)) => {
+            let (p, surface) = plane(id);
+            hit(t, p.normal, surface)
+        }
+        // no neighbour's triangle is on the ray: sky when every texel
+        // around is sky, else a silhouette or a gap: exactly
+        None if own == 0 && other.is_none() => GSample::sky(dir_world),
+        None => cast(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn the_neighbourhood_finds_own_other_and_more_as_a_scan_does() {
+        // the reference: scan the clamped 3 x 3 block in row-major order
+        let scan = |ids: &[u32], w: usize, h: usize, i: usize| {
+            let (x, y) = (i % w, i / w);
+            let own = ids[i];
+            let (mut other, mut more) = (None, false);
+            for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+                for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+                    let id = ids[yy * w + xx];
+                    match other {
+                        _ if id == own => {}
+                        None => other = Some(id),
+                        Some(o) if o != id => more = true,
+                        _ => {}
+                    }
+                }
+            }
+            (own, other, more)
+        };
+        let (w, h) = (7usize, 5usize);
+        // ids 0..3 in a pattern with uniform areas, two-id edges and corners
+        let ids: Vec<u32> = (0..w * h)
+            .map(|i| ((i % w) / 3 + (i / w) / 2 * 2) as u32 % 4)
+            .collect();
+        let (mut twos, mut mores) = (0, 0);
+        for i in 0..w * h {
+            let got = neighbourhood(&ids, w as u32, h as u32, i as u32);
+            assert_eq!(got, scan(&ids, w, h, i), "texel {i}");
+            twos += usize::from(got.1.is_some());
+            mores += usize::from(got.2);
+        }
+        // the pattern has all three cases
+        assert!(twos > 0 && mores > 0 && twos < w * h);
+        // one texel: only itself
+        assert_eq!(neighbourhood(&[5], 1, 1, 0), (5, None, false));
+    }
+
+    /// Moller-Trumbore in f64: the reference range.
+    fn exact_range_f64(origin: Vec3, dir: Vec3, [a, b, c]: [Vec3; 3]) -> f64 {
+        let (o, d) = (origin.as_dvec3(), dir.as_dvec3());
+        let (a, b, c) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
+        let (e1, e2) = (b - a, c - a);
+        let p = d.cross(e2);
+        let q = (o - a).cross(e1);
+        e2.dot(q) / e1.dot(p)
+    }
+
+    #[test]
+    fn the_plane_range_is_as_accurate_as_the_exact_triangle_test() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut v = |s: f32| {
+            Vec3::new(
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+            )
+        };
+        let (mut worst_plane, mut worst_exact, mut refused) = (0f64, 0f64, 0);
+        let (mut far_plane, mut far_exact) = (0f64, 0f64);
+        for _ in 0..20_000 {
+            let tri = [v(60.0), v(60.0), v(60.0)];
+            let origin = v(5.0);
+            // a point inside, by barycentric weights away from the edges
+            let (u, w) = (0.1 + 0.4 * v(1.0).x.abs(), 0.1 + 0.4 * v(1.0).y.abs());
+            let p = tri[0] + (tri[1] - tri[0]) * u + (tri[2] - tri[0]) * w;
+            let dir = (p - origin).normalize();
+            let truth = exact_range_f64(origin, dir, tri);
+            let Some(plane) = TrianglePlane::of(tri).range_m(origin, dir) else {
+                // only grazing rays are refused
+                let n = TrianglePlane::of(tri).normal;
+                assert!(n.dot(dir).abs() < GRAZING_COS, "{tri:?} {origin} {dir}");
+                refused += 1;
+                continue;
+            };
+            let exact = ray_triangle_m(origin, dir, tri).expect("inside");
+            let (e_plane, e_exact) = ((plane as f64 - truth).abs(), (exact as f64 - truth).abs());
+            // away from grazing both are within float rounding of the truth
+            let cos = TrianglePlane::of(tri).normal.dot(dir).abs();
+            if cos > 0.1 {
+                far_plane = far_plane.max(e_plane);
+                far_exact = far_exact.max(e_exact);
+            }
+            worst_plane = worst_plane.max(e_plane);
+            worst_exact = worst_exact.max(e_exact);
+        }
+        // away from grazing both are within 0.2 mm in a 60 m scene; towards
+        // grazing both lose digits: the plane no more than the triangle test
+        assert!(far_plane < 2e-4, "{far_plane} m (exact: {far_exact} m)");
+        assert!(
+            far_plane <= 1.1 * far_exact,
+            "{far_plane} m against {far_exact} m"
+        );
+        assert!(
+            worst_plane <= worst_exact,
+            "{worst_plane} m against {worst_exact} m"
+        );
+        assert!(refused < 20, "{refused} refused");
+    }
+
+    #[test]
+    fn the_plane_refuses_grazing_rays_points_behind_and_degenerate_triangles() {
+        let tri = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let p = TrianglePlane::of(tri);
+        assert_eq!(p.normal, Vec3::Z);
+        let down = Vec3::NEG_Z;
+        assert_eq!(p.range_m(Vec3::new(0.2, 0.2, 3.0), down), Some(3.0));
+        // behind: the plane lies against the ray
+        assert_eq!(p.range_m(Vec3::new(0.2, 0.2, 3.0), -down), None);
+        // parallel and nearly so
+        assert_eq!(p.range_m(Vec3::new(0.2, 0.2, 3.0), Vec3::X), None);
+        let grazing = Vec3::new(1.0, 0.0, -0.5 * GRAZING_COS).normalize();
+        assert_eq!(p.range_m(Vec3::new(0.2, 0.2, 3.0), grazing), None);
+        // no area: NaN normal
+        let flat = TrianglePlane::of([Vec3::ZERO, Vec3::X, 2.0 * Vec3::X]);
+        assert_eq!(flat.range_m(Vec3::new(0.2, 0.2, 3.0), down), None);
+    }
+}
