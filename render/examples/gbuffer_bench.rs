@@ -47,14 +47,14 @@ fn main() {
     ];
     let (mut total_cpu, mut total_gpu) = (0.0, 0.0);
     for (name, rays, pose) in &cams {
-        let cam = gpu.camera(rays, 1.0);
+        let cam = gpu.camera(rays, kennel_render::GPU_OVERSAMPLE);
         let mut t_cpu = Vec::new();
         let mut t_gpu = Vec::new();
         let (mut g, mut c) = (None, None);
         for k in 0..4 {
             let world = WorldAt::new(&scene, 4.0 + k as f64 * 0.1);
             let t = Instant::now();
-            g = Some(gpu.gbuffer(&cam, &world, pose, rays));
+            g = Some(gpu.gbuffer(&cam, &world, pose, rays).0);
             t_gpu.push(t.elapsed().as_secs_f64() * 1e3);
             if std::env::var_os("GPU_ONLY").is_some() && k > 0 {
                 t_cpu.push(f64::NAN);

@@ -8,7 +8,11 @@
 //! (RGB, thermal, Stokes) is averaged, the pixel's coverage-weighted colour
 //! to within the four samples. The sub-pixel rays are the pixel's ray moved
 //! along the central differences of its neighbours' rays, so any camera
-//! model works without knowing it. A sub-pixel sample on the centre's
+//! model works without knowing it. They are cast by the G-buffer's source:
+//! against the BVH for the ray caster, through the frame's rasterized views
+//! for wgpu (`gpu::FrameVisibility`; there 0.2-0.5 % of the edge pixels'
+//! sub-pixel samples see another surface than a BVH ray would, at
+//! silhouettes finer than a texel). A sub-pixel sample on the centre's
 //! surface (same surface, range within 5 %, normal within 18 degrees) takes
 //! the centre's sun shadow and lamp light; the others get their own tests.
 //! The labels (class, instance, depth) keep the pixel centre's sample.

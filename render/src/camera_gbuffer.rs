@@ -52,15 +52,26 @@ impl SensorSuite {
         let face = self.lamp_face();
         let mut times = GBufferTimes::default();
         let t = Instant::now();
-        let mut g = match &self.source {
-            GBufferSource::RayCast => GBuffer::render(world, world_from_camera, rays),
+        let origin = Vec3::from(world_from_camera.translation);
+        // sub-pixel rays: by BVH for the ray caster, through the frame's
+        // views for wgpu
+        let bvh_cast = |_: usize, d: Vec3| {
+            cast_sample(
+                world,
+                origin,
+                world_from_camera.transform_vector3(d).normalize(),
+            )
+        };
+        let (mut g, frame) = match &self.source {
+            GBufferSource::RayCast => (GBuffer::render(world, world_from_camera, rays), None),
             GBufferSource::Wgpu(cams) => {
                 let cam = match c {
                     Camera::Pal => &cams.pal,
                     Camera::Thermal => &cams.thermal,
                     Camera::Polar => &cams.polar,
                 };
-                cams.raster.gbuffer(cam, world, world_from_camera, rays)
+                let (g, frame) = cams.raster.gbuffer(cam, world, world_from_camera, rays);
+                (g, Some(frame))
             }
         };
         times.gbuffer_ms = ms_since(t);
@@ -68,20 +79,10 @@ impl SensorSuite {
         g.add_shadows(world, face, self.shadow_sampling);
         times.shadows_ms = ms_since(t);
         let t = Instant::now();
-        let origin = Vec3::from(world_from_camera.translation);
-        // sub-pixel rays by BVH for both sources: edge pixels are where the
-        // wgpu path's texel neighbourhoods cannot tell either (measured: no
-        // faster through them)
-        let cast = |_: usize, d: Vec3| {
-            cast_sample(
-                world,
-                origin,
-                world_from_camera.transform_vector3(d).normalize(),
-            )
-        };
-        let aa = match self.antialias {
-            true => EdgeSamples::new(world, rays, &g, face, &cast),
-            false => EdgeSamples::none(),
+        let aa = match (self.antialias, &frame) {
+            (false, _) => EdgeSamples::none(),
+            (true, None) => EdgeSamples::new(world, rays, &g, face, &bvh_cast),
+            (true, Some(f)) => EdgeSamples::new(world, rays, &g, face, &|i, d| f.sample(i, d)),
         };
         times.antialias_ms = ms_since(t);
         (g, aa, times)

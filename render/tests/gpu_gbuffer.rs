@@ -2,7 +2,7 @@
 //! surfaces, ranges and normals except within a texel of silhouettes.
 
 use glam::{Affine3A, Quat, Vec3};
-use kennel_render::gbuffer::{CameraRays, GBuffer};
+use kennel_render::gbuffer::{cast_sample, CameraRays, GBuffer};
 use kennel_render::gpu::GpuRasterizer;
 use kennel_render::pal::PalRenderer;
 use kennel_render::pinhole::PinholeModel;
@@ -39,7 +39,7 @@ fn check(
     oversample: f32,
 ) -> f64 {
     let cam = gpu.camera(rays, oversample);
-    let g = gpu.gbuffer(&cam, world, pose, rays);
+    let (g, frame) = gpu.gbuffer(&cam, world, pose, rays);
     let c = GBuffer::render(world, pose, rays);
     let same = agreement(&g, &c);
     let hits = c.samples.iter().filter(|s| s.surface.is_some()).count();
@@ -55,6 +55,38 @@ fn check(
     // measured at 1/8 and 1/4 resolution: 0.9982-0.9998 (the rest are rays near
     // silhouettes finer than a texel); at full resolution 0.9996-0.9999
     assert!(same > 0.997, "{name} x{oversample}: {same}");
+    // rays off the pixel centres (the anti-aliasing's sub-pixel rays),
+    // resolved through the frame's views, against the ray caster
+    let w = rays.width as usize;
+    let origin = Vec3::from(pose.translation);
+    let (mut through_views, mut cast) = (Vec::new(), Vec::new());
+    for i in (0..rays.dirs.len() - w - 1).step_by(3) {
+        let (Some(d), Some(right), Some(below)) =
+            (rays.dirs[i], rays.dirs[i + 1], rays.dirs[i + w])
+        else {
+            continue;
+        };
+        let k = (i % 5) as f32 / 5.0 - 0.4;
+        let sub = (d + (right - d) * k + (below - d) * (0.3 - k)).normalize();
+        through_views.push(frame.sample(i, sub));
+        cast.push(cast_sample(
+            world,
+            origin,
+            pose.transform_vector3(sub).normalize(),
+        ));
+    }
+    let as_gbuffer = |samples| GBuffer {
+        width: 1,
+        height: 1,
+        origin_world_m: origin,
+        samples,
+    };
+    let sub_same = agreement(&as_gbuffer(through_views), &as_gbuffer(cast));
+    eprintln!("{name} x{oversample}: sub-pixel rays, same hit {sub_same:.6}");
+    assert!(
+        sub_same > 0.997,
+        "{name} x{oversample} sub-pixel rays: {sub_same}"
+    );
     same
 }
 

@@ -462,14 +462,15 @@ impl GpuRasterizer {
     }
 
     /// The G-buffer of `rays` (the rays `cam` was planned from) at the camera
-    /// pose, in the world at its time.
-    pub fn gbuffer(
+    /// pose, in the world at its time, and what the views saw, to resolve
+    /// more rays of this camera in this frame (the edge pixels' sub-pixel rays).
+    pub fn gbuffer<'a, 'w>(
         &self,
-        cam: &GpuCamera,
-        world: &WorldAt,
+        cam: &'a GpuCamera,
+        world: &'a WorldAt<'w>,
         world_from_camera: &Affine3A,
         rays: &CameraRays,
-    ) -> GBuffer {
+    ) -> (GBuffer, FrameVisibility<'a, 'w>) {
         let actors: Vec<([Vec3; 3], Surface)> = world.actor_triangles().collect();
         let vis = self.visibility(cam, world, world_from_camera, actors);
         let origin = Vec3::from(world_from_camera.translation);
@@ -489,12 +490,57 @@ impl GpuRasterizer {
             .collect();
         cam.last_cpu_rays
             .store(cpu_rays.into_inner(), Ordering::Relaxed);
-        GBuffer {
+        let g = GBuffer {
             width: rays.width,
             height: rays.height,
             origin_world_m: origin,
             samples,
-        }
+        };
+        let frame = FrameVisibility {
+            cam,
+            world,
+            world_from_camera: *world_from_camera,
+            vis,
+        };
+        (g, frame)
+    }
+}
+
+/// What a camera's views saw in one frame, to resolve further rays of it.
+pub struct FrameVisibility<'a, 'w> {
+    cam: &'a GpuCamera,
+    world: &'a WorldAt<'w>,
+    world_from_camera: Affine3A,
+    vis: Visibility,
+}
+
+impl std::fmt::Debug for FrameVisibility<'_, '_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FrameVisibility")
+            .field("views", &self.vis.ids.len())
+            .field("actor_triangles", &self.vis.actors.len())
+            .field("t_s", &self.world.t_s)
+            .finish()
+    }
+}
+
+impl FrameVisibility<'_, '_> {
+    /// The sample of the camera-frame ray `dir` near pixel `pixel`'s own
+    /// ray: resolved in the texels of the pixel's view as the pixel's ray
+    /// is, or cast against the BVH where it leaves that view.
+    pub fn sample(&self, pixel: usize, dir: Vec3) -> GSample {
+        let plan = &self.cam.plan;
+        let lookup = plan.lookup[pixel].and_then(|(k, _)| {
+            let v = &plan.views[k as usize];
+            v.texel(v.camera_from_view.transpose() * dir)
+                .map(|(x, y)| (k, y * v.width + x))
+        });
+        let origin = Vec3::from(self.world_from_camera.translation);
+        let dir_world = self.world_from_camera.transform_vector3(dir).normalize();
+        let uncounted = AtomicUsize::new(0);
+        resolve(
+            self.world, &self.vis, plan, origin, dir_world, lookup, &uncounted,
+        )
     }
 }
 
