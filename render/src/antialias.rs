@@ -83,24 +83,7 @@ impl EdgeSamples {
     ) -> EdgeSamples {
         let (w, h) = (g.width as usize, g.height as usize);
         let s = &g.samples;
-        // row by row, so that no pixel needs a division for its column and row
-        let edges: Vec<usize> = (0..h)
-            .into_par_iter()
-            .flat_map_iter(|y| {
-                let row = &s[y * w..(y + 1) * w];
-                let above = (y > 0).then(|| &s[(y - 1) * w..y * w]);
-                let below = (y + 1 < h).then(|| &s[(y + 1) * w..(y + 2) * w]);
-                (0..w)
-                    .filter(move |&x| {
-                        let c = &row[x];
-                        (x > 0 && differ(c, &row[x - 1]))
-                            || (x + 1 < w && differ(c, &row[x + 1]))
-                            || above.is_some_and(|a| differ(c, &a[x]))
-                            || below.is_some_and(|b| differ(c, &b[x]))
-                    })
-                    .map(move |x| y * w + x)
-            })
-            .collect();
+        let edges = edge_pixels(g);
         let mut slot = vec![u32::MAX; w * h];
         for (k, &i) in edges.iter().enumerate() {
             slot[i] = (k * PER_PIXEL) as u32;
@@ -176,6 +159,40 @@ impl EdgeSamples {
     }
 }
 
+/// The pixels of `g` that differ from one of their four neighbours, in order.
+fn edge_pixels(g: &GBuffer) -> Vec<usize> {
+    let (w, h) = (g.width as usize, g.height as usize);
+    let s = &g.samples;
+    // each neighbour pair is compared once (`differ` is symmetric): per
+    // pixel bit 0 for its right neighbour, bit 1 for the one below; row
+    // by row, so that no pixel needs a division for its column and row
+    let mut pairs = vec![0u8; w * h];
+    pairs.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
+        let row = &s[y * w..(y + 1) * w];
+        let below = (y + 1 < h).then(|| &s[(y + 1) * w..(y + 2) * w]);
+        for x in 0..w {
+            let c = &row[x];
+            let right = x + 1 < w && differ(c, &row[x + 1]);
+            let down = below.is_some_and(|b| differ(c, &b[x]));
+            out[x] = u8::from(right) | (u8::from(down) << 1);
+        }
+    });
+    (0..h)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            let row = &pairs[y * w..(y + 1) * w];
+            let above = (y > 0).then(|| &pairs[(y - 1) * w..y * w]);
+            (0..w)
+                .filter(move |&x| {
+                    row[x] != 0
+                        || (x > 0 && row[x - 1] & 1 != 0)
+                        || above.is_some_and(|a| a[x] & 2 != 0)
+                })
+                .map(move |x| y * w + x)
+        })
+        .collect()
+}
+
 /// The camera-frame rays through [`OFFSETS`] of pixel `i`: its ray moved
 /// along the central differences of its neighbours' (one-sided at borders);
 /// None where a neighbour is outside the valid image.
@@ -216,6 +233,59 @@ mod tests {
             let chord = ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt();
             assert!((chord - 0.35 * 3f32.sqrt()).abs() < 1e-5);
         }
+    }
+
+    #[test]
+    fn edge_pixels_are_those_differing_from_one_of_their_four_neighbours() {
+        use kennel_scenes::class::Class;
+        use kennel_scenes::mesh::Surface;
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (w, h) = (37usize, 23usize);
+        // blocks of surfaces with ranges, creases, sky and invalid pixels
+        let samples: Vec<GSample> = (0..w * h)
+            .map(|_| match rng.random_range(0..10) {
+                0 => GSample::INVALID,
+                1 => GSample::sky(Vec3::X),
+                k => {
+                    let surface = Surface {
+                        class: Class::Building,
+                        material: 0,
+                        instance: (k % 3) as u16,
+                    };
+                    let normal = if rng.random_bool(0.2) {
+                        Vec3::Y
+                    } else {
+                        Vec3::Z
+                    };
+                    let range = 10.0 * (1.0 + 0.08 * rng.random_range(0..2) as f32);
+                    GSample::hit(range, Vec3::X, normal, surface)
+                }
+            })
+            .collect();
+        let g = GBuffer {
+            width: w as u32,
+            height: h as u32,
+            origin_world_m: Vec3::ZERO,
+            samples,
+        };
+        let s = &g.samples;
+        let want: Vec<usize> = (0..w * h)
+            .filter(|&i| {
+                let (x, y) = (i % w, i / w);
+                (x > 0 && differ(&s[i], &s[i - 1]))
+                    || (x + 1 < w && differ(&s[i], &s[i + 1]))
+                    || (y > 0 && differ(&s[i], &s[i - w]))
+                    || (y + 1 < h && differ(&s[i], &s[i + w]))
+            })
+            .collect();
+        let got = edge_pixels(&g);
+        assert_eq!(got, want);
+        assert!(
+            want.len() > w * h / 4 && want.len() < w * h,
+            "{}",
+            want.len()
+        );
     }
 
     #[test]
