@@ -247,7 +247,7 @@ impl GBuffer {
             // start off the surface along its normal (which faces the camera
             // and, here, the sun) so the ray does not hit its own triangle
             let p = s.point_m(origin) + s.normal_world * SHADOW_OFFSET_M;
-            !world.occluded(p, sun, SUN_RANGE_M)
+            !world.occluded_towards_sun(p, SUN_RANGE_M)
         });
         for (s, lit) in self.samples.iter_mut().zip(lit) {
             s.sun_visible = lit == Some(true);

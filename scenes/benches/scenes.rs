@@ -68,6 +68,39 @@ fn bench(c: &mut Criterion) {
             })
         });
         g.finish();
+        // sun shadow rays from the surface points those rays hit: the sun
+        // grid against the BVH (the grid is built by the first query)
+        let sun = scene.lighting.sun_direction;
+        let points: Vec<Vec3> = rs
+            .iter()
+            .filter_map(|(o, d)| scene.cast_ray(*o, *d, 90.0))
+            .map(|h| h.point_m + h.normal * 2e-3)
+            .collect();
+        let mut g = c.benchmark_group(format!("sun_shadow/{t}"));
+        g.throughput(Throughput::Elements(points.len() as u64));
+        g.bench_function("bvh", |b| {
+            b.iter(|| {
+                points
+                    .iter()
+                    .filter(|p| scene.occluded_ray(**p, sun, 400.0))
+                    .count()
+            })
+        });
+        g.bench_function("sun_grid", |b| {
+            b.iter(|| {
+                points
+                    .iter()
+                    .filter(|p| scene.occluded_towards_sun(**p, 400.0))
+                    .count()
+            })
+        });
+        g.finish();
+        let tris: Vec<[Vec3; 3]> = (0..scene.mesh.triangles.len())
+            .map(|i| scene.mesh.triangle_m(i))
+            .collect();
+        c.bench_function(&format!("sun_grid_build/{t}"), |b| {
+            b.iter(|| kennel_scenes::sun_grid::SunGrid::build(&tris, sun))
+        });
         let grid = GridSpec::default();
         let grid_from_world = Affine3A::from_translation(-origin);
         c.bench_function(&format!("oracle_voxelize/{t}"), |b| {

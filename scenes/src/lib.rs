@@ -22,6 +22,7 @@ pub mod occupancy;
 pub mod rng;
 pub mod scene;
 pub mod scene_type;
+pub mod sun_grid;
 pub mod world;
 
 pub use class::Class;

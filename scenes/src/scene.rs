@@ -7,6 +7,7 @@ use crate::lighting::SceneLighting;
 use crate::mesh::{Mesh, Surface};
 use crate::rng;
 use crate::scene_type::{Lighting, SceneType};
+use crate::sun_grid::SunGrid;
 use crate::world::WorldAt;
 use glam::{Vec2, Vec3};
 
@@ -50,6 +51,8 @@ pub struct Scene {
     bvh: TriangleBvh,
     /// The static lamps' shadow cube maps, cast on first use.
     lamp_maps: std::sync::OnceLock<Vec<crate::lamp_shadow::LampDepthMap>>,
+    /// The static triangles along the sun's rays, built on first use.
+    sun_grid: std::sync::OnceLock<SunGrid>,
 }
 
 impl Scene {
@@ -135,6 +138,7 @@ impl Scene {
             terrain_phases: [0.0; 3],
             bvh,
             lamp_maps: Default::default(),
+            sun_grid: Default::default(),
         })
     }
 
@@ -231,6 +235,7 @@ impl Scene {
             .collect();
         self.bvh = TriangleBvh::build(&tris);
         self.lamp_maps = Default::default();
+        self.sun_grid = Default::default();
         Ok(())
     }
 
@@ -258,6 +263,25 @@ impl Scene {
     /// True when a ray (unit `dir`) hits a static triangle within `max_range_m`.
     pub fn occluded_ray(&self, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> bool {
         self.bvh.occluded(origin_m, dir, max_range_m)
+    }
+
+    /// True when a static triangle blocks the ray from `origin_m` towards the
+    /// sun (`lighting.sun_direction`) within `max_range_m`: the BVH's answer
+    /// (to float rounding at triangle edges) from the sun grid, built on the
+    /// first call for the sun of that time. Should `lighting.sun_direction`
+    /// change later, the BVH answers (the same, slower).
+    pub fn occluded_towards_sun(&self, origin_m: Vec3, max_range_m: f32) -> bool {
+        let sun = self.lighting.sun_direction;
+        let grid = self.sun_grid.get_or_init(|| {
+            let tris: Vec<[Vec3; 3]> = (0..self.mesh.triangles.len())
+                .map(|i| self.mesh.triangle_m(i))
+                .collect();
+            SunGrid::build(&tris, sun)
+        });
+        match grid.built_for == sun {
+            true => grid.occluded(origin_m, max_range_m),
+            false => self.bvh.occluded(origin_m, sun, max_range_m),
+        }
     }
 
     /// True when the segment from `a_m` to `b_m` is blocked (shadow and visibility tests).

@@ -133,6 +133,13 @@ impl<'a> WorldAt<'a> {
             || self.occluded_by_actors(origin_m, dir, max_range_m)
     }
 
+    /// True when the ray from `origin_m` towards the sun hits the static
+    /// scene (its sun grid) or an actor within `max_range_m`.
+    pub fn occluded_towards_sun(&self, origin_m: Vec3, max_range_m: f32) -> bool {
+        self.scene.occluded_towards_sun(origin_m, max_range_m)
+            || self.occluded_by_actors(origin_m, self.lighting.sun_direction, max_range_m)
+    }
+
     /// True when a ray (unit `dir`) hits an actor within `max_range_m`.
     pub fn occluded_by_actors(&self, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> bool {
         self.placed.iter().any(|p| {
