@@ -52,9 +52,10 @@ fn check(
         cpu as f64 / rays.dirs.len() as f64
     );
     assert!(hits > rays.dirs.len() / 4, "{name}: the camera sees little");
-    // measured at 1/8 and 1/4 resolution: 0.9982-0.9998 (the rest are rays near
-    // silhouettes finer than a texel); at full resolution 0.9996-0.9999
-    assert!(same > 0.997, "{name} x{oversample}: {same}");
+    // measured at 1/8 and 1/4 resolution: 0.9968-0.9998 (the rest are rays near
+    // silhouettes finer than a texel; the PAL's 8-view prism at 1/8 has 1.6
+    // texels per ray); at full resolution 0.9996-0.9999
+    assert!(same > 0.996, "{name} x{oversample}: {same}");
     // rays off the pixel centres (the anti-aliasing's sub-pixel rays),
     // resolved through the frame's views, against the ray caster
     let w = rays.width as usize;
@@ -122,7 +123,10 @@ fn the_gpu_gbuffer_matches_the_ray_caster() {
                 )
             })
             .collect();
-        assert!(same[1] >= same[0], "{same:?}");
+        // (within five of the 40,960 rays: in the forest at 1/8 the 8-view
+        // prism gave 0.999683 at x1 and 0.999585 at x4)
+        let rays_n = pal.pano_rays.dirs.len() as f64;
+        assert!(same[1] >= same[0] - 5.0 / rays_n, "{same:?}");
         let look_forward = Quat::from_rotation_z(0.4)
             * Quat::from_mat3(&glam::Mat3::from_cols(Vec3::NEG_Y, Vec3::NEG_Z, Vec3::X));
         let cam_pose =

@@ -1,13 +1,17 @@
 //! Which perspective views a camera's rays need, and where each ray lands.
 //!
-//! A camera's pixel rays (camera frame, fixed per camera) are split by their
-//! dominant axis into up to six cube-face directions. Each face in use gets a
-//! perspective view looking along that axis, cropped to the tangent-plane
+//! A camera's pixel rays (camera frame, fixed per camera) are split among a
+//! set of view directions, each ray to the nearest: the six cube faces, or
+//! a prism of eight directions 45 degrees apart around one camera axis. Each
+//! view in use looks along its direction, cropped to the tangent-plane
 //! bounds of its rays and sampled at least as densely as the rays are
 //! (texels per radian from the rays' own spacing). Rasterizing those views
 //! tells, per texel, which triangle is visible; each ray then reads the
-//! texel it passes through. The same plan serves a fisheye panorama (PAL:
-//! four side faces and the top) and a narrow pinhole (one face).
+//! texel it passes through. Of the layouts the one with the fewest texels is
+//! kept: for a narrow pinhole one cube face; for the PAL's panorama (360
+//! degrees around its axis, -10 to +45 degrees of elevation) the prism,
+//! whose views stay near their axes (a cube's side faces stretch the
+//! tangent plane up to twice at their edges).
 
 use crate::gbuffer::CameraRays;
 use glam::{Mat3, Vec3};
@@ -67,7 +71,48 @@ fn face_axes(face: usize) -> Mat3 {
     Mat3::from_cols(x, y, z)
 }
 
+/// Sides of a prism layout.
+const PRISM_SIDES: usize = 8;
+/// A ray further than this tangent from its view's axis (76 degrees) makes a
+/// layout unusable.
+const MAX_TANGENT: f32 = 4.0;
+
+/// The view frames of a prism of [`PRISM_SIDES`] directions around camera
+/// axis `axis` (0, 1, 2: x, y, z): each looks along its direction, image y
+/// along the axis.
+fn prism_frames(axis: usize) -> Vec<Mat3> {
+    let a = Vec3::AXES[axis];
+    let (b, c) = (Vec3::AXES[(axis + 1) % 3], Vec3::AXES[(axis + 2) % 3]);
+    (0..PRISM_SIDES)
+        .map(|k| {
+            let t = k as f32 * std::f32::consts::TAU / PRISM_SIDES as f32;
+            let z = b * t.cos() + c * t.sin();
+            Mat3::from_cols(a.cross(z), a, z)
+        })
+        .collect()
+}
+
+/// The cube's six face frames.
+fn cube_frames() -> Vec<Mat3> {
+    (0..6).map(face_axes).collect()
+}
+
+/// The frame whose view axis is nearest to `d` (largest cosine; the first
+/// on ties). For the cube this is the face of `d`'s dominant axis.
+#[inline]
+fn nearest_frame(frames: &[Mat3], d: Vec3) -> usize {
+    let mut best = (0, f32::MIN);
+    for (k, f) in frames.iter().enumerate() {
+        let c = f.z_axis.dot(d);
+        if c > best.1 {
+            best = (k, c);
+        }
+    }
+    best.0
+}
+
 /// The face a direction belongs to (its dominant axis).
+#[cfg(test)]
 fn face_of(d: Vec3) -> usize {
     let a = d.abs();
     if a.x >= a.y && a.x >= a.z {
@@ -111,16 +156,35 @@ fn ray_spacing_rad(rays: &CameraRays) -> f32 {
 }
 
 impl ViewPlan {
-    /// Plans the views of `rays`, sampled at `oversample` texels per ray spacing.
+    /// Plans the views of `rays`, sampled at `oversample` texels per ray
+    /// spacing: of the cube and the prisms around the three camera axes,
+    /// the layout with the fewest texels, each view counting as 5 % more
+    /// (its render pass and read-back, and the seams where a ray's
+    /// neighbourhood leaves its view). A pinhole keeps its one cube face
+    /// (a three-view prism would save 2-3 % of its texels).
     pub fn new(rays: &CameraRays, oversample: f32) -> ViewPlan {
         let texels_per_rad = oversample / ray_spacing_rad(rays);
-        // tangent bounds per face
-        let mut bounds = [[f32::MAX, f32::MIN, f32::MAX, f32::MIN]; 6];
-        let mut used = [false; 6];
+        let cost = |p: &ViewPlan| p.texels() * (20 + p.views.len() as u64);
+        std::iter::once(cube_frames())
+            .chain((0..3).map(prism_frames))
+            .filter_map(|frames| ViewPlan::with_frames(rays, &frames, texels_per_rad))
+            .min_by_key(cost)
+            .expect("the cube fits every ray")
+    }
+
+    /// The plan of `rays` over view `frames` at `texels_per_rad`; None when a
+    /// ray lies more than [`MAX_TANGENT`] off its view's axis.
+    fn with_frames(rays: &CameraRays, frames: &[Mat3], texels_per_rad: f32) -> Option<ViewPlan> {
+        // tangent bounds per frame
+        let mut bounds = vec![[f32::MAX, f32::MIN, f32::MAX, f32::MIN]; frames.len()];
+        let mut used = vec![false; frames.len()];
         for d in rays.dirs.iter().flatten() {
-            let f = face_of(*d);
-            let v = face_axes(f).transpose() * *d;
+            let f = nearest_frame(frames, *d);
+            let v = frames[f].transpose() * *d;
             let (u, w) = (v.x / v.z, v.y / v.z);
+            if !(v.z > 0.0 && u.abs() <= MAX_TANGENT && w.abs() <= MAX_TANGENT) {
+                return None;
+            }
             let b = &mut bounds[f];
             b[0] = b[0].min(u);
             b[1] = b[1].max(u);
@@ -129,8 +193,8 @@ impl ViewPlan {
             used[f] = true;
         }
         let mut views = Vec::new();
-        let mut view_of_face = [usize::MAX; 6];
-        for f in 0..6 {
+        let mut view_of_frame = vec![usize::MAX; frames.len()];
+        for f in 0..frames.len() {
             if !used[f] {
                 continue;
             }
@@ -142,9 +206,9 @@ impl ViewPlan {
             );
             let (w, h) = (w.clamp(2, MAX_VIEW_TEXELS), h.clamp(2, MAX_VIEW_TEXELS));
             let (mu, mv) = ((u1 - u0) / (w - 2) as f32, (v1 - v0) / (h - 2) as f32);
-            view_of_face[f] = views.len();
+            view_of_frame[f] = views.len();
             views.push(View {
-                camera_from_view: face_axes(f),
+                camera_from_view: frames[f],
                 u0: u0 - mu.max(1e-6),
                 u1: u1 + mu.max(1e-6),
                 v0: v0 - mv.max(1e-6),
@@ -158,14 +222,14 @@ impl ViewPlan {
             .iter()
             .map(|d| {
                 d.and_then(|d| {
-                    let k = view_of_face[face_of(d)];
+                    let k = view_of_frame[nearest_frame(frames, d)];
                     let v = &views[k];
                     v.texel(v.camera_from_view.transpose() * d)
                         .map(|(x, y)| (k as u16, y * v.width + x))
                 })
             })
             .collect();
-        ViewPlan { views, lookup }
+        Some(ViewPlan { views, lookup })
     }
 
     /// Texels of all views.
@@ -211,18 +275,12 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_panorama_uses_the_side_faces_and_every_ray_lands_in_its_view() {
-        let rays = fan(720, 110, std::f32::consts::TAU, 110f32.to_radians());
-        let plan = ViewPlan::new(&rays, 1.0);
-        // +-x, +-y sides and the top (elevation up to 55 deg), no bottom below -55?
-        // at -55 deg the corners reach the bottom face too
-        assert_eq!(plan.views.len(), 6);
+    /// Every ray of `plan` lands in its view, within one texel of the texel's centre.
+    fn assert_rays_land_in_their_texels(rays: &CameraRays, plan: &ViewPlan) {
         for (d, l) in rays.dirs.iter().zip(&plan.lookup) {
             let (k, i) = l.expect("every ray has a texel");
             let v = &plan.views[k as usize];
             assert!(i < v.width * v.height);
-            // the texel's centre direction is within one texel of the ray
             let (x, y) = (i % v.width, i / v.width);
             let u = v.u0 + (x as f32 + 0.5) / v.width as f32 * (v.u1 - v.u0);
             let w = v.v1 - (y as f32 + 0.5) / v.height as f32 * (v.v1 - v.v0);
@@ -230,6 +288,71 @@ mod tests {
             let texel_rad = (v.u1 - v.u0) / v.width as f32;
             assert!(centre.angle_between(d.unwrap()) < 1.5 * texel_rad);
         }
+    }
+
+    #[test]
+    fn the_nearest_cube_frame_is_the_dominant_axis_face() {
+        let frames = cube_frames();
+        let rays = fan(90, 60, std::f32::consts::TAU, 170f32.to_radians());
+        for d in rays.dirs.iter().flatten() {
+            assert_eq!(nearest_frame(&frames, *d), face_of(*d), "{d}");
+        }
+    }
+
+    #[test]
+    fn a_panorama_takes_the_prism_around_its_axis_with_fewer_texels_than_the_cube() {
+        // a PAL-like band: 360 deg around z, elevation -10 .. +45 deg
+        let (w, h) = (720u32, 110u32);
+        let mut dirs = Vec::new();
+        for r in 0..h {
+            for c in 0..w {
+                let az = (c as f32 + 0.5) / w as f32 * std::f32::consts::TAU;
+                let el = (45.0 - (r as f32 + 0.5) / h as f32 * 55.0).to_radians();
+                dirs.push(Some(Vec3::new(
+                    el.cos() * az.cos(),
+                    el.cos() * az.sin(),
+                    el.sin(),
+                )));
+            }
+        }
+        let rays = CameraRays {
+            width: w,
+            height: h,
+            dirs,
+        };
+        let plan = ViewPlan::new(&rays, 1.0);
+        let tpr = 1.0 / ray_spacing_rad(&rays);
+        let cube = ViewPlan::with_frames(&rays, &cube_frames(), tpr).unwrap();
+        assert_eq!(plan.views.len(), PRISM_SIDES);
+        assert!(plan
+            .views
+            .iter()
+            .all(|v| v.camera_from_view.y_axis == Vec3::Z));
+        // measured: 0.60 of the cube's texels
+        // 0.61 of the cube's texels
+        assert!(
+            plan.texels() * 10 < cube.texels() * 7,
+            "{} vs {}",
+            plan.texels(),
+            cube.texels()
+        );
+        assert_rays_land_in_their_texels(&rays, &plan);
+        // a prism around x cannot hold rays along x
+        assert!(ViewPlan::with_frames(&rays, &prism_frames(0), tpr).is_none());
+        for f in prism_frames(2) {
+            assert!((f.determinant() - 1.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn a_panorama_on_the_cube_uses_the_side_faces_and_every_ray_lands_in_its_view() {
+        let rays = fan(720, 110, std::f32::consts::TAU, 110f32.to_radians());
+        let tpr = 1.0 / ray_spacing_rad(&rays);
+        let plan = ViewPlan::with_frames(&rays, &cube_frames(), tpr).unwrap();
+        // +-x, +-y sides and the top (elevation up to 55 deg), no bottom below -55?
+        // at -55 deg the corners reach the bottom face too
+        assert_eq!(plan.views.len(), 6);
+        assert_rays_land_in_their_texels(&rays, &plan);
         // sampled at the rays' density: 720 rays over 360 deg are 0.5 deg apart
         // at the horizon and 0.5 cos(e) deg at elevation e; the median over the
         // rows (|e| = 27.5 deg) is 0.4435 deg, 129.2 texels per rad, so a side
