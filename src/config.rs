@@ -53,8 +53,13 @@ pub enum GridFrame {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Renderer {
-    /// One BVH ray per pixel on the CPU (reproducible on every machine).
+    /// Visibility rasterized on the CPU in Rust (the wgpu path's views),
+    /// exact hits; the same bytes on every machine, 3-5x faster than
+    /// raycast.
     #[default]
+    Raster,
+    /// One BVH ray per pixel on the CPU (the reference; reproducible on
+    /// every machine).
     Raycast,
     /// Visibility rasterized with wgpu (lavapipe on a CPU, or a GPU), exact
     /// hits on the CPU; differs from raycast on about 0.01-0.04 % of the
@@ -177,7 +182,7 @@ pub struct RigConfig {
     /// Optional MID-360 pattern table (CSV: index, azimuth_deg, zenith_deg; relative to the
     /// config file, saved absolute); "" = built-in pattern.
     pub lidar_pattern_file: String,
-    /// Camera G-buffers: "raycast" (default) or "wgpu".
+    /// Camera G-buffers: "raster" (default), "raycast" or "wgpu".
     #[serde(default)]
     pub renderer: Renderer,
     /// Supersample the cameras' edge pixels (default true).

@@ -601,10 +601,51 @@ fn user_gltf_assets_are_placed_and_labelled() {
     );
 }
 
+/// Camera semantic images of `a` against `b` (1 sequence, 3 frames): the
+/// fraction of equal pixels per image, each above `min`.
+fn assert_camera_gt_agrees(a: &Path, b: &Path, min: f64) {
+    let seq = "sequences/0000_campus_day/gt";
+    for cam in ["pal_erp", "thermal", "polar"] {
+        for k in 0..3 {
+            let f = format!("{seq}/{cam}_semantic/{k:06}.png");
+            let (x, y) = (
+                image::open(a.join(&f)).unwrap().to_luma8(),
+                image::open(b.join(&f)).unwrap().to_luma8(),
+            );
+            let same = x.pixels().zip(y.pixels()).filter(|(p, q)| p == q).count();
+            let frac = same as f64 / x.pixels().len() as f64;
+            eprintln!("{f}: {frac:.5}");
+            assert!(frac > min, "{f}: {frac}");
+        }
+    }
+}
+
+#[test]
+fn the_cpu_raster_default_writes_a_valid_dataset_that_matches_the_ray_caster() {
+    let d = scratch("raster");
+    assert!(TINY.contains(r#"renderer = "raster""#));
+    let cfg = write_config(&d, "tiny.toml", TINY);
+    let rc_cfg = write_config(
+        &d,
+        "tiny-rc.toml",
+        &TINY.replace(r#"renderer = "raster""#, r#"renderer = "raycast""#),
+    );
+    let (a, rc) = (d.join("a"), d.join("rc"));
+    ok(&generate(&cfg, &a, &["--sequences", "1", "--frames", "3"]));
+    ok(&run(kennel().arg("validate").arg(&a)));
+    ok(&generate(
+        &rc_cfg,
+        &rc,
+        &["--sequences", "1", "--frames", "3"],
+    ));
+    // measured at 1/8 resolution: as the wgpu path (silhouettes finer than a texel)
+    assert_camera_gt_agrees(&a, &rc, 0.99);
+}
+
 #[test]
 fn the_wgpu_renderer_writes_a_valid_dataset_that_matches_the_ray_caster() {
     let d = scratch("wgpu");
-    let wgpu_cfg = TINY.replace(r#"renderer = "raycast""#, r#"renderer = "wgpu""#);
+    let wgpu_cfg = TINY.replace(r#"renderer = "raster""#, r#"renderer = "wgpu""#);
     assert_ne!(wgpu_cfg, TINY);
     let cfg = write_config(&d, "tiny-wgpu.toml", &wgpu_cfg);
     let (a, b) = (d.join("a"), d.join("b"));
@@ -620,26 +661,27 @@ fn the_wgpu_renderer_writes_a_valid_dataset_that_matches_the_ray_caster() {
     ok(&generate(&cfg, &b, &["--sequences", "1", "--frames", "3"]));
     assert_same_tree(&a, &b);
     // against the ray caster: the camera ground truth agrees almost everywhere
-    let cfg_rc = write_config(&d, "tiny.toml", TINY);
+    let cfg_rc = write_config(
+        &d,
+        "tiny.toml",
+        &TINY.replace(r#"renderer = "raster""#, r#"renderer = "raycast""#),
+    );
     let rc = d.join("raycast");
     ok(&generate(
         &cfg_rc,
         &rc,
         &["--sequences", "1", "--frames", "3"],
     ));
-    let seq = "sequences/0000_campus_day/gt";
-    for cam in ["pal_erp", "thermal", "polar"] {
-        for k in 0..3 {
-            let f = format!("{seq}/{cam}_semantic/{k:06}.png");
-            let (x, y) = (
-                image::open(a.join(&f)).unwrap().to_luma8(),
-                image::open(rc.join(&f)).unwrap().to_luma8(),
-            );
-            let same = x.pixels().zip(y.pixels()).filter(|(p, q)| p == q).count();
-            let frac = same as f64 / x.pixels().len() as f64;
-            eprintln!("{f}: {frac:.5}");
-            // measured at 1/8 resolution: 0.9959-0.9997 (silhouettes finer than a texel)
-            assert!(frac > 0.99, "{f}: {frac}");
-        }
-    }
+    // measured at 1/8 resolution: 0.9959-0.9997 (silhouettes finer than a texel)
+    assert_camera_gt_agrees(&a, &rc, 0.99);
+    // and the CPU rasterizer: the same views, the same ids but for
+    // rasterization rules at shared edges
+    let cfg_raster = write_config(&d, "tiny-raster.toml", TINY);
+    let r = d.join("raster");
+    ok(&generate(
+        &cfg_raster,
+        &r,
+        &["--sequences", "1", "--frames", "3"],
+    ));
+    assert_camera_gt_agrees(&a, &r, 0.99);
 }

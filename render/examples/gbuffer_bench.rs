@@ -1,5 +1,6 @@
 //! Times the G-buffer of each camera at a resolution divisor, on the ray
-//! caster and on wgpu (lavapipe here), and reports their agreement.
+//! caster, on wgpu (lavapipe here) and on the CPU rasterizer, and reports
+//! their agreement with the ray caster.
 //! `cargo run --release -p kennel-render --example gbuffer_bench -- [DIVISOR] [SCENE]`
 
 use glam::Affine3A;
@@ -45,17 +46,23 @@ fn main() {
             cam_pose,
         ),
     ];
-    let (mut total_cpu, mut total_gpu) = (0.0, 0.0);
+    let (mut total_cpu, mut total_gpu, mut total_raster) = (0.0, 0.0, 0.0);
+    let raster = kennel_render::raster::CpuRasterizer::default();
     for (name, rays, pose) in &cams {
         let cam = gpu.camera(rays, kennel_render::GPU_OVERSAMPLE);
+        let rcam = raster.camera(rays, kennel_render::GPU_OVERSAMPLE);
         let mut t_cpu = Vec::new();
         let mut t_gpu = Vec::new();
-        let (mut g, mut c) = (None, None);
+        let mut t_raster = Vec::new();
+        let (mut g, mut c, mut r) = (None, None, None);
         for k in 0..4 {
             let world = WorldAt::new(&scene, 4.0 + k as f64 * 0.1);
             let t = Instant::now();
             g = Some(gpu.gbuffer(&cam, &world, pose, rays).0);
             t_gpu.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            r = Some(raster.gbuffer(&rcam, &world, pose, rays).0);
+            t_raster.push(t.elapsed().as_secs_f64() * 1e3);
             if std::env::var_os("GPU_ONLY").is_some() && k > 0 {
                 t_cpu.push(f64::NAN);
                 continue;
@@ -64,24 +71,28 @@ fn main() {
             c = Some(GBuffer::render(&world, pose, rays));
             t_cpu.push(t.elapsed().as_secs_f64() * 1e3);
         }
-        let (g, c) = (g.unwrap(), c.unwrap());
-        let same = g
-            .samples
-            .iter()
-            .zip(&c.samples)
-            .filter(|(a, b)| {
-                a.is_invalid()
-                    || (a.surface == b.surface
-                        && (a.surface.is_none()
-                            || (a.range_m - b.range_m).abs() < 1e-4 * a.range_m))
-            })
-            .count() as f64
-            / g.samples.len() as f64;
+        let (g, c, r) = (g.unwrap(), c.unwrap(), r.unwrap());
+        let agreement = |g: &GBuffer| {
+            g.samples
+                .iter()
+                .zip(&c.samples)
+                .filter(|(a, b)| {
+                    a.is_invalid()
+                        || (a.surface == b.surface
+                            && (a.surface.is_none()
+                                || (a.range_m - b.range_m).abs() < 1e-4 * a.range_m))
+                })
+                .count() as f64
+                / g.samples.len() as f64
+        };
+        let (same, same_raster) = (agreement(&g), agreement(&r));
         let cpu_rays = cam.last_cpu_rays.load(std::sync::atomic::Ordering::Relaxed);
         // the first run of each uploads the scene and warms the driver
         let (mc, mg) = (median(t_cpu[1..].to_vec()), median(t_gpu[1..].to_vec()));
+        let mr = median(t_raster[1..].to_vec());
         total_cpu += mc;
         total_gpu += mg;
+        total_raster += mr;
         println!(
             "{name}: {} rays, {} views / {} texels; ray caster {mc:.0} ms, wgpu {mg:.0} ms ({:.2}x); same hit {same:.5}; {:.3} of the rays cast on the CPU",
             rays.dirs.len(),
@@ -90,9 +101,14 @@ fn main() {
             mc / mg,
             cpu_rays as f64 / rays.dirs.len() as f64
         );
+        println!(
+            "  CPU raster {mr:.0} ms ({:.2}x the ray caster), same hit {same_raster:.5}",
+            mc / mr
+        );
     }
     println!(
-        "all three: ray caster {total_cpu:.0} ms, wgpu {total_gpu:.0} ms ({:.2}x)",
-        total_cpu / total_gpu
+        "all three: ray caster {total_cpu:.0} ms, wgpu {total_gpu:.0} ms ({:.2}x), CPU raster {total_raster:.0} ms ({:.2}x)",
+        total_cpu / total_gpu,
+        total_cpu / total_raster
     );
 }

@@ -54,7 +54,7 @@ impl SensorSuite {
         let t = Instant::now();
         let origin = Vec3::from(world_from_camera.translation);
         // sub-pixel rays: by BVH for the ray caster, through the frame's
-        // views for wgpu
+        // views for the rasterizers
         let bvh_cast = |_: usize, d: Vec3| {
             cast_sample(
                 world,
@@ -65,6 +65,15 @@ impl SensorSuite {
         let (mut g, frame) = match &self.source {
             GBufferSource::RayCast => (GBuffer::render(world, world_from_camera, rays), None),
             GBufferSource::Wgpu(cams) => {
+                let cam = match c {
+                    Camera::Pal => &cams.pal,
+                    Camera::Thermal => &cams.thermal,
+                    Camera::Polar => &cams.polar,
+                };
+                let (g, frame) = cams.raster.gbuffer(cam, world, world_from_camera, rays);
+                (g, Some(frame))
+            }
+            GBufferSource::Raster(cams) => {
                 let cam = match c {
                     Camera::Pal => &cams.pal,
                     Camera::Thermal => &cams.thermal,

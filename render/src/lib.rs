@@ -20,6 +20,7 @@ pub mod pal;
 pub mod pinhole;
 pub mod planck;
 pub mod polar;
+pub mod raster;
 pub mod rig;
 pub mod shading;
 pub mod shadow_fill;
@@ -42,6 +43,17 @@ pub enum GBufferSource {
     RayCast,
     /// Visibility rasterized with wgpu, exact hits on the CPU (`gpu/`).
     Wgpu(Box<GpuCameras>),
+    /// The same views rasterized on the CPU in Rust (`raster.rs`), exact hits.
+    Raster(Box<RasterCameras>),
+}
+
+/// The CPU rasterizer and the three cameras' views, made once.
+#[derive(Debug)]
+pub struct RasterCameras {
+    pub raster: raster::CpuRasterizer,
+    pub pal: raster::RasterCamera,
+    pub thermal: raster::RasterCamera,
+    pub polar: raster::RasterCamera,
 }
 
 /// The wgpu device and the three cameras' views, made once.
@@ -142,6 +154,18 @@ impl SensorSuite {
         };
         self.source = GBufferSource::Wgpu(Box::new(cameras));
         Ok(adapter)
+    }
+
+    /// Switches the cameras' G-buffers to the CPU rasterizer.
+    pub fn use_cpu_raster(&mut self) {
+        let raster = raster::CpuRasterizer::default();
+        let cameras = RasterCameras {
+            pal: raster.camera(&self.pal.pano_rays, GPU_OVERSAMPLE),
+            thermal: raster.camera(&self.thermal_rays, GPU_OVERSAMPLE),
+            polar: raster.camera(&self.polar_rays, GPU_OVERSAMPLE),
+            raster,
+        };
+        self.source = GBufferSource::Raster(Box::new(cameras));
     }
 
     /// Texels per side of the lamps' shadow cube maps at this resolution

@@ -1,5 +1,6 @@
-//! The wgpu G-buffer against the ray caster, on lavapipe or a GPU: the same
-//! surfaces, ranges and normals except within a texel of silhouettes.
+//! The wgpu G-buffer (on lavapipe or a GPU) and the CPU rasterizer's
+//! against the ray caster: the same surfaces, ranges and normals except
+//! within a texel of silhouettes.
 
 use glam::{Affine3A, Quat, Vec3};
 use kennel_render::gbuffer::{cast_sample, CameraRays, GBuffer};
@@ -42,6 +43,26 @@ fn check(
     let (g, frame) = gpu.gbuffer(&cam, world, pose, rays);
     let c = GBuffer::render(world, pose, rays);
     let same = agreement(&g, &c);
+    // the CPU rasterizer: the same views and the same exact hits
+    let raster = kennel_render::raster::CpuRasterizer::default();
+    let rcam = raster.camera(rays, oversample);
+    let (r, _) = raster.gbuffer(&rcam, world, pose, rays);
+    let same_raster = agreement(&r, &c);
+    eprintln!("{name} x{oversample}: CPU raster same hit {same_raster:.6}");
+    assert!(
+        same_raster > 0.996,
+        "{name} x{oversample} CPU raster: {same_raster}"
+    );
+    // the same bytes with one thread as with the pool
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let r1 = one.install(|| raster.gbuffer(&rcam, world, pose, rays).0);
+    assert_eq!(
+        r1.samples, r.samples,
+        "{name}: thread count changed the CPU raster"
+    );
     let hits = c.samples.iter().filter(|s| s.surface.is_some()).count();
     let cpu = cam.last_cpu_rays.load(std::sync::atomic::Ordering::Relaxed);
     eprintln!(

@@ -175,11 +175,15 @@ pub fn suite_of(cfg: &Config) -> Result<SensorSuite> {
     };
     let mut suite = SensorSuite::new(cfg.rig.resolution_divisor, pattern);
     suite.antialias = cfg.rig.antialias;
-    if cfg.rig.renderer == crate::config::Renderer::Wgpu {
-        let adapter = suite
-            .use_wgpu()
-            .map_err(|e| anyhow::anyhow!("rig.renderer = \"wgpu\": {e}"))?;
-        eprintln!("renderer: wgpu on {adapter}");
+    match cfg.rig.renderer {
+        crate::config::Renderer::Wgpu => {
+            let adapter = suite
+                .use_wgpu()
+                .map_err(|e| anyhow::anyhow!("rig.renderer = \"wgpu\": {e}"))?;
+            eprintln!("renderer: wgpu on {adapter}");
+        }
+        crate::config::Renderer::Raster => suite.use_cpu_raster(),
+        crate::config::Renderer::Raycast => {}
     }
     Ok(suite)
 }

@@ -12,18 +12,19 @@
 //! reused; the static scene is uploaded once per scene (with its triangles'
 //! planes), the actors per frame.
 
-mod resolve;
+pub(crate) mod resolve;
 pub mod texture;
 pub mod views;
 
-use crate::gbuffer::{CameraRays, GBuffer, GSample};
+use crate::gbuffer::{CameraRays, GBuffer};
 use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
 use kennel_scenes::world::WorldAt;
 use kennel_scenes::Scene;
 use rayon::prelude::*;
-use resolve::{resolve, TrianglePlane, Visibility};
-use std::sync::atomic::{AtomicUsize, Ordering};
+pub use resolve::FrameVisibility;
+pub(crate) use resolve::{resolve_all, TrianglePlane, Visibility};
+use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use views::{View, ViewPlan};
 use wgpu::util::DeviceExt;
@@ -88,7 +89,7 @@ pub struct GpuCamera {
     pub last_cpu_rays: std::sync::atomic::AtomicUsize,
 }
 
-fn scene_key(scene: &Scene) -> (usize, u64, usize) {
+pub(crate) fn scene_key(scene: &Scene) -> (usize, u64, usize) {
     (
         scene as *const Scene as usize,
         scene.seed,
@@ -473,74 +474,9 @@ impl GpuRasterizer {
     ) -> (GBuffer, FrameVisibility<'a, 'w>) {
         let actors: Vec<([Vec3; 3], Surface)> = world.actor_triangles().collect();
         let vis = self.visibility(cam, world, world_from_camera, actors);
-        let origin = Vec3::from(world_from_camera.translation);
-        let cpu_rays = AtomicUsize::new(0);
-        let samples = rays
-            .dirs
-            .par_iter()
-            .zip(&cam.plan.lookup)
-            .with_min_len(1024)
-            .map(|(d, l)| match d {
-                None => GSample::INVALID,
-                Some(d) => {
-                    let dir_world = world_from_camera.transform_vector3(*d).normalize();
-                    resolve(world, &vis, &cam.plan, origin, dir_world, *l, &cpu_rays)
-                }
-            })
-            .collect();
-        cam.last_cpu_rays
-            .store(cpu_rays.into_inner(), Ordering::Relaxed);
-        let g = GBuffer {
-            width: rays.width,
-            height: rays.height,
-            origin_world_m: origin,
-            samples,
-        };
-        let frame = FrameVisibility {
-            cam,
-            world,
-            world_from_camera: *world_from_camera,
-            vis,
-        };
+        let (g, frame, cpu_rays) = resolve_all(&cam.plan, vis, world, world_from_camera, rays);
+        cam.last_cpu_rays.store(cpu_rays, Ordering::Relaxed);
         (g, frame)
-    }
-}
-
-/// What a camera's views saw in one frame, to resolve further rays of it.
-pub struct FrameVisibility<'a, 'w> {
-    cam: &'a GpuCamera,
-    world: &'a WorldAt<'w>,
-    world_from_camera: Affine3A,
-    vis: Visibility,
-}
-
-impl std::fmt::Debug for FrameVisibility<'_, '_> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("FrameVisibility")
-            .field("views", &self.vis.ids.len())
-            .field("actor_triangles", &self.vis.actors.len())
-            .field("t_s", &self.world.t_s)
-            .finish()
-    }
-}
-
-impl FrameVisibility<'_, '_> {
-    /// The sample of the camera-frame ray `dir` near pixel `pixel`'s own
-    /// ray: resolved in the texels of the pixel's view as the pixel's ray
-    /// is, or cast against the BVH where it leaves that view.
-    pub fn sample(&self, pixel: usize, dir: Vec3) -> GSample {
-        let plan = &self.cam.plan;
-        let lookup = plan.lookup[pixel].and_then(|(k, _)| {
-            let v = &plan.views[k as usize];
-            v.texel(v.camera_from_view.transpose() * dir)
-                .map(|(x, y)| (k, y * v.width + x))
-        });
-        let origin = Vec3::from(self.world_from_camera.translation);
-        let dir_world = self.world_from_camera.transform_vector3(dir).normalize();
-        let uncounted = AtomicUsize::new(0);
-        resolve(
-            self.world, &self.vis, plan, origin, dir_world, lookup, &uncounted,
-        )
     }
 }
 

@@ -12,10 +12,11 @@
 //! or a gap finer than a texel the ray is cast against the BVH.
 
 use super::views::ViewPlan;
-use crate::gbuffer::{cast_sample, GSample, MAX_CAMERA_RANGE_M};
-use glam::Vec3;
+use crate::gbuffer::{cast_sample, CameraRays, GBuffer, GSample, MAX_CAMERA_RANGE_M};
+use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
 use kennel_scenes::world::WorldAt;
+use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
@@ -27,7 +28,7 @@ const GRAZING_COS: f32 = 1e-4;
 /// A triangle's plane: the unit normal of (b - a) x (c - a), as the hit
 /// normal is defined, and the offset n . a (m).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(super) struct TrianglePlane {
+pub(crate) struct TrianglePlane {
     pub normal: Vec3,
     pub offset_m: f32,
 }
@@ -60,7 +61,7 @@ impl TrianglePlane {
 /// What a camera's views saw in one frame: per view the triangle id + 1 of
 /// each texel, and the actors' triangles (world frame) that the ids above the
 /// static scene's count refer to, with the planes of both.
-pub(super) struct Visibility {
+pub(crate) struct Visibility {
     pub ids: Vec<Vec<u32>>,
     pub actors: Vec<([Vec3; 3], Surface)>,
     /// The static triangles' planes, by triangle index (made once per scene).
@@ -126,7 +127,7 @@ fn ray_triangle_m(origin: Vec3, dir: Vec3, [a, b, c]: [Vec3; 3]) -> Option<f32> 
 /// The sample of one ray that crosses texel `lookup` (view, texel index) of
 /// `plan`'s views (see the module's notes); the rays cast against the BVH
 /// are counted in `cpu_rays`.
-pub(super) fn resolve(
+pub(crate) fn resolve(
     world: &WorldAt,
     vis: &Visibility,
     plan: &ViewPlan,
@@ -200,6 +201,84 @@ pub(super) fn resolve(
         // around is sky, else a silhouette or a gap: exactly
         None if own == 0 && other.is_none() => GSample::sky(dir_world),
         None => cast(),
+    }
+}
+
+/// The G-buffer of `rays` at `world_from_camera` from the views' ids in
+/// `vis` (of `plan`, planned from `rays`), what they saw kept for more rays,
+/// and how many rays were cast against the BVH.
+pub(crate) fn resolve_all<'a, 'w>(
+    plan: &'a ViewPlan,
+    vis: Visibility,
+    world: &'a WorldAt<'w>,
+    world_from_camera: &Affine3A,
+    rays: &CameraRays,
+) -> (GBuffer, FrameVisibility<'a, 'w>, usize) {
+    let origin = Vec3::from(world_from_camera.translation);
+    let cpu_rays = AtomicUsize::new(0);
+    let samples = rays
+        .dirs
+        .par_iter()
+        .zip(&plan.lookup)
+        .with_min_len(1024)
+        .map(|(d, l)| match d {
+            None => GSample::INVALID,
+            Some(d) => {
+                let dir_world = world_from_camera.transform_vector3(*d).normalize();
+                resolve(world, &vis, plan, origin, dir_world, *l, &cpu_rays)
+            }
+        })
+        .collect();
+    let g = GBuffer {
+        width: rays.width,
+        height: rays.height,
+        origin_world_m: origin,
+        samples,
+    };
+    let frame = FrameVisibility {
+        plan,
+        world,
+        world_from_camera: *world_from_camera,
+        vis,
+    };
+    (g, frame, cpu_rays.into_inner())
+}
+
+/// What a camera's views saw in one frame, to resolve further rays of it.
+pub struct FrameVisibility<'a, 'w> {
+    plan: &'a ViewPlan,
+    world: &'a WorldAt<'w>,
+    world_from_camera: Affine3A,
+    vis: Visibility,
+}
+
+impl std::fmt::Debug for FrameVisibility<'_, '_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FrameVisibility")
+            .field("views", &self.vis.ids.len())
+            .field("actor_triangles", &self.vis.actors.len())
+            .field("t_s", &self.world.t_s)
+            .finish()
+    }
+}
+
+impl FrameVisibility<'_, '_> {
+    /// The sample of the camera-frame ray `dir` near pixel `pixel`'s own
+    /// ray: resolved in the texels of the pixel's view as the pixel's ray
+    /// is, or cast against the BVH where it leaves that view.
+    pub fn sample(&self, pixel: usize, dir: Vec3) -> GSample {
+        let plan = self.plan;
+        let lookup = plan.lookup[pixel].and_then(|(k, _)| {
+            let v = &plan.views[k as usize];
+            v.texel(v.camera_from_view.transpose() * dir)
+                .map(|(x, y)| (k, y * v.width + x))
+        });
+        let origin = Vec3::from(self.world_from_camera.translation);
+        let dir_world = self.world_from_camera.transform_vector3(dir).normalize();
+        let uncounted = AtomicUsize::new(0);
+        resolve(
+            self.world, &self.vis, plan, origin, dir_world, lookup, &uncounted,
+        )
     }
 }
 
