@@ -1,7 +1,7 @@
 //! Times each sensor of one frame at a resolution divisor, phase by phase
 //! (G-buffer, shadows and lamp light, anti-aliasing, shading and encoding), on the ray caster or on
 //! wgpu (lavapipe on a CPU machine), and the LiDAR sweep.
-//! `cargo run --release -p kennel-render --example sensor_bench -- [DIVISOR] [SCENE] [raycast|wgpu] [day|night]`
+//! `cargo run --release -p kennel-render --example sensor_bench -- [DIVISOR] [SCENE] [raster|raycast|wgpu] [day|night]`
 
 use glam::Affine3A;
 use kennel_render::lidar::ScanPattern;
@@ -29,14 +29,16 @@ fn timed<T>(f: impl FnOnce() -> T) -> (f64, T) {
 fn main() {
     let divisor: u32 = arg(1, "divisor", 1);
     let scene_type: SceneType = arg(2, "scene type", SceneType::UrbanStreet);
-    let wgpu = arg(3, "renderer", "wgpu".to_string()) == "wgpu";
+    let renderer = arg(3, "renderer", "raster".to_string());
     let lighting = match arg(4, "lighting", "day".to_string()).as_str() {
         "night" => Lighting::Night,
         _ => Lighting::Day,
     };
     let mut suite = SensorSuite::new(divisor, ScanPattern::Synthetic);
-    if wgpu {
-        println!("adapter: {}", suite.use_wgpu().expect("wgpu adapter"));
+    match renderer.as_str() {
+        "wgpu" => println!("adapter: {}", suite.use_wgpu().expect("wgpu adapter")),
+        "raycast" => {}
+        _ => suite.use_cpu_raster(),
     }
     let scene = Scene::generate(scene_type, lighting, 3).unwrap();
     let poses = bench_poses(&scene);
