@@ -346,6 +346,84 @@ mod tests {
         assert_eq!(near, 100);
     }
 
+    /// The nearest triangle a texel centre's ray hits (f64 Moller-Trumbore),
+    /// with the distance of the hit to that triangle's nearest edge in
+    /// barycentric units (small: a texel on an edge, either answer is right).
+    fn nearest_by_ray(v: &View, x: usize, y: usize, tris: &[[Vec3; 3]]) -> Option<(u32, f64)> {
+        let (w, h) = (v.width as f64, v.height as f64);
+        let u = v.u0 as f64 + (x as f64 + 0.5) / w * (v.u1 - v.u0) as f64;
+        let t = v.v1 as f64 - (y as f64 + 0.5) / h * (v.v1 - v.v0) as f64;
+        let d = glam::DVec3::new(u, t, 1.0);
+        let mut best: Option<(f64, u32, f64)> = None;
+        for (k, tri) in tris.iter().enumerate() {
+            let [a, b, c] = tri.map(|p| p.as_dvec3());
+            let (e1, e2) = (b - a, c - a);
+            let p = d.cross(e2);
+            let det = e1.dot(p);
+            if det.abs() < 1e-12 {
+                continue;
+            }
+            let s = -a;
+            let bu = s.dot(p) / det;
+            let q = s.cross(e1);
+            let bv = d.dot(q) / det;
+            let tt = e2.dot(q) / det;
+            let margin = bu.min(bv).min(1.0 - bu - bv);
+            if margin >= -1e-9 && tt * d.z >= NEAR_M && best.is_none_or(|b| tt < b.0) {
+                best = Some((tt, k as u32 + 1, margin));
+            }
+        }
+        best.map(|b| (b.1, b.2))
+    }
+
+    #[test]
+    fn every_texel_holds_the_nearest_triangle_its_centre_ray_hits() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let v = view(48, 40);
+        for round in 0..20 {
+            // triangles in front, across the near plane and behind, small and large
+            let tris: Vec<[Vec3; 3]> = (0..30)
+                .map(|_| {
+                    let c = Vec3::new(
+                        rng.random_range(-6.0..6.0),
+                        rng.random_range(-6.0..6.0),
+                        rng.random_range(-1.0..8.0),
+                    );
+                    let size = if rng.random_bool(0.3) { 6.0 } else { 1.5 };
+                    std::array::from_fn(|_| {
+                        c + Vec3::new(
+                            rng.random_range(-size..size),
+                            rng.random_range(-size..size),
+                            rng.random_range(-size..size),
+                        )
+                    })
+                })
+                .collect();
+            let ids = rasterize_view(&v, &Affine3A::IDENTITY, &[&tris]);
+            let (mut checked, mut covered) = (0, 0);
+            for y in 0..40 {
+                for x in 0..48 {
+                    let got = ids[y * 48 + x];
+                    match nearest_by_ray(&v, x, y, &tris) {
+                        // a texel centre within 1e-6 of an edge may go either way
+                        Some((_, margin)) if margin < 1e-6 => {}
+                        Some((id, _)) => {
+                            assert_eq!(got, id, "round {round}, texel ({x}, {y})");
+                            checked += 1;
+                            covered += 1;
+                        }
+                        None => {
+                            assert_eq!(got, 0, "round {round}, texel ({x}, {y})");
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+            assert!(checked > 1900 && covered > 100, "{checked} {covered}");
+        }
+    }
+
     #[test]
     fn triangles_behind_or_across_the_near_plane_are_clipped() {
         let v = view(20, 20);
