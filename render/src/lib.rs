@@ -21,12 +21,14 @@ pub mod pinhole;
 pub mod planck;
 pub mod polar;
 pub mod raster;
+pub mod resolve;
 pub mod rig;
 pub mod shading;
 pub mod shadow_fill;
 pub mod shadows;
 pub mod surface_texture;
 pub mod thermal;
+pub mod views;
 
 pub use camera_gbuffer::Camera;
 use gbuffer::{CameraRays, GBuffer};
@@ -65,7 +67,7 @@ pub struct GpuCameras {
     pub polar: gpu::GpuCamera,
 }
 
-/// Texels per ray spacing of the wgpu views (measured at full resolution on
+/// Texels per ray spacing of the rasterized views, wgpu and CPU (measured at full resolution on
 /// the urban street: 99.96-99.99 % of the pixels see what the ray caster sees,
 /// 1-6 % of the rays fall back to the BVH near edges).
 pub const GPU_OVERSAMPLE: f32 = 1.0;

@@ -1,6 +1,7 @@
-//! Visibility rasterized on the CPU: the same views and triangle ids as the
-//! wgpu path (`gpu/`), made in Rust, so that the exact hits resolved from
-//! them (`gpu/resolve.rs`) are the same bytes on every machine.
+//! Visibility rasterized on the CPU: the same views (`views.rs`) and
+//! triangle ids as the wgpu path (`gpu/`), made in Rust, so that the exact
+//! hits resolved from them (`resolve.rs`) are the same bytes on every
+//! machine.
 //!
 //! Per view, each triangle is moved into the view's frame, clipped at the
 //! near plane and projected to texel coordinates. The view is cut into
@@ -11,9 +12,9 @@
 //! triangles and the view, so the ids do not depend on the thread count.
 
 use crate::gbuffer::{CameraRays, GBuffer};
-use crate::gpu::resolve::{resolve_all, FrameVisibility, TrianglePlane, Visibility};
 use crate::gpu::scene_key;
-use crate::gpu::views::{View, ViewPlan};
+use crate::resolve::{resolve_all, FrameVisibility, TrianglePlane, Visibility};
+use crate::views::{View, ViewPlan};
 use glam::{Affine3A, Mat3, Vec3};
 use kennel_scenes::mesh::Surface;
 use kennel_scenes::world::WorldAt;

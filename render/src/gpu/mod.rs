@@ -12,21 +12,19 @@
 //! reused; the static scene is uploaded once per scene (with its triangles'
 //! planes), the actors per frame.
 
-pub(crate) mod resolve;
 pub mod texture;
-pub mod views;
 
 use crate::gbuffer::{CameraRays, GBuffer};
+pub use crate::resolve::FrameVisibility;
+use crate::resolve::{resolve_all, TrianglePlane, Visibility};
+use crate::views::{View, ViewPlan};
 use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
 use kennel_scenes::world::WorldAt;
 use kennel_scenes::Scene;
 use rayon::prelude::*;
-pub use resolve::FrameVisibility;
-pub(crate) use resolve::{resolve_all, TrianglePlane, Visibility};
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
-use views::{View, ViewPlan};
 use wgpu::util::DeviceExt;
 
 /// The visibility shader.

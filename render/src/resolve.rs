@@ -11,8 +11,8 @@
 //! hit kept; with three or more (small triangles a texel centre may miss)
 //! or a gap finer than a texel the ray is cast against the BVH.
 
-use super::views::ViewPlan;
 use crate::gbuffer::{cast_sample, CameraRays, GBuffer, GSample, MAX_CAMERA_RANGE_M};
+use crate::views::ViewPlan;
 use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
 use kennel_scenes::world::WorldAt;
