@@ -65,21 +65,15 @@ impl SensorSuite {
         let (mut g, frame) = match &self.source {
             GBufferSource::RayCast => (GBuffer::render(world, world_from_camera, rays), None),
             GBufferSource::Wgpu(cams) => {
-                let cam = match c {
-                    Camera::Pal => &cams.pal,
-                    Camera::Thermal => &cams.thermal,
-                    Camera::Polar => &cams.polar,
-                };
-                let (g, frame) = cams.raster.gbuffer(cam, world, world_from_camera, rays);
+                let (g, frame) = cams
+                    .raster
+                    .gbuffer(cams.of(c), world, world_from_camera, rays);
                 (g, Some(frame))
             }
             GBufferSource::Raster(cams) => {
-                let cam = match c {
-                    Camera::Pal => &cams.pal,
-                    Camera::Thermal => &cams.thermal,
-                    Camera::Polar => &cams.polar,
-                };
-                let (g, frame) = cams.raster.gbuffer(cam, world, world_from_camera, rays);
+                let (g, frame) = cams
+                    .raster
+                    .gbuffer(cams.of(c), world, world_from_camera, rays);
                 (g, Some(frame))
             }
         };

@@ -49,23 +49,41 @@ pub enum GBufferSource {
     Raster(Box<RasterCameras>),
 }
 
-/// The CPU rasterizer and the three cameras' views, made once.
+/// A rasterizer and the three cameras' views, made once.
 #[derive(Debug)]
-pub struct RasterCameras {
-    pub raster: raster::CpuRasterizer,
-    pub pal: raster::RasterCamera,
-    pub thermal: raster::RasterCamera,
-    pub polar: raster::RasterCamera,
+pub struct Cameras<R, C> {
+    pub raster: R,
+    pub pal: C,
+    pub thermal: C,
+    pub polar: C,
 }
 
-/// The wgpu device and the three cameras' views, made once.
-#[derive(Debug)]
-pub struct GpuCameras {
-    pub raster: gpu::GpuRasterizer,
-    pub pal: gpu::GpuCamera,
-    pub thermal: gpu::GpuCamera,
-    pub polar: gpu::GpuCamera,
+impl<R, C> Cameras<R, C> {
+    /// The views `camera` plans for each of `suite`'s cameras with `raster`.
+    fn new(suite: &SensorSuite, raster: R, camera: impl Fn(&R, &CameraRays) -> C) -> Self {
+        Cameras {
+            pal: camera(&raster, &suite.pal.pano_rays),
+            thermal: camera(&raster, &suite.thermal_rays),
+            polar: camera(&raster, &suite.polar_rays),
+            raster,
+        }
+    }
+
+    /// The views of camera `c`.
+    pub fn of(&self, c: camera_gbuffer::Camera) -> &C {
+        match c {
+            camera_gbuffer::Camera::Pal => &self.pal,
+            camera_gbuffer::Camera::Thermal => &self.thermal,
+            camera_gbuffer::Camera::Polar => &self.polar,
+        }
+    }
 }
+
+/// The CPU rasterizer and the three cameras' views.
+pub type RasterCameras = Cameras<raster::CpuRasterizer, raster::RasterCamera>;
+
+/// The wgpu device and the three cameras' views.
+pub type GpuCameras = Cameras<gpu::GpuRasterizer, gpu::GpuCamera>;
 
 /// Texels per ray spacing of the rasterized views, wgpu and CPU (measured at full resolution on
 /// the urban street: 99.96-99.99 % of the pixels see what the ray caster sees,
@@ -148,12 +166,7 @@ impl SensorSuite {
     pub fn use_wgpu(&mut self) -> Result<String, gpu::GpuError> {
         let raster = gpu::GpuRasterizer::new()?;
         let adapter = raster.adapter();
-        let cameras = GpuCameras {
-            pal: raster.camera(&self.pal.pano_rays, GPU_OVERSAMPLE),
-            thermal: raster.camera(&self.thermal_rays, GPU_OVERSAMPLE),
-            polar: raster.camera(&self.polar_rays, GPU_OVERSAMPLE),
-            raster,
-        };
+        let cameras = Cameras::new(self, raster, |r, rays| r.camera(rays, GPU_OVERSAMPLE));
         self.source = GBufferSource::Wgpu(Box::new(cameras));
         Ok(adapter)
     }
@@ -161,12 +174,7 @@ impl SensorSuite {
     /// Switches the cameras' G-buffers to the CPU rasterizer.
     pub fn use_cpu_raster(&mut self) {
         let raster = raster::CpuRasterizer::default();
-        let cameras = RasterCameras {
-            pal: raster.camera(&self.pal.pano_rays, GPU_OVERSAMPLE),
-            thermal: raster.camera(&self.thermal_rays, GPU_OVERSAMPLE),
-            polar: raster.camera(&self.polar_rays, GPU_OVERSAMPLE),
-            raster,
-        };
+        let cameras = Cameras::new(self, raster, |r, rays| r.camera(rays, GPU_OVERSAMPLE));
         self.source = GBufferSource::Raster(Box::new(cameras));
     }
 

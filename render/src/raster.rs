@@ -13,7 +13,7 @@
 
 use crate::gbuffer::{CameraRays, GBuffer};
 use crate::gpu::scene_key;
-use crate::resolve::{resolve_all, FrameVisibility, TrianglePlane, Visibility};
+use crate::resolve::{resolve_all, static_planes, FrameVisibility, TrianglePlane, Visibility};
 use crate::views::{View, ViewPlan};
 use glam::{Affine3A, Mat3, Vec3};
 use kennel_scenes::mesh::Surface;
@@ -254,7 +254,7 @@ impl CpuRasterizer {
             let triangles: Arc<[[Vec3; 3]]> = (0..scene.mesh.triangles.len())
                 .map(|i| scene.mesh.triangle_m(i))
                 .collect();
-            let planes = triangles.iter().map(|t| TrianglePlane::of(*t)).collect();
+            let planes = static_planes(scene);
             *cur = Some(SceneTriangles {
                 key,
                 triangles,

@@ -58,6 +58,16 @@ impl TrianglePlane {
     }
 }
 
+/// The planes of a scene's static triangles, by triangle index (made once
+/// per scene by each rasterizer).
+pub(crate) fn static_planes(scene: &kennel_scenes::Scene) -> Arc<[TrianglePlane]> {
+    (0..scene.mesh.triangles.len())
+        .into_par_iter()
+        .map(|i| TrianglePlane::of(scene.mesh.triangle_m(i)))
+        .collect::<Vec<_>>()
+        .into()
+}
+
 /// What a camera's views saw in one frame: per view the triangle id + 1 of
 /// each texel, and the actors' triangles (world frame) that the ids above the
 /// static scene's count refer to, with the planes of both.

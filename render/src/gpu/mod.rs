@@ -16,13 +16,12 @@ pub mod texture;
 
 use crate::gbuffer::{CameraRays, GBuffer};
 pub use crate::resolve::FrameVisibility;
-use crate::resolve::{resolve_all, TrianglePlane, Visibility};
+use crate::resolve::{resolve_all, static_planes, TrianglePlane, Visibility};
 use crate::views::{View, ViewPlan};
 use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
 use kennel_scenes::world::WorldAt;
 use kennel_scenes::Scene;
-use rayon::prelude::*;
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use wgpu::util::DeviceExt;
@@ -300,11 +299,7 @@ impl GpuRasterizer {
                 contents: &bytes,
                 usage: wgpu::BufferUsages::VERTEX,
             });
-        let planes = (0..n)
-            .into_par_iter()
-            .map(|i| TrianglePlane::of(scene.mesh.triangle_m(i)))
-            .collect::<Vec<_>>()
-            .into();
+        let planes = static_planes(scene);
         *cur = Some(SceneGeometry {
             key: scene_key(scene),
             vertices,
