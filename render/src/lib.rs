@@ -36,6 +36,7 @@ use glam::{Affine3A, Vec3};
 use kennel_scenes::world::WorldAt;
 use kennel_scenes::Scene;
 use pinhole::PinholeModel;
+use rayon::prelude::*;
 
 /// Where the cameras' G-buffers come from.
 #[derive(Debug, Default)]
@@ -121,12 +122,15 @@ pub struct CameraFrame {
 
 /// The pixel rays of a pinhole camera (undistorted, camera frame), row-major.
 pub fn pinhole_rays(m: &PinholeModel) -> CameraRays {
-    let mut dirs = Vec::with_capacity((m.width * m.height) as usize);
-    for v in 0..m.height {
-        for u in 0..m.width {
-            dirs.push(Some(m.unproject(u as f64, v as f64).as_vec3()));
-        }
-    }
+    // each pixel's ray by the iterative undistortion, rows in parallel
+    let dirs = (0..m.width * m.height)
+        .into_par_iter()
+        .with_min_len(1024)
+        .map(|i| {
+            let (u, v) = (i % m.width, i / m.width);
+            Some(m.unproject(u as f64, v as f64).as_vec3())
+        })
+        .collect();
     CameraRays {
         width: m.width,
         height: m.height,

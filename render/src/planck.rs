@@ -1,5 +1,6 @@
 //! LWIR band radiance: Planck's law integrated over 8-14 um (RIG.md thermal).
 
+use rayon::prelude::*;
 const H: f64 = 6.626_070_15e-34;
 const C: f64 = 299_792_458.0;
 const K: f64 = 1.380_649e-23;
@@ -39,6 +40,7 @@ impl Default for RadianceTable {
     fn default() -> Self {
         let (t0_k, step_k, n) = (150.0, 0.05, 6001);
         let radiance: Vec<f64> = (0..n)
+            .into_par_iter()
             .map(|i| band_radiance(t0_k + i as f64 * step_k))
             .collect();
         let buckets_per_radiance = BUCKETS as f64 / (radiance[n - 1] - radiance[0]);

@@ -15,6 +15,7 @@
 
 use crate::gbuffer::CameraRays;
 use glam::{Mat3, Vec3};
+use rayon::prelude::*;
 
 /// Largest view side in texels (wgpu's default limit is 8192).
 pub const MAX_VIEW_TEXELS: u32 = 8192;
@@ -165,9 +166,14 @@ impl ViewPlan {
     pub fn new(rays: &CameraRays, oversample: f32) -> ViewPlan {
         let texels_per_rad = oversample / ray_spacing_rad(rays);
         let cost = |p: &ViewPlan| p.texels() * (20 + p.views.len() as u64);
-        std::iter::once(cube_frames())
+        let layouts: Vec<Vec<Mat3>> = std::iter::once(cube_frames())
             .chain((0..3).map(prism_frames))
-            .filter_map(|frames| ViewPlan::with_frames(rays, &frames, texels_per_rad))
+            .collect();
+        layouts
+            .par_iter()
+            .filter_map(|frames| ViewPlan::with_frames(rays, frames, texels_per_rad))
+            .collect::<Vec<_>>()
+            .into_iter()
             .min_by_key(cost)
             .expect("the cube fits every ray")
     }
@@ -175,23 +181,44 @@ impl ViewPlan {
     /// The plan of `rays` over view `frames` at `texels_per_rad`; None when a
     /// ray lies more than [`MAX_TANGENT`] off its view's axis.
     fn with_frames(rays: &CameraRays, frames: &[Mat3], texels_per_rad: f32) -> Option<ViewPlan> {
-        // tangent bounds per frame
-        let mut bounds = vec![[f32::MAX, f32::MIN, f32::MAX, f32::MIN]; frames.len()];
-        let mut used = vec![false; frames.len()];
-        for d in rays.dirs.iter().flatten() {
-            let f = nearest_frame(frames, *d);
-            let v = frames[f].transpose() * *d;
-            let (u, w) = (v.x / v.z, v.y / v.z);
-            if !(v.z > 0.0 && u.abs() <= MAX_TANGENT && w.abs() <= MAX_TANGENT) {
-                return None;
-            }
-            let b = &mut bounds[f];
-            b[0] = b[0].min(u);
-            b[1] = b[1].max(u);
-            b[2] = b[2].min(w);
-            b[3] = b[3].max(w);
-            used[f] = true;
-        }
+        // tangent bounds and use per frame, over the rays in parallel (min
+        // and max do not depend on the order)
+        let empty = || {
+            (
+                vec![[f32::MAX, f32::MIN, f32::MAX, f32::MIN]; frames.len()],
+                vec![false; frames.len()],
+            )
+        };
+        let (bounds, used) = rays
+            .dirs
+            .par_iter()
+            .with_min_len(4096)
+            .filter_map(|d| d.as_ref())
+            .try_fold(empty, |(mut bounds, mut used), d| {
+                let f = nearest_frame(frames, *d);
+                let v = frames[f].transpose() * *d;
+                let (u, w) = (v.x / v.z, v.y / v.z);
+                if !(v.z > 0.0 && u.abs() <= MAX_TANGENT && w.abs() <= MAX_TANGENT) {
+                    return None;
+                }
+                let b = &mut bounds[f];
+                (b[0], b[1], b[2], b[3]) = (b[0].min(u), b[1].max(u), b[2].min(w), b[3].max(w));
+                used[f] = true;
+                Some((bounds, used))
+            })
+            .try_reduce(empty, |(mut b, mut u), (b2, u2)| {
+                for f in 0..b.len() {
+                    let (x, y) = (&mut b[f], b2[f]);
+                    (x[0], x[1], x[2], x[3]) = (
+                        x[0].min(y[0]),
+                        x[1].max(y[1]),
+                        x[2].min(y[2]),
+                        x[3].max(y[3]),
+                    );
+                    u[f] |= u2[f];
+                }
+                Some((b, u))
+            })?;
         let mut views = Vec::new();
         let mut view_of_frame = vec![usize::MAX; frames.len()];
         for f in 0..frames.len() {
@@ -219,7 +246,8 @@ impl ViewPlan {
         }
         let lookup = rays
             .dirs
-            .iter()
+            .par_iter()
+            .with_min_len(4096)
             .map(|d| {
                 d.and_then(|d| {
                     let k = view_of_frame[nearest_frame(frames, d)];
