@@ -13,6 +13,7 @@ pub mod camera_gbuffer;
 pub mod erp;
 pub mod gbuffer;
 pub mod gpu;
+mod lamp_sum;
 pub mod lidar;
 pub mod ocam;
 pub mod packed_rgb;

@@ -12,12 +12,11 @@
 //! ([`crate::shadow_fill`]).
 
 use crate::gbuffer::{GBuffer, GSample};
+use crate::lamp_sum::{lamp_light4, PixelLanes};
 use crate::packed_rgb::PackedRgb;
-use crate::shading::{lobe_exponent, mirror};
 use crate::shadow_fill::fill_from_anchors;
 use glam::Vec3;
 use kennel_scenes::lighting::PointLight;
-use kennel_scenes::material::material;
 use kennel_scenes::world::WorldAt;
 use rayon::prelude::*;
 
@@ -35,7 +34,7 @@ const LAMP_CLEARANCE_M: f32 = 0.05;
 /// about 18 degrees.
 const SAME_SURFACE_COS: f32 = 0.95;
 /// Lamps with a shadow bit per pixel.
-const TESTED_LAMPS: usize = 64;
+pub(crate) const TESTED_LAMPS: usize = 64;
 
 /// Which pixels get an exact shadow test.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -84,21 +83,21 @@ where
 
 /// Irradiance (linear RGB, largest channel) below which a lamp is not even
 /// added: 0.2 % of the night sky's.
-const LAMP_NEGLIGIBLE_IRRADIANCE: f32 = LAMP_MIN_IRRADIANCE / 50.0;
+pub(crate) const LAMP_NEGLIGIBLE_IRRADIANCE: f32 = LAMP_MIN_IRRADIANCE / 50.0;
 
 /// A lamp prepared for many per-pixel queries.
 #[derive(Clone, Copy, Debug)]
-struct Lamp {
-    position_m: Vec3,
-    light: PointLight,
+pub(crate) struct Lamp {
+    pub position_m: Vec3,
+    pub light: PointLight,
     /// Its largest intensity channel, on the beam's axis for a spot.
-    peak: f32,
+    pub peak: f32,
     /// A spot's [`kennel_scenes::lighting::Spot::inverse_span`], kept.
-    inv_spot_span: f32,
+    pub inv_spot_span: f32,
 }
 
 impl Lamp {
-    fn new(light: &PointLight) -> Lamp {
+    pub(crate) fn new(light: &PointLight) -> Lamp {
         Lamp {
             position_m: light.position_m,
             light: *light,
@@ -293,19 +292,29 @@ impl GBuffer {
             },
         );
         let w = self.width as usize;
-        // row by row, so that no pixel needs a division for its tile
+        // row by row, so that no pixel needs a division for its tile, four
+        // pixels of a tile at a time (`crate::lamp_sum`)
         self.samples
             .par_chunks_mut(w)
             .zip(blocked.par_chunks(w))
             .enumerate()
             .for_each(|(y, (row, blocked_row))| {
-                for (x, (s, blocked)) in row.iter_mut().zip(blocked_row).enumerate() {
-                    let Some(blocked) = *blocked else {
+                for (x0, (four, blocked4)) in
+                    row.chunks_mut(4).zip(blocked_row.chunks(4)).enumerate()
+                {
+                    let pixels: [Option<(&GSample, u64)>; 4] =
+                        std::array::from_fn(|l| Some((four.get(l)?, (*blocked4.get(l)?)?)));
+                    if pixels.iter().all(Option::is_none) {
                         continue;
-                    };
-                    let (e, glints) = lamp_light(s, origin, &lamps, tiles.of_xy(x, y), blocked);
-                    s.lamp_irradiance_rgb = PackedRgb::pack(e);
-                    s.lamp_glint_rgb = PackedRgb::pack(glints);
+                    }
+                    let lanes = PixelLanes::new(origin, pixels);
+                    let light = lamp_light4(&lanes, &lamps, tiles.of_xy(x0 * 4, y));
+                    for ((s, b), (e, glints)) in four.iter_mut().zip(blocked4).zip(light) {
+                        if b.is_some() {
+                            s.lamp_irradiance_rgb = PackedRgb::pack(e);
+                            s.lamp_glint_rgb = PackedRgb::pack(glints);
+                        }
+                    }
                 }
             });
     }
@@ -313,21 +322,25 @@ impl GBuffer {
 
 /// A lobe value c^m below this is left out of a glint (at most 3e-5 of the
 /// lamp's irradiance with the sharpest lobe's factor (m + 2) / 2 pi = 318).
-const NEGLIGIBLE_LOBE: f32 = 1e-7;
+pub(crate) const NEGLIGIBLE_LOBE: f32 = 1e-7;
 
 /// The lamp irradiance (linear RGB) and glint (per unit specular fraction) of
 /// hit `s` from its tile's `lamps`, leaving out those whose bit is set in
-/// `blocked`. The glint is [`crate::shading::glint`] per lamp with the surface's lobe
+/// `blocked` (the reference of [`crate::lamp_sum`], which sums four pixels
+/// at once). The glint is [`crate::shading::glint`] per lamp with the surface's lobe
 /// exponent and mirror direction computed once: `e / cos_i * glint` is
 /// `e (m + 2) / 2 pi c^m`; c^m is not evaluated where m (c - 1) shows it
 /// below [`NEGLIGIBLE_LOBE`] (c^m <= e^(m (c - 1))).
-fn lamp_light(
+#[cfg(test)]
+pub(crate) fn lamp_light(
     s: &GSample,
     origin: Vec3,
     lamps: &[Lamp],
     tile: &[u16],
     blocked: u64,
 ) -> (Vec3, Vec3) {
+    use crate::shading::{lobe_exponent, mirror};
+    use kennel_scenes::material::material;
     let (p, n) = (s.point_m(origin), s.normal_world);
     let glossy = s
         .surface
