@@ -191,19 +191,20 @@ impl ViewPlan {
         };
         let (bounds, used) = rays
             .dirs
-            .par_iter()
-            .with_min_len(4096)
-            .filter_map(|d| d.as_ref())
-            .try_fold(empty, |(mut bounds, mut used), d| {
-                let f = nearest_frame(frames, *d);
-                let v = frames[f].transpose() * *d;
-                let (u, w) = (v.x / v.z, v.y / v.z);
-                if !(v.z > 0.0 && u.abs() <= MAX_TANGENT && w.abs() <= MAX_TANGENT) {
-                    return None;
+            .par_chunks(8192)
+            .map(|chunk| {
+                let (mut bounds, mut used) = empty();
+                for d in chunk.iter().flatten() {
+                    let f = nearest_frame(frames, *d);
+                    let v = frames[f].transpose() * *d;
+                    let (u, w) = (v.x / v.z, v.y / v.z);
+                    if !(v.z > 0.0 && u.abs() <= MAX_TANGENT && w.abs() <= MAX_TANGENT) {
+                        return None;
+                    }
+                    let b = &mut bounds[f];
+                    (b[0], b[1], b[2], b[3]) = (b[0].min(u), b[1].max(u), b[2].min(w), b[3].max(w));
+                    used[f] = true;
                 }
-                let b = &mut bounds[f];
-                (b[0], b[1], b[2], b[3]) = (b[0].min(u), b[1].max(u), b[2].min(w), b[3].max(w));
-                used[f] = true;
                 Some((bounds, used))
             })
             .try_reduce(empty, |(mut b, mut u), (b2, u2)| {
