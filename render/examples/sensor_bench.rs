@@ -51,7 +51,12 @@ fn main() {
         None => phases.push((name, vec![ms])),
     };
     let t = Instant::now();
-    let maps = scene.lamp_depth_maps(suite.lamp_face()).len();
+    let maps = scene
+        .lamp_depth_maps_with(
+            suite.lamp_face(),
+            kennel_render::lamp_raster::lamp_depth_maps,
+        )
+        .len();
     println!(
         "{maps} lamp shadow maps of {} texels a side: {:.0} ms",
         suite.lamp_face(),

@@ -13,6 +13,7 @@ pub mod camera_gbuffer;
 pub mod erp;
 pub mod gbuffer;
 pub mod gpu;
+pub mod lamp_raster;
 mod lamp_sum;
 pub mod lidar;
 pub mod ocam;

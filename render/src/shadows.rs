@@ -4,7 +4,8 @@
 //! Sun: a hit facing the sun casts an any-hit ray towards it. Lamps (street
 //! lamps, headlights, tail lights; [`WorldAt::lighting`]): a static lamp is
 //! tested against the static scene through its shadow cube map
-//! ([`kennel_scenes::Scene::lamp_depth_maps`]) and against the actors by an
+//! ([`kennel_scenes::Scene::lamp_depth_maps`], rasterized by
+//! [`crate::lamp_raster`]) and against the actors by an
 //! exact ray; a moving light by an exact ray against everything. Lamps that
 //! would add less than [`LAMP_MIN_IRRADIANCE`] are not tested but added
 //! unshadowed, as are lamps from the 64th on. With [`ShadowSampling::Anchored`]
@@ -260,7 +261,9 @@ impl GBuffer {
             return;
         }
         let lamps: Vec<Lamp> = world.lighting.lamps.iter().map(Lamp::new).collect();
-        let maps = world.scene.lamp_depth_maps(lamp_face);
+        let maps = world
+            .scene
+            .lamp_depth_maps_with(lamp_face, crate::lamp_raster::lamp_depth_maps);
         let origin = self.origin_world_m;
         let tiles = TileLamps::new(self, &lamps);
         // bit k: lamp k lights the pixel noticeably but is blocked

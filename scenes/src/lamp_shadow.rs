@@ -16,7 +16,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 /// Longest lamp ray (m); beyond it a texel is open.
-const LAMP_RANGE_M: f32 = 200.0;
+pub const LAMP_RANGE_M: f32 = 200.0;
 /// Normal offset of a receiver, in texels at its distance.
 const NORMAL_OFFSET_TEXELS: f32 = 1.5;
 /// Depth tolerance: a constant (m) plus a fraction of the distance.
@@ -53,7 +53,7 @@ fn face_coords(d: Vec3) -> (usize, f32, f32) {
 }
 
 /// The (unnormalized) direction through (s, t) of face `face`.
-fn face_direction(face: usize, s: f32, t: f32) -> Vec3 {
+pub fn face_direction(face: usize, s: f32, t: f32) -> Vec3 {
     let axis = face / 2;
     let sign = if face.is_multiple_of(2) { 1.0 } else { -1.0 };
     let mut d = [0.0f32; 3];
@@ -61,6 +61,15 @@ fn face_direction(face: usize, s: f32, t: f32) -> Vec3 {
     d[(axis + 1) % 3] = s;
     d[(axis + 2) % 3] = t;
     Vec3::from_array(d)
+}
+
+/// The unit direction through the centre of texel `i` (faces one after
+/// the other, each row-major) of a cube map of `face` texels a side.
+pub fn texel_direction(face: u32, i: usize) -> Vec3 {
+    let n = face as usize;
+    let (f, j) = (i / (n * n), i % (n * n));
+    let to_st = |k: usize| (k as f32 + 0.5) / n as f32 * 2.0 - 1.0;
+    face_direction(f, to_st(j % n), to_st(j / n)).normalize()
 }
 
 impl LampDepthMap {
@@ -71,9 +80,7 @@ impl LampDepthMap {
             .into_par_iter()
             .with_min_len(1024)
             .map(|i| {
-                let (f, j) = (i / (n * n), i % (n * n));
-                let to_st = |k: usize| (k as f32 + 0.5) / n as f32 * 2.0 - 1.0;
-                let d = face_direction(f, to_st(j % n), to_st(j / n)).normalize();
+                let d = texel_direction(face, i);
                 scene
                     .cast_ray(center_m, d, LAMP_RANGE_M)
                     .map_or(f32::INFINITY, |h| h.range_m)

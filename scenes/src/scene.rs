@@ -95,13 +95,25 @@ impl Scene {
     /// `face` texels per face side; cast on the first call, whose `face` holds
     /// for the scene's lifetime.
     pub fn lamp_depth_maps(&self, face: u32) -> &[crate::lamp_shadow::LampDepthMap] {
-        self.lamp_maps.get_or_init(|| {
-            self.lighting
+        self.lamp_depth_maps_with(face, |scene, face| {
+            scene
+                .lighting
                 .lamps
                 .iter()
-                .map(|l| crate::lamp_shadow::LampDepthMap::build(self, l.position_m, face))
+                .map(|l| crate::lamp_shadow::LampDepthMap::build(scene, l.position_m, face))
                 .collect()
         })
+    }
+
+    /// [`Scene::lamp_depth_maps`], made by `build(scene, face)` on the first
+    /// call (one map per lamp of `lighting.lamps`, in order): the renderer
+    /// rasterizes them instead of casting their rays.
+    pub fn lamp_depth_maps_with(
+        &self,
+        face: u32,
+        build: impl FnOnce(&Scene, u32) -> Vec<crate::lamp_shadow::LampDepthMap>,
+    ) -> &[crate::lamp_shadow::LampDepthMap] {
+        self.lamp_maps.get_or_init(|| build(self, face))
     }
 
     /// The world at time `t_s`: static geometry plus the actors placed at t.
