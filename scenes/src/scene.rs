@@ -93,7 +93,8 @@ impl Scene {
 
     /// The shadow cube maps of `lighting.lamps` (static geometry only), with
     /// `face` texels per face side; cast on the first call, whose `face` holds
-    /// for the scene's lifetime.
+    /// for the scene's lifetime. The maps are kept once made, by this call or
+    /// by [`Scene::lamp_depth_maps_with`], whichever comes first.
     pub fn lamp_depth_maps(&self, face: u32) -> &[crate::lamp_shadow::LampDepthMap] {
         self.lamp_depth_maps_with(face, |scene, face| {
             scene
