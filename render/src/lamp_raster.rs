@@ -104,23 +104,26 @@ mod tests {
 
     #[test]
     fn rasterized_maps_match_the_cast_maps() {
-        let scene = Scene::generate(SceneType::UrbanStreet, Lighting::Night, 3).unwrap();
-        let face = 64;
-        let raster = lamp_depth_maps(&scene, face);
-        assert_eq!(raster.len(), scene.lighting.lamps.len());
         let (mut same, mut n) = (0usize, 0usize);
-        for (r, lamp) in raster.iter().zip(&scene.lighting.lamps) {
-            let cast = LampDepthMap::build(&scene, lamp.position_m, face);
-            assert_eq!((r.center_m, r.face), (cast.center_m, cast.face));
-            for (a, b) in r.range_m.iter().zip(&cast.range_m) {
-                n += 1;
-                same += usize::from(a == b || (a - b).abs() <= 1e-4 * b.min(*a));
+        for t in SceneType::ALL {
+            let scene = Scene::generate(t, Lighting::Night, 3).unwrap();
+            let face = 48;
+            let raster = lamp_depth_maps(&scene, face);
+            assert_eq!(raster.len(), scene.lighting.lamps.len());
+            for (r, lamp) in raster.iter().zip(&scene.lighting.lamps) {
+                let cast = LampDepthMap::build(&scene, lamp.position_m, face);
+                assert_eq!((r.center_m, r.face), (cast.center_m, cast.face));
+                for (a, b) in r.range_m.iter().zip(&cast.range_m) {
+                    n += 1;
+                    same += usize::from(a == b || (a - b).abs() <= 1e-4 * b.min(*a));
+                }
             }
         }
+        assert!(n > 100_000, "{n} texels: the scenes have lamps");
         // the rest: texel centres on a silhouette, where the two tell
         // different triangles apart
         let agree = same as f64 / n as f64;
         eprintln!("rasterized lamp maps: {agree:.6} of {n} texels as cast");
-        assert!(agree > 0.999, "{agree} of {n} texels");
+        assert!(agree > 0.9999, "{agree} of {n} texels");
     }
 }
