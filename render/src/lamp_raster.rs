@@ -41,10 +41,7 @@ fn face_view(face: usize, n: u32) -> View {
 /// The shadow cube maps of the scene's lamps (`lighting.lamps`, in order),
 /// `face` texels a side, for [`Scene::lamp_depth_maps_with`].
 pub fn lamp_depth_maps(scene: &Scene, face: u32) -> Vec<LampDepthMap> {
-    let triangles: Vec<[Vec3; 3]> = (0..scene.mesh.triangles.len())
-        .into_par_iter()
-        .map(|i| scene.mesh.triangle_m(i))
-        .collect();
+    let triangles = scene.mesh.triangles_m();
     let planes = static_planes(scene);
     let n = face as usize;
     scene

@@ -115,11 +115,13 @@ pub(crate) fn lamp_light4(px: &PixelLanes, all: &[Lamp], tile: &[u16]) -> [(Vec3
         let r2 = dot(d, d);
         let falloff = r2.max(splat(0.25));
         ok &= r2.cmpge(splat(1e-6)) & splat(lamp.peak).cmpge(min * falloff);
-        let spot = lamp.light.spot;
-        if let Some(spot) = spot {
-            let axis = [splat(spot.axis.x), splat(spot.axis.y), splat(spot.axis.z)];
+        // a spot's axis and cut-off in every lane
+        let spot = lamp.light.spot.map(|s| {
+            let axis = [splat(s.axis.x), splat(s.axis.y), splat(s.axis.z)];
+            (axis, splat(s.cos_cutoff))
+        });
+        if let Some((axis, cc)) = spot {
             let c_r = -dot(d, axis);
-            let cc = splat(spot.cos_cutoff);
             ok &= c_r.cmpgt(Vec4::ZERO) & (c_r * c_r).cmpgt(cc * cc * r2);
         }
         if !ok.any() {
@@ -129,11 +131,9 @@ pub(crate) fn lamp_light4(px: &PixelLanes, all: &[Lamp], tile: &[u16]) -> [(Vec3
         let dir = [d[0] * inv_r, d[1] * inv_r, d[2] * inv_r];
         let i = lamp.light.intensity_rgb;
         let mut intensity = [splat(i.x), splat(i.y), splat(i.z)];
-        if let Some(spot) = spot {
+        if let Some((axis, cc)) = spot {
             // Spot::falloff of the cosine off the beam's axis
-            let axis = [splat(spot.axis.x), splat(spot.axis.y), splat(spot.axis.z)];
             let c = -dot(dir, axis);
-            let cc = splat(spot.cos_cutoff);
             let x = ((c - cc) * splat(lamp.inv_spot_span)).min(Vec4::ONE);
             let f = Vec4::select(
                 c.cmple(cc),

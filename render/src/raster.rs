@@ -251,9 +251,7 @@ impl CpuRasterizer {
         let mut cur = self.scene.lock().expect("scene lock");
         let key = scene_key(scene);
         if cur.as_ref().is_none_or(|s| s.key != key) {
-            let triangles: Arc<[[Vec3; 3]]> = (0..scene.mesh.triangles.len())
-                .map(|i| scene.mesh.triangle_m(i))
-                .collect();
+            let triangles: Arc<[[Vec3; 3]]> = scene.mesh.triangles_m().into();
             let planes = static_planes(scene);
             *cur = Some(SceneTriangles {
                 key,

@@ -196,9 +196,7 @@ mod tests {
         for t in SceneType::ALL {
             let s = Scene::generate(t, Lighting::Day, 8).unwrap();
             let parry = TriMesh::new(s.mesh.vertices_m.clone(), s.mesh.triangles.clone()).unwrap();
-            let tris: Vec<[Vec3; 3]> = (0..s.mesh.triangles.len())
-                .map(|i| s.mesh.triangle_m(i))
-                .collect();
+            let tris = s.mesh.triangles_m();
             let bvh = TriangleBvh::build(&tris);
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
             let mut hits = 0;

@@ -154,6 +154,13 @@ impl Mesh {
             self.vertices_m[t[2] as usize],
         ]
     }
+
+    /// The corners of every triangle, in triangle order.
+    pub fn triangles_m(&self) -> Vec<[Vec3; 3]> {
+        (0..self.triangles.len())
+            .map(|i| self.triangle_m(i))
+            .collect()
+    }
 }
 
 #[cfg(test)]

@@ -135,10 +135,7 @@ impl Scene {
         if mesh.triangles.is_empty() {
             return Err(SceneError::Mesh("no triangles".into()));
         }
-        let tris: Vec<[Vec3; 3]> = (0..mesh.triangles.len())
-            .map(|i| mesh.triangle_m(i))
-            .collect();
-        let bvh = TriangleBvh::build(&tris);
+        let bvh = TriangleBvh::build(&mesh.triangles_m());
         Ok(Scene {
             scene_type,
             lighting_kind,
@@ -243,10 +240,7 @@ impl Scene {
             }
             placed += 1;
         }
-        let tris: Vec<[Vec3; 3]> = (0..self.mesh.triangles.len())
-            .map(|i| self.mesh.triangle_m(i))
-            .collect();
-        self.bvh = TriangleBvh::build(&tris);
+        self.bvh = TriangleBvh::build(&self.mesh.triangles_m());
         self.lamp_maps = Default::default();
         self.sun_grid = Default::default();
         Ok(())
@@ -285,12 +279,9 @@ impl Scene {
     /// change later, the BVH answers (the same, slower).
     pub fn occluded_towards_sun(&self, origin_m: Vec3, max_range_m: f32) -> bool {
         let sun = self.lighting.sun_direction;
-        let grid = self.sun_grid.get_or_init(|| {
-            let tris: Vec<[Vec3; 3]> = (0..self.mesh.triangles.len())
-                .map(|i| self.mesh.triangle_m(i))
-                .collect();
-            SunGrid::build(&tris, sun)
-        });
+        let grid = self
+            .sun_grid
+            .get_or_init(|| SunGrid::build(&self.mesh.triangles_m(), sun));
         match grid.built_for == sun {
             true => grid.occluded(origin_m, max_range_m),
             false => self.bvh.occluded(origin_m, sun, max_range_m),
