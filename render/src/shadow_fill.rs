@@ -1,16 +1,24 @@
-//! Shadow tests on a 2 x 2 lattice of a camera's pixels, filled in between.
+//! Shadow tests on a lattice of a camera's pixels, refined level by level.
 //!
 //! Shadows are smooth over most of an image: neighbouring pixels on one
 //! surface are lit alike. So the exact test (a shadow ray, a shadow-map
-//! lookup) runs on the anchor pixels (even column and even row); every other
-//! pixel takes the anchors' common result when its two (same row or column)
-//! or four (diagonal) anchors are all on its own surface and agree, and is
-//! tested exactly otherwise: at shadow edges, at silhouettes, on small
-//! objects. What this can miss is a shadow narrower than two pixels lying
-//! between anchors that agree (render/tests/lamp_light.rs measures the
-//! agreement with testing every pixel).
+//! lookup) runs on the anchors of a coarse lattice (every
+//! [`ANCHOR_STRIDE`]-th column of every [`ANCHOR_STRIDE`]-th row), and the
+//! lattice is then halved until it reaches the pixels. At each level a new
+//! point takes the common result of its two (same row or column) or four
+//! (diagonal) neighbours on the coarser lattice when they are all on its own
+//! surface and agree, and is tested exactly otherwise: at shadow edges, at
+//! silhouettes, on small objects. What this can miss is a shadow narrower
+//! than the spacing of a level lying between points of it that agree
+//! (render/tests/lamp_light.rs measures the agreement with testing every
+//! pixel).
 
 use rayon::prelude::*;
+
+/// Spacing (pixels) of the coarsest lattice, the one tested exactly
+/// throughout: a power of two. With 4, one pixel in 16 is tested, the
+/// points of the 2-pixel lattice are filled from it, the pixels from those.
+pub const ANCHOR_STRIDE: usize = 4;
 
 /// Per pixel of a `width` x `height` image, `exact(i)` for candidates
 /// (`candidate(i)`), filled from the anchors where they agree; None for
@@ -29,29 +37,85 @@ where
     E: Fn(usize) -> T + Sync,
     K: Fn(usize, usize) -> bool + Sync,
 {
+    fill_with_stride(
+        width,
+        height,
+        ANCHOR_STRIDE,
+        &candidate,
+        &compatible,
+        &exact,
+    )
+}
+
+/// [`fill_from_anchors`] with anchors every `stride` pixels (a power of two).
+fn fill_with_stride<T, C, E, K>(
+    width: u32,
+    height: u32,
+    stride: usize,
+    candidate: &C,
+    compatible: &K,
+    exact: &E,
+) -> Vec<Option<T>>
+where
+    T: Copy + PartialEq + Send + Sync,
+    C: Fn(usize) -> bool + Sync,
+    E: Fn(usize) -> T + Sync,
+    K: Fn(usize, usize) -> bool + Sync,
+{
+    assert!(stride.is_power_of_two());
     let (w, h) = (width as usize, height as usize);
-    // row by row, so that no pixel needs a division for its column and row
+    // a lattice of spacing s: its points (gx s, gy s), row-major
+    let dims = |s: usize| (w.div_ceil(s), h.div_ceil(s));
+    let (cw, _) = dims(stride);
+    // row by row, so that no point needs a division for its column and row
     // (the divisions were a visible share of the shadow phase)
-    let mut anchors: Vec<Option<T>> = vec![None; w * h];
-    anchors
-        .par_chunks_mut(w.max(1))
+    let mut coarse: Vec<Option<T>> = vec![None; cw * dims(stride).1];
+    coarse
+        .par_chunks_mut(cw.max(1))
         .enumerate()
-        .filter(|(y, _)| y % 2 == 0)
-        .for_each(|(y, row)| {
-            for x in (0..w).step_by(2) {
-                let i = y * w + x;
+        .for_each(|(gy, row)| {
+            for (gx, v) in row.iter_mut().enumerate() {
+                let i = gy * stride * w + gx * stride;
                 if candidate(i) {
-                    row[x] = Some(exact(i));
+                    *v = Some(exact(i));
                 }
             }
         });
-    // pixel (x, y)'s value from its anchors
-    let fill = |x: usize, y: usize| -> Option<T> {
-        let i = y * w + x;
-        let (odd_x, odd_y) = (x % 2 == 1, y % 2 == 1);
+    let mut s = stride;
+    while s > 1 {
+        coarse = refine(&coarse, w, h, s / 2, candidate, compatible, exact);
+        s /= 2;
+    }
+    coarse
+}
+
+/// The lattice of spacing `fine` (pixels) from the one of spacing 2 `fine`
+/// (`coarse`), over an image `w` pixels wide and `h` high (see the module's notes).
+fn refine<T, C, E, K>(
+    coarse: &[Option<T>],
+    w: usize,
+    h: usize,
+    fine: usize,
+    candidate: &C,
+    compatible: &K,
+    exact: &E,
+) -> Vec<Option<T>>
+where
+    T: Copy + PartialEq + Send + Sync,
+    C: Fn(usize) -> bool + Sync,
+    E: Fn(usize) -> T + Sync,
+    K: Fn(usize, usize) -> bool + Sync,
+{
+    let (fw, fh) = (w.div_ceil(fine), h.div_ceil(fine));
+    let cw = fw.div_ceil(2);
+    let pixel = |gx: usize, gy: usize| gy * fine * w + gx * fine;
+    // point (gx, gy)'s value from its neighbours on the coarser lattice
+    let fill = |gx: usize, gy: usize| -> Option<T> {
+        let (odd_x, odd_y) = (gx % 2 == 1, gy % 2 == 1);
         if !odd_x && !odd_y {
-            return anchors[i];
+            return coarse[(gy / 2) * cw + gx / 2];
         }
+        let i = pixel(gx, gy);
         if !candidate(i) {
             return None;
         }
@@ -72,24 +136,26 @@ where
         };
         let mut common: Option<T> = None;
         for &(dx, dy) in &around[..n] {
-            let (ax, ay) = (x as i64 + dx, y as i64 + dy);
-            if ax < 0 || ay < 0 || ax >= w as i64 || ay >= h as i64 {
+            let (ax, ay) = (gx as i64 + dx, gy as i64 + dy);
+            if ax < 0 || ay < 0 || ax >= fw as i64 || ay >= fh as i64 {
                 return Some(exact(i));
             }
-            let a = ay as usize * w + ax as usize;
-            match anchors[a] {
-                Some(v) if compatible(i, a) && common.is_none_or(|c| c == v) => common = Some(v),
+            let (ax, ay) = (ax as usize, ay as usize);
+            match coarse[(ay / 2) * cw + ax / 2] {
+                Some(v) if compatible(i, pixel(ax, ay)) && common.is_none_or(|c| c == v) => {
+                    common = Some(v)
+                }
                 _ => return Some(exact(i)),
             }
         }
         Some(common.unwrap_or_else(|| exact(i)))
     };
-    let mut out: Vec<Option<T>> = vec![None; w * h];
-    out.par_chunks_mut(w.max(1))
+    let mut out: Vec<Option<T>> = vec![None; fw * fh];
+    out.par_chunks_mut(fw.max(1))
         .enumerate()
-        .for_each(|(y, row)| {
-            for (x, px) in row.iter_mut().enumerate() {
-                *px = fill(x, y);
+        .for_each(|(gy, row)| {
+            for (gx, v) in row.iter_mut().enumerate() {
+                *v = fill(gx, gy);
             }
         });
     out
@@ -110,16 +176,10 @@ mod tests {
             x > 20 && x != 41
         };
         let calls = AtomicUsize::new(0);
-        let out = fill_from_anchors(
-            w,
-            h,
-            |_| true,
-            |_, _| true,
-            |i| {
-                calls.fetch_add(1, Ordering::Relaxed);
-                truth(i)
-            },
-        );
+        let out = fill_with_stride(w, h, 2, &|_| true, &|_, _| true, &|i| {
+            calls.fetch_add(1, Ordering::Relaxed);
+            truth(i)
+        });
         let n = (w * h) as usize;
         let wrong = (0..n).filter(|&i| out[i] != Some(truth(i))).count();
         // the odd column 41 lies between agreeing anchors 40 and 42: missed in
@@ -133,12 +193,69 @@ mod tests {
     }
 
     #[test]
+    fn the_coarse_lattice_is_refined_twice_testing_only_where_it_disagrees() {
+        // the field above with anchors every 4 pixels: the last row (48) and
+        // column (64) lie on the coarse lattice
+        let (w, h) = (65u32, 49u32);
+        let truth = |i: usize| {
+            let x = i % w as usize;
+            x > 20 && x != 41
+        };
+        let calls = AtomicUsize::new(0);
+        let out = fill_from_anchors(
+            w,
+            h,
+            |_| true,
+            |_, _| true,
+            |i| {
+                calls.fetch_add(1, Ordering::Relaxed);
+                truth(i)
+            },
+        );
+        assert_eq!(ANCHOR_STRIDE, 4);
+        let wrong: Vec<usize> = (0..(w * h) as usize)
+            .filter(|&i| out[i] != Some(truth(i)))
+            .collect();
+        // column 41 again lies between agreeing points (40 and 42, which
+        // took the agreeing 40 and 44): missed in every row, and nothing else
+        assert_eq!(
+            wrong,
+            (0..h as usize)
+                .map(|y| y * w as usize + 41)
+                .collect::<Vec<_>>()
+        );
+        // exact tests: the coarse anchors; on the 2-pixel lattice the column
+        // 22 between the disagreeing 20 and 24 (its 25 rows); among the
+        // pixels the column 21 between 20 and 22 (49 rows)
+        let anchors = w.div_ceil(4) as usize * h.div_ceil(4) as usize;
+        let refined = h.div_ceil(2) as usize + h as usize;
+        assert_eq!(calls.load(Ordering::Relaxed), anchors + refined);
+        // a smooth field: one pixel in 16 tested
+        let calls = AtomicUsize::new(0);
+        let out = fill_from_anchors(
+            w,
+            h,
+            |_| true,
+            |_, _| true,
+            |_| {
+                calls.fetch_add(1, Ordering::Relaxed);
+                7u8
+            },
+        );
+        assert!(out.iter().all(|&v| v == Some(7)));
+        assert_eq!(calls.load(Ordering::Relaxed), anchors);
+    }
+
+    #[test]
     fn incompatible_neighbours_and_non_candidates_are_tested_or_skipped() {
         let (w, h) = (8u32, 8u32);
-        // nothing is compatible: every candidate is tested exactly
-        let out = fill_from_anchors(w, h, |i| i % 3 != 0, |_, _| false, |i| i);
-        for (i, v) in out.iter().enumerate() {
-            assert_eq!(*v, (i % 3 != 0).then_some(i));
+        // nothing is compatible: every candidate is tested exactly, with
+        // the default anchors and with every spacing up to the image's size
+        for stride in [ANCHOR_STRIDE, 1, 2, 8, 16] {
+            let out = fill_with_stride(w, h, stride, &|i| i % 3 != 0, &|_, _| false, &|i| i);
+            for (i, v) in out.iter().enumerate() {
+                assert_eq!(*v, (i % 3 != 0).then_some(i), "{stride}");
+            }
         }
     }
 }

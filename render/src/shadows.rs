@@ -40,7 +40,8 @@ pub(crate) const TESTED_LAMPS: usize = 64;
 /// Which pixels get an exact shadow test.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ShadowSampling {
-    /// Anchors of a 2 x 2 lattice, edges and silhouettes (about a third of them).
+    /// Anchors of a lattice of [`crate::shadow_fill::ANCHOR_STRIDE`] pixels,
+    /// refined where its points disagree: edges and silhouettes.
     #[default]
     Anchored,
     /// Every pixel (the reference the anchored fill is measured against).
