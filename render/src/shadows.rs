@@ -169,6 +169,10 @@ impl Lamp {
     }
 }
 
+/// Margin (m) on the reach of a tile's shadow rays when actors are culled
+/// for them, for float rounding.
+const ACTOR_CULL_MARGIN_M: f32 = 0.01;
+
 /// Side of the square pixel tiles over which lamps are culled.
 const TILE_PX: usize = 16;
 
@@ -179,13 +183,17 @@ struct TileLamps {
     tiles_x: usize,
     width: usize,
     lists: Vec<Vec<u16>>,
+    /// Per tile and entry of its list, for the shadow-tested lamps (the first
+    /// [`TESTED_LAMPS`]), the placed actors that may shadow one of its points
+    /// from that lamp ([`WorldAt::actors_near_segment`]).
+    actors: Vec<Vec<Vec<u16>>>,
 }
 
 impl TileLamps {
-    fn new(g: &GBuffer, lamps: &[Lamp]) -> TileLamps {
+    fn new(g: &GBuffer, world: &WorldAt, lamps: &[Lamp]) -> TileLamps {
         let (w, h) = (g.width as usize, g.height as usize);
         let (tiles_x, tiles_y) = (w.div_ceil(TILE_PX), h.div_ceil(TILE_PX));
-        let lists = (0..tiles_x * tiles_y)
+        let (lists, actors) = (0..tiles_x * tiles_y)
             .into_par_iter()
             .map(|t| {
                 let (tx, ty) = (t % tiles_x, t / tiles_x);
@@ -199,19 +207,37 @@ impl TileLamps {
                     }
                 }
                 if lo.x > hi.x {
-                    return Vec::new();
+                    return (Vec::new(), Vec::new());
                 }
                 let (c, radius) = ((lo + hi) * 0.5, (hi - lo).length() * 0.5);
-                (0..lamps.len() as u16)
+                let list: Vec<u16> = (0..lamps.len() as u16)
                     .filter(|&k| lamps[k as usize].may_light_sphere(c, radius))
-                    .collect()
+                    .collect();
+                // a shadow ray leaves a point of the tile's sphere, moved
+                // SHADOW_OFFSET_M along its normal, towards the lamp: it stays
+                // within that much of the segment from the centre to the lamp
+                let reach = radius + SHADOW_OFFSET_M + ACTOR_CULL_MARGIN_M;
+                let actors = list
+                    .iter()
+                    .take_while(|&&k| (k as usize) < TESTED_LAMPS)
+                    .map(|&k| world.actors_near_segment(c, lamps[k as usize].position_m, reach))
+                    .collect();
+                (list, actors)
             })
-            .collect();
+            .unzip();
         TileLamps {
             tiles_x,
             width: w,
             lists,
+            actors,
         }
+    }
+
+    /// The actors that may shadow pixel `i` from the `slot`-th lamp of its tile.
+    fn actors_of(&self, i: usize, slot: usize) -> &[u16] {
+        let (i, w) = (i as u32, self.width as u32);
+        let (x, y) = ((i % w) as usize, (i / w) as usize);
+        &self.actors[(y / TILE_PX) * self.tiles_x + x / TILE_PX][slot]
     }
 
     /// The lamps of pixel `i`'s tile (one 32-bit division for its column and row).
@@ -266,7 +292,7 @@ impl GBuffer {
             .scene
             .lamp_depth_maps_with(lamp_face, crate::lamp_raster::lamp_depth_maps);
         let origin = self.origin_world_m;
-        let tiles = TileLamps::new(self, &lamps);
+        let tiles = TileLamps::new(self, world, &lamps);
         // bit k: lamp k lights the pixel noticeably but is blocked
         let blocked = sampled(
             self,
@@ -276,7 +302,7 @@ impl GBuffer {
                 let s = &self.samples[i];
                 let (p, n) = (s.point_m(origin), s.normal_world);
                 let mut mask = 0u64;
-                for &k in tiles.of_pixel(i) {
+                for (slot, &k) in tiles.of_pixel(i).iter().enumerate() {
                     let k = k as usize;
                     if k >= TESTED_LAMPS {
                         break;
@@ -286,10 +312,11 @@ impl GBuffer {
                     };
                     let from = p + n * SHADOW_OFFSET_M;
                     let len = range - LAMP_CLEARANCE_M;
+                    let near = tiles.actors_of(i, slot);
                     let shadowed = match world.is_static_lamp(k) {
-                        true => !maps[k].lit(p, n) || world.occluded_by_actors(from, dir, len),
-                        false => world.occluded(from, dir, len),
-                    };
+                        true => !maps[k].lit(p, n),
+                        false => world.scene.occluded_ray(from, dir, len),
+                    } || world.occluded_by_some_actors(near, from, dir, len);
                     mask |= u64::from(shadowed) << k;
                 }
                 mask

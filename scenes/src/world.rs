@@ -19,6 +19,27 @@ pub struct Placed {
     pub radius_m: f32,
 }
 
+impl Placed {
+    /// True when a ray (unit `dir`) hits this actor within `max_range_m`:
+    /// a test against its bounding sphere, then its BVH.
+    fn occludes(&self, scene: &Scene, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> bool {
+        let oc = self.center_m - origin_m;
+        let along = oc.dot(dir);
+        if along + self.radius_m < 0.0
+            || along - self.radius_m > max_range_m
+            || oc.length_squared() - along * along > self.radius_m * self.radius_m
+        {
+            return false;
+        }
+        let (_, bvh) = &scene.actors[self.actor].poses[self.pose];
+        bvh.occluded(
+            self.actor_from_world.transform_point3(origin_m),
+            self.actor_from_world.transform_vector3(dir),
+            max_range_m,
+        )
+    }
+}
+
 /// The scene at time `t_s`.
 #[derive(Debug)]
 pub struct WorldAt<'a> {
@@ -142,22 +163,43 @@ impl<'a> WorldAt<'a> {
 
     /// True when a ray (unit `dir`) hits an actor within `max_range_m`.
     pub fn occluded_by_actors(&self, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> bool {
-        self.placed.iter().any(|p| {
-            let oc = p.center_m - origin_m;
-            let along = oc.dot(dir);
-            if along + p.radius_m < 0.0
-                || along - p.radius_m > max_range_m
-                || oc.length_squared() - along * along > p.radius_m * p.radius_m
-            {
-                return false;
-            }
-            let (_, bvh) = &self.scene.actors[p.actor].poses[p.pose];
-            bvh.occluded(
-                p.actor_from_world.transform_point3(origin_m),
-                p.actor_from_world.transform_vector3(dir),
-                max_range_m,
-            )
-        })
+        self.placed
+            .iter()
+            .any(|p| p.occludes(self.scene, origin_m, dir, max_range_m))
+    }
+
+    /// [`WorldAt::occluded_by_actors`] over the placed actors `which` only
+    /// (indices into `placed`).
+    pub fn occluded_by_some_actors(
+        &self,
+        which: &[u16],
+        origin_m: Vec3,
+        dir: Vec3,
+        max_range_m: f32,
+    ) -> bool {
+        which
+            .iter()
+            .any(|&k| self.placed[k as usize].occludes(self.scene, origin_m, dir, max_range_m))
+    }
+
+    /// The placed actors whose bounding spheres come within `radius_m` of
+    /// the segment from `a_m` to `b_m`: every actor that a ray from a point
+    /// within `radius_m` of `a_m` towards `b_m`, ending there or before, can hit.
+    pub fn actors_near_segment(&self, a_m: Vec3, b_m: Vec3, radius_m: f32) -> Vec<u16> {
+        let ab = b_m - a_m;
+        let len2 = ab.length_squared();
+        (0..self.placed.len() as u16)
+            .filter(|&k| {
+                let p = &self.placed[k as usize];
+                let u = if len2 > 0.0 {
+                    ((p.center_m - a_m).dot(ab) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let reach = p.radius_m + radius_m;
+                (a_m + ab * u).distance_squared(p.center_m) <= reach * reach
+            })
+            .collect()
     }
 
     /// Every actor triangle in the world frame with its surface, for voxelization.
@@ -244,5 +286,51 @@ mod tests {
         }
         // both outcomes occur
         assert!(blocked > n / 10 && blocked < n * 9 / 10, "{blocked}");
+    }
+
+    #[test]
+    fn the_actors_near_a_segment_are_all_that_its_rays_can_hit() {
+        // the urban street at night: pedestrians and cars on and beside the road
+        let s = Scene::generate(SceneType::UrbanStreet, Lighting::Night, 3).unwrap();
+        let w = WorldAt::new(&s, 4.0);
+        assert!(w.placed.len() > 3, "{}", w.placed.len());
+        let mut r = crate::rng::stream(9, &[2]);
+        use rand::Rng;
+        let (mut hits, mut culled) = (0, 0);
+        for _ in 0..300 {
+            // a "tile": a sphere near an actor, and a "lamp" somewhere around
+            let near = &w.placed[r.random_range(0..w.placed.len())];
+            let c = near.center_m
+                + Vec3::new(
+                    r.random_range(-4.0..4.0),
+                    r.random_range(-4.0..4.0),
+                    r.random_range(-1.0..1.0),
+                );
+            let radius = r.random_range(0.05..1.5);
+            let lamp = c + Vec3::new(
+                r.random_range(-15.0..15.0),
+                r.random_range(-15.0..15.0),
+                r.random_range(0.5..8.0),
+            );
+            let which = w.actors_near_segment(c, lamp, radius);
+            culled += w.placed.len() - which.len();
+            for _ in 0..20 {
+                // a point within `radius` of c, its ray towards the lamp
+                let off = Vec3::new(
+                    r.random_range(-1.0..1.0),
+                    r.random_range(-1.0..1.0),
+                    r.random_range(-1.0..1.0),
+                )
+                .clamp_length_max(1.0);
+                let p = c + off * radius;
+                let (dir, len) = ((lamp - p).normalize(), (lamp - p).length());
+                let all = w.occluded_by_actors(p, dir, len);
+                assert_eq!(w.occluded_by_some_actors(&which, p, dir, len), all);
+                hits += usize::from(all);
+            }
+        }
+        // rays were blocked and most actors were left out
+        assert!(hits > 100, "{hits}");
+        assert!(culled > 300 * w.placed.len() / 2, "{culled}");
     }
 }
