@@ -233,17 +233,13 @@ impl TileLamps {
         }
     }
 
-    /// The actors that may shadow pixel `i` from the `slot`-th lamp of its tile.
-    fn actors_of(&self, i: usize, slot: usize) -> &[u16] {
+    /// The lamps of pixel `i`'s tile and, per shadow-tested one, the actors
+    /// that may shadow it there (one 32-bit division for its column and row).
+    fn of_pixel(&self, i: usize) -> (&[u16], &[Vec<u16>]) {
         let (i, w) = (i as u32, self.width as u32);
         let (x, y) = ((i % w) as usize, (i / w) as usize);
-        &self.actors[(y / TILE_PX) * self.tiles_x + x / TILE_PX][slot]
-    }
-
-    /// The lamps of pixel `i`'s tile (one 32-bit division for its column and row).
-    fn of_pixel(&self, i: usize) -> &[u16] {
-        let (i, w) = (i as u32, self.width as u32);
-        self.of_xy((i % w) as usize, (i / w) as usize)
+        let tile = (y / TILE_PX) * self.tiles_x + x / TILE_PX;
+        (&self.lists[tile], &self.actors[tile])
     }
 
     /// The lamps of pixel (x, y)'s tile.
@@ -302,17 +298,15 @@ impl GBuffer {
                 let s = &self.samples[i];
                 let (p, n) = (s.point_m(origin), s.normal_world);
                 let mut mask = 0u64;
-                for (slot, &k) in tiles.of_pixel(i).iter().enumerate() {
+                let (tile_lamps, tile_actors) = tiles.of_pixel(i);
+                for (&k, near) in tile_lamps.iter().zip(tile_actors) {
+                    // (the actor lists end with the shadow-tested lamps)
                     let k = k as usize;
-                    if k >= TESTED_LAMPS {
-                        break;
-                    }
                     let Some((dir, range, _)) = lamps[k].reach(p, n, LAMP_MIN_IRRADIANCE) else {
                         continue;
                     };
                     let from = p + n * SHADOW_OFFSET_M;
                     let len = range - LAMP_CLEARANCE_M;
-                    let near = tiles.actors_of(i, slot);
                     let shadowed = match world.is_static_lamp(k) {
                         true => !maps[k].lit(p, n),
                         false => world.scene.occluded_ray(from, dir, len),
