@@ -169,6 +169,14 @@ impl Lamp {
     }
 }
 
+thread_local! {
+    /// Per thread and shadow-tested lamp, the static triangles that last
+    /// blocked a ray towards a moving light: tried first by the next one
+    /// ([`kennel_scenes::Scene::occluded_ray_hinted`]; any value is safe).
+    static BLOCKER_HINTS: std::cell::RefCell<[u32; TESTED_LAMPS]> =
+        const { std::cell::RefCell::new([u32::MAX; TESTED_LAMPS]) };
+}
+
 /// Margin (m) on the reach of a tile's shadow rays when actors are culled
 /// for them, for float rounding.
 const ACTOR_CULL_MARGIN_M: f32 = 0.01;
@@ -309,7 +317,11 @@ impl GBuffer {
                     let len = range - LAMP_CLEARANCE_M;
                     let shadowed = match world.is_static_lamp(k) {
                         true => !maps[k].lit(p, n),
-                        false => world.scene.occluded_ray(from, dir, len),
+                        false => BLOCKER_HINTS.with_borrow_mut(|hints| {
+                            world
+                                .scene
+                                .occluded_ray_hinted(from, dir, len, &mut hints[k])
+                        }),
                     } || world.occluded_by_some_actors(near, from, dir, len);
                     mask |= u64::from(shadowed) << k;
                 }

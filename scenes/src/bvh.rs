@@ -25,6 +25,8 @@ pub struct TriangleBvh {
     /// Interior nodes, root first.
     nodes: Vec<Node4>,
     packets: Vec<TriPacket>,
+    /// Per packet, the node and slot of the leaf holding it.
+    leaf_of_packet: Vec<(u32, u8)>,
 }
 
 /// A closest hit.
@@ -97,9 +99,20 @@ impl TriangleBvh {
     /// Builds the hierarchy over triangles given as corner triples.
     pub fn build(triangles: &[[Vec3; 3]]) -> TriangleBvh {
         let wide = collapse(&binary_sah(triangles), triangles);
+        let mut leaf_of_packet = vec![(u32::MAX, 0u8); wide.packets.len()];
+        for (i, n) in wide.nodes.iter().enumerate() {
+            for (slot, &r) in n.child.iter().enumerate() {
+                if let Child::Leaf { first, count } = child(r) {
+                    for j in first..first + count {
+                        leaf_of_packet[j] = (i as u32, slot as u8);
+                    }
+                }
+            }
+        }
         TriangleBvh {
             nodes: wide.nodes,
             packets: wide.packets,
+            leaf_of_packet,
         }
     }
 
@@ -118,7 +131,61 @@ impl TriangleBvh {
         self.traverse(origin, dir, t_max, true).is_some()
     }
 
+    /// [`TriangleBvh::occluded`], trying first the leaf of the packet of
+    /// triangles that `hint` names (from an earlier call; any value is safe)
+    /// and setting it to the packet that blocks this ray, if one does.
+    /// Neighbouring shadow rays towards one light are mostly blocked by the
+    /// same triangles. The leaf is tried as the traversal would meet it: the
+    /// slab test of its box in its node, then its packets. A ray that enters
+    /// a box enters the boxes holding it (the slab distances are monotone in
+    /// the planes, in floats too), so the traversal reaches that leaf and
+    /// finds the same hit: the answer does not depend on the hint, and so
+    /// not on which thread's hint a ray met.
+    pub fn occluded_hinted(&self, origin: Vec3, dir: Vec3, t_max: f32, hint: &mut u32) -> bool {
+        if let Some(&(node, slot)) = self.leaf_of_packet.get(*hint as usize) {
+            let n = &self.nodes[node as usize];
+            let (_, mask) = slab4(n, &BoxRay::new(origin, dir), t_max);
+            if mask & (1 << slot) != 0 {
+                if let Child::Leaf { first, count } = child(n.child[slot as usize]) {
+                    let blocked = self.packets[first..first + count]
+                        .iter()
+                        .any(|p| intersect4(p, origin, dir, t_max).iter().any(|&t| t < t_max));
+                    if blocked {
+                        return true;
+                    }
+                }
+            }
+        }
+        match self.traverse_packet(origin, dir, t_max, true) {
+            Some((j, _)) => {
+                *hint = j as u32;
+                true
+            }
+            None => false,
+        }
+    }
+
     fn traverse(&self, origin: Vec3, dir: Vec3, t_max: f32, any: bool) -> Option<BvhHit> {
+        let (j, (k, t)) = self.traverse_packet(origin, dir, t_max, any)?;
+        let p = &self.packets[j];
+        let e1 = Vec3::new(p.e1[0][k], p.e1[1][k], p.e1[2][k]);
+        let e2 = Vec3::new(p.e2[0][k], p.e2[1][k], p.e2[2][k]);
+        Some(BvhHit {
+            t,
+            triangle: p.id[k],
+            normal: e1.cross(e2),
+        })
+    }
+
+    /// The (packet, (lane, t)) of the closest hit, or of the first one found
+    /// with `any`.
+    fn traverse_packet(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        t_max: f32,
+        any: bool,
+    ) -> Option<(usize, (usize, f32))> {
         if self.nodes.is_empty() {
             return None;
         }
@@ -169,16 +236,7 @@ impl TriangleBvh {
                 }
             }
         });
-        best.map(|(j, k)| {
-            let p = &self.packets[j];
-            let e1 = Vec3::new(p.e1[0][k], p.e1[1][k], p.e1[2][k]);
-            let e2 = Vec3::new(p.e2[0][k], p.e2[1][k], p.e2[2][k]);
-            BvhHit {
-                t: best_t,
-                triangle: p.id[k],
-                normal: e1.cross(e2),
-            }
-        })
+        best.map(|(j, k)| (j, (k, best_t)))
     }
 }
 
@@ -228,6 +286,54 @@ mod tests {
             }
             assert!(hits > 1000, "{t}: {hits}");
         }
+    }
+
+    #[test]
+    fn hinted_shadow_rays_answer_as_the_plain_query_whatever_the_hint() {
+        // shadow rays towards a light 5 m up from a grid of points around a
+        // street, row by row (the hint carries from point to point, as
+        // between a camera's pixels), with hints now and then from elsewhere
+        // (random, out of range) and with the blocker of the same ray
+        // carried on past the light (which the hinted test must not count)
+        let s = Scene::generate(SceneType::UrbanStreet, Lighting::Night, 3).unwrap();
+        let bvh = TriangleBvh::build(&s.mesh.triangles_m());
+        let p = s.route_m[s.route_m.len() / 2];
+        let light = Vec3::new(p.x, p.y, s.terrain_height_m(p.x, p.y) + 5.0);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (mut hint, mut blocked, mut hint_held, mut beyond) = (u32::MAX, 0, 0, 0);
+        let n = 60;
+        for gy in 0..n {
+            for gx in 0..n {
+                let x = light
+                    + Vec3::new(
+                        -30.0 + gx as f32,
+                        -30.0 + gy as f32,
+                        -5.0 + 4.0 * rng.random::<f32>(),
+                    );
+                let (d, len) = ((light - x).normalize(), (light - x).length());
+                if rng.random_bool(0.05) {
+                    hint = rng.random_range(0..bvh.packets.len() as u32 + 10);
+                }
+                let want = bvh.occluded(x, d, len);
+                let before = hint;
+                assert_eq!(bvh.occluded_hinted(x, d, len, &mut hint), want, "{x}");
+                blocked += usize::from(want);
+                hint_held += usize::from(want && hint == before);
+                // the blocker of the ray carried 40 m past the light
+                let mut far = u32::MAX;
+                if bvh.occluded_hinted(x, d, len + 40.0, &mut far) && !want {
+                    beyond += 1;
+                    assert!(!bvh.occluded_hinted(x, d, len, &mut far), "{x}");
+                }
+            }
+        }
+        let all = (n * n) as usize;
+        assert!(blocked > all / 10 && blocked < all * 9 / 10, "{blocked}");
+        assert!(
+            hint_held > blocked / 3,
+            "the hint held for {hint_held} of {blocked}"
+        );
+        assert!(beyond > 50, "{beyond}");
     }
 
     #[test]

@@ -272,6 +272,19 @@ impl Scene {
         self.bvh.occluded(origin_m, dir, max_range_m)
     }
 
+    /// [`Scene::occluded_ray`] trying first the triangles that blocked an
+    /// earlier ray (`hint`, kept by the caller; see
+    /// [`TriangleBvh::occluded_hinted`]).
+    pub fn occluded_ray_hinted(
+        &self,
+        origin_m: Vec3,
+        dir: Vec3,
+        max_range_m: f32,
+        hint: &mut u32,
+    ) -> bool {
+        self.bvh.occluded_hinted(origin_m, dir, max_range_m, hint)
+    }
+
     /// True when a static triangle blocks the ray from `origin_m` towards the
     /// sun (`lighting.sun_direction`) within `max_range_m`: the BVH's answer
     /// (to float rounding at triangle edges) from the sun grid, built on the
