@@ -280,9 +280,11 @@ impl GBuffer {
             let p = s.point_m(origin) + s.normal_world * SHADOW_OFFSET_M;
             !world.occluded_towards_sun(p, SUN_RANGE_M)
         });
-        for (s, lit) in self.samples.iter_mut().zip(lit) {
-            s.sun_visible = lit == Some(true);
-        }
+        self.samples
+            .par_iter_mut()
+            .zip(lit)
+            .with_min_len(4096)
+            .for_each(|(s, lit)| s.sun_visible = lit == Some(true));
     }
 
     /// Sets `lamp_irradiance_rgb` of every hit, the light of the world's
