@@ -166,84 +166,74 @@ mod tests {
     use super::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
 
+    /// The test field: 65 x 49 pixels (odd sizes: the last row and column
+    /// are anchors at spacings 2 and 4), a half-plane shadow edge at
+    /// x = 20.5 and a 1-pixel-wide line at x = 41.
+    const W: u32 = 65;
+    const H: u32 = 49;
+
+    fn truth(i: usize) -> bool {
+        let x = i % W as usize;
+        x > 20 && x != 41
+    }
+
+    /// The fill of the field (every pixel a candidate, all compatible) with
+    /// anchors every `stride` pixels and exact values `value`, and how many
+    /// exact tests it ran.
+    fn counted<T>(stride: usize, value: impl Fn(usize) -> T + Sync) -> (Vec<Option<T>>, usize)
+    where
+        T: Copy + PartialEq + Send + Sync,
+    {
+        let calls = AtomicUsize::new(0);
+        let out = fill_with_stride(W, H, stride, &|_| true, &|_, _| true, &|i| {
+            calls.fetch_add(1, Ordering::Relaxed);
+            value(i)
+        });
+        (out, calls.into_inner())
+    }
+
+    /// The pixels of column `x`, top to bottom.
+    fn column(x: usize) -> Vec<usize> {
+        (0..H as usize).map(|y| y * W as usize + x).collect()
+    }
+
     #[test]
     fn a_smooth_field_is_tested_on_the_anchors_only_and_edges_exactly() {
-        // odd sizes: the last row and column are anchors, no pixel lacks one
-        let (w, h) = (65u32, 49u32);
-        // a half-plane shadow edge at x = 20.5 and a 1-pixel-wide line at x = 41
-        let truth = |i: usize| {
-            let x = i % w as usize;
-            x > 20 && x != 41
-        };
-        let calls = AtomicUsize::new(0);
-        let out = fill_with_stride(w, h, 2, &|_| true, &|_, _| true, &|i| {
-            calls.fetch_add(1, Ordering::Relaxed);
-            truth(i)
-        });
-        let n = (w * h) as usize;
+        let (out, calls) = counted(2, truth);
+        let n = (W * H) as usize;
         let wrong = (0..n).filter(|&i| out[i] != Some(truth(i))).count();
         // the odd column 41 lies between agreeing anchors 40 and 42: missed in
         // every row; the edge is found
-        let x41: Vec<usize> = (0..h as usize).map(|y| y * w as usize + 41).collect();
+        let x41 = column(41);
         assert!(x41.iter().all(|&i| out[i] == Some(true)));
         assert_eq!(wrong, x41.len());
         // exact tests: the anchors, plus the odd column 21 next to the edge
-        let anchors = w.div_ceil(2) as usize * h.div_ceil(2) as usize;
-        assert_eq!(calls.load(Ordering::Relaxed), anchors + h as usize);
+        let anchors = W.div_ceil(2) as usize * H.div_ceil(2) as usize;
+        assert_eq!(calls, anchors + H as usize);
     }
 
     #[test]
     fn the_coarse_lattice_is_refined_twice_testing_only_where_it_disagrees() {
-        // the field above with anchors every 4 pixels: the last row (48) and
-        // column (64) lie on the coarse lattice
-        let (w, h) = (65u32, 49u32);
-        let truth = |i: usize| {
-            let x = i % w as usize;
-            x > 20 && x != 41
-        };
-        let calls = AtomicUsize::new(0);
-        let out = fill_from_anchors(
-            w,
-            h,
-            |_| true,
-            |_, _| true,
-            |i| {
-                calls.fetch_add(1, Ordering::Relaxed);
-                truth(i)
-            },
-        );
+        // the field above with the default anchors, every 4 pixels: the last
+        // row (48) and column (64) lie on the coarse lattice
         assert_eq!(ANCHOR_STRIDE, 4);
-        let wrong: Vec<usize> = (0..(w * h) as usize)
+        let (out, calls) = counted(ANCHOR_STRIDE, truth);
+        let wrong: Vec<usize> = (0..(W * H) as usize)
             .filter(|&i| out[i] != Some(truth(i)))
             .collect();
         // column 41 again lies between agreeing points (40 and 42, which
         // took the agreeing 40 and 44): missed in every row, and nothing else
-        assert_eq!(
-            wrong,
-            (0..h as usize)
-                .map(|y| y * w as usize + 41)
-                .collect::<Vec<_>>()
-        );
+        assert_eq!(wrong, column(41));
         // exact tests: the coarse anchors; on the 2-pixel lattice the column
         // 22 between the disagreeing 20 and 24 (its 25 rows); among the
         // pixels the column 21 between 20 and 22 (49 rows)
-        let anchors = w.div_ceil(4) as usize * h.div_ceil(4) as usize;
-        let refined = h.div_ceil(2) as usize + h as usize;
-        assert_eq!(calls.load(Ordering::Relaxed), anchors + refined);
+        let anchors = W.div_ceil(4) as usize * H.div_ceil(4) as usize;
+        let refined = H.div_ceil(2) as usize + H as usize;
+        assert_eq!(calls, anchors + refined);
         // a smooth field: one pixel in 16 tested
-        let calls = AtomicUsize::new(0);
-        let out = fill_from_anchors(
-            w,
-            h,
-            |_| true,
-            |_, _| true,
-            |_| {
-                calls.fetch_add(1, Ordering::Relaxed);
-                7u8
-            },
-        );
+        let (out, calls) = counted(ANCHOR_STRIDE, |_| 7u8);
         assert!(out.iter().all(|&v| v == Some(7)));
-        assert_eq!(calls.load(Ordering::Relaxed), anchors);
+        assert_eq!(calls, anchors);
     }
 
     #[test]
