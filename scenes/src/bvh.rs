@@ -142,9 +142,10 @@ impl TriangleBvh {
     /// finds the same hit: the answer does not depend on the hint, and so
     /// not on which thread's hint a ray met.
     pub fn occluded_hinted(&self, origin: Vec3, dir: Vec3, t_max: f32, hint: &mut u32) -> bool {
+        let ray = BoxRay::new(origin, dir);
         if let Some(&(node, slot)) = self.leaf_of_packet.get(*hint as usize) {
             let n = &self.nodes[node as usize];
-            let (_, mask) = slab4(n, &BoxRay::new(origin, dir), t_max);
+            let (_, mask) = slab4(n, &ray, t_max);
             if mask & (1 << slot) != 0 {
                 if let Child::Leaf { first, count } = child(n.child[slot as usize]) {
                     let blocked = self.packets[first..first + count]
@@ -156,7 +157,7 @@ impl TriangleBvh {
                 }
             }
         }
-        match self.traverse_packet(origin, dir, t_max, true) {
+        match self.traverse_packet(origin, dir, &ray, t_max, true) {
             Some((j, _)) => {
                 *hint = j as u32;
                 true
@@ -166,7 +167,8 @@ impl TriangleBvh {
     }
 
     fn traverse(&self, origin: Vec3, dir: Vec3, t_max: f32, any: bool) -> Option<BvhHit> {
-        let (j, (k, t)) = self.traverse_packet(origin, dir, t_max, any)?;
+        let ray = BoxRay::new(origin, dir);
+        let (j, (k, t)) = self.traverse_packet(origin, dir, &ray, t_max, any)?;
         let p = &self.packets[j];
         let e1 = Vec3::new(p.e1[0][k], p.e1[1][k], p.e1[2][k]);
         let e2 = Vec3::new(p.e2[0][k], p.e2[1][k], p.e2[2][k]);
@@ -178,18 +180,18 @@ impl TriangleBvh {
     }
 
     /// The (packet, (lane, t)) of the closest hit, or of the first one found
-    /// with `any`.
+    /// with `any`; `ray` is `BoxRay::new(origin, dir)`.
     fn traverse_packet(
         &self,
         origin: Vec3,
         dir: Vec3,
+        ray: &BoxRay,
         t_max: f32,
         any: bool,
     ) -> Option<(usize, (usize, f32))> {
         if self.nodes.is_empty() {
             return None;
         }
-        let ray = BoxRay::new(origin, dir);
         let mut best_t = t_max;
         // (packet, lane) of the best hit
         let mut best: Option<(usize, usize)> = None;
@@ -201,7 +203,7 @@ impl TriangleBvh {
                 match child(cur) {
                     Child::Node(i) => {
                         let n = &self.nodes[i];
-                        let (t_near, mask) = slab4(n, &ray, best_t);
+                        let (t_near, mask) = slab4(n, ray, best_t);
                         if mask != 0 {
                             cur = enter_children(n, t_near, mask, any, stack);
                             continue;
