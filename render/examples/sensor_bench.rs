@@ -17,7 +17,7 @@ mod common;
 /// The `kennel` binary's allocator, so the figures are the pipeline's.
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
-use common::{arg, bench_poses, median};
+use common::{arg, bench_poses, median, process_counters};
 
 /// Milliseconds of `f`, and its result.
 fn timed<T>(f: impl FnOnce() -> T) -> (f64, T) {
@@ -65,6 +65,7 @@ fn main() {
     let mut edge_fraction: Vec<(&str, f64)> = Vec::new();
     for k in 0..=RUNS {
         let world = WorldAt::new(&scene, 4.0 + k as f64 * 0.1);
+        let before = process_counters();
         let mut run: Vec<(String, f64)> = Vec::new();
         let mut gbuffer =
             |name: &'static str, c: Camera, pose: &Affine3A, run: &mut Vec<(String, f64)>| {
@@ -108,6 +109,13 @@ fn main() {
         let (ms, pts) =
             timed(|| suite.scan_lidar(&scene, k as u64, 4.0 + k as f64 * 0.1, &|_| lidar_pose, 5));
         run.push(("lidar".into(), ms));
+        let after = process_counters();
+        println!(
+            "run {k}: {} minor page faults, CPU {:.2} s user, {:.2} s system",
+            after.0 - before.0,
+            after.1 - before.1,
+            after.2 - before.2
+        );
         if k == 0 {
             for (cam, f) in &edge_fraction {
                 println!("{cam}: {:.2} % of the pixels supersampled", f * 100.0);

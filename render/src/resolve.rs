@@ -12,7 +12,7 @@
 //! or a gap finer than a texel the ray is cast against the BVH.
 
 use crate::gbuffer::{cast_sample, CameraRays, GBuffer, GSample, MAX_CAMERA_RANGE_M};
-use crate::views::ViewPlan;
+use crate::views::{TexelRef, ViewPlan};
 use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
 use kennel_scenes::world::WorldAt;
@@ -95,25 +95,46 @@ impl Visibility {
     }
 }
 
-/// The ids of the 3 x 3 texels around texel `i`: its own, another one if
-/// there is one (the first in row-major order), and whether there are more
-/// than two distinct ids. Without branches on the ids: the nine are
-/// gathered (coordinates clamped at the borders, which only repeats texels)
-/// and compared as a whole; the branchy scan mispredicted on every edge.
-fn neighbourhood(ids: &[u32], width: u32, height: u32, i: u32) -> (u32, Option<u32>, bool) {
-    let w = width as usize;
-    // a 32-bit division (texel indices fit): the 64-bit one is 2-3x slower
-    let (x, y) = ((i % width) as usize, (i / width) as usize);
+/// The ids of the 3 x 3 texels around texel (`x`, `y`) of a `width` x
+/// `height` view: its own, another one if there is one (the first in
+/// row-major order), and whether there are more than two distinct ids. The
+/// nine are gathered (coordinates clamped at the borders, which only repeats
+/// texels) and compared as a whole into a mask of those that differ from
+/// its own: one branch, on a uniform block (most texels), where a scan
+/// branched on every id and mispredicted on every edge.
+fn neighbourhood(ids: &[u32], width: u32, height: u32, x: u32, y: u32) -> Neighbourhood {
+    let (w, x, y) = (width as usize, x as usize, y as usize);
     let cols = [x.saturating_sub(1), x, (x + 1).min(w - 1)];
     let rows = [y.saturating_sub(1), y, (y + 1).min(height as usize - 1)];
     let around: [u32; 9] = std::array::from_fn(|k| ids[rows[k / 3] * w + cols[k % 3]]);
     let own = around[4];
-    // the first id that is not `own` (own when there is none)
-    let other = around
-        .iter()
-        .fold(own, |o, &id| if o == own && id != own { id } else { o });
+    let differs = (0..9).fold(0u32, |m, k| m | u32::from(around[k] != own) << k);
+    if differs == 0 {
+        return Neighbourhood {
+            own,
+            other: None,
+            more: false,
+        };
+    }
+    // the first id that is not `own`
+    let other = around[differs.trailing_zeros() as usize];
     let more = around.iter().any(|&id| id != own && id != other);
-    (own, (other != own).then_some(other), more)
+    Neighbourhood {
+        own,
+        other: Some(other),
+        more,
+    }
+}
+
+/// What the 3 x 3 texels around a ray's texel saw (ids: triangle + 1, 0 for sky).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Neighbourhood {
+    /// The middle texel's.
+    own: u32,
+    /// The first other id, if any.
+    other: Option<u32>,
+    /// More than two distinct ids.
+    more: bool,
 }
 
 /// Range (m) along a unit ray to its hit inside a triangle (Moller-Trumbore),
@@ -134,7 +155,7 @@ fn ray_triangle_m(origin: Vec3, dir: Vec3, [a, b, c]: [Vec3; 3]) -> Option<f32> 
     (u >= -tol && v >= -tol && u + v <= 1.0 + tol && t > 0.0 && t.is_finite()).then_some(t)
 }
 
-/// The sample of one ray that crosses texel `lookup` (view, texel index) of
+/// The sample of one ray that crosses texel `lookup` of
 /// `plan`'s views (see the module's notes); the rays cast against the BVH
 /// are counted in `cpu_rays`.
 pub(crate) fn resolve(
@@ -143,7 +164,7 @@ pub(crate) fn resolve(
     plan: &ViewPlan,
     origin: Vec3,
     dir_world: Vec3,
-    lookup: Option<(u16, u32)>,
+    lookup: Option<TexelRef>,
     cpu_rays: &AtomicUsize,
 ) -> GSample {
     let mesh = &world.scene.mesh;
@@ -152,12 +173,14 @@ pub(crate) fn resolve(
         cpu_rays.fetch_add(1, Ordering::Relaxed);
         cast_sample(world, origin, dir_world)
     };
-    let Some((k, i)) = lookup else {
+    let Some(t) = lookup else {
         return cast();
     };
-    let (view_ids, v) = (&vis.ids[k as usize], &plan.views[k as usize]);
-    let (own, other, more) = neighbourhood(view_ids, v.width, v.height, i);
-    if more {
+    let (view_ids, v) = (&vis.ids[t.view as usize], &plan.views[t.view as usize]);
+    let (x, y) = (u32::from(t.x), u32::from(t.y));
+    let around = neighbourhood(view_ids, v.width, v.height, x, y);
+    let (own, other) = (around.own, around.other);
+    if around.more {
         return cast();
     }
     let plane = |id: u32| {
@@ -278,10 +301,9 @@ impl FrameVisibility<'_, '_> {
     /// is, or cast against the BVH where it leaves that view.
     pub fn sample(&self, pixel: usize, dir: Vec3) -> GSample {
         let plan = self.plan;
-        let lookup = plan.lookup[pixel].and_then(|(k, _)| {
-            let v = &plan.views[k as usize];
-            v.texel(v.camera_from_view.transpose() * dir)
-                .map(|(x, y)| (k, y * v.width + x))
+        let lookup = plan.lookup[pixel].and_then(|t| {
+            let v = &plan.views[t.view as usize];
+            plan.texel_ref(t.view, v.camera_from_view.transpose() * dir)
         });
         let origin = Vec3::from(self.world_from_camera.translation);
         let dir_world = self.world_from_camera.transform_vector3(dir).normalize();
@@ -324,7 +346,9 @@ mod tests {
             .collect();
         let (mut twos, mut mores) = (0, 0);
         for i in 0..w * h {
-            let got = neighbourhood(&ids, w as u32, h as u32, i as u32);
+            let (x, y) = ((i % w) as u32, (i / w) as u32);
+            let n = neighbourhood(&ids, w as u32, h as u32, x, y);
+            let got = (n.own, n.other, n.more);
             assert_eq!(got, scan(&ids, w, h, i), "texel {i}");
             twos += usize::from(got.1.is_some());
             mores += usize::from(got.2);
@@ -332,7 +356,8 @@ mod tests {
         // the pattern has all three cases
         assert!(twos > 0 && mores > 0 && twos < w * h);
         // one texel: only itself
-        assert_eq!(neighbourhood(&[5], 1, 1, 0), (5, None, false));
+        let one = neighbourhood(&[5], 1, 1, 0, 0);
+        assert_eq!((one.own, one.other, one.more), (5, None, false));
     }
 
     /// Moller-Trumbore in f64: the reference range.

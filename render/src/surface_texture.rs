@@ -13,7 +13,12 @@ use std::cell::Cell;
 
 /// A deterministic texture value in [-1, 1] for a world point (m).
 pub fn texture(p: Vec3) -> f32 {
-    0.6 * value_noise(p * 4.0, Octave::Fine) + 0.4 * value_noise(p, Octave::Coarse)
+    // the fine lattice's cell, and from it the coarse one's:
+    // floor(p) = floor(floor(4 p) / 4), and 4 p is exact in floats
+    let fine = p * 4.0;
+    let cell = [floor_i32(fine.x), floor_i32(fine.y), floor_i32(fine.z)];
+    let coarse = cell.map(|c| c >> 2);
+    0.6 * value_noise(fine, cell, Octave::Fine) + 0.4 * value_noise(p, coarse, Octave::Coarse)
 }
 
 /// A value in [-1, 1) for an integer lattice point: a 32-bit multiply-xorshift
@@ -87,12 +92,13 @@ fn corners(cell: [i32; 3], octave: Octave) -> [f32; 8] {
 
 /// Trilinear interpolation of the lattice values with smoothstep weights, as
 /// lerps along x (four lanes at once), then y, then z: a short dependency
-/// chain where a sum of eight weighted corners was one long one.
-fn value_noise(p: Vec3, octave: Octave) -> f32 {
-    let (x0, y0, z0) = (floor_i32(p.x), floor_i32(p.y), floor_i32(p.z));
+/// chain where a sum of eight weighted corners was one long one. `cell` is
+/// the lattice cell holding `p` (its coordinates floored).
+fn value_noise(p: Vec3, cell: [i32; 3], octave: Octave) -> f32 {
+    let [x0, y0, z0] = cell;
     let t = p - Vec3::new(x0 as f32, y0 as f32, z0 as f32);
     let s = t * t * (Vec3::splat(3.0) - 2.0 * t);
-    let v = corners([x0, y0, z0], octave);
+    let v = corners(cell, octave);
     // corner k = 4 dx + 2 dy + dz: lanes (dy, dz) = 00, 01, 10, 11
     let mut along_x = [0.0f32; 4];
     for k in 0..4 {

@@ -51,13 +51,37 @@ impl View {
     }
 }
 
-/// The views of one camera and, per ray, the (view, texel index) it reads.
+/// A texel of a plan's views: the view's index and the texel's column and
+/// row, kept apart so that reading the texels around it needs no division.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TexelRef {
+    pub view: u16,
+    pub x: u16,
+    pub y: u16,
+}
+
+/// The views of one camera and, per ray, the texel it reads.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ViewPlan {
     pub views: Vec<View>,
     /// Per ray of the camera, `None` for invalid pixels.
-    pub lookup: Vec<Option<(u16, u32)>>,
+    pub lookup: Vec<Option<TexelRef>>,
 }
+
+impl ViewPlan {
+    /// The texel of view `view` that the view-frame direction `d_view` passes through.
+    pub fn texel_ref(&self, view: u16, d_view: Vec3) -> Option<TexelRef> {
+        let (x, y) = self.views[view as usize].texel(d_view)?;
+        Some(TexelRef {
+            view,
+            x: x as u16,
+            y: y as u16,
+        })
+    }
+}
+
+/// Texels a view may have along each side: its columns and rows are u16.
+const MAX_VIEW_SIDE: u32 = u16::MAX as u32;
 
 /// The six face frames: (x, y, z) axes in the camera frame, right-handed.
 fn face_axes(face: usize) -> Mat3 {
@@ -245,20 +269,30 @@ impl ViewPlan {
                 height: h,
             });
         }
-        let lookup = rays
+        assert!(
+            views.len() <= usize::from(u16::MAX)
+                && views
+                    .iter()
+                    .all(|v| v.width <= MAX_VIEW_SIDE && v.height <= MAX_VIEW_SIDE),
+            "view plan beyond u16 texel references"
+        );
+        let mut plan = ViewPlan {
+            views,
+            lookup: Vec::new(),
+        };
+        plan.lookup = rays
             .dirs
             .par_iter()
             .with_min_len(4096)
             .map(|d| {
                 d.and_then(|d| {
                     let k = view_of_frame[nearest_frame(frames, d)];
-                    let v = &views[k];
-                    v.texel(v.camera_from_view.transpose() * d)
-                        .map(|(x, y)| (k as u16, y * v.width + x))
+                    let v = &plan.views[k];
+                    plan.texel_ref(k as u16, v.camera_from_view.transpose() * d)
                 })
             })
             .collect();
-        Some(ViewPlan { views, lookup })
+        Some(plan)
     }
 
     /// Texels of all views.
@@ -307,10 +341,10 @@ mod tests {
     /// Every ray of `plan` lands in its view, within one texel of the texel's centre.
     fn assert_rays_land_in_their_texels(rays: &CameraRays, plan: &ViewPlan) {
         for (d, l) in rays.dirs.iter().zip(&plan.lookup) {
-            let (k, i) = l.expect("every ray has a texel");
-            let v = &plan.views[k as usize];
-            assert!(i < v.width * v.height);
-            let (x, y) = (i % v.width, i / v.width);
+            let t = l.expect("every ray has a texel");
+            let v = &plan.views[t.view as usize];
+            let (x, y) = (u32::from(t.x), u32::from(t.y));
+            assert!(x < v.width && y < v.height);
             let u = v.u0 + (x as f32 + 0.5) / v.width as f32 * (v.u1 - v.u0);
             let w = v.v1 - (y as f32 + 0.5) / v.height as f32 * (v.v1 - v.v0);
             let centre = (v.camera_from_view * Vec3::new(u, w, 1.0)).normalize();

@@ -50,3 +50,20 @@ pub fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
+
+/// The process's counters so far (Linux, /proc/self/stat; zeros elsewhere):
+/// minor page faults (with transparent huge pages one may zero 2 MiB), and
+/// user and system CPU seconds.
+pub fn process_counters() -> (u64, f64, f64) {
+    let fields: Vec<u64> = std::fs::read_to_string("/proc/self/stat")
+        .ok()
+        .and_then(|s| {
+            // the command name (field 2) may hold spaces: count after its ')'
+            let rest = &s[s.rfind(')')? + 2..];
+            Some(rest.split(' ').map(|f| f.parse().unwrap_or(0)).collect())
+        })
+        .unwrap_or_default();
+    let get = |field: usize| fields.get(field - 3).copied().unwrap_or(0);
+    // utime and stime are in clock ticks of 1/100 s on Linux
+    (get(10), get(14) as f64 / 100.0, get(15) as f64 / 100.0)
+}
