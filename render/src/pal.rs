@@ -23,8 +23,40 @@ pub struct PalRenderer {
     /// `rows_above` rows upwards and more rows downwards to cover the valid band.
     pub rows_above: u32,
     pub pano_rays: CameraRays,
-    /// For each raw pixel, the fractional panorama (x, y) it samples.
-    raw_lut: Vec<Option<(f32, f32)>>,
+    /// The raw image's valid pixels and where each samples the panorama,
+    /// in the order the remap visits them (see [`RawTaps`]).
+    raw_taps: RawTaps,
+}
+
+/// Where one raw pixel samples the panorama: its four neighbours and the
+/// bilinear weights of [`bilinear_wrap`], resolved once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct RawTap {
+    /// The raw pixel's index, row-major.
+    pixel: u32,
+    /// The panorama index of the top-left neighbour, with [`WRAPS`] set when
+    /// its right neighbour is column 0 and [`FLAT`] when both rows are one
+    /// (clamped at the top or bottom).
+    corner: u32,
+    fx: f32,
+    fy: f32,
+}
+
+/// [`RawTap::corner`]: the right neighbour wraps to column 0.
+const WRAPS: u32 = 1 << 30;
+/// [`RawTap::corner`]: the lower row is the upper one.
+const FLAT: u32 = 1 << 31;
+
+/// The raw image's valid pixels, band by band of [`RAW_TILE`] rows and, in
+/// a band, tile by tile of [`RAW_TILE`] columns, row by row in a tile: a
+/// tile reads a compact patch of the panorama (row order jumped a panorama
+/// row, 48 KB, per pixel at the sides of the ring). Only the ring's pixels
+/// are listed: the remap skips the black centre and corners without a test.
+#[derive(Debug)]
+struct RawTaps {
+    taps: Vec<RawTap>,
+    /// `taps[band_start[b]..band_start[b + 1]]` are band b's.
+    band_start: Vec<usize>,
 }
 
 /// One PAL capture.
@@ -72,25 +104,13 @@ impl PalRenderer {
             height: rows,
             dirs,
         };
-        let raw_lut = (0..ocam.height as usize * ocam.width as usize)
-            .into_par_iter()
-            .map(|i| {
-                let (row, col) = (
-                    (i / ocam.width as usize) as f64,
-                    (i % ocam.width as usize) as f64,
-                );
-                let dir = ocam.cam2world(row, col)?;
-                let (x, y) = strip.pixel(dir);
-                // pixel centres of the panorama sit at +0.5
-                Some(((x - 0.5) as f32, (y + rows_above as f64 - 0.5) as f32))
-            })
-            .collect();
+        let raw_taps = RawTaps::new(&ocam, &strip, rows_above, (w as usize, rows as usize));
         PalRenderer {
             ocam,
             strip,
             rows_above,
             pano_rays,
-            raw_lut,
+            raw_taps,
         }
     }
 
@@ -148,30 +168,22 @@ impl PalRenderer {
             self.pano_rays.width as usize,
             self.pano_rays.height as usize,
         );
-        // in tiles of RAW_TILE x RAW_TILE pixels: a raw row crosses the
-        // panorama's rows at the sides of the ring, so row order jumped a
-        // panorama row (48 KB) per pixel there; a tile reads a compact patch
+        debug_assert_eq!(radiance.len(), w * rows);
         let raw_w = self.ocam.width as usize;
-        let mut raw_rgb = vec![0u8; self.raw_lut.len() * 3];
+        let band_px = raw_w * RAW_TILE;
+        let taps = &self.raw_taps;
+        let mut raw_rgb = vec![0u8; raw_w * self.ocam.height as usize * 3];
         raw_rgb
-            .par_chunks_mut(raw_w * 3 * RAW_TILE)
+            .par_chunks_mut(band_px * 3)
             .enumerate()
             .for_each(|(band, out)| {
-                let band_rows = out.len() / (raw_w * 3);
-                for x0 in (0..raw_w).step_by(RAW_TILE) {
-                    for r in 0..band_rows {
-                        for col in x0..(x0 + RAW_TILE).min(raw_w) {
-                            let i = (band * RAW_TILE + r) * raw_w + col;
-                            if let Some((x, y)) = self.raw_lut[i] {
-                                let px = exposure.encode(
-                                    bilinear_wrap(radiance, w, rows, x, y),
-                                    frame_key ^ ((i as u64) << 1 | 1),
-                                );
-                                let o = (r * raw_w + col) * 3;
-                                out[o..o + 3].copy_from_slice(&px);
-                            }
-                        }
-                    }
+                let first = band * band_px;
+                for t in &taps.taps[taps.band_start[band]..taps.band_start[band + 1]] {
+                    let i = t.pixel as usize;
+                    let px =
+                        exposure.encode(t.sample(radiance, w), frame_key ^ ((i as u64) << 1 | 1));
+                    let o = (i - first) * 3;
+                    out[o..o + 3].copy_from_slice(&px);
                 }
             });
         raw_rgb
@@ -183,6 +195,101 @@ impl PalRenderer {
     }
 }
 
+/// The fractional panorama (x, y) that raw pixel `i` samples, None outside
+/// the valid band; the panorama has `rows_above` rows above the strip's.
+fn raw_source(ocam: &OcamModel, strip: &ErpStrip, rows_above: u32, i: usize) -> Option<(f32, f32)> {
+    let (row, col) = (
+        (i / ocam.width as usize) as f64,
+        (i % ocam.width as usize) as f64,
+    );
+    let dir = ocam.cam2world(row, col)?;
+    let (x, y) = strip.pixel(dir);
+    // pixel centres of the panorama sit at +0.5
+    Some(((x - 0.5) as f32, (y + rows_above as f64 - 0.5) as f32))
+}
+
+impl RawTap {
+    /// Raw pixel `pixel` sampling the `w` x `h` panorama at (x, y), as
+    /// [`bilinear_wrap`] does.
+    fn new(pixel: usize, w: usize, h: usize, x: f32, y: f32) -> RawTap {
+        let (x0, y0) = (floor_i32(x), floor_i32(y));
+        let (c0, c1) = (wrap_column(x0, w), wrap_column(x0 + 1, w));
+        let (r0, r1) = (clamp_row(y0, h), clamp_row(y0 + 1, h));
+        let corner = (r0 * w + c0) as u32;
+        assert!(corner < WRAPS, "panorama too large for a tap");
+        RawTap {
+            pixel: pixel as u32,
+            corner: corner | if c1 < c0 { WRAPS } else { 0 } | if r1 == r0 { FLAT } else { 0 },
+            fx: x - x0 as f32,
+            fy: y - y0 as f32,
+        }
+    }
+
+    /// The bilinear sample of a panorama `w` pixels wide, [`bilinear_wrap`]'s
+    /// arithmetic on the neighbours found once.
+    #[inline]
+    fn sample(&self, img: &[Vec3], w: usize) -> Vec3 {
+        let i00 = (self.corner & (WRAPS - 1)) as usize;
+        let i10 = if self.corner & WRAPS != 0 {
+            i00 + 1 - w
+        } else {
+            i00 + 1
+        };
+        let down = if self.corner & FLAT != 0 { 0 } else { w };
+        let top = img[i00].lerp(img[i10], self.fx);
+        let bot = img[i00 + down].lerp(img[i10 + down], self.fx);
+        top.lerp(bot, self.fy)
+    }
+}
+
+impl RawTaps {
+    /// The taps of the raw image of `ocam` on a panorama of `(w, h)` pixels
+    /// (`strip`'s columns, `rows_above` rows above its rows).
+    fn new(ocam: &OcamModel, strip: &ErpStrip, rows_above: u32, (w, h): (usize, usize)) -> RawTaps {
+        let (raw_w, raw_h) = (ocam.width as usize, ocam.height as usize);
+        let bands: Vec<Vec<RawTap>> = (0..raw_h.div_ceil(RAW_TILE))
+            .into_par_iter()
+            .map(|band| {
+                let rows = band * RAW_TILE..((band + 1) * RAW_TILE).min(raw_h);
+                let mut taps = Vec::new();
+                for x0 in (0..raw_w).step_by(RAW_TILE) {
+                    for r in rows.clone() {
+                        for col in x0..(x0 + RAW_TILE).min(raw_w) {
+                            let i = r * raw_w + col;
+                            if let Some((x, y)) = raw_source(ocam, strip, rows_above, i) {
+                                taps.push(RawTap::new(i, w, h, x, y));
+                            }
+                        }
+                    }
+                }
+                taps
+            })
+            .collect();
+        let mut band_start = vec![0];
+        for b in &bands {
+            band_start.push(band_start.last().unwrap() + b.len());
+        }
+        RawTaps {
+            taps: bands.concat(),
+            band_start,
+        }
+    }
+}
+
+/// Column `k` (within -1 ..= w) of a panorama `w` wide, wrapped: one wrap
+/// at most, without rem_euclid's integer division.
+#[inline]
+fn wrap_column(k: i32, w: usize) -> usize {
+    let k = if k < 0 { k + w as i32 } else { k };
+    (if k >= w as i32 { k - w as i32 } else { k }) as usize
+}
+
+/// Row `k` of a panorama `h` high, clamped.
+#[inline]
+fn clamp_row(k: i32, h: usize) -> usize {
+    k.clamp(0, h as i32 - 1) as usize
+}
+
 fn shade(l: &SceneLighting, s: &crate::gbuffer::GSample, origin: Vec3) -> Vec3 {
     if s.surface.is_none() {
         return sky_radiance(l, s.dir_world);
@@ -190,18 +297,14 @@ fn shade(l: &SceneLighting, s: &crate::gbuffer::GSample, origin: Vec3) -> Vec3 {
     surface_radiance(l, s, origin).total()
 }
 
-/// Bilinear sample of a row-major image, wrapping in x, clamping in y.
+/// Bilinear sample of a row-major image, wrapping in x, clamping in y: the
+/// definition [`RawTap::sample`] is tested against.
+#[cfg(test)]
 fn bilinear_wrap(img: &[Vec3], w: usize, h: usize, x: f32, y: f32) -> Vec3 {
     let (x0, y0) = (floor_i32(x), floor_i32(y));
     let (fx, fy) = (x - x0 as f32, y - y0 as f32);
-    // x0 lies within -1 .. w - 1 (lookups within -0.5 .. w): one wrap at
-    // most, without rem_euclid's integer division
-    let xi = |k: i32| {
-        let k = if k < 0 { k + w as i32 } else { k };
-        (if k >= w as i32 { k - w as i32 } else { k }) as usize
-    };
-    let yi = |k: i32| k.clamp(0, h as i32 - 1) as usize;
-    let p = |xx: i32, yy: i32| img[yi(yy) * w + xi(xx)];
+    // x0 lies within -1 .. w - 1 (lookups within -0.5 .. w)
+    let p = |xx: i32, yy: i32| img[clamp_row(yy, h) * w + wrap_column(xx, w)];
     let top = p(x0, y0).lerp(p(x0 + 1, y0), fx);
     let bot = p(x0, y0 + 1).lerp(p(x0 + 1, y0 + 1), fx);
     top.lerp(bot, fy)
@@ -225,8 +328,9 @@ mod tests {
             shot: 0.25,
         };
         let (w, rows) = (r.pano_rays.width as usize, r.pano_rays.height as usize);
-        let want: Vec<u8> = (0..r.raw_lut.len())
-            .flat_map(|i| match r.raw_lut[i] {
+        let pixels = r.ocam.width as usize * r.ocam.height as usize;
+        let want: Vec<u8> = (0..pixels)
+            .flat_map(|i| match raw_source(&r.ocam, &r.strip, r.rows_above, i) {
                 None => [0u8; 3],
                 Some((x, y)) => e.encode(
                     bilinear_wrap(&radiance, w, rows, x, y),
@@ -241,16 +345,31 @@ mod tests {
     #[test]
     fn raw_band_is_a_ring_and_lut_points_into_the_panorama() {
         let r = PalRenderer::new(8);
-        let valid = r.raw_lut.iter().filter(|x| x.is_some()).count();
         let (w, h) = (r.ocam.width as usize, r.ocam.height as usize);
+        let sources: Vec<_> = (0..w * h)
+            .map(|i| raw_source(&r.ocam, &r.strip, r.rows_above, i))
+            .collect();
+        let valid = sources.iter().filter(|x| x.is_some()).count();
+        // one tap per valid pixel, in its band
+        let taps = &r.raw_taps;
+        assert_eq!(taps.taps.len(), valid);
+        let mut seen = vec![false; w * h];
+        for b in 0..taps.band_start.len() - 1 {
+            for t in &taps.taps[taps.band_start[b]..taps.band_start[b + 1]] {
+                let i = t.pixel as usize;
+                assert!(sources[i].is_some() && !seen[i], "pixel {i}");
+                assert_eq!(i / (w * RAW_TILE), b, "pixel {i}");
+                seen[i] = true;
+            }
+        }
         // ring between rho(-45 deg) ~ 459 and rho(10 deg) ~ 951 full-res px: area pi (951^2 - 459^2) / 64
         let want = std::f64::consts::PI * (951.1f64.powi(2) - 459.0f64.powi(2)) / 64.0;
         assert!(
             ((valid as f64) - want).abs() / want < 0.03,
             "{valid} vs {want}"
         );
-        assert!(r.raw_lut[(h / 2) * w + w / 2].is_none());
-        for (x, y) in r.raw_lut.iter().flatten() {
+        assert!(sources[(h / 2) * w + w / 2].is_none());
+        for (x, y) in sources.iter().flatten() {
             assert!(*x >= -0.5 && *x < r.strip.width as f32);
             assert!(*y >= -0.5 && *y < r.pano_rays.height as f32, "{y}");
         }
