@@ -17,13 +17,7 @@ pub fn sky_radiance(l: &SceneLighting, dir_world: Vec3) -> Vec3 {
     horizon.lerp(l.sky_radiance_rgb, up.max(0.0).sqrt())
 }
 
-/// floor(x) as an integer without a libm call (x86-64 without SSE4.1 has no
-/// rounding instruction); exact for |x| < 2^31.
-#[inline]
-pub fn floor_i32(x: f32) -> i32 {
-    let t = x as i32;
-    t - i32::from((t as f32) > x)
-}
+pub use kennel_scenes::float::floor_i32;
 
 /// Radiance (linear RGB) leaving a surface towards the camera, by kind:
 /// only the reflected parts are polarized.
@@ -248,10 +242,7 @@ mod tests {
     }
 
     #[test]
-    fn fast_floor_and_texture_range() {
-        for x in [-3.5f32, -3.0, -0.25, 0.0, 0.25, 2.0, 2.999, 1e6 + 0.5] {
-            assert_eq!(floor_i32(x), x.floor() as i32, "{x}");
-        }
+    fn texture_range() {
         let (mut lo, mut hi, mut sum) = (f32::MAX, f32::MIN, 0.0f64);
         let n = 20_000;
         for k in 0..n {

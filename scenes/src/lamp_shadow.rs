@@ -11,6 +11,7 @@
 //! shadowing itself). Moving actors are not in the map: the renderer tests
 //! them with exact rays ([`crate::world::WorldAt::occluded_by_actors`]).
 
+use crate::float::floor_i32;
 use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -107,21 +108,20 @@ impl LampDepthMap {
         let (face, s, t) = face_coords(d);
         // continuous texel coordinates, texel centres at integers
         let (x, y) = ((s + 1.0) * 0.5 * nf - 0.5, (t + 1.0) * 0.5 * nf - 0.5);
-        let (x0, y0) = (x.floor(), y.floor());
-        let (fx, fy) = (x - x0, y - y0);
-        let last = self.face as i64 - 1;
+        // integer floors and clamps: x.floor() is a libm call on x86-64
+        // without SSE4.1, and casts to i64 saturate
+        let (x0, y0) = (floor_i32(x), floor_i32(y));
+        let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+        let last = self.face as i32 - 1;
         let base = face * (self.face * self.face) as usize;
-        let at = |xx: f32, yy: f32| {
-            let (xi, yi) = (
-                (xx as i64).clamp(0, last) as usize,
-                (yy as i64).clamp(0, last) as usize,
-            );
+        let at = |xx: i32, yy: i32| {
+            let (xi, yi) = (xx.clamp(0, last) as usize, yy.clamp(0, last) as usize);
             self.range_m[base + yi * self.face as usize + xi]
         };
         let eps = DEPTH_EPS_M + DEPTH_EPS_REL * r;
         let pass = |xx, yy| if r <= at(xx, yy) + eps { 1.0 } else { 0.0 };
-        let lit = (1.0 - fy) * ((1.0 - fx) * pass(x0, y0) + fx * pass(x0 + 1.0, y0))
-            + fy * ((1.0 - fx) * pass(x0, y0 + 1.0) + fx * pass(x0 + 1.0, y0 + 1.0));
+        let lit = (1.0 - fy) * ((1.0 - fx) * pass(x0, y0) + fx * pass(x0 + 1, y0))
+            + fy * ((1.0 - fx) * pass(x0, y0 + 1) + fx * pass(x0 + 1, y0 + 1));
         lit >= 0.5
     }
 }

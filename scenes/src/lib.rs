@@ -10,6 +10,7 @@ pub mod bvh;
 mod bvh_build;
 mod bvh_lanes;
 pub mod class;
+pub mod float;
 pub mod gltf_export;
 pub mod gltf_import;
 pub mod lamp_shadow;
