@@ -89,8 +89,11 @@ enum Command {
         /// Backend with --model-config.
         #[arg(long, default_value = "flex")]
         backend: BackendKind,
-        /// Frames to generate.
-        #[arg(long, default_value_t = 8)]
+        /// Frames to generate: 32 by default, since the first frames also
+        /// touch fresh memory (zeroed by the kernel) and a night scene makes
+        /// its lamp shadow maps on its first frame; over 8 frames these cost
+        /// 8-12 % of the rate a long run sustains.
+        #[arg(long, default_value_t = 32)]
         frames: u32,
         /// Worker threads (default: all cores).
         #[arg(long)]
