@@ -60,6 +60,10 @@ impl PackedRgb {
     /// The linear RGB it holds.
     #[inline]
     pub fn unpack(self) -> Vec3 {
+        // no lamp light, every pixel by day: the same zeros without the arithmetic
+        if self.0 == 0 {
+            return Vec3::ZERO;
+        }
         let exp = (self.0 >> 27) as i32;
         // 2^(exp - 24) as a float built from its exponent bits (exp - 24 >= -24 is normal)
         let step = f32::from_bits(((exp - BIAS - MANTISSA_BITS + 127) as u32) << 23);

@@ -54,7 +54,7 @@ pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> Surfa
     // the sun's and the lamps' specular highlights
     let mut glints = s.lamp_glint_rgb.unpack();
     if s.sun_visible {
-        glints += l.sun_irradiance_rgb * glint(n, s.dir_world, l.sun_direction, m.roughness);
+        glints += l.sun_irradiance_rgb * glint_of_mirror(n, mirror, l.sun_direction, m.roughness);
     }
     let emitted = match l.lighting {
         kennel_scenes::Lighting::Night => Vec3::from_array(m.night_emission_rgb),
@@ -87,11 +87,17 @@ pub fn lobe_exponent(roughness: f32) -> f32 {
 /// Phong lobe (m + 2) / (2 pi) cos^m around the mirror direction, times the
 /// light's cosine on the surface; zero when the light is behind it.
 pub fn glint(n: Vec3, view_dir: Vec3, to_light: Vec3, roughness: f32) -> f32 {
+    glint_of_mirror(n, mirror(view_dir, n), to_light, roughness)
+}
+
+/// [`glint`] from the view ray's mirror direction `mirror` at `n`, for
+/// callers that have it.
+#[inline]
+pub fn glint_of_mirror(n: Vec3, mirror: Vec3, to_light: Vec3, roughness: f32) -> f32 {
     let cos_i = n.dot(to_light);
     if cos_i <= 0.0 {
         return 0.0;
     }
-    let mirror = mirror(view_dir, n);
     let c = mirror.dot(to_light);
     if c <= 0.0 {
         return 0.0;
