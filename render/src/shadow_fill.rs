@@ -37,128 +37,115 @@ where
     E: Fn(usize) -> T + Sync,
     K: Fn(usize, usize) -> bool + Sync,
 {
-    fill_with_stride(
-        width,
-        height,
-        ANCHOR_STRIDE,
-        &candidate,
-        &compatible,
-        &exact,
-    )
-}
-
-/// [`fill_from_anchors`] with anchors every `stride` pixels (a power of two).
-fn fill_with_stride<T, C, E, K>(
-    width: u32,
-    height: u32,
-    stride: usize,
-    candidate: &C,
-    compatible: &K,
-    exact: &E,
-) -> Vec<Option<T>>
-where
-    T: Copy + PartialEq + Send + Sync,
-    C: Fn(usize) -> bool + Sync,
-    E: Fn(usize) -> T + Sync,
-    K: Fn(usize, usize) -> bool + Sync,
-{
-    assert!(stride.is_power_of_two());
-    let (w, h) = (width as usize, height as usize);
-    // a lattice of spacing s: its points (gx s, gy s), row-major
-    let dims = |s: usize| (w.div_ceil(s), h.div_ceil(s));
-    let (cw, _) = dims(stride);
-    // row by row, so that no point needs a division for its column and row
-    // (the divisions were a visible share of the shadow phase)
-    let mut coarse: Vec<Option<T>> = vec![None; cw * dims(stride).1];
-    coarse
-        .par_chunks_mut(cw.max(1))
-        .enumerate()
-        .for_each(|(gy, row)| {
-            for (gx, v) in row.iter_mut().enumerate() {
-                let i = gy * stride * w + gx * stride;
-                if candidate(i) {
-                    *v = Some(exact(i));
-                }
-            }
-        });
-    let mut s = stride;
-    while s > 1 {
-        coarse = refine(&coarse, w, h, s / 2, candidate, compatible, exact);
-        s /= 2;
-    }
-    coarse
-}
-
-/// The lattice of spacing `fine` (pixels) from the one of spacing 2 `fine`
-/// (`coarse`), over an image `w` pixels wide and `h` high (see the module's notes).
-fn refine<T, C, E, K>(
-    coarse: &[Option<T>],
-    w: usize,
-    h: usize,
-    fine: usize,
-    candidate: &C,
-    compatible: &K,
-    exact: &E,
-) -> Vec<Option<T>>
-where
-    T: Copy + PartialEq + Send + Sync,
-    C: Fn(usize) -> bool + Sync,
-    E: Fn(usize) -> T + Sync,
-    K: Fn(usize, usize) -> bool + Sync,
-{
-    let (fw, fh) = (w.div_ceil(fine), h.div_ceil(fine));
-    let cw = fw.div_ceil(2);
-    let pixel = |gx: usize, gy: usize| gy * fine * w + gx * fine;
-    // point (gx, gy)'s value from its neighbours on the coarser lattice
-    let fill = |gx: usize, gy: usize| -> Option<T> {
-        let (odd_x, odd_y) = (gx % 2 == 1, gy % 2 == 1);
-        if !odd_x && !odd_y {
-            return coarse[(gy / 2) * cw + gx / 2];
-        }
-        let i = pixel(gx, gy);
-        if !candidate(i) {
-            return None;
-        }
-        let mut around = [(0i64, 0i64); 4];
-        let n = match (odd_x, odd_y) {
-            (true, false) => {
-                around[..2].copy_from_slice(&[(-1, 0), (1, 0)]);
-                2
-            }
-            (false, true) => {
-                around[..2].copy_from_slice(&[(0, -1), (0, 1)]);
-                2
-            }
-            _ => {
-                around = [(-1, -1), (1, -1), (-1, 1), (1, 1)];
-                4
-            }
-        };
-        let mut common: Option<T> = None;
-        for &(dx, dy) in &around[..n] {
-            let (ax, ay) = (gx as i64 + dx, gy as i64 + dy);
-            if ax < 0 || ay < 0 || ax >= fw as i64 || ay >= fh as i64 {
-                return Some(exact(i));
-            }
-            let (ax, ay) = (ax as usize, ay as usize);
-            match coarse[(ay / 2) * cw + ax / 2] {
-                Some(v) if compatible(i, pixel(ax, ay)) && common.is_none_or(|c| c == v) => {
-                    common = Some(v)
-                }
-                _ => return Some(exact(i)),
-            }
-        }
-        Some(common.unwrap_or_else(|| exact(i)))
+    let tests = Tests {
+        candidate,
+        compatible,
+        exact,
     };
-    let mut out: Vec<Option<T>> = vec![None; fw * fh];
-    out.par_chunks_mut(fw.max(1))
-        .enumerate()
-        .for_each(|(gy, row)| {
-            for (gx, v) in row.iter_mut().enumerate() {
-                *v = fill(gx, gy);
+    tests.fill_with_stride(width, height, ANCHOR_STRIDE)
+}
+
+/// The three per-pixel functions of [`fill_from_anchors`].
+struct Tests<C, K, E> {
+    candidate: C,
+    compatible: K,
+    exact: E,
+}
+
+impl<T, C, K, E> Tests<C, K, E>
+where
+    T: Copy + PartialEq + Send + Sync,
+    C: Fn(usize) -> bool + Sync,
+    E: Fn(usize) -> T + Sync,
+    K: Fn(usize, usize) -> bool + Sync,
+{
+    /// [`fill_from_anchors`] with anchors every `stride` pixels (a power of two).
+    fn fill_with_stride(&self, width: u32, height: u32, stride: usize) -> Vec<Option<T>> {
+        assert!(stride.is_power_of_two());
+        let (w, h) = (width as usize, height as usize);
+        // a lattice of spacing s: its points (gx s, gy s), row-major
+        let dims = |s: usize| (w.div_ceil(s), h.div_ceil(s));
+        let (cw, _) = dims(stride);
+        // row by row, so that no point needs a division for its column and row
+        // (the divisions were a visible share of the shadow phase)
+        let mut coarse: Vec<Option<T>> = vec![None; cw * dims(stride).1];
+        coarse
+            .par_chunks_mut(cw.max(1))
+            .enumerate()
+            .for_each(|(gy, row)| {
+                for (gx, v) in row.iter_mut().enumerate() {
+                    let i = gy * stride * w + gx * stride;
+                    if (self.candidate)(i) {
+                        *v = Some((self.exact)(i));
+                    }
+                }
+            });
+        let mut s = stride;
+        while s > 1 {
+            coarse = self.refine(&coarse, w, h, s / 2);
+            s /= 2;
+        }
+        coarse
+    }
+
+    /// The lattice of spacing `fine` (pixels) from the one of spacing 2 `fine`
+    /// (`coarse`), over an image `w` pixels wide and `h` high (see the module's notes).
+    fn refine(&self, coarse: &[Option<T>], w: usize, h: usize, fine: usize) -> Vec<Option<T>> {
+        let (candidate, compatible, exact) = (&self.candidate, &self.compatible, &self.exact);
+        let (fw, fh) = (w.div_ceil(fine), h.div_ceil(fine));
+        let cw = fw.div_ceil(2);
+        let pixel = |gx: usize, gy: usize| gy * fine * w + gx * fine;
+        // point (gx, gy)'s value from its neighbours on the coarser lattice
+        let fill = |gx: usize, gy: usize| -> Option<T> {
+            let (odd_x, odd_y) = (gx % 2 == 1, gy % 2 == 1);
+            if !odd_x && !odd_y {
+                return coarse[(gy / 2) * cw + gx / 2];
             }
-        });
-    out
+            let i = pixel(gx, gy);
+            if !candidate(i) {
+                return None;
+            }
+            let mut around = [(0i64, 0i64); 4];
+            let n = match (odd_x, odd_y) {
+                (true, false) => {
+                    around[..2].copy_from_slice(&[(-1, 0), (1, 0)]);
+                    2
+                }
+                (false, true) => {
+                    around[..2].copy_from_slice(&[(0, -1), (0, 1)]);
+                    2
+                }
+                _ => {
+                    around = [(-1, -1), (1, -1), (-1, 1), (1, 1)];
+                    4
+                }
+            };
+            let mut common: Option<T> = None;
+            for &(dx, dy) in &around[..n] {
+                let (ax, ay) = (gx as i64 + dx, gy as i64 + dy);
+                if ax < 0 || ay < 0 || ax >= fw as i64 || ay >= fh as i64 {
+                    return Some(exact(i));
+                }
+                let (ax, ay) = (ax as usize, ay as usize);
+                match coarse[(ay / 2) * cw + ax / 2] {
+                    Some(v) if compatible(i, pixel(ax, ay)) && common.is_none_or(|c| c == v) => {
+                        common = Some(v)
+                    }
+                    _ => return Some(exact(i)),
+                }
+            }
+            Some(common.unwrap_or_else(|| exact(i)))
+        };
+        let mut out: Vec<Option<T>> = vec![None; fw * fh];
+        out.par_chunks_mut(fw.max(1))
+            .enumerate()
+            .for_each(|(gy, row)| {
+                for (gx, v) in row.iter_mut().enumerate() {
+                    *v = fill(gx, gy);
+                }
+            });
+        out
+    }
 }
 
 #[cfg(test)]
@@ -185,10 +172,15 @@ mod tests {
         T: Copy + PartialEq + Send + Sync,
     {
         let calls = AtomicUsize::new(0);
-        let out = fill_with_stride(W, H, stride, &|_| true, &|_, _| true, &|i| {
-            calls.fetch_add(1, Ordering::Relaxed);
-            value(i)
-        });
+        let tests = Tests {
+            candidate: |_| true,
+            compatible: |_, _| true,
+            exact: |i| {
+                calls.fetch_add(1, Ordering::Relaxed);
+                value(i)
+            },
+        };
+        let out = tests.fill_with_stride(W, H, stride);
         (out, calls.into_inner())
     }
 
@@ -242,7 +234,12 @@ mod tests {
         // nothing is compatible: every candidate is tested exactly, with
         // the default anchors and with every spacing up to the image's size
         for stride in [ANCHOR_STRIDE, 1, 2, 8, 16] {
-            let out = fill_with_stride(w, h, stride, &|i| i % 3 != 0, &|_, _| false, &|i| i);
+            let tests = Tests {
+                candidate: |i| i % 3 != 0,
+                compatible: |_, _| false,
+                exact: |i| i,
+            };
+            let out = tests.fill_with_stride(w, h, stride);
             for (i, v) in out.iter().enumerate() {
                 assert_eq!(*v, (i % 3 != 0).then_some(i), "{stride}");
             }
