@@ -44,8 +44,14 @@ pub fn png_gray8(width: u32, height: u32, v: &[u8]) -> Result<Vec<u8>> {
 
 /// PNG of a 16-bit grey image.
 pub fn png_gray16(width: u32, height: u32, v: &[u16]) -> Result<Vec<u8>> {
-    let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_ne_bytes()).collect();
-    png(width, height, &bytes, ExtendedColorType::L16)
+    // the encoder takes 16-bit samples as native-endian byte pairs: the
+    // slice's own bytes, without a copy
+    png(
+        width,
+        height,
+        bytemuck::cast_slice(v),
+        ExtendedColorType::L16,
+    )
 }
 
 /// npy bytes of an int64 array of shape (rows, 4).
