@@ -35,9 +35,16 @@ impl PackedRgb {
     /// built from their exponent bits: no powi, no division.
     #[inline]
     pub fn pack(rgb: Vec3) -> PackedRgb {
-        let clamp = |v: f32| if v > 0.0 { v.min(MAX_VALUE) } else { 0.0 };
+        // by comparisons, not f32::min / max: the channels are never NaN
+        // here, and those spend six instructions each on NaN operands
+        let clamp = |v: f32| match v > 0.0 {
+            true if v < MAX_VALUE => v,
+            true => MAX_VALUE,
+            false => 0.0,
+        };
         let (r, g, b) = (clamp(rgb.x), clamp(rgb.y), clamp(rgb.z));
-        let max = r.max(g).max(b);
+        let larger = |a: f32, b: f32| if a > b { a } else { b };
+        let max = larger(larger(r, g), b);
         if max == 0.0 {
             return PackedRgb::ZERO;
         }
