@@ -17,7 +17,7 @@ use glam::EulerRot;
 use indicatif::ProgressBar;
 use kennel_render::rig::Rig;
 use kennel_render::SensorSuite;
-use kennel_scenes::occupancy::protocol::AggregatedCloud;
+use kennel_scenes::occupancy::protocol::CloudBuilder;
 use kennel_scenes::occupancy::GridSpec;
 use kennel_scenes::rng::{derive_seed, purpose};
 use kennel_scenes::Scene;
@@ -126,7 +126,7 @@ pub fn run_sequence(
     // protocol labels need the LiDAR of the whole sequence, aggregated in frame order
     let t0 = Instant::now();
     let grid = GridSpec::default();
-    let mut cloud = AggregatedCloud::default();
+    let mut builder = CloudBuilder::default();
     let frames: Vec<u32> = (0..cfg.dataset.frames).collect();
     {
         let pre = PoseSource {
@@ -144,13 +144,14 @@ pub fn run_sequence(
                 )
             }));
             for sweep in &chunks {
-                cloud.add(&sweep.static_m, &sweep.static_labels);
+                builder.add(&sweep.static_m, &sweep.static_labels);
                 for (actor, (pts, labels)) in &sweep.actors {
-                    cloud.add_actor(*actor, pts, labels);
+                    builder.add_actor(*actor, pts, labels);
                 }
             }
         }
     }
+    let cloud = builder.finish();
     rep.aggregate_ms = t0.elapsed().as_secs_f64() * 1e3;
 
     let todo: Vec<u32> = frames

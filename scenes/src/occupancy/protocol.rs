@@ -11,7 +11,8 @@
 use super::grid::GridSpec;
 use crate::class::FREE;
 use glam::{Affine3A, Vec3};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashSet};
+use std::ops::Range;
 
 /// Lattice used to deduplicate aggregated points (m).
 pub const DEDUP_M: f32 = 0.05;
@@ -35,35 +36,42 @@ impl Default for EgoBox {
     }
 }
 
-/// Labelled points of a whole sequence in the world frame.
+/// Labelled points of a sequence being gathered frame by frame, deduplicated
+/// on the [`DEDUP_M`] lattice as they come; [`CloudBuilder::finish`] gives
+/// the compact [`AggregatedCloud`] the frames read.
 #[derive(Debug, Default)]
-pub struct AggregatedCloud {
+pub struct CloudBuilder {
     points_m: Vec<Vec3>,
     labels: Vec<u8>,
-    seen: HashMap<[i32; 3], ()>,
+    seen: HashSet<[i32; 3]>,
+    /// Per world tile, its points' indices in the order they came.
     tiles: BTreeMap<(i32, i32), Vec<u32>>,
     /// Per moving actor (index into `Scene::actors`): labelled points in its own frame.
-    actor_points: BTreeMap<usize, ActorCloud>,
+    actor_points: BTreeMap<usize, ActorBuilder>,
 }
 
-/// The points of one moving actor, aggregated in the actor's frame.
+/// The points of one moving actor being gathered in the actor's frame.
 #[derive(Debug, Default)]
-struct ActorCloud {
+struct ActorBuilder {
     points_m: Vec<Vec3>,
     labels: Vec<u8>,
-    seen: HashMap<[i32; 3], ()>,
+    seen: HashSet<[i32; 3]>,
 }
 
-impl AggregatedCloud {
+/// The cell of the deduplication lattice holding `p`.
+fn dedup_cell(p: Vec3) -> [i32; 3] {
+    [
+        (p.x / DEDUP_M).floor() as i32,
+        (p.y / DEDUP_M).floor() as i32,
+        (p.z / DEDUP_M).floor() as i32,
+    ]
+}
+
+impl CloudBuilder {
     /// Adds one frame's labelled world points; call in frame order for determinism.
     pub fn add(&mut self, points_m: &[Vec3], labels: &[u8]) {
         for (p, &l) in points_m.iter().zip(labels) {
-            let key = [
-                (p.x / DEDUP_M).floor() as i32,
-                (p.y / DEDUP_M).floor() as i32,
-                (p.z / DEDUP_M).floor() as i32,
-            ];
-            if self.seen.insert(key, ()).is_some() {
+            if !self.seen.insert(dedup_cell(*p)) {
                 continue;
             }
             let idx = self.points_m.len() as u32;
@@ -79,12 +87,7 @@ impl AggregatedCloud {
     pub fn add_actor(&mut self, actor: usize, points_local_m: &[Vec3], labels: &[u8]) {
         let cloud = self.actor_points.entry(actor).or_default();
         for (p, &l) in points_local_m.iter().zip(labels) {
-            let key = [
-                (p.x / DEDUP_M).floor() as i32,
-                (p.y / DEDUP_M).floor() as i32,
-                (p.z / DEDUP_M).floor() as i32,
-            ];
-            if cloud.seen.insert(key, ()).is_none() {
+            if cloud.seen.insert(dedup_cell(*p)) {
                 cloud.points_m.push(*p);
                 cloud.labels.push(l);
             }
@@ -99,6 +102,83 @@ impl AggregatedCloud {
     /// True when no point was added.
     pub fn is_empty(&self) -> bool {
         self.points_m.is_empty()
+    }
+
+    /// The cloud the frames read: the static points stored tile by tile
+    /// (in the order they came within a tile, the order the frames visit
+    /// them), every buffer at its length. The deduplication sets, the
+    /// largest part of a long sequence's builder (1.95 M points after the
+    /// default's 400 frames: a set of about 4 M slots of 13 bytes), and the
+    /// vectors' growth slack go.
+    pub fn finish(self) -> AggregatedCloud {
+        let mut points_m = Vec::with_capacity(self.points_m.len());
+        let mut labels = Vec::with_capacity(self.labels.len());
+        let mut tiles = BTreeMap::new();
+        for (tile, idxs) in self.tiles {
+            let start = points_m.len() as u32;
+            points_m.extend(idxs.iter().map(|&i| self.points_m[i as usize]));
+            labels.extend(idxs.iter().map(|&i| self.labels[i as usize]));
+            tiles.insert(tile, start..points_m.len() as u32);
+        }
+        let actor_points = self
+            .actor_points
+            .into_iter()
+            .map(|(actor, c)| {
+                let (mut points_m, mut labels) = (c.points_m, c.labels);
+                points_m.shrink_to_fit();
+                labels.shrink_to_fit();
+                (actor, ActorCloud { points_m, labels })
+            })
+            .collect();
+        AggregatedCloud {
+            points_m,
+            labels,
+            tiles,
+            actor_points,
+        }
+    }
+}
+
+/// Labelled points of a whole sequence in the world frame, as
+/// [`CloudBuilder::finish`] leaves them.
+#[derive(Debug, Default)]
+pub struct AggregatedCloud {
+    /// Static points, tile by tile.
+    points_m: Vec<Vec3>,
+    labels: Vec<u8>,
+    /// Per world tile of [`TILE_M`], the range of its points.
+    tiles: BTreeMap<(i32, i32), Range<u32>>,
+    /// Per moving actor (index into `Scene::actors`): labelled points in its own frame.
+    actor_points: BTreeMap<usize, ActorCloud>,
+}
+
+/// The points of one moving actor, aggregated in the actor's frame.
+#[derive(Debug, Default)]
+struct ActorCloud {
+    points_m: Vec<Vec3>,
+    labels: Vec<u8>,
+}
+
+impl AggregatedCloud {
+    /// Number of aggregated static points.
+    pub fn len(&self) -> usize {
+        self.points_m.len()
+    }
+
+    /// True when no static point was added.
+    pub fn is_empty(&self) -> bool {
+        self.points_m.is_empty()
+    }
+
+    /// Bytes the cloud's buffers hold (the tile table aside).
+    pub fn buffer_bytes(&self) -> usize {
+        let of = |p: &Vec<Vec3>, l: &Vec<u8>| p.capacity() * size_of::<Vec3>() + l.capacity();
+        of(&self.points_m, &self.labels)
+            + self
+                .actor_points
+                .values()
+                .map(|c| of(&c.points_m, &c.labels))
+                .sum::<usize>()
     }
 
     /// Dense C-order labels of one frame (0 free, 1..12).
@@ -144,12 +224,10 @@ impl AggregatedCloud {
             ((c.y + r) / TILE_M).floor() as i32,
         );
         for tx in tx0..=tx1 {
-            for (_, idxs) in self.tiles.range((tx, ty0)..=(tx, ty1)) {
-                for &i in idxs {
-                    put(
-                        grid_from_world.transform_point3(self.points_m[i as usize]),
-                        self.labels[i as usize],
-                    );
+            for (_, range) in self.tiles.range((tx, ty0)..=(tx, ty1)) {
+                let range = range.start as usize..range.end as usize;
+                for (p, &l) in self.points_m[range.clone()].iter().zip(&self.labels[range]) {
+                    put(grid_from_world.transform_point3(*p), l);
                 }
             }
         }
@@ -206,7 +284,7 @@ mod tests {
     #[test]
     fn nearest_point_labels_the_voxel_and_ego_is_removed() {
         let g = GridSpec::default();
-        let mut cloud = AggregatedCloud::default();
+        let mut builder = CloudBuilder::default();
         // two points in voxel (32, 32, 6) (centre 0.2, 0.2, 0.2): label 7 is nearer
         // the centre; one point inside the ego box; one duplicate on the lattice.
         let pts = [
@@ -215,7 +293,11 @@ mod tests {
             Vec3::new(0.0, 0.0, -0.3),
             Vec3::new(0.211, 0.211, 0.191),
         ];
-        cloud.add(&pts, &[7, 5, 1, 9]);
+        builder.add(&pts, &[7, 5, 1, 9]);
+        assert_eq!(builder.len(), 3);
+        // an actor's points, aggregated in its own frame
+        builder.add_actor(0, &[Vec3::new(0.1, 0.1, 0.5)], &[4]);
+        let cloud = builder.finish();
         assert_eq!(cloud.len(), 3);
         let l = cloud.labels_for_frame(&Affine3A::IDENTITY, &g, &EgoBox::default(), &[]);
         assert_eq!(l[g.flat([32, 32, 6])], 7);
@@ -230,11 +312,87 @@ mod tests {
             &[],
         );
         // an actor's points follow the actor: aggregated at one place, labelled where it is now
-        cloud.add_actor(0, &[Vec3::new(0.1, 0.1, 0.5)], &[4]);
         let moved = Affine3A::from_translation(Vec3::new(2.0, 0.0, 0.0));
         let l3 = cloud.labels_for_frame(&Affine3A::IDENTITY, &g, &EgoBox::default(), &[(0, moved)]);
         assert_eq!(l3[g.flat(g.index_of(Vec3::new(2.1, 0.1, 0.5)).unwrap())], 4);
         assert_eq!(sparse_rows(&l2, &g)[0][0], 31);
+    }
+
+    /// The labels of a frame by a pass over every kept point in the order
+    /// they came: the definition the tiled cloud is checked against.
+    fn labels_by_brute_force(
+        kept: &[(Vec3, u8)],
+        grid_from_world: &Affine3A,
+        g: &GridSpec,
+        ego: &EgoBox,
+    ) -> Vec<u8> {
+        let mut labels = vec![FREE; g.len()];
+        let mut best_d2 = vec![f32::INFINITY; g.len()];
+        for &(p, l) in kept {
+            let p = grid_from_world.transform_point3(p);
+            if p.cmpge(ego.min_m).all() && p.cmple(ego.max_m).all() {
+                continue;
+            }
+            if let Some(v) = g.index_of(p) {
+                let d2 = p.distance_squared(g.center_m(v));
+                if d2 < best_d2[g.flat(v)] {
+                    (best_d2[g.flat(v)], labels[g.flat(v)]) = (d2, l);
+                }
+            }
+        }
+        labels
+    }
+
+    #[test]
+    fn the_finished_cloud_labels_as_every_kept_point_does_and_holds_no_slack() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let g = GridSpec::default();
+        let ego = EgoBox::default();
+        let mut builder = CloudBuilder::default();
+        // frames of points over +-60 m (many tiles, and beyond the grid), with
+        // repeats of earlier points that the lattice must drop
+        let mut kept: Vec<(Vec3, u8)> = Vec::new();
+        let mut cells = HashSet::new();
+        for _ in 0..20 {
+            let mut pts: Vec<Vec3> = (0..3000)
+                .map(|_| {
+                    Vec3::new(
+                        rng.random_range(-60.0..60.0),
+                        rng.random_range(-60.0..60.0),
+                        rng.random_range(-3.0..5.0),
+                    )
+                })
+                .collect();
+            if let Some(&(p, _)) = kept.first() {
+                pts.push(p + Vec3::splat(1e-4));
+            }
+            let labels: Vec<u8> = (0..pts.len()).map(|_| rng.random_range(1..13)).collect();
+            for (p, &l) in pts.iter().zip(&labels) {
+                if cells.insert(dedup_cell(*p)) {
+                    kept.push((*p, l));
+                }
+            }
+            builder.add(&pts, &labels);
+        }
+        assert_eq!(builder.len(), kept.len());
+        let cloud = builder.finish();
+        assert_eq!(cloud.len(), kept.len());
+        // nothing kept beyond the points and labels themselves
+        assert_eq!(cloud.buffer_bytes(), kept.len() * 13);
+        for k in 0..6 {
+            let grid_from_world = Affine3A::from_rotation_translation(
+                glam::Quat::from_rotation_z(0.7 * k as f32),
+                Vec3::new(-9.0 * k as f32, 4.0 * k as f32 - 10.0, 0.5),
+            );
+            let want = labels_by_brute_force(&kept, &grid_from_world, &g, &ego);
+            assert!(want.iter().filter(|&&l| l != FREE).count() > 100, "{k}");
+            assert_eq!(
+                cloud.labels_for_frame(&grid_from_world, &g, &ego, &[]),
+                want,
+                "{k}"
+            );
+        }
     }
 
     #[test]
