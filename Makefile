@@ -11,7 +11,7 @@ PY ?= python3
 # memory +5 %). A value in the environment wins.
 export MIMALLOC_PURGE_DELAY ?= -1
 
-.PHONY: demo test deps lint rust-test pycheck bench clean
+.PHONY: demo test deps lint rust-test pycheck bench gpu-kit clean
 
 # System packages: Python 3 with numpy for the loader check, and a Vulkan
 # driver for the wgpu renderer (rig.renderer = "wgpu") and its tests: Mesa's
@@ -50,5 +50,15 @@ bench:
 	$(CARGO) build --release
 	./target/release/kennel bench
 
+# What scripts/gpu_bench.sh needs on a GPU machine without a toolchain or
+# network: the release binaries (stripped) and Debian's Vulkan loader packages.
+gpu-kit:
+	$(CARGO) build --release
+	$(CARGO) build --release -p kennel-render --example sensor_bench --example texture_bench
+	mkdir -p .devbin .gl
+	cp target/release/kennel target/release/examples/sensor_bench target/release/examples/texture_bench .devbin/
+	strip .devbin/*
+	cd .gl && apt-get download libvulkan1 libegl1 libglvnd0 libopengl0 libgl1 libglx0 libgles2
+
 clean:
-	rm -rf $(OUT) target/pycheck
+	rm -rf $(OUT) target/pycheck .devbin .gl gpu-bench-out
