@@ -50,11 +50,11 @@ pub struct CloudBuilder {
     actor_points: BTreeMap<usize, ActorBuilder>,
 }
 
-/// The points of one moving actor being gathered in the actor's frame.
+/// The points of one moving actor being gathered in the actor's frame:
+/// its cloud and the lattice cells it holds.
 #[derive(Debug, Default)]
 struct ActorBuilder {
-    points_m: Vec<Vec3>,
-    labels: Vec<u8>,
+    cloud: ActorCloud,
     seen: HashSet<[i32; 3]>,
 }
 
@@ -85,11 +85,11 @@ impl CloudBuilder {
     /// Adds points of moving actor `actor`, given in the actor's own frame
     /// (SurroundOcc aggregates moving objects in their box frames).
     pub fn add_actor(&mut self, actor: usize, points_local_m: &[Vec3], labels: &[u8]) {
-        let cloud = self.actor_points.entry(actor).or_default();
+        let b = self.actor_points.entry(actor).or_default();
         for (p, &l) in points_local_m.iter().zip(labels) {
-            if cloud.seen.insert(dedup_cell(*p)) {
-                cloud.points_m.push(*p);
-                cloud.labels.push(l);
+            if b.seen.insert(dedup_cell(*p)) {
+                b.cloud.points_m.push(*p);
+                b.cloud.labels.push(l);
             }
         }
     }
@@ -123,11 +123,11 @@ impl CloudBuilder {
         let actor_points = self
             .actor_points
             .into_iter()
-            .map(|(actor, c)| {
-                let (mut points_m, mut labels) = (c.points_m, c.labels);
-                points_m.shrink_to_fit();
-                labels.shrink_to_fit();
-                (actor, ActorCloud { points_m, labels })
+            .map(|(actor, b)| {
+                let mut c = b.cloud;
+                c.points_m.shrink_to_fit();
+                c.labels.shrink_to_fit();
+                (actor, c)
             })
             .collect();
         AggregatedCloud {
