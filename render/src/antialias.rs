@@ -122,7 +122,8 @@ impl EdgeSamples {
             samples: own.iter().map(|&k| samples[k]).collect(),
         };
         sub.add_shadows(world, lamp_face, ShadowSampling::EveryPixel);
-        for (&k, x) in own.iter().zip(sub.samples) {
+        // taken out: this odd-sized buffer goes to the allocator, not the pool
+        for (&k, x) in own.iter().zip(std::mem::take(&mut sub.samples)) {
             samples[k] = x;
         }
         EdgeSamples { slot, samples }

@@ -1,5 +1,6 @@
 //! Per-pixel rays and the G-buffer: what each pixel of a camera sees.
 
+use crate::buffer_pool::BufferPool;
 use crate::packed_rgb::PackedRgb;
 use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
@@ -96,12 +97,23 @@ pub struct GBuffer {
     pub samples: Vec<GSample>,
 }
 
+/// Dropped G-buffers' samples, reused by the next frames' cameras (two
+/// frames of three cameras in flight); below 65,536 samples (2.9 MB) they go
+/// back to the allocator.
+pub static SAMPLE_POOL: BufferPool<GSample> = BufferPool::new(2, 1 << 16);
+
+impl Drop for GBuffer {
+    fn drop(&mut self) {
+        SAMPLE_POOL.give(std::mem::take(&mut self.samples));
+    }
+}
+
 impl GBuffer {
     /// Casts every pixel ray of `rays` from the camera pose into the world at its time.
     pub fn render(world: &WorldAt, world_from_camera: &Affine3A, rays: &CameraRays) -> GBuffer {
         let origin = world_from_camera.translation.into();
-        let samples = rays
-            .dirs
+        let mut samples = SAMPLE_POOL.take(rays.dirs.len());
+        rays.dirs
             .par_iter()
             .with_min_len(1024)
             .map(|d| match d {
@@ -111,7 +123,7 @@ impl GBuffer {
                     cast_sample(world, origin, dir_world)
                 }
             })
-            .collect();
+            .collect_into_vec(&mut samples);
         GBuffer {
             width: rays.width,
             height: rays.height,

@@ -9,6 +9,7 @@
 //! (docs/ARCHITECTURE.md).
 
 pub mod antialias;
+pub mod buffer_pool;
 pub mod camera_gbuffer;
 pub mod erp;
 pub mod gbuffer;

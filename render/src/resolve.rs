@@ -11,7 +11,7 @@
 //! hit kept; with three or more (small triangles a texel centre may miss)
 //! or a gap finer than a texel the ray is cast against the BVH.
 
-use crate::gbuffer::{cast_sample, CameraRays, GBuffer, GSample, MAX_CAMERA_RANGE_M};
+use crate::gbuffer::{cast_sample, CameraRays, GBuffer, GSample, MAX_CAMERA_RANGE_M, SAMPLE_POOL};
 use crate::views::{TexelRef, ViewPlan};
 use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
@@ -249,8 +249,8 @@ pub(crate) fn resolve_all<'a, 'w>(
 ) -> (GBuffer, FrameVisibility<'a, 'w>, usize) {
     let origin = Vec3::from(world_from_camera.translation);
     let cpu_rays = AtomicUsize::new(0);
-    let samples = rays
-        .dirs
+    let mut samples = SAMPLE_POOL.take(rays.dirs.len());
+    rays.dirs
         .par_iter()
         .zip(&plan.lookup)
         .with_min_len(1024)
@@ -261,7 +261,7 @@ pub(crate) fn resolve_all<'a, 'w>(
                 resolve(world, &vis, plan, origin, dir_world, *l, &cpu_rays)
             }
         })
-        .collect();
+        .collect_into_vec(&mut samples);
     let g = GBuffer {
         width: rays.width,
         height: rays.height,

@@ -1,6 +1,7 @@
 //! One frame: LiDAR sweep, the three cameras, occupancy and masks, encoded
 //! into the contract's files and written atomically.
 
+use super::camera_truth::{mask_stride, CameraTruth};
 use super::poses::PoseSource;
 use super::timing::{timed, StageTimes};
 use crate::config::{Config, ImageFormat};
@@ -9,8 +10,9 @@ use crate::dataset::encode;
 use crate::dataset::layout::frame_file;
 use anyhow::Result;
 use glam::{Affine3A, Vec3};
-use kennel_render::gbuffer::GBuffer;
+use kennel_render::gbuffer::{GBuffer, GSample};
 use kennel_render::lidar::LidarPoint;
+use kennel_render::pal::PalImages;
 use kennel_render::SensorSuite;
 use kennel_scenes::occupancy::dda::mark_segment;
 use kennel_scenes::occupancy::protocol::{sparse_rows, AggregatedCloud, EgoBox};
@@ -22,8 +24,6 @@ use std::path::Path;
 
 /// Frame period (s): PanoMMOcc is recorded at 10 Hz.
 pub const FRAME_PERIOD_S: f64 = 0.1;
-/// Length of camera mask rays without a return (m).
-const SKY_RAY_M: f32 = 40.0;
 
 /// Everything a frame needs that is shared by all frames of a sequence.
 #[derive(Debug)]
@@ -87,23 +87,54 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
     let world_from_thermal = wl_cam * rig.thermal.lidar_from_camera();
     let world_from_polar = wl_cam * rig.polar.lidar_from_camera();
 
-    // the world at the camera capture time (actors placed there)
+    let grid = &sh.grid;
+    let grid_from_world = sh.poses.grid_from_world(t, cfg.dataset.grid_frame);
+    let thermal_axis = kennel_render::pinhole_axis_world(&world_from_thermal);
+    let polar_axis = kennel_render::pinhole_axis_world(&world_from_polar);
+    let truth = |samples: &[GSample], depth_along: Option<Vec3>, g: &GBuffer, pitch_deg: f64| {
+        let stride = mask_stride(pitch_deg);
+        CameraTruth::of(samples, depth_along, g, &grid_from_world, grid, stride)
+    };
+    let pinhole_pitch_deg = |fx: f64| (1.0 / fx).atan().to_degrees();
+
+    // the world at the camera capture time (actors placed there); each
+    // camera's G-buffer is reduced to its ground truth and dropped before
+    // the next camera renders
     let world_c = sh.scene.at(tc);
     let points = timed(&mut tm.lidar_ms, || lidar_of(sh, k));
     let pal = timed(&mut tm.pal_ms, || {
         sh.suite.render_pal(&world_c, &world_from_pal, frame_key)
     });
+    let pal_truth = timed(&mut tm.camera_truth_ms, || {
+        let erp_pitch_deg = 360.0 / sh.suite.pal.strip.width as f64;
+        truth(pal.erp_samples(), None, &pal.pano_gbuffer, erp_pitch_deg)
+    });
+    let PalImages {
+        raw_rgb: pal_raw_rgb,
+        erp_rgb: pal_erp_rgb,
+        pano_gbuffer,
+        ..
+    } = pal;
+    drop(pano_gbuffer);
     let (thermal, tg) = timed(&mut tm.thermal_ms, || {
         sh.suite
             .render_thermal(&world_c, &world_from_thermal, sensor_seed, frame_key)
     });
+    let thermal_truth = timed(&mut tm.camera_truth_ms, || {
+        let pitch_deg = pinhole_pitch_deg(sh.suite.thermal.fx);
+        truth(&tg.samples, Some(thermal_axis), &tg, pitch_deg)
+    });
+    drop(tg);
     let (polar_rgba, pg) = timed(&mut tm.polar_ms, || {
         sh.suite
             .render_polar(&world_c, &world_from_polar, frame_key)
     });
+    let polar_truth = timed(&mut tm.camera_truth_ms, || {
+        let pitch_deg = pinhole_pitch_deg(sh.suite.polar.fx);
+        truth(&pg.samples, Some(polar_axis), &pg, pitch_deg)
+    });
+    drop(pg);
 
-    let grid = &sh.grid;
-    let grid_from_world = sh.poses.grid_from_world(t, cfg.dataset.grid_frame);
     let world_t = sh.scene.at(t);
     let actors_at_t: Vec<(usize, Affine3A)> = world_t
         .placed
@@ -114,7 +145,7 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
         sh.cloud
             .labels_for_frame(&grid_from_world, grid, &EgoBox::default(), &actors_at_t)
     });
-    let (oracle, masks) = timed(&mut tm.occupancy_ms, || {
+    let (oracle, mask_lidar) = timed(&mut tm.occupancy_ms, || {
         let oracle = voxelize_world(&world_t, &grid_from_world, grid);
         let mut mask_lidar = vec![0u8; grid.len()];
         for p in &points {
@@ -125,27 +156,7 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
                 grid_from_world.transform_point3(p.world_hit_m),
             );
         }
-        let erp_pitch_deg = 360.0 / sh.suite.pal.strip.width as f64;
-        let pinhole_pitch_deg = |fx: f64| (1.0 / fx).atan().to_degrees();
-        let mask_camera = camera_mask(
-            &pal.pano_gbuffer,
-            &grid_from_world,
-            grid,
-            mask_stride(erp_pitch_deg),
-        );
-        let mask_thermal = camera_mask(
-            &tg,
-            &grid_from_world,
-            grid,
-            mask_stride(pinhole_pitch_deg(sh.suite.thermal.fx)),
-        );
-        let mask_polar = camera_mask(
-            &pg,
-            &grid_from_world,
-            grid,
-            mask_stride(pinhole_pitch_deg(sh.suite.polar.fx)),
-        );
-        (oracle, [mask_lidar, mask_camera, mask_thermal, mask_polar])
+        (oracle, mask_lidar)
     });
 
     let seq = sh.seq_name;
@@ -153,8 +164,6 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
     let (ew, eh) = (sh.suite.pal.strip.width, sh.suite.pal.strip.height);
     let (tw, th) = (sh.suite.thermal.width, sh.suite.thermal.height);
     let (pw, ph) = (sh.suite.polar.width, sh.suite.polar.height);
-    let thermal_axis = kennel_render::pinhole_axis_world(&world_from_thermal);
-    let polar_axis = kennel_render::pinhole_axis_world(&world_from_polar);
     let records = timed(&mut tm.encode_write_ms, || -> Result<Vec<FileRecord>> {
         let pal_ext = cfg.dataset.pal_format.ext();
         let enc_rgb = |w: u32, h: u32, rgb: &[u8]| match cfg.dataset.pal_format {
@@ -173,20 +182,20 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
         let occ3d = encode::npz(&[
             ("semantics", encode::npy_u8(&dims, &protocol)?),
             ("semantics_oracle", encode::npy_u8(&dims, &oracle)?),
-            ("mask_lidar", encode::npy_u8(&dims, &masks[0])?),
-            ("mask_camera", encode::npy_u8(&dims, &masks[1])?),
-            ("mask_thermal", encode::npy_u8(&dims, &masks[2])?),
-            ("mask_polar", encode::npy_u8(&dims, &masks[3])?),
+            ("mask_lidar", encode::npy_u8(&dims, &mask_lidar)?),
+            ("mask_camera", encode::npy_u8(&dims, &pal_truth.mask)?),
+            ("mask_thermal", encode::npy_u8(&dims, &thermal_truth.mask)?),
+            ("mask_polar", encode::npy_u8(&dims, &polar_truth.mask)?),
         ])?;
         // encode in parallel: the big images dominate
         let jobs: Vec<(String, EncodeJob)> = vec![
             (
                 frame_file(seq, "pal", k, pal_ext),
-                Box::new(|| enc_rgb(ow, oh, &pal.raw_rgb)),
+                Box::new(|| enc_rgb(ow, oh, &pal_raw_rgb)),
             ),
             (
                 frame_file(seq, "pal_erp", k, pal_ext),
-                Box::new(|| enc_rgb(ew, eh, &pal.erp_rgb)),
+                Box::new(|| enc_rgb(ew, eh, &pal_erp_rgb)),
             ),
             (
                 frame_file(seq, "thermal", k, "png"),
@@ -214,57 +223,39 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
             ),
             (
                 frame_file(seq, "gt/pal_erp_semantic", k, "png"),
-                Box::new(|| {
-                    encode::png_gray8(
-                        ew,
-                        eh,
-                        &kennel_render::gbuffer::class_image(pal.erp_samples()),
-                    )
-                }),
+                Box::new(|| encode::png_gray8(ew, eh, &pal_truth.semantic)),
             ),
             (
                 frame_file(seq, "gt/pal_erp_depth", k, "png"),
-                Box::new(|| {
-                    encode::png_gray16(
-                        ew,
-                        eh,
-                        &kennel_render::gbuffer::depth_mm_image(pal.erp_samples(), None),
-                    )
-                }),
+                Box::new(|| encode::png_gray16(ew, eh, &pal_truth.depth_mm)),
             ),
             (
                 frame_file(seq, "gt/pal_erp_instance", k, "png"),
-                Box::new(|| {
-                    encode::png_gray16(
-                        ew,
-                        eh,
-                        &kennel_render::gbuffer::instance_image(pal.erp_samples()),
-                    )
-                }),
+                Box::new(|| encode::png_gray16(ew, eh, &pal_truth.instance)),
             ),
             (
                 frame_file(seq, "gt/thermal_semantic", k, "png"),
-                Box::new(|| encode::png_gray8(tw, th, &tg.class_image())),
+                Box::new(|| encode::png_gray8(tw, th, &thermal_truth.semantic)),
             ),
             (
                 frame_file(seq, "gt/thermal_depth", k, "png"),
-                Box::new(|| encode::png_gray16(tw, th, &tg.depth_mm_image(Some(thermal_axis)))),
+                Box::new(|| encode::png_gray16(tw, th, &thermal_truth.depth_mm)),
             ),
             (
                 frame_file(seq, "gt/thermal_instance", k, "png"),
-                Box::new(|| encode::png_gray16(tw, th, &tg.instance_image())),
+                Box::new(|| encode::png_gray16(tw, th, &thermal_truth.instance)),
             ),
             (
                 frame_file(seq, "gt/polar_semantic", k, "png"),
-                Box::new(|| encode::png_gray8(pw, ph, &pg.class_image())),
+                Box::new(|| encode::png_gray8(pw, ph, &polar_truth.semantic)),
             ),
             (
                 frame_file(seq, "gt/polar_depth", k, "png"),
-                Box::new(|| encode::png_gray16(pw, ph, &pg.depth_mm_image(Some(polar_axis)))),
+                Box::new(|| encode::png_gray16(pw, ph, &polar_truth.depth_mm)),
             ),
             (
                 frame_file(seq, "gt/polar_instance", k, "png"),
-                Box::new(|| encode::png_gray16(pw, ph, &pg.instance_image())),
+                Box::new(|| encode::png_gray16(pw, ph, &polar_truth.instance)),
             ),
         ];
         use rayon::prelude::*;
@@ -277,44 +268,6 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
 
 /// One file's encoder, run in parallel with the others.
 type EncodeJob<'a> = Box<dyn Fn() -> Result<Vec<u8>> + Sync + 'a>;
-
-/// Angular spacing of the camera rays traced for the visibility masks (deg):
-/// 1.1 deg leaves gaps of at most 0.35 m at 18 m, the grid's corner, under a voxel (0.4 m).
-pub const MASK_RAY_PITCH_DEG: f64 = 1.1;
-
-/// Pixel stride that gives mask rays about `MASK_RAY_PITCH_DEG` apart.
-fn mask_stride(pixel_pitch_deg: f64) -> usize {
-    ((MASK_RAY_PITCH_DEG / pixel_pitch_deg).round() as usize).max(1)
-}
-
-/// Voxels seen by a camera: DDA along every `stride`-th pixel ray (both axes)
-/// up to its hit, or `SKY_RAY_M` for rays without one.
-fn camera_mask(g: &GBuffer, grid_from_world: &Affine3A, grid: &GridSpec, stride: usize) -> Vec<u8> {
-    let mut mask = vec![0u8; grid.len()];
-    let origin = grid_from_world.transform_point3(g.origin_world_m);
-    let w = g.width as usize;
-    for y in (stride / 2..g.height as usize).step_by(stride) {
-        for x in (stride / 2..w).step_by(stride) {
-            let s = &g.samples[y * w + x];
-            if s.is_invalid() {
-                continue;
-            }
-            let len = if s.surface.is_some() {
-                s.range_m
-            } else {
-                SKY_RAY_M
-            };
-            let end = g.origin_world_m + s.dir_world * len.min(SKY_RAY_M * 2.0);
-            mark_segment(
-                &mut mask,
-                grid,
-                origin,
-                grid_from_world.transform_point3(end),
-            );
-        }
-    }
-    mask
-}
 
 /// The labelled points of one sweep, split as the protocol aggregates them.
 #[derive(Debug, Default)]
@@ -351,94 +304,4 @@ pub fn labelled_points(points: &[LidarPoint], scene: &Scene, frame_time_s: f64) 
         }
     }
     out
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use kennel_render::lidar::{scan_frame, ScanPattern};
-    use kennel_render::rig::Rig;
-    use kennel_scenes::lighting::SceneLighting;
-    use kennel_scenes::material::ids;
-    use kennel_scenes::mesh::{Mesh, Surface};
-    use kennel_scenes::{Class, Lighting, SceneType};
-
-    /// A flat ground at z = -0.5 and a wall whose face is at x = 4 m, 6 m wide.
-    fn wall_scene() -> Scene {
-        let mut m = Mesh::default();
-        let g = Surface {
-            class: Class::Terrain,
-            material: ids::GRASS,
-            instance: 0,
-        };
-        m.add_quad(
-            Vec3::new(-30.0, -30.0, -0.5),
-            Vec3::new(30.0, -30.0, -0.5),
-            Vec3::new(30.0, 30.0, -0.5),
-            Vec3::new(-30.0, 30.0, -0.5),
-            g,
-        );
-        let w = Surface {
-            class: Class::Building,
-            material: ids::BRICK,
-            instance: 1,
-        };
-        m.add_box(Vec3::new(4.5, 0.0, 2.0), Vec3::new(1.0, 6.0, 5.0), 0.0, w);
-        Scene::from_mesh(
-            SceneType::Campus,
-            Lighting::Day,
-            0,
-            m,
-            SceneLighting::new(Lighting::Day, 0.0),
-            vec![],
-            1.0,
-        )
-        .unwrap()
-    }
-
-    #[test]
-    fn voxels_behind_a_wall_are_unobserved() {
-        let scene = wall_scene();
-        let grid = GridSpec::default();
-        let pts = scan_frame(
-            &scene,
-            &ScanPattern::Synthetic,
-            0,
-            0.0,
-            &|_| Affine3A::IDENTITY,
-            1,
-        );
-        let mut mask_lidar = vec![0u8; grid.len()];
-        for p in &pts {
-            mark_segment(&mut mask_lidar, &grid, p.world_origin_m, p.world_hit_m);
-        }
-        let suite = SensorSuite::new(8, ScanPattern::Synthetic);
-        // the polarization camera at the LiDAR origin looking along +x
-        let cam =
-            kennel_render::rig::Extrinsic::forward_looking(glam::DVec3::ZERO).lidar_from_camera();
-        let (_, g) = suite.render_polar(&scene.at(0.0), &cam, 1);
-        let mask_camera = camera_mask(&g, &Affine3A::IDENTITY, &grid, 1);
-        // the PAL (looking up, 0.28 m above the LiDAR): the whole valid band, down to -10 deg
-        let pal_pose = Rig::panommocc(0.0, 0.0).pal.lidar_from_camera();
-        let pal = suite.render_pal(&scene.at(0.0), &pal_pose, 1);
-        let mask_pal = camera_mask(&pal.pano_gbuffer, &Affine3A::IDENTITY, &grid, 1);
-        let at = |x: f32, z: f32| grid.flat(grid.index_of(Vec3::new(x, 0.2, z)).unwrap());
-        // in front of the wall: observed; behind it (x = 7 m, at sensor height): not
-        // ground 3 m behind the rig, at elevation -10 deg from the PAL (below the ERP strip's -6)
-        assert_eq!(
-            mask_pal[grid.flat(grid.index_of(Vec3::new(-4.3, 0.2, -0.45)).unwrap())],
-            1,
-            "PAL band reaches -10 deg"
-        );
-        for (name, m) in [
-            ("lidar", &mask_lidar),
-            ("polar camera", &mask_camera),
-            ("PAL", &mask_pal),
-        ] {
-            assert_eq!(m[at(2.0, 0.2)], 1, "{name}: free space in front");
-            assert_eq!(m[at(4.1, 0.2)], 1, "{name}: the wall's face");
-            assert_eq!(m[at(7.0, 0.2)], 0, "{name}: behind the wall");
-            assert_eq!(m[at(9.0, 1.0)], 0, "{name}: further behind");
-        }
-    }
 }

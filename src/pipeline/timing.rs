@@ -10,7 +10,10 @@ pub struct StageTimes {
     pub pal_ms: f64,
     pub thermal_ms: f64,
     pub polar_ms: f64,
-    /// Oracle labels and the four visibility masks.
+    /// The cameras' ground-truth images and visibility masks
+    /// ([`super::camera_truth::CameraTruth`]).
+    pub camera_truth_ms: f64,
+    /// Oracle labels and the LiDAR's visibility mask.
     pub occupancy_ms: f64,
     /// Protocol labels of the frame from the aggregated cloud.
     pub protocol_ms: f64,
