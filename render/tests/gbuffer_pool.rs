@@ -11,7 +11,7 @@ use kennel_scenes::mesh::{Mesh, Surface};
 use kennel_scenes::world::WorldAt;
 use kennel_scenes::{Class, Lighting, Scene, SceneType};
 
-/// Ground at z = -0.5 and a box 5 m ahead.
+/// Flat ground 0.5 m below the cameras: the lower half of each image sees it.
 fn scene() -> Scene {
     let mut m = Mesh::default();
     let ground = Surface {
@@ -19,23 +19,13 @@ fn scene() -> Scene {
         material: ids::GRASS,
         instance: 0,
     };
+    let corner = |x: f32, y: f32| Vec3::new(x, y, -0.5);
     m.add_quad(
-        Vec3::new(-30.0, -30.0, -0.5),
-        Vec3::new(30.0, -30.0, -0.5),
-        Vec3::new(30.0, 30.0, -0.5),
-        Vec3::new(-30.0, 30.0, -0.5),
+        corner(-50.0, -50.0),
+        corner(50.0, -50.0),
+        corner(50.0, 50.0),
+        corner(-50.0, 50.0),
         ground,
-    );
-    let wall = Surface {
-        class: Class::Building,
-        material: ids::BRICK,
-        instance: 1,
-    };
-    m.add_box(
-        Vec3::new(5.5, 0.0, 1.0),
-        Vec3::new(1.0, 3.0, 3.0),
-        0.0,
-        wall,
     );
     let l = SceneLighting::new(Lighting::Day, 0.0);
     Scene::from_mesh(SceneType::Campus, Lighting::Day, 0, m, l, vec![], 1.0).unwrap()
