@@ -11,23 +11,41 @@
 
 use std::sync::Mutex;
 
+/// How many buffers a pool keeps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Keep {
+    /// At most this many.
+    Buffers(usize),
+    /// One per thread of rayon's pool: the pipeline has as many frames in
+    /// flight as threads, each holding one buffer at a time.
+    PerThread,
+}
+
 /// Free buffers of one element type, best fit first.
 #[derive(Debug)]
 pub struct BufferPool<T> {
     free: Mutex<Vec<Vec<T>>>,
     /// Most buffers kept; the smallest go first when more are given back.
-    keep: usize,
+    keep: Keep,
     /// Buffers of fewer elements than this are left to the allocator.
     min_len: usize,
 }
 
 impl<T> BufferPool<T> {
     /// A pool keeping up to `keep` buffers of at least `min_len` elements.
-    pub const fn new(keep: usize, min_len: usize) -> BufferPool<T> {
+    pub const fn new(keep: Keep, min_len: usize) -> BufferPool<T> {
         BufferPool {
             free: Mutex::new(Vec::new()),
             keep,
             min_len,
+        }
+    }
+
+    /// The most buffers kept now.
+    fn limit(&self) -> usize {
+        match self.keep {
+            Keep::Buffers(n) => n,
+            Keep::PerThread => rayon::current_num_threads(),
         }
     }
 
@@ -52,14 +70,17 @@ impl<T> BufferPool<T> {
             return;
         }
         buf.clear();
+        let limit = self.limit();
         let mut free = self.lock();
         free.push(buf);
-        if free.len() > self.keep {
-            // the smallest buffer goes back to the allocator
-            if let Some(i) = (0..free.len()).min_by_key(|&i| free[i].capacity()) {
-                free.swap_remove(i);
-            }
-        }
+        // the smallest buffer goes back to the allocator (freed unlocked)
+        let smallest = (0..free.len()).min_by_key(|&i| free[i].capacity());
+        let evicted = match smallest {
+            Some(i) if free.len() > limit => Some(free.swap_remove(i)),
+            _ => None,
+        };
+        drop(free);
+        drop(evicted);
     }
 
     /// Buffers kept now.
@@ -79,7 +100,7 @@ mod tests {
 
     #[test]
     fn takes_the_smallest_buffer_large_enough_and_reuses_its_memory() {
-        let pool = BufferPool::<u32>::new(4, 10);
+        let pool = BufferPool::<u32>::new(Keep::Buffers(4), 10);
         let (a, b) = (
             Vec::<u32>::with_capacity(100),
             Vec::<u32>::with_capacity(50),
@@ -101,7 +122,7 @@ mod tests {
 
     #[test]
     fn keeps_at_most_its_limit_dropping_the_smallest_and_skips_small_buffers() {
-        let pool = BufferPool::<u8>::new(2, 10);
+        let pool = BufferPool::<u8>::new(Keep::Buffers(2), 10);
         pool.give(Vec::with_capacity(5));
         assert_eq!(pool.kept(), 0);
         for cap in [30, 10, 20] {
@@ -116,5 +137,28 @@ mod tests {
         pool.give(x);
         assert!(pool.take(3).capacity() < 20);
         assert_eq!(pool.kept(), 1);
+    }
+
+    #[test]
+    fn keeps_one_buffer_per_thread_of_the_pool_it_runs_in() {
+        let pool = BufferPool::<u8>::new(Keep::PerThread, 1);
+        for threads in [1, 3] {
+            let p = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            p.install(|| {
+                for cap in 1..=5 {
+                    pool.give(Vec::with_capacity(cap * 8));
+                }
+            });
+            assert_eq!(pool.kept(), threads, "{threads} threads");
+            // the largest were kept
+            let p3 = pool.take(1);
+            assert_eq!(p3.capacity() / 8, 6 - threads);
+            while pool.kept() > 0 {
+                pool.take(1);
+            }
+        }
     }
 }

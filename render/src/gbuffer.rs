@@ -1,6 +1,6 @@
 //! Per-pixel rays and the G-buffer: what each pixel of a camera sees.
 
-use crate::buffer_pool::BufferPool;
+use crate::buffer_pool::{BufferPool, Keep};
 use crate::packed_rgb::PackedRgb;
 use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
@@ -97,10 +97,10 @@ pub struct GBuffer {
     pub samples: Vec<GSample>,
 }
 
-/// Dropped G-buffers' samples, reused by the next frames' cameras (two
-/// frames of three cameras in flight); below 65,536 samples (2.9 MB) they go
-/// back to the allocator.
-pub static SAMPLE_POOL: BufferPool<GSample> = BufferPool::new(2, 1 << 16);
+/// Dropped G-buffers' samples, reused by the next camera: one buffer per
+/// frame in flight (as many frames as threads, each holding one G-buffer at
+/// a time); below 65,536 samples (2.9 MB) they go back to the allocator.
+pub static SAMPLE_POOL: BufferPool<GSample> = BufferPool::new(Keep::PerThread, 1 << 16);
 
 impl Drop for GBuffer {
     fn drop(&mut self) {

@@ -33,6 +33,12 @@ fn scene() -> Scene {
 
 #[test]
 fn dropped_samples_serve_the_next_camera_with_the_same_result() {
+    // two threads: the pool keeps two buffers, one per frame in flight
+    let threads = rayon::ThreadPoolBuilder::new().num_threads(2).build();
+    threads.unwrap().install(check_reuse);
+}
+
+fn check_reuse() {
     let scene = scene();
     let world = WorldAt::new(&scene, 0.0);
     // the cameras look along +z: turn +z to +x
