@@ -156,36 +156,124 @@ pub fn cast_sample(world: &WorldAt, origin: Vec3, dir_world: Vec3) -> GSample {
     }
 }
 
+impl GSample {
+    /// The class id (0 for sky and invalid pixels).
+    #[inline]
+    pub fn class_id(&self) -> u8 {
+        self.surface.map_or(0, |x| x.class.id())
+    }
+
+    /// The instance id (0 for stuff, sky and invalid pixels).
+    #[inline]
+    pub fn instance_id(&self) -> u16 {
+        self.surface.map_or(0, |x| x.instance)
+    }
+
+    /// Depth in millimetres (0 = no return), clamped to u16; `along` gives
+    /// the world axis to measure along (`None`: the range along the ray).
+    #[inline]
+    pub fn depth_mm(&self, along: Option<Vec3>) -> u16 {
+        if self.surface.is_none() {
+            return 0;
+        }
+        let d = match along {
+            Some(axis) => self.range_m * self.dir_world.dot(axis),
+            None => self.range_m,
+        };
+        (d * 1000.0).round().clamp(0.0, 65535.0) as u16
+    }
+}
+
 /// Class ids of samples (0 for sky and invalid pixels).
 pub fn class_image(samples: &[GSample]) -> Vec<u8> {
-    samples
-        .iter()
-        .map(|s| s.surface.map_or(0, |x| x.class.id()))
-        .collect()
+    samples.iter().map(GSample::class_id).collect()
 }
 
 /// Instance ids of samples (0 for stuff, sky and invalid pixels).
 pub fn instance_image(samples: &[GSample]) -> Vec<u16> {
-    samples
-        .iter()
-        .map(|s| s.surface.map_or(0, |x| x.instance))
-        .collect()
+    samples.iter().map(GSample::instance_id).collect()
 }
 
-/// Depth of samples in millimetres (0 = no return), clamped to u16; `along`
-/// gives the world axis to measure along (`None`: the range along the ray).
+/// Depth of samples in millimetres; see [`GSample::depth_mm`].
 pub fn depth_mm_image(samples: &[GSample], along: Option<Vec3>) -> Vec<u16> {
-    samples
-        .iter()
-        .map(|s| {
-            if s.surface.is_none() {
-                return 0;
+    samples.iter().map(|s| s.depth_mm(along)).collect()
+}
+
+/// The three ground-truth images of samples (class, depth in mm along
+/// `along`, instance), in one parallel pass over them.
+pub fn truth_images(samples: &[GSample], along: Option<Vec3>) -> (Vec<u8>, Vec<u16>, Vec<u16>) {
+    const CHUNK: usize = 8192;
+    let n = samples.len();
+    let (mut class, mut depth, mut instance) = (vec![0u8; n], vec![0u16; n], vec![0u16; n]);
+    class
+        .par_chunks_mut(CHUNK)
+        .zip(depth.par_chunks_mut(CHUNK))
+        .zip(instance.par_chunks_mut(CHUNK))
+        .zip(samples.par_chunks(CHUNK))
+        .for_each(|(((c, d), i), s)| {
+            for (k, x) in s.iter().enumerate() {
+                (c[k], d[k], i[k]) = (x.class_id(), x.depth_mm(along), x.instance_id());
             }
-            let d = match along {
-                Some(axis) => s.range_m * s.dir_world.dot(axis),
-                None => s.range_m,
-            };
-            (d * 1000.0).round().clamp(0.0, 65535.0) as u16
-        })
-        .collect()
+        });
+    (class, depth, instance)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use kennel_scenes::class::Class;
+
+    fn hit(range_m: f32, dir: Vec3, class: Class, instance: u16) -> GSample {
+        let surface = Surface {
+            class,
+            material: 0,
+            instance,
+        };
+        GSample::hit(range_m, dir, -dir, surface)
+    }
+
+    #[test]
+    fn depth_is_the_range_or_its_projection_in_whole_millimetres_clamped() {
+        let dir = Vec3::new(0.6, 0.8, 0.0);
+        let s = hit(2.5, dir, Class::Car, 7);
+        assert_eq!(s.depth_mm(None), 2500);
+        // along +x: 2.5 * 0.6 = 1.5 m
+        assert_eq!(s.depth_mm(Some(Vec3::X)), 1500);
+        // 0.0004 m rounds down, 0.0006 up; beyond 65.535 m clamps
+        assert_eq!(hit(0.0004, dir, Class::Car, 7).depth_mm(None), 0);
+        assert_eq!(hit(0.0006, dir, Class::Car, 7).depth_mm(None), 1);
+        assert_eq!(hit(80.0, dir, Class::Car, 7).depth_mm(None), 65535);
+        // behind the axis: clamped to 0
+        assert_eq!(s.depth_mm(Some(-Vec3::X)), 0);
+        // sky and invalid pixels: no return
+        assert_eq!(GSample::sky(dir).depth_mm(None), 0);
+        assert_eq!(GSample::INVALID.depth_mm(Some(Vec3::X)), 0);
+        assert_eq!((s.class_id(), s.instance_id()), (Class::Car.id(), 7));
+        assert_eq!(
+            (GSample::sky(dir).class_id(), GSample::INVALID.instance_id()),
+            (0, 0)
+        );
+    }
+
+    #[test]
+    fn the_one_pass_images_equal_the_separate_ones_across_chunks() {
+        // 20,001 samples (three chunks, the last short) of hits, sky and invalid pixels
+        let samples: Vec<GSample> = (0..20_001u32)
+            .map(|i| match i % 5 {
+                0 => GSample::INVALID,
+                1 => GSample::sky(Vec3::Z),
+                k => {
+                    let class = [Class::Car, Class::Building, Class::Vegetation][k as usize - 2];
+                    let dir = Vec3::new(1.0, (i % 7) as f32 * 0.1, 0.0).normalize();
+                    hit(0.5 + (i % 997) as f32 * 0.07, dir, class, (i % 300) as u16)
+                }
+            })
+            .collect();
+        let along = Some(Vec3::new(1.0, 0.0, 0.0));
+        let (class, depth, instance) = truth_images(&samples, along);
+        assert_eq!(class, class_image(&samples));
+        assert_eq!(depth, depth_mm_image(&samples, along));
+        assert_eq!(instance, instance_image(&samples));
+        assert!(depth.iter().any(|&d| d > 0) && instance.iter().any(|&i| i > 0));
+    }
 }

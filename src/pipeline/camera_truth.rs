@@ -5,7 +5,7 @@
 //! a frame never holds more than one camera's G-buffer.
 
 use glam::{Affine3A, Vec3};
-use kennel_render::gbuffer::{class_image, depth_mm_image, instance_image, GBuffer, GSample};
+use kennel_render::gbuffer::{truth_images, GBuffer, GSample};
 use kennel_scenes::occupancy::dda::mark_segment;
 use kennel_scenes::occupancy::GridSpec;
 
@@ -38,19 +38,9 @@ impl CameraTruth {
         grid: &GridSpec,
         stride: usize,
     ) -> CameraTruth {
-        let ((semantic, depth_mm), (instance, mask)) = rayon::join(
-            || {
-                rayon::join(
-                    || class_image(samples),
-                    || depth_mm_image(samples, depth_along),
-                )
-            },
-            || {
-                rayon::join(
-                    || instance_image(samples),
-                    || camera_mask(g, grid_from_world, grid, stride),
-                )
-            },
+        let ((semantic, depth_mm, instance), mask) = rayon::join(
+            || truth_images(samples, depth_along),
+            || camera_mask(g, grid_from_world, grid, stride),
         );
         CameraTruth {
             semantic,
