@@ -85,6 +85,32 @@ impl GSample {
     pub fn point_m(&self, origin_m: Vec3) -> Vec3 {
         origin_m + self.dir_world * self.range_m
     }
+
+    /// The class id (0 for sky and invalid pixels).
+    #[inline]
+    pub fn class_id(&self) -> u8 {
+        self.surface.map_or(0, |x| x.class.id())
+    }
+
+    /// The instance id (0 for stuff, sky and invalid pixels).
+    #[inline]
+    pub fn instance_id(&self) -> u16 {
+        self.surface.map_or(0, |x| x.instance)
+    }
+
+    /// Depth in millimetres (0 = no return), clamped to u16; `along` gives
+    /// the world axis to measure along (`None`: the range along the ray).
+    #[inline]
+    pub fn depth_mm(&self, along: Option<Vec3>) -> u16 {
+        if self.surface.is_none() {
+            return 0;
+        }
+        let d = match along {
+            Some(axis) => self.range_m * self.dir_world.dot(axis),
+            None => self.range_m,
+        };
+        (d * 1000.0).round().clamp(0.0, 65535.0) as u16
+    }
 }
 
 /// A camera's G-buffer at one instant.
@@ -153,34 +179,6 @@ pub fn cast_sample(world: &WorldAt, origin: Vec3, dir_world: Vec3) -> GSample {
     match world.cast_ray(origin, dir_world, MAX_CAMERA_RANGE_M) {
         Some(w) => GSample::hit(w.hit.range_m, dir_world, w.hit.normal, w.hit.surface),
         None => GSample::sky(dir_world),
-    }
-}
-
-impl GSample {
-    /// The class id (0 for sky and invalid pixels).
-    #[inline]
-    pub fn class_id(&self) -> u8 {
-        self.surface.map_or(0, |x| x.class.id())
-    }
-
-    /// The instance id (0 for stuff, sky and invalid pixels).
-    #[inline]
-    pub fn instance_id(&self) -> u16 {
-        self.surface.map_or(0, |x| x.instance)
-    }
-
-    /// Depth in millimetres (0 = no return), clamped to u16; `along` gives
-    /// the world axis to measure along (`None`: the range along the ray).
-    #[inline]
-    pub fn depth_mm(&self, along: Option<Vec3>) -> u16 {
-        if self.surface.is_none() {
-            return 0;
-        }
-        let d = match along {
-            Some(axis) => self.range_m * self.dir_world.dot(axis),
-            None => self.range_m,
-        };
-        (d * 1000.0).round().clamp(0.0, 65535.0) as u16
     }
 }
 
