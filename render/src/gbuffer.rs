@@ -128,6 +128,13 @@ pub struct GBuffer {
 /// a time); below 65,536 samples (2.9 MB) they go back to the allocator.
 pub static SAMPLE_POOL: BufferPool<GSample> = BufferPool::new(Keep::PerThread, 1 << 16);
 
+/// The samples of `iter` collected into a buffer from [`SAMPLE_POOL`].
+pub(crate) fn pooled_samples(iter: impl IndexedParallelIterator<Item = GSample>) -> Vec<GSample> {
+    let mut samples = SAMPLE_POOL.take(iter.len());
+    iter.collect_into_vec(&mut samples);
+    samples
+}
+
 impl Drop for GBuffer {
     fn drop(&mut self) {
         SAMPLE_POOL.give(std::mem::take(&mut self.samples));
@@ -138,18 +145,13 @@ impl GBuffer {
     /// Casts every pixel ray of `rays` from the camera pose into the world at its time.
     pub fn render(world: &WorldAt, world_from_camera: &Affine3A, rays: &CameraRays) -> GBuffer {
         let origin = world_from_camera.translation.into();
-        let mut samples = SAMPLE_POOL.take(rays.dirs.len());
-        rays.dirs
-            .par_iter()
-            .with_min_len(1024)
-            .map(|d| match d {
-                None => GSample::INVALID,
-                Some(d) => {
-                    let dir_world = world_from_camera.transform_vector3(*d).normalize();
-                    cast_sample(world, origin, dir_world)
-                }
-            })
-            .collect_into_vec(&mut samples);
+        let samples = pooled_samples(rays.dirs.par_iter().with_min_len(1024).map(|d| match d {
+            None => GSample::INVALID,
+            Some(d) => {
+                let dir_world = world_from_camera.transform_vector3(*d).normalize();
+                cast_sample(world, origin, dir_world)
+            }
+        }));
         GBuffer {
             width: rays.width,
             height: rays.height,

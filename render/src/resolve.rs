@@ -11,7 +11,9 @@
 //! hit kept; with three or more (small triangles a texel centre may miss)
 //! or a gap finer than a texel the ray is cast against the BVH.
 
-use crate::gbuffer::{cast_sample, CameraRays, GBuffer, GSample, MAX_CAMERA_RANGE_M, SAMPLE_POOL};
+use crate::gbuffer::{
+    cast_sample, pooled_samples, CameraRays, GBuffer, GSample, MAX_CAMERA_RANGE_M,
+};
 use crate::views::{TexelRef, ViewPlan};
 use glam::{Affine3A, Vec3};
 use kennel_scenes::mesh::Surface;
@@ -249,19 +251,19 @@ pub(crate) fn resolve_all<'a, 'w>(
 ) -> (GBuffer, FrameVisibility<'a, 'w>, usize) {
     let origin = Vec3::from(world_from_camera.translation);
     let cpu_rays = AtomicUsize::new(0);
-    let mut samples = SAMPLE_POOL.take(rays.dirs.len());
-    rays.dirs
-        .par_iter()
-        .zip(&plan.lookup)
-        .with_min_len(1024)
-        .map(|(d, l)| match d {
-            None => GSample::INVALID,
-            Some(d) => {
-                let dir_world = world_from_camera.transform_vector3(*d).normalize();
-                resolve(world, &vis, plan, origin, dir_world, *l, &cpu_rays)
-            }
-        })
-        .collect_into_vec(&mut samples);
+    let samples = pooled_samples(
+        rays.dirs
+            .par_iter()
+            .zip(&plan.lookup)
+            .with_min_len(1024)
+            .map(|(d, l)| match d {
+                None => GSample::INVALID,
+                Some(d) => {
+                    let dir_world = world_from_camera.transform_vector3(*d).normalize();
+                    resolve(world, &vis, plan, origin, dir_world, *l, &cpu_rays)
+                }
+            }),
+    );
     let g = GBuffer {
         width: rays.width,
         height: rays.height,
