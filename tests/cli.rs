@@ -367,6 +367,85 @@ fn bad_input_fails_with_one_line_and_no_files() {
     ok(&generate(&cfg, &good, &[]));
 }
 
+/// Breaks the contents FORMAT.md specifies in files of dataset `a` (a copy
+/// of the tiny config's): the table, calibration, dataset.json and info
+/// checks must each find theirs.
+fn corrupt_contents(a: &Path) {
+    let seq = a.join("sequences/0001_urban-street_night");
+    let edit = |p: &Path, f: &dyn Fn(String) -> String| {
+        let t = std::fs::read_to_string(p).unwrap();
+        std::fs::write(p, f(t)).unwrap();
+    };
+    // a second comment line in the ss section: OCamCalib's C reader reads '#' as the count
+    edit(&seq.join("calib/pal_ocam.txt"), &|t| {
+        t.replacen("\n\n", "\n#another comment\n\n", 1)
+    });
+    // a calibration number changed
+    edit(&seq.join("calib/extrinsic_thermal.txt"), &|t| {
+        t.replacen("0 0 0 1", "0 0 0 1.000000001", 1)
+    });
+    edit(&seq.join("calib/polar_intrinsic.txt"), &|t| {
+        t.replacen('.', "9.", 1)
+    });
+    // the jitter table's last frame dropped; the IMU's rows thinned to 100 Hz
+    edit(&seq.join("jitter.csv"), &|t| {
+        let lines: Vec<&str> = t.lines().collect();
+        lines[..lines.len() - 1].join("\n") + "\n"
+    });
+    edit(&seq.join("imu.csv"), &|t| {
+        t.lines()
+            .enumerate()
+            .filter(|(i, _)| *i == 0 || i % 2 == 1)
+            .map(|(_, l)| format!("{l}\n"))
+            .collect()
+    });
+    // dataset.json without its class table
+    edit(&a.join("dataset.json"), &|t| {
+        let mut v: serde_json::Value = serde_json::from_str(&t).unwrap();
+        v.as_object_mut().unwrap().remove("classes");
+        v.to_string()
+    });
+    // the val infos' JSON twin: one with a float timestamp, and a frame that
+    // is no keyframe added, without scene_type
+    edit(&a.join("infos/kennel_infos_val.json"), &|t| {
+        let mut v: serde_json::Value = serde_json::from_str(&t).unwrap();
+        let infos = v["infos"].as_array_mut().unwrap();
+        let mut extra = infos[1].clone();
+        extra["frame_idx"] = serde_json::json!(1);
+        extra.as_object_mut().unwrap().remove("scene_type");
+        infos.push(extra);
+        infos[1]["timestamp"] = serde_json::json!(1.7e15);
+        v.to_string()
+    });
+    // the train infos without their last keyframe
+    edit(&a.join("infos/kennel_infos_train.json"), &|t| {
+        let mut v: serde_json::Value = serde_json::from_str(&t).unwrap();
+        v["infos"].as_array_mut().unwrap().pop();
+        v.to_string()
+    });
+}
+
+fn assert_content_problems_found(report: &str) {
+    for needle in [
+        "pal_ocam.txt: ss: '#another' is not a whole number",
+        "extrinsic_thermal.txt: last row",
+        "polar_intrinsic.txt: differs from the calibration of the dataset's config.toml",
+        "jitter.csv: ",
+        "rows, expected one per frame",
+        "imu.csv: rows 1 and 2",
+        "dataset.json: key 'classes' missing",
+        "kennel_infos_val.json: \"0001_urban-street_night_000002\" lacks 'scene_type'",
+        "\"0001_urban-street_night_000002\" timestamp",
+        "is not an integer (microseconds)",
+        "kennel_infos_val.pkl: content differs from its JSON twin",
+        "frame 1 of 0001_urban-street_night listed but not a keyframe (stride 2)",
+        "infos: keyframe 2 of 0000_campus_day not listed",
+        "kennel_infos_train.json: differs from the infos of the sequences' poses.csv",
+    ] {
+        assert!(report.contains(needle), "{needle} not in {report}");
+    }
+}
+
 #[test]
 fn validate_detects_truncation_dtype_and_hash_problems() {
     let d = scratch("validate");
@@ -399,9 +478,11 @@ fn validate_detects_truncation_dtype_and_hash_problems() {
     cols[2] = format!("{:.6}", cols[2].parse::<f64>().unwrap() + 0.5);
     lines[1] = cols.join(",");
     std::fs::write(&other, lines.join("\n") + "\n").unwrap();
+    corrupt_contents(&a);
     let o = run(kennel().arg("validate").arg(&a));
     assert_eq!(o.status.code(), Some(1));
     let report = String::from_utf8_lossy(&o.stdout);
+    assert_content_problems_found(&report);
     assert!(
         report.contains("occ/000003.npy: occupied voxels differ from occ3d semantics"),
         "{report}"

@@ -188,6 +188,10 @@ fn scan_point(
     }
     let cos_inc = hit.normal.dot(-dir_world).clamp(0.0, 1.0);
     let range = hit.range_m + range_sigma_m(hit.range_m) * hash_normal(key ^ 4);
+    if range < BLIND_ZONE_M {
+        // the sensor reports nothing it measures inside its blind zone
+        return None;
+    }
     let intensity = (refl * 255.0 * (0.55 + 0.45 * cos_inc) * (1.0 - hit.range_m / 300.0)
         + 2.0 * hash_normal(key ^ 5))
     .clamp(0.0, 255.0);
@@ -297,6 +301,31 @@ mod tests {
             .map(|l| pts.iter().filter(|p| p.line == l).count())
             .collect();
         assert!(lines.iter().all(|&n| n > 4_900), "{lines:?}");
+    }
+
+    #[test]
+    fn nothing_is_reported_inside_the_blind_zone() {
+        let scan = |dist_m: f32| {
+            scan_frame(
+                &wall_scene(dist_m),
+                &ScanPattern::Synthetic,
+                0,
+                0.0,
+                &|_| Affine3A::IDENTITY,
+                5,
+            )
+        };
+        // walls 0.11 m away: the 2 cm range noise takes about a third of the
+        // measured ranges below 0.1 m, and those are dropped too
+        let near = scan(0.11);
+        assert!(near.len() > 5_000, "{}", near.len());
+        let closest = near
+            .iter()
+            .map(|p| p.xyz_m.length())
+            .fold(f32::MAX, f32::min);
+        assert!(closest >= BLIND_ZONE_M, "{closest}");
+        assert!(closest < 0.105, "{closest}");
+        assert!(scan(0.05).is_empty());
     }
 
     #[test]

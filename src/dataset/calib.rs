@@ -69,23 +69,41 @@ fn least_squares(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
     x
 }
 
+/// `x` in the exponent form of C's `%e` (`3.950050306613264e+02`), as
+/// OCamCalib's files print their coefficients, with the shortest mantissa
+/// that reads back to the same f64 (Rust's `{:e}` alone would write `e2`).
+fn c_exponent(x: f64) -> String {
+    let s = format!("{x:e}");
+    match s.split_once('e') {
+        Some((mantissa, exp)) => {
+            let e: i32 = exp.parse().unwrap_or(0);
+            let sign = if e < 0 { '-' } else { '+' };
+            format!("{mantissa}e{sign}{:02}", e.abs())
+        }
+        None => s, // NaN or inf
+    }
+}
+
 fn fmt_list(v: &[f64]) -> String {
     v.iter()
-        .map(|x| format!("{x:.15e}"))
+        .map(|&x| c_exponent(x))
         .collect::<Vec<_>>()
         .join(" ")
 }
 
-/// pal_ocam.txt in the OCamCalib layout (invpol highest order first, as the rig's files).
+/// pal_ocam.txt in the OCamCalib layout (invpol highest order first, as the
+/// rig's files): each section one comment line, a blank line, then its
+/// numbers, so OCamCalib's own C reader (`get_ocam_model`, which skips one
+/// line per section) reads it; kennel's notes sit at the end of those lines.
 pub fn pal_ocam_txt(m: &OcamModel) -> String {
     let ss = fit_ss(m);
     format!(
-        "#polynomial coefficients for the DIRECT mapping function (ocam_model.ss in MATLAB). These are used by cam2world\n\
-         #(kennel: fitted to the refined invpol below)\n\n{} {}\n\n\
-         #polynomial coefficients for the inverse mapping function (ocam_model.invpol in MATLAB). These are used by world2cam\n\
-         #(highest order first)\n\n{} {}\n\n\
-         #center: \"row\" and \"column\", starting from 0 (C convention)\n\n{:.15} {:.15}\n\n\
-         #affine parameters \"c\", \"d\", \"e\"\n\n{:.15} {:.15} {:.15}\n\n\
+        "#polynomial coefficients for the DIRECT mapping function (ocam_model.ss in MATLAB). These are used by cam2world \
+         [kennel: fitted to the refined invpol below]\n\n{} {}\n\n\
+         #polynomial coefficients for the inverse mapping function (ocam_model.invpol in MATLAB). These are used by world2cam \
+         [highest order first, as the rig's files]\n\n{} {}\n\n\
+         #center: \"row\" and \"column\", starting from 0 (C convention)\n\n{} {}\n\n\
+         #affine parameters \"c\", \"d\", \"e\"\n\n{} {} {}\n\n\
          #image size: \"height\" and \"width\"\n\n{} {}\n",
         ss.len(),
         fmt_list(&ss),
@@ -148,8 +166,38 @@ fn pinhole_json(p: &PinholeModel) -> serde_json::Value {
 fn extrinsic_json(e: &Extrinsic) -> serde_json::Value {
     let lidar_from_cam_r = e.rotation.inverse();
     let c: DVec3 = e.center_in_lidar_m();
-    json!({"camera_from_lidar_rotation": mat_rows(e.rotation), "camera_from_lidar_translation_m": e.translation_m.to_array(),
+    let r = mat_rows(e.rotation);
+    let t = e.translation_m.to_array();
+    // the same transform as one 4x4 row-major matrix (FORMAT.md: "or 4x4
+    // row-major where a file says so"); the PAL's has the calibration's
+    // reflection (det -1), which no quaternion can hold
+    let m4: Vec<[f64; 4]> = (0..3)
+        .map(|i| [r[i][0], r[i][1], r[i][2], t[i]])
+        .chain(std::iter::once([0.0, 0.0, 0.0, 1.0]))
+        .collect();
+    json!({"camera_from_lidar_rotation": r, "camera_from_lidar_translation_m": t,
+           "camera_from_lidar_4x4_row_major_m": m4,
            "sensor2lidar_rotation": mat_rows(lidar_from_cam_r), "sensor2lidar_translation_m": c.to_array()})
+}
+
+/// Every file of a sequence's calib/ (name, contents), as written.
+pub fn calib_files(
+    ocam: &OcamModel,
+    thermal: &PinholeModel,
+    polar: &PinholeModel,
+    rig: &Rig,
+) -> Vec<(&'static str, String)> {
+    let json = serde_json::to_string_pretty(&calib_json(ocam, thermal, polar, rig))
+        .expect("calib.json serializes");
+    vec![
+        ("pal_ocam.txt", pal_ocam_txt(ocam)),
+        ("thermal_intrinsic.txt", intrinsic_txt(thermal)),
+        ("polar_intrinsic.txt", intrinsic_txt(polar)),
+        ("extrinsic_pal.txt", extrinsic_txt(&rig.pal)),
+        ("extrinsic_thermal.txt", extrinsic_txt(&rig.thermal)),
+        ("extrinsic_polar.txt", extrinsic_txt(&rig.polar)),
+        ("calib.json", json),
+    ]
 }
 
 /// calib.json: every calibration in one file, metres.
@@ -206,7 +254,7 @@ mod tests {
             "fit error: {worst_inner} / {worst_edge} deg"
         );
         let txt = pal_ocam_txt(&m);
-        assert!(txt.contains("\n14 3.950050306613264e2 "), "{txt}");
+        assert!(txt.contains("\n14 3.950050306613264e+02 "), "{txt}");
         assert!(txt.contains("2048 2448"));
     }
 

@@ -63,15 +63,7 @@ pub fn build(out: &Path) -> Result<()> {
             bail!("sequence {seq} is not complete ({p} missing); finish every shard (generate --resume) before indexing");
         }
     }
-    let (mut train, mut val) = (Vec::new(), Vec::new());
-    for i in 0..cfg.dataset.sequences {
-        let infos = sequence_infos(out, &cfg, i)?;
-        if cfg.is_val(i) {
-            val.extend(infos)
-        } else {
-            train.extend(infos)
-        }
-    }
+    let (train, val) = split_infos(out, &cfg)?;
     let mut manifest: BTreeMap<String, FileRecord> = BTreeMap::new();
     for (split, infos) in [("train", train), ("val", val)] {
         let doc = info_document(infos);
@@ -118,6 +110,21 @@ pub fn build(out: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The infos of the train and the val split, built from the sequences'
+/// poses.csv and calib.json (what the info files hold).
+pub fn split_infos(out: &Path, cfg: &Config) -> Result<(Vec<Value>, Vec<Value>)> {
+    let (mut train, mut val) = (Vec::new(), Vec::new());
+    for i in 0..cfg.dataset.sequences {
+        let infos = sequence_infos(out, cfg, i)?;
+        if cfg.is_val(i) {
+            val.extend(infos)
+        } else {
+            train.extend(infos)
+        }
+    }
+    Ok((train, val))
+}
+
 fn mat_rows(m: Mat3) -> Value {
     json!([
         m.row(0).to_array(),
@@ -156,7 +163,12 @@ fn sequence_infos(out: &Path, cfg: &Config, i: u32) -> Result<Vec<Value>> {
     let latency = cfg.rig.camera_latency_s;
     let mut infos = Vec::new();
     for k in (0..cfg.dataset.frames).step_by(cfg.dataset.keyframe_stride as usize) {
-        let r = &rows[k as usize];
+        let r = rows
+            .get(k as usize)
+            .filter(|r| r.len() >= 9)
+            .with_context(|| {
+                format!("{}: no row for frame {k}", dir.join("poses.csv").display())
+            })?;
         let t = k as f64 * FRAME_PERIOD_S;
         let world_from_lidar = Affine3A::from_rotation_translation(
             Quat::from_xyzw(r[6] as f32, r[7] as f32, r[8] as f32, r[5] as f32).normalize(),

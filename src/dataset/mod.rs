@@ -3,6 +3,7 @@
 
 pub mod atomic;
 pub mod calib;
+pub mod calib_text;
 pub mod csv_table;
 pub mod draw;
 pub mod encode;
@@ -16,3 +17,5 @@ pub mod stats;
 pub mod stokes;
 pub mod tables;
 pub mod validate;
+pub mod validate_infos;
+pub mod validate_text;

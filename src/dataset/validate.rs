@@ -5,7 +5,8 @@
 use super::atomic::{sha256_hex, FileRecord};
 use super::index::{dataset_config, expected_files};
 use super::layout::{CONFIG_TOML, DATASET_JSON, INFO_FILES, MANIFEST};
-use super::tables::parse_csv;
+use super::validate_infos::check_infos;
+use super::validate_text::check_text;
 use crate::config::Config;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -19,12 +20,8 @@ pub fn validate(out: &Path) -> Vec<String> {
         Err(e) => return vec![format!("{e:#}")],
     };
     let mut problems = Vec::new();
-    if let Err(e) = std::fs::read_to_string(out.join(DATASET_JSON))
-        .map_err(|e| e.to_string())
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).map_err(|e| e.to_string()))
-    {
-        problems.push(format!("{DATASET_JSON}: {e}"));
-    }
+    // without a manifest, nothing is reported as unlisted (one problem says why)
+    let mut have_manifest = true;
     let manifest = match std::fs::read_to_string(out.join(MANIFEST)) {
         Ok(t) => {
             let mut m = BTreeMap::new();
@@ -39,6 +36,7 @@ pub fn validate(out: &Path) -> Vec<String> {
             m
         }
         Err(e) => {
+            have_manifest = false;
             problems.push(format!(
                 "{MANIFEST}: {e} (run `kennel index` once every shard has finished)"
             ));
@@ -51,7 +49,7 @@ pub fn validate(out: &Path) -> Vec<String> {
         expected.extend(expected_files(&cfg, &cfg.sequence_name(i)));
     }
     for p in &expected {
-        if !manifest.contains_key(p) && !problems.iter().any(|x| x.starts_with(MANIFEST)) {
+        if have_manifest && !manifest.contains_key(p) {
             problems.push(format!("{p}: not listed in {MANIFEST}"));
         }
     }
@@ -144,7 +142,7 @@ fn check_content(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
         "lidar" => check_lidar(data),
         "occ" => check_occ(data),
         "occ3d" => check_occ3d(data),
-        _ => check_other(cfg, rel, data),
+        _ => check_text(cfg, rel, data),
     }
 }
 
@@ -253,66 +251,6 @@ fn check_occ3d(data: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
-fn check_other(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
-    let text = || std::str::from_utf8(data).map_err(|e| e.to_string());
-    let frames = cfg.dataset.frames as usize;
-    let csv = |header: &str, min_rows: usize| -> Result<(), String> {
-        let t = text()?;
-        let (h, rows) = parse_csv(t)?;
-        if h.join(",") != header {
-            return Err(format!("header '{}', expected '{header}'", h.join(",")));
-        }
-        if rows.len() < min_rows {
-            return Err(format!("{} rows, expected at least {min_rows}", rows.len()));
-        }
-        Ok(())
-    };
-    if rel.ends_with("/poses.csv") {
-        csv(
-            "frame,t_s,tx,ty,tz,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg,base_height_m",
-            frames,
-        )
-    } else if rel.ends_with("/jitter.csv") {
-        csv(
-            "frame,d_roll_deg,d_pitch_deg,d_heave_m,pal_erp_row_shift_px",
-            frames,
-        )
-    } else if rel.ends_with("/imu.csv") {
-        // >= 200 Hz over the sequence
-        csv(
-            "t_s,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z",
-            (frames - 1) * 20,
-        )
-    } else if rel.ends_with("/trace.csv") {
-        csv(super::tables::TRACE_HEADER, (frames - 1) * 20)
-    } else if rel.ends_with(".json") {
-        serde_json::from_slice::<serde_json::Value>(data)
-            .map(|_| ())
-            .map_err(|e| e.to_string())
-    } else if rel.ends_with(".pkl") {
-        serde_pickle::from_slice::<serde_json::Value>(data, Default::default())
-            .map(|_| ())
-            .map_err(|e| format!("not a pickle: {e}"))
-    } else if rel.ends_with("pal_ocam.txt") {
-        let t = text()?;
-        t.contains("#polynomial coefficients for the inverse mapping function")
-            .then_some(())
-            .ok_or_else(|| "not an OCamCalib file".into())
-    } else if rel.ends_with("intrinsic.txt") {
-        text()?
-            .starts_with("intrinsic\n")
-            .then_some(())
-            .ok_or_else(|| "does not start with 'intrinsic'".into())
-    } else if rel.contains("/extrinsic_") {
-        text()?
-            .starts_with("extrinsic\n")
-            .then_some(())
-            .ok_or_else(|| "does not start with 'extrinsic'".into())
-    } else {
-        Ok(())
-    }
-}
-
 /// The occupied voxels of occ/*.npy equal the non-free, non-ignore voxels of occ3d semantics.
 fn occ_matches_occ3d(out: &Path, seq: &str, k: u32) -> Result<(), String> {
     use super::layout::frame_file;
@@ -347,108 +285,4 @@ fn occ_matches_occ3d(out: &Path, seq: &str, k: u32) -> Result<(), String> {
         ));
     }
     Ok(())
-}
-
-/// ego2global x lidar2ego of an info equals world_from_lidar in poses.csv.
-fn pose_matches_poses_csv(out: &Path, info: &serde_json::Value) -> Result<(), String> {
-    let seq = info["scene_token"].as_str().ok_or("no scene_token")?;
-    let k = info["frame_idx"].as_u64().ok_or("no frame_idx")? as usize;
-    let text = std::fs::read_to_string(out.join(format!("sequences/{seq}/poses.csv")))
-        .map_err(|e| format!("poses.csv: {e}"))?;
-    let (_, rows) = parse_csv(&text)?;
-    let r = rows
-        .get(k)
-        .ok_or_else(|| format!("frame {k} not in poses.csv"))?;
-    let v3 = |v: &serde_json::Value| {
-        glam::Vec3::new(
-            v[0].as_f64().unwrap_or(f64::NAN) as f32,
-            v[1].as_f64().unwrap_or(f64::NAN) as f32,
-            v[2].as_f64().unwrap_or(f64::NAN) as f32,
-        )
-    };
-    let q = |v: &serde_json::Value| {
-        glam::Quat::from_xyzw(
-            v[1].as_f64().unwrap_or(0.0) as f32,
-            v[2].as_f64().unwrap_or(0.0) as f32,
-            v[3].as_f64().unwrap_or(0.0) as f32,
-            v[0].as_f64().unwrap_or(1.0) as f32,
-        )
-    };
-    let world_from_base = glam::Affine3A::from_rotation_translation(
-        q(&info["ego2global_rotation"]),
-        v3(&info["ego2global_translation"]),
-    );
-    let base_from_lidar = glam::Affine3A::from_rotation_translation(
-        q(&info["lidar2ego_rotation"]),
-        v3(&info["lidar2ego_translation"]),
-    );
-    let wl = world_from_base * base_from_lidar;
-    let t = glam::Vec3::new(r[2] as f32, r[3] as f32, r[4] as f32);
-    let rot = glam::Quat::from_xyzw(r[6] as f32, r[7] as f32, r[8] as f32, r[5] as f32);
-    let got_t: glam::Vec3 = wl.translation.into();
-    let got_r = glam::Quat::from_mat3(&glam::Mat3::from(wl.matrix3));
-    if got_t.distance(t) > 1e-3 || got_r.dot(rot).abs() < 1.0 - 1e-5 {
-        return Err(format!(
-            "ego2global x lidar2ego disagrees with poses.csv frame {k}"
-        ));
-    }
-    Ok(())
-}
-
-fn check_infos(out: &Path, cfg: &Config) -> Vec<String> {
-    let mut p = Vec::new();
-    let mut total = 0usize;
-    for split in ["train", "val"] {
-        let pkl = format!("infos/kennel_infos_{split}.pkl");
-        let js = format!("infos/kennel_infos_{split}.json");
-        let (Ok(a), Ok(b)) = (std::fs::read(out.join(&pkl)), std::fs::read(out.join(&js))) else {
-            continue;
-        };
-        let (Ok(vp), Ok(vj)) = (
-            serde_pickle::from_slice::<serde_json::Value>(&a, Default::default()),
-            serde_json::from_slice::<serde_json::Value>(&b),
-        ) else {
-            continue;
-        };
-        if vp != vj {
-            p.push(format!("{pkl}: content differs from its JSON twin {js}"));
-        }
-        let infos = vj["infos"].as_array().cloned().unwrap_or_default();
-        let mut last = i64::MIN;
-        for info in &infos {
-            if let Err(e) = pose_matches_poses_csv(out, info) {
-                p.push(format!("{js}: {} {e}", info["token"]));
-            }
-            let ts = info["timestamp"].as_i64().unwrap_or(i64::MIN);
-            if ts < last {
-                p.push(format!(
-                    "{js}: infos not sorted by timestamp at {}",
-                    info["token"]
-                ));
-            }
-            last = ts;
-            for key in ["lidar_path", "occ_path", "occ3d_path"] {
-                match info[key].as_str() {
-                    Some(rel) if out.join(rel).is_file() => {}
-                    _ => p.push(format!("{js}: {} {key} points to no file", info["token"])),
-                }
-            }
-            for cam in ["PAL", "THERMAL", "POLAR"] {
-                match info["cams"][cam]["data_path"].as_str() {
-                    Some(rel) if out.join(rel).is_file() => {}
-                    _ => p.push(format!(
-                        "{js}: {} cams.{cam}.data_path points to no file",
-                        info["token"]
-                    )),
-                }
-            }
-        }
-        total += infos.len();
-    }
-    let per_seq = (cfg.dataset.frames as usize).div_ceil(cfg.dataset.keyframe_stride as usize);
-    let want = per_seq * cfg.dataset.sequences as usize;
-    if total != want {
-        p.push(format!("infos: {total} keyframes listed, expected {want}"));
-    }
-    p
 }

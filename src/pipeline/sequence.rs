@@ -232,27 +232,10 @@ fn write_sequence_files(
 ) -> Result<Vec<FileRecord>> {
     let rig = poses.rig;
     let dir = format!("sequences/{name}/calib");
-    let texts = [
-        ("pal_ocam.txt", calib::pal_ocam_txt(&suite.pal.ocam)),
-        (
-            "thermal_intrinsic.txt",
-            calib::intrinsic_txt(&suite.thermal),
-        ),
-        ("polar_intrinsic.txt", calib::intrinsic_txt(&suite.polar)),
-        ("extrinsic_pal.txt", calib::extrinsic_txt(&rig.pal)),
-        ("extrinsic_thermal.txt", calib::extrinsic_txt(&rig.thermal)),
-        ("extrinsic_polar.txt", calib::extrinsic_txt(&rig.polar)),
-    ];
-    let mut recs = texts
+    let mut recs = calib::calib_files(&suite.pal.ocam, &suite.thermal, &suite.polar, rig)
         .iter()
         .map(|(f, t)| write_atomic(out, &format!("{dir}/{f}"), t.as_bytes()))
         .collect::<Result<Vec<_>>>()?;
-    let cj = calib::calib_json(&suite.pal.ocam, &suite.thermal, &suite.polar, rig);
-    recs.push(write_atomic(
-        out,
-        &format!("{dir}/calib.json"),
-        serde_json::to_string_pretty(&cj)?.as_bytes(),
-    )?);
     let mut pose_rows = Vec::new();
     let mut jitter_rows = Vec::new();
     for k in 0..cfg.dataset.frames {

@@ -54,7 +54,9 @@ def main(root):
             for k in ("semantics", "semantics_oracle", "mask_lidar", "mask_camera", "mask_thermal", "mask_polar"):
                 if o3[k].dtype != np.uint8 or o3[k].shape != (64, 64, 16):
                     fail(f"occ3d {k}: {o3[k].dtype} {o3[k].shape}")
-            if not np.array_equal(o3["semantics"], dense):
+            # 255 (ignore, protocol) is no occupied voxel in the occ rows
+            sem = np.where(o3["semantics"] == 255, 0, o3["semantics"])
+            if not np.array_equal(sem, dense):
                 fail("occ3d semantics disagree with the SurroundOcc occ file")
             for k in ("mask_lidar", "mask_camera", "mask_thermal", "mask_polar"):
                 if not set(np.unique(o3[k])) <= {0, 1}:

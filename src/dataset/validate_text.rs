@@ -1,0 +1,240 @@
+//! `kennel validate`'s checks of the text files: the tables (poses, IMU,
+//! jitter, trace), the calibration files (read as their users' tools read
+//! them, then compared with the calibration the dataset's config gives) and
+//! dataset.json's contents (FORMAT.md).
+
+use super::calib::calib_files;
+use super::calib_text::{read_extrinsic_txt, read_intrinsic_txt, read_ocam_txt};
+use super::tables::{parse_csv, TRACE_HEADER};
+use crate::config::Config;
+use crate::pipeline::frame::FRAME_PERIOD_S;
+use kennel_render::ocam::OcamModel;
+use kennel_render::pinhole::PinholeModel;
+use kennel_render::rig::Rig;
+use serde_json::Value;
+
+/// FORMAT.md: imu.csv is sampled at 200 Hz or more.
+const IMU_MAX_PERIOD_S: f64 = 1.0 / 200.0;
+
+/// The headers of the tables (FORMAT.md).
+const POSES_HEADER: &str =
+    "frame,t_s,tx,ty,tz,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg,base_height_m";
+const JITTER_HEADER: &str = "frame,d_roll_deg,d_pitch_deg,d_heave_m,pal_erp_row_shift_px";
+const IMU_HEADER: &str = "t_s,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z";
+
+/// Checks a text file of a sequence or dataset.json; Ok for files it does not know.
+pub fn check_text(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
+    let text = || std::str::from_utf8(data).map_err(|e| e.to_string());
+    let file = rel.rsplit('/').next().unwrap_or(rel);
+    if rel.contains("/calib/") {
+        return check_calib(cfg, file, text()?);
+    }
+    match file {
+        "poses.csv" => check_frame_table(cfg, text()?, POSES_HEADER, true),
+        "jitter.csv" => check_frame_table(cfg, text()?, JITTER_HEADER, false),
+        "imu.csv" => check_imu(cfg, text()?),
+        "trace.csv" => {
+            let (h, rows) = parse_csv(text()?)?;
+            header_is(&h, TRACE_HEADER)?;
+            let want = (cfg.dataset.frames as usize - 1) * 20;
+            if rows.len() < want {
+                return Err(format!("{} rows, expected at least {want}", rows.len()));
+            }
+            Ok(())
+        }
+        "dataset.json" => check_dataset_json(cfg, text()?),
+        _ if rel.ends_with(".json") => serde_json::from_slice::<Value>(data)
+            .map(|_| ())
+            .map_err(|e| e.to_string()),
+        _ if rel.ends_with(".pkl") => serde_pickle::from_slice::<Value>(data, Default::default())
+            .map(|_| ())
+            .map_err(|e| format!("not a pickle: {e}")),
+        _ => Ok(()),
+    }
+}
+
+fn header_is(h: &[String], want: &str) -> Result<(), String> {
+    if h.join(",") == want {
+        Ok(())
+    } else {
+        Err(format!("header '{}', expected '{want}'", h.join(",")))
+    }
+}
+
+/// poses.csv and jitter.csv: one row per frame, `frame` = 0, 1, ..., and in
+/// poses.csv `t_s` = frame / 10 s.
+fn check_frame_table(cfg: &Config, text: &str, header: &str, timed: bool) -> Result<(), String> {
+    let (h, rows) = parse_csv(text)?;
+    header_is(&h, header)?;
+    let frames = cfg.dataset.frames as usize;
+    if rows.len() != frames {
+        return Err(format!(
+            "{} rows, expected one per frame ({frames})",
+            rows.len()
+        ));
+    }
+    for (k, r) in rows.iter().enumerate() {
+        if r[0] != k as f64 {
+            return Err(format!("row {k}: frame {}, expected {k}", r[0]));
+        }
+        if timed && (r[1] - k as f64 * FRAME_PERIOD_S).abs() > 1e-6 {
+            return Err(format!(
+                "frame {k}: t_s {}, expected {}",
+                r[1],
+                k as f64 * FRAME_PERIOD_S
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// imu.csv: times rising from 0, at most 1/200 s apart, to the last frame.
+fn check_imu(cfg: &Config, text: &str) -> Result<(), String> {
+    let (h, rows) = parse_csv(text)?;
+    header_is(&h, IMU_HEADER)?;
+    let t: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+    let last_frame_s = (cfg.dataset.frames - 1) as f64 * FRAME_PERIOD_S;
+    let slack = 1e-6;
+    match (t.first(), t.last()) {
+        (Some(&a), Some(&b))
+            if a <= IMU_MAX_PERIOD_S + slack && b >= last_frame_s - IMU_MAX_PERIOD_S - slack => {}
+        _ => {
+            return Err(format!(
+                "samples span {:?} .. {:?} s, expected 0 .. {last_frame_s} s",
+                t.first(),
+                t.last()
+            ))
+        }
+    }
+    for (i, w) in t.windows(2).enumerate() {
+        let dt = w[1] - w[0];
+        if dt <= 0.0 || dt > IMU_MAX_PERIOD_S + slack {
+            return Err(format!(
+                "rows {} and {}: {dt} s apart, expected 0 < dt <= 1/200 s",
+                i + 1,
+                i + 2
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A calib/ file: read as its users read it, then compared with the
+/// calibration of the dataset's config (resolution divisor, LiDAR mounting
+/// yaw, camera latency), byte for byte.
+fn check_calib(cfg: &Config, file: &str, text: &str) -> Result<(), String> {
+    let d = cfg.rig.resolution_divisor;
+    let ocam = OcamModel::pal(d);
+    match file {
+        "pal_ocam.txt" => {
+            let f = read_ocam_txt(text)?;
+            if (f.width, f.height) != (ocam.width, ocam.height) {
+                return Err(format!(
+                    "image size {}x{}, but the raw images are {}x{}",
+                    f.width, f.height, ocam.width, ocam.height
+                ));
+            }
+        }
+        "thermal_intrinsic.txt" | "polar_intrinsic.txt" => {
+            read_intrinsic_txt(text)?;
+        }
+        "calib.json" => {
+            serde_json::from_str::<Value>(text).map_err(|e| e.to_string())?;
+        }
+        _ if file.starts_with("extrinsic_") => {
+            read_extrinsic_txt(text)?;
+        }
+        _ => {}
+    }
+    let rig = Rig::panommocc(cfg.rig.lidar_mount_yaw_deg, cfg.rig.camera_latency_s);
+    let want = calib_files(
+        &ocam,
+        &PinholeModel::thermal(d),
+        &PinholeModel::polar(d),
+        &rig,
+    );
+    match want.iter().find(|(f, _)| *f == file) {
+        Some((_, t)) if t != text => Err(
+            "differs from the calibration of the dataset's config.toml (rig, resolution)".into(),
+        ),
+        _ => Ok(()),
+    }
+}
+
+/// dataset.json: the contents FORMAT.md names, agreeing with config.toml.
+fn check_dataset_json(cfg: &Config, text: &str) -> Result<(), String> {
+    let v: Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
+    for key in [
+        "kennel_version",
+        "config",
+        "seed",
+        "classes",
+        "grid",
+        "sensors",
+        "sequences",
+        "grid_frame",
+    ] {
+        if v.get(key).is_none() {
+            return Err(format!("key '{key}' missing"));
+        }
+    }
+    if !v["kennel_version"].is_string() {
+        return Err("kennel_version is not a string".into());
+    }
+    if v["seed"].as_u64() != Some(cfg.dataset.seed) {
+        return Err(format!(
+            "seed {} but config.toml has {}",
+            v["seed"], cfg.dataset.seed
+        ));
+    }
+    let cfg_json = serde_json::to_value(cfg).map_err(|e| e.to_string())?;
+    if v["config"] != cfg_json {
+        return Err("config differs from config.toml".into());
+    }
+    if v["grid_frame"] != cfg_json["dataset"]["grid_frame"] {
+        return Err(format!(
+            "grid_frame {} but config.toml has {}",
+            v["grid_frame"], cfg_json["dataset"]["grid_frame"]
+        ));
+    }
+    // the class table: 0 free, 1..12, 255 ignore, each with a name and an RGB
+    let ids: Vec<Option<u64>> = v["classes"]
+        .as_array()
+        .map(|a| a.iter().map(|c| c["id"].as_u64()).collect())
+        .unwrap_or_default();
+    let want_ids: Vec<Option<u64>> = (0..=12).chain([255]).map(Some).collect();
+    if ids != want_ids {
+        return Err(format!("class ids {ids:?}, expected 0..=12 and 255"));
+    }
+    let named =
+        v["classes"].as_array().into_iter().flatten().all(|c| {
+            c["name"].is_string() && c["rgb"].as_array().is_some_and(|rgb| rgb.len() == 3)
+        });
+    if !named {
+        return Err("a class lacks its name or its RGB".into());
+    }
+    let g = &v["grid"];
+    if g["dims"] != serde_json::json!([64, 64, 16])
+        || !g["voxel_m"]
+            .as_f64()
+            .is_some_and(|m| (m - 0.4).abs() < 1e-6)
+    {
+        return Err(format!("grid {g}, expected 64 x 64 x 16 voxels of 0.4 m"));
+    }
+    for s in ["pal", "thermal", "polar", "lidar"] {
+        if !v["sensors"][s].is_object() {
+            return Err(format!("sensors.{s} missing"));
+        }
+    }
+    let names: Vec<Option<&str>> = v["sequences"]
+        .as_array()
+        .map(|a| a.iter().map(|s| s["name"].as_str()).collect())
+        .unwrap_or_default();
+    let want: Vec<String> = (0..cfg.dataset.sequences)
+        .map(|i| cfg.sequence_name(i))
+        .collect();
+    if names != want.iter().map(|s| Some(s.as_str())).collect::<Vec<_>>() {
+        return Err(format!("sequences {names:?}, expected {want:?}"));
+    }
+    Ok(())
+}
