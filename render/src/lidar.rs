@@ -196,7 +196,9 @@ fn scan_point(
         + 2.0 * hash_normal(key ^ 5))
     .clamp(0.0, 255.0);
     Some(LidarPoint {
-        xyz_m: dir * range,
+        // the beam went along `dir`; the sensor reports the pattern's angle,
+        // so the angular noise moves the point off the surface it hit
+        xyz_m: ideal * range,
         intensity,
         dt_s: dt as f32,
         line: (g % 4) as u8,
@@ -301,6 +303,40 @@ mod tests {
             .map(|l| pts.iter().filter(|p| p.line == l).count())
             .collect();
         assert!(lines.iter().all(|&n| n > 4_900), "{lines:?}");
+    }
+
+    #[test]
+    fn points_carry_the_angular_noise() {
+        let pts = scan_frame(
+            &wall_scene(10.0),
+            &ScanPattern::Synthetic,
+            0,
+            0.0,
+            &|_| Affine3A::IDENTITY,
+            9,
+        );
+        // the angle between the reported direction and the one the beam hit
+        // along: Rayleigh with sigma ANGULAR_NOISE_DEG per axis, so its RMS is
+        // sigma sqrt(2); over ~20,000 points the estimate's standard error is
+        // under 0.5 %
+        let n = pts.len() as f64;
+        let mean_sq = pts
+            .iter()
+            .map(|p| {
+                let (a, b) = (
+                    p.xyz_m.normalize(),
+                    (p.world_hit_m - p.world_origin_m).normalize(),
+                );
+                (a.cross(b).length() as f64).powi(2)
+            })
+            .sum::<f64>()
+            / n;
+        let rms_deg = mean_sq.sqrt().to_degrees();
+        let want = ANGULAR_NOISE_DEG as f64 * 2f64.sqrt();
+        assert!(
+            (rms_deg / want - 1.0).abs() < 0.03,
+            "{rms_deg} vs {want} over {n}"
+        );
     }
 
     #[test]

@@ -40,7 +40,9 @@ pub fn surface_temperature_k(l: &SceneLighting, s: &GSample, origin: Vec3) -> f6
     (c + 0.6 * crate::shading::texture(p * 0.5)) as f64 + 273.15
 }
 
-/// At-sensor radiance: eps L(T_s) + (1 - eps) L_reflected (sky for up-facing surfaces).
+/// At-sensor radiance: eps L(T_s) + (1 - eps) L_reflected, the reflection
+/// split into the material's specular part (along the mirrored view ray) and
+/// its diffuse part (sky for up-facing surfaces).
 pub fn at_sensor_radiance(
     table: &RadianceTable,
     l: &SceneLighting,
@@ -79,9 +81,19 @@ fn at_sensor_radiance_in(
     let Some(surf) = s.surface else {
         return table.radiance(t_s);
     };
-    let eps = material(surf.material).emissivity as f64;
+    let m = material(surf.material);
+    let eps = m.emissivity as f64;
+    // the diffuse part of the reflection: the sky over an up-facing
+    // surface, the air's temperature around a vertical or down-facing one
     let up = s.normal_world.z.max(0.0) as f64;
-    let l_refl = up * around.sky + (1.0 - up) * around.air;
+    let l_diffuse = up * around.sky + (1.0 - up) * around.air;
+    // the specular part: what the mirrored view ray sees, the cold sky above
+    // the horizon, the surroundings at air temperature below it (a window
+    // seen from below mirrors the sky; RIG.md: glass "mirrors the sky")
+    let mirrored_up = crate::shading::mirror(s.dir_world, s.normal_world).z > 0.0;
+    let l_mirror = if mirrored_up { around.sky } else { around.air };
+    let f = m.specular_fraction as f64;
+    let l_refl = f * l_mirror + (1.0 - f) * l_diffuse;
     eps * table.radiance(t_s) + (1.0 - eps) * l_refl
 }
 
@@ -200,6 +212,40 @@ mod tests {
             lamp_irradiance_rgb: crate::packed_rgb::PackedRgb::ZERO,
             lamp_glint_rgb: crate::packed_rgb::PackedRgb::ZERO,
         }
+    }
+
+    #[test]
+    fn a_window_seen_from_below_mirrors_the_cold_sky() {
+        let table = RadianceTable::default();
+        let l = SceneLighting::new(Lighting::Day, 0.0);
+        let around = Surroundings::new(&table, &l);
+        assert!(around.sky < around.air);
+        // a vertical pane facing the camera, one point of it looked at 17
+        // degrees upwards (from below) and downwards (from above)
+        let pane = |dz: f32| GSample {
+            dir_world: Vec3::new(1.0, 0.0, dz).normalize(),
+            sun_visible: false,
+            ..sample(ids::GLASS, -Vec3::X)
+        };
+        let (from_below, from_above) = (pane(0.3), pane(-0.3));
+        let hit = Vec3::new(5.0, 0.0, 1.0);
+        let origin = |s: &GSample| hit - s.dir_world * s.range_m;
+        let radiance = |s: &GSample| at_sensor_radiance(&table, &l, s, origin(s));
+        // the same surface temperature, only the mirrored ray differs
+        let t = |s: &GSample| surface_temperature_k(&l, s, origin(s));
+        assert!((t(&from_below) - t(&from_above)).abs() < 1e-4);
+        let m = material(ids::GLASS);
+        let want =
+            (1.0 - m.emissivity as f64) * m.specular_fraction as f64 * (around.air - around.sky);
+        let got = radiance(&from_above) - radiance(&from_below);
+        assert!((got - want).abs() < 1e-9 * want.abs(), "{got} vs {want}");
+        let bt = |s: &GSample| table.brightness_temperature_k(radiance(s));
+        assert!(
+            bt(&from_below) < bt(&from_above) - 1.0,
+            "{} {}",
+            bt(&from_below),
+            bt(&from_above)
+        );
     }
 
     #[test]
