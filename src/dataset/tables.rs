@@ -42,8 +42,7 @@ fn write_pose(s: &mut String, t: Vec3, q: Quat) {
 
 /// poses.csv text.
 pub fn poses_csv(rows: &[PoseRow]) -> String {
-    let mut s =
-        String::from("frame,t_s,tx,ty,tz,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg,base_height_m\n");
+    let mut s = format!("{POSES_HEADER}\n");
     for r in rows {
         let _ = write!(s, "{},{:.6}", r.frame, r.t_s);
         write_pose(&mut s, r.translation_m, r.rotation);
@@ -58,7 +57,7 @@ pub fn poses_csv(rows: &[PoseRow]) -> String {
 
 /// imu.csv text (samples at t >= 0).
 pub fn imu_csv(samples: &[ImuSample]) -> String {
-    let mut s = String::from("t_s,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z\n");
+    let mut s = format!("{IMU_HEADER}\n");
     for m in samples.iter().filter(|m| m.t_s >= -1e-9) {
         let (g, a) = (m.gyro_radps, m.accel_mps2);
         let _ = writeln!(
@@ -78,7 +77,7 @@ pub fn imu_csv(samples: &[ImuSample]) -> String {
 
 /// jitter.csv text.
 pub fn jitter_csv(rows: &[JitterRow]) -> String {
-    let mut s = String::from("frame,d_roll_deg,d_pitch_deg,d_heave_m,pal_erp_row_shift_px\n");
+    let mut s = format!("{JITTER_HEADER}\n");
     for r in rows {
         let _ = writeln!(
             s,
@@ -88,6 +87,12 @@ pub fn jitter_csv(rows: &[JitterRow]) -> String {
     }
     s
 }
+
+/// The headers of poses.csv, imu.csv and jitter.csv (FORMAT.md).
+pub const POSES_HEADER: &str =
+    "frame,t_s,tx,ty,tz,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg,base_height_m";
+pub const IMU_HEADER: &str = "t_s,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z";
+pub const JITTER_HEADER: &str = "frame,d_roll_deg,d_pitch_deg,d_heave_m,pal_erp_row_shift_px";
 
 /// The header of trace.csv.
 pub const TRACE_HEADER: &str = "t_s,tx,ty,tz,qw,qx,qy,qz,\

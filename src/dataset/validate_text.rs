@@ -5,7 +5,7 @@
 
 use super::calib::calib_files;
 use super::calib_text::{read_extrinsic_txt, read_intrinsic_txt, read_ocam_txt};
-use super::tables::{parse_csv, TRACE_HEADER};
+use super::tables::{parse_csv, IMU_HEADER, JITTER_HEADER, POSES_HEADER, TRACE_HEADER};
 use crate::config::Config;
 use crate::pipeline::frame::FRAME_PERIOD_S;
 use kennel_render::ocam::OcamModel;
@@ -15,12 +15,6 @@ use serde_json::Value;
 
 /// FORMAT.md: imu.csv is sampled at 200 Hz or more.
 const IMU_MAX_PERIOD_S: f64 = 1.0 / 200.0;
-
-/// The headers of the tables (FORMAT.md).
-const POSES_HEADER: &str =
-    "frame,t_s,tx,ty,tz,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg,base_height_m";
-const JITTER_HEADER: &str = "frame,d_roll_deg,d_pitch_deg,d_heave_m,pal_erp_row_shift_px";
-const IMU_HEADER: &str = "t_s,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z";
 
 /// Checks a text file of a sequence or dataset.json; Ok for files it does not know.
 pub fn check_text(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
