@@ -134,11 +134,11 @@ pub enum LightingChoice {
 pub struct RobotConfig {
     /// Commanded forward speed (m/s, default 1.0), 0.3..=1.5.
     pub speed_mps: f32,
-    /// Trot frequency (Hz, default 2.5), 2..=4.
+    /// Trot frequency (Hz, default 2.3), 2..=4.
     pub gait_hz: f32,
     /// Jitter scale (default 1.0): 0 smooth, 1 nominal trot, up to 4.
     pub jitter: f32,
-    /// Nominal base height above ground (m, default 0.31), 0.2..=0.4.
+    /// Nominal base height above ground (m, default 0.31), 0.29..=0.33.
     pub base_height_m: f32,
     /// Pose trace and IMU rate (Hz, default 200), 200..=2000.
     pub trace_rate_hz: f64,
@@ -494,16 +494,16 @@ fn one_line_toml_error(e: &toml::de::Error, text: &str, origin: &str) -> String 
     let line_no = text[..span.start.min(text.len())].matches('\n').count() + 1;
     let mut section = String::new();
     let mut key = String::new();
-    for (i, line) in text.lines().enumerate() {
+    // the section and key of the error's line; inside a multi-line array
+    // (its lines have no `=`) the key of the last `key =` line before it
+    for line in text.lines().take(line_no) {
         let t = line.trim();
-        if t.starts_with('[') && i < line_no {
+        // a table header, not a nested array's line of a multi-line array
+        if t.starts_with('[') && !t.contains(',') && !t.contains('"') {
             section = t.trim_matches(|c| c == '[' || c == ']').trim().to_string();
-        }
-        if i + 1 == line_no {
+            key.clear();
+        } else if t.contains('=') && !t.starts_with('#') {
             key = t.split('=').next().unwrap_or("").trim().to_string();
-            if t.starts_with('[') {
-                key.clear();
-            }
         }
     }
     let dotted = match (section.is_empty(), key.is_empty()) {

@@ -78,22 +78,22 @@ enum Command {
     /// --model-config, time a training step and an inference of that model instead.
     Bench {
         /// Config file (default: the embedded default, full resolution).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "model_config")]
         config: Option<PathBuf>,
         /// Time this model config (train step and inference per sample, medians).
         #[arg(long)]
         model_config: Option<PathBuf>,
         /// Timed repetitions with --model-config (after one warm-up).
-        #[arg(long, default_value_t = 5)]
+        #[arg(long, default_value_t = 5, requires = "model_config")]
         steps: usize,
         /// Backend with --model-config.
-        #[arg(long, default_value = "flex")]
+        #[arg(long, default_value = "flex", requires = "model_config")]
         backend: BackendKind,
         /// Frames to generate: 32 by default, since the first frames also
         /// touch fresh memory (zeroed by the kernel) and a night scene makes
         /// its lamp shadow maps on its first frame; over 8 frames these cost
         /// 8-12 % of the rate a long run sustains.
-        #[arg(long, default_value_t = 32)]
+        #[arg(long, default_value_t = 32, conflicts_with = "model_config")]
         frames: u32,
         /// Worker threads (default: all cores).
         #[arg(long)]
@@ -422,8 +422,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             model_config: Some(m),
             steps,
             backend,
+            threads,
             ..
         } => {
+            set_threads(threads)?;
             let file = kennel::model_config::ModelFile::load(&m)?;
             let report = kennel::train::bench::bench_model(&file, steps.max(1), backend)?;
             println!("{}", serde_json::to_string_pretty(&report)?);
@@ -617,6 +619,21 @@ fn run(cli: Cli) -> Result<ExitCode> {
     }
 }
 
+/// clap's error message on one line: its lines up to the usage hint,
+/// joined (a missing argument's name is on the second line).
+fn one_line_clap_error(text: &str) -> String {
+    let parts: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .filter(|l| !l.is_empty())
+        .collect();
+    match parts.join(" ") {
+        s if s.is_empty() => "invalid arguments".to_string(),
+        s => s.trim_start_matches("error: ").to_string(),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -631,15 +648,7 @@ fn main() -> ExitCode {
             e.exit()
         }
         Err(e) => {
-            // one line: clap's first line names the argument and the cause
-            let text = e.render().to_string();
-            eprintln!(
-                "kennel: {}",
-                text.lines()
-                    .next()
-                    .unwrap_or("invalid arguments")
-                    .trim_start_matches("error: ")
-            );
+            eprintln!("kennel: {}", one_line_clap_error(&e.render().to_string()));
             return ExitCode::from(2);
         }
     };

@@ -309,6 +309,35 @@ fn bad_input_fails_with_one_line_and_no_files() {
         &TINY.replace("types = [\"campus\"", "types = [\"moon\""),
     );
     fails_cleanly(&generate(&moon, &out, &[]), "scenes.types", &out);
+    // the same inside a multi-line array: still named by its key
+    let moon_lines = write_config(
+        &d,
+        "moon-lines.toml",
+        &TINY.replace(
+            "types = [\"campus\",",
+            "types = [\n  \"campus\",\n  \"moon\",",
+        ),
+    );
+    fails_cleanly(
+        &generate(&moon_lines, &out, &[]),
+        "key `scenes.types`",
+        &out,
+    );
+    // arguments: a missing one is named, flags of the other bench refused
+    for (args, needle) in [
+        (&["validate"][..], "<DIR>"),
+        (
+            &["bench", "--model-config", "m.toml", "--config", "c.toml"][..],
+            "cannot be used with",
+        ),
+        (&["bench", "--steps", "3"][..], "--model-config"),
+    ] {
+        let o = run(kennel().args(args));
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+        assert!(err.contains(needle), "'{needle}' not in: {err}");
+    }
     // outside the gait's envelope: 1.5 m/s at 2.3 Hz needs a 0.33 m stride
     let fast = write_config(
         &d,
@@ -365,6 +394,11 @@ fn bad_input_fails_with_one_line_and_no_files() {
     }
     // the same dataset again (e.g. a second shard) is accepted
     ok(&generate(&cfg, &good, &[]));
+    // so is an OUT holding only kennel's state directory: what a shard finds
+    // when another shard is preparing the same OUT, or one killed then
+    let started = d.join("started");
+    std::fs::create_dir_all(started.join(".kennel")).unwrap();
+    ok(&generate(&cfg, &started, &["--shard", "1/2"]));
 }
 
 /// Breaks the contents FORMAT.md specifies in files of dataset `a` (a copy

@@ -79,6 +79,14 @@ pub fn effective_config(opts: &GenerateOptions) -> Result<Config> {
     Config::load(opts.config.as_deref())?.with_overrides(&opts.overrides)
 }
 
+/// True for what kennel leaves in OUT before its config.toml is in place:
+/// its state directory and the temporary files of its writes. A shard that
+/// starts while another is preparing the same OUT, or a run killed then,
+/// finds only these.
+fn is_own_start(name: &str) -> bool {
+    name == STATE_DIR || name.contains(crate::dataset::atomic::TEMP_MARKER)
+}
+
 /// Checks that OUT may receive this dataset; creates it.
 fn prepare_out(out: &Path, cfg_toml: &str, dataset_json_text: &str) -> Result<()> {
     if out.exists() && !out.is_dir() {
@@ -100,8 +108,8 @@ fn prepare_out(out: &Path, cfg_toml: &str, dataset_json_text: &str) -> Result<()
     } else if out.is_dir()
         && std::fs::read_dir(out)
             .with_context(|| format!("cannot read {}", out.display()))?
-            .next()
-            .is_some()
+            .filter_map(|e| e.ok())
+            .any(|e| !is_own_start(&e.file_name().to_string_lossy()))
     {
         bail!(
             "output {} is not empty and holds no kennel dataset; choose an empty or new directory",
