@@ -39,14 +39,19 @@ lint:
 rust-test:
 	$(CARGO) test --workspace
 
-# The loader check runs the kennel binary the tests built (`cargo test` builds it
-# with the dev-dependencies' features; `cargo run` would rebuild burn and rapier
-# with other features, minutes on two cores).
+# A small generated dataset read as users read it: the SurroundOcc / EFFOcc
+# loaders' numpy and pickle calls (Python), and the OCam calibration as
+# OCamCalib's C reader takes it apart (cc: Rust's linker needs one anyway).
+# It runs the kennel binary the tests built (`cargo test` builds it with the
+# dev-dependencies' features; `cargo run` would rebuild burn and rapier with
+# other features, minutes on two cores).
 pycheck:
 	rm -rf target/pycheck
 	$(CARGO) test --workspace --no-run -q
 	$${CARGO_TARGET_DIR:-target}/debug/kennel generate --config configs/tiny.toml --out target/pycheck
 	$(PY) tests/python/check_loaders.py target/pycheck
+	$(CC) -std=c99 -Wall -o target/ocam_read tests/c/ocam_read.c
+	target/ocam_read target/pycheck/sequences/*/calib/pal_ocam.txt
 
 test: deps lint rust-test pycheck
 
