@@ -118,6 +118,10 @@ pub struct LidarPoint {
     pub world_hit_m: Vec3,
     /// Sensor origin in the world frame at the point's time.
     pub world_origin_m: Vec3,
+    /// The measured point in the world frame: `xyz_m` at the sensor's pose
+    /// at the point's time (angular and range noise included), what an
+    /// aggregation of the real sensor's sweeps holds.
+    pub world_point_m: Vec3,
     /// Class of the surface hit.
     pub class: u8,
     /// The moving actor hit (index into `Scene::actors`), `None` for static geometry.
@@ -204,6 +208,7 @@ fn scan_point(
         line: (g % 4) as u8,
         world_hit_m: hit.point_m,
         world_origin_m: origin,
+        world_point_m: origin + pose.transform_vector3(ideal) * range,
         class: hit.surface.class.id(),
         actor: wh.actor.map(|a| a as u16),
     })
@@ -332,6 +337,10 @@ mod tests {
             .sum::<f64>()
             / n;
         let rms_deg = mean_sq.sqrt().to_degrees();
+        // the measured point in the world is the reported one (identity pose)
+        for p in &pts {
+            assert!((p.world_point_m - (p.world_origin_m + p.xyz_m)).length() < 1e-5);
+        }
         let want = ANGULAR_NOISE_DEG as f64 * 2f64.sqrt();
         assert!(
             (rms_deg / want - 1.0).abs() < 0.03,

@@ -286,9 +286,9 @@ pub fn labelled_points(points: &[LidarPoint], scene: &Scene, frame_time_s: f64) 
     let mut out = SweepLabels::default();
     let terrain = |x: f32, y: f32| scene.terrain_height_m(x, y);
     for p in points {
-        // the measured point in the world: along the ray from the sensor origin at its own time
-        let world = p.world_origin_m
-            + (p.world_hit_m - p.world_origin_m).normalize_or_zero() * p.xyz_m.length();
+        // the measured point in the world (range and angular noise), as
+        // the real protocol aggregates the sensor's points
+        let world = p.world_point_m;
         match p.actor {
             None => {
                 out.static_m.push(world);
