@@ -252,8 +252,21 @@ impl Config {
         fix(&mut self.rig.lidar_pattern_file);
     }
 
-    /// Applies command-line overrides and re-validates.
+    /// Applies command-line overrides and re-validates; an error names the
+    /// flags given (`command line (--jitter 9): robot.jitter = 9: ...`).
     pub fn with_overrides(mut self, o: &Overrides) -> Result<Config> {
+        let mut flags = Vec::new();
+        let mut flag = |name: &str, v: Option<String>| {
+            if let Some(v) = v {
+                flags.push(format!("--{name} {v}"));
+            }
+        };
+        flag("sequences", o.sequences.map(|v| v.to_string()));
+        flag("frames", o.frames.map(|v| v.to_string()));
+        flag("seed", o.seed.map(|v| v.to_string()));
+        flag("scene", o.scene.map(|v| v.name().to_string()));
+        flag("lighting", o.lighting.map(|v| v.name().to_string()));
+        flag("jitter", o.jitter.map(|v| v.to_string()));
         if let Some(v) = o.sequences {
             self.dataset.sequences = v;
         }
@@ -275,7 +288,12 @@ impl Config {
         if let Some(v) = o.jitter {
             self.robot.jitter = v;
         }
-        self.validate("command line")?;
+        let origin = if flags.is_empty() {
+            "command line".to_string()
+        } else {
+            format!("command line ({})", flags.join(" "))
+        };
+        self.validate(&origin)?;
         Ok(self)
     }
 

@@ -369,7 +369,7 @@ fn bad_input_fails_with_one_line_and_no_files() {
     fails_cleanly(&generate(&cfg, &out, &["--scene", "moon"]), "moon", &out);
     fails_cleanly(
         &generate(&cfg, &out, &["--jitter", "9"]),
-        "robot.jitter",
+        "command line (--jitter 9): robot.jitter = 9",
         &out,
     );
     let asset = write_config(&d, "asset.toml", &TINY.replace("lighting = \"alternate\"", "lighting = \"alternate\"\n\n[[scenes.assets]]\nfile = \"no/such/bench.glb\"\ncount = 2"));
