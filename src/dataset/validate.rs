@@ -6,7 +6,7 @@ use super::atomic::{sha256_hex, FileRecord};
 use super::index::{dataset_config, expected_files};
 use super::layout::{CONFIG_TOML, DATASET_JSON, INFO_FILES, MANIFEST};
 use super::validate_infos::check_infos;
-use super::validate_text::check_text;
+use super::validate_text::{calib_matches_config, check_text};
 use crate::config::Config;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -59,6 +59,7 @@ pub fn validate(out: &Path) -> Vec<String> {
         .collect();
     problems.append(&mut file_problems);
     problems.extend(check_infos(out, &cfg));
+    problems.extend(calib_matches_config(out, &cfg));
     // occ (SurroundOcc rows) and occ3d semantics must describe the same labels
     let frames: Vec<(String, u32)> = (0..cfg.dataset.sequences)
         .flat_map(|i| (0..cfg.dataset.frames).map(move |k| (i, k)))

@@ -1,6 +1,6 @@
 //! `kennel validate`'s checks of the text files: the tables (poses, IMU,
 //! jitter, trace), the calibration files (read as their users' tools read
-//! them, then compared with the calibration the dataset's config gives) and
+//! them, and compared once per dataset with the calibration its config gives) and
 //! dataset.json's contents (FORMAT.md).
 
 use super::calib::calib_files;
@@ -8,10 +8,11 @@ use super::calib_text::{read_extrinsic_txt, read_intrinsic_txt, read_ocam_txt};
 use super::tables::{parse_csv, IMU_HEADER, JITTER_HEADER, POSES_HEADER, TRACE_HEADER};
 use crate::config::Config;
 use crate::pipeline::frame::FRAME_PERIOD_S;
+use crate::pipeline::sequence::rig_of;
 use kennel_render::ocam::OcamModel;
 use kennel_render::pinhole::PinholeModel;
-use kennel_render::rig::Rig;
 use serde_json::Value;
+use std::path::Path;
 
 /// FORMAT.md: imu.csv is sampled at 200 Hz or more.
 const IMU_MAX_PERIOD_S: f64 = 1.0 / 200.0;
@@ -113,9 +114,8 @@ fn check_imu(cfg: &Config, text: &str) -> Result<(), String> {
     Ok(())
 }
 
-/// A calib/ file: read as its users read it, then compared with the
-/// calibration of the dataset's config (resolution divisor, LiDAR mounting
-/// yaw, camera latency), byte for byte.
+/// A calib/ file, read as its users read it (its agreement with the
+/// config: [`calib_matches_config`]).
 fn check_calib(cfg: &Config, file: &str, text: &str) -> Result<(), String> {
     let d = cfg.rig.resolution_divisor;
     let ocam = OcamModel::pal(d);
@@ -140,19 +140,33 @@ fn check_calib(cfg: &Config, file: &str, text: &str) -> Result<(), String> {
         }
         _ => {}
     }
-    let rig = Rig::panommocc(cfg.rig.lidar_mount_yaw_deg, cfg.rig.camera_latency_s);
+    Ok(())
+}
+
+/// Every sequence's calib/ files equal, byte for byte, the calibration of
+/// the dataset's config (resolution divisor, LiDAR mounting yaw, camera
+/// latency), built once. Files that cannot be read are reported elsewhere.
+pub fn calib_matches_config(out: &Path, cfg: &Config) -> Vec<String> {
+    let d = cfg.rig.resolution_divisor;
     let want = calib_files(
-        &ocam,
+        &OcamModel::pal(d),
         &PinholeModel::thermal(d),
         &PinholeModel::polar(d),
-        &rig,
+        &rig_of(cfg),
     );
-    match want.iter().find(|(f, _)| *f == file) {
-        Some((_, t)) if t != text => Err(
-            "differs from the calibration of the dataset's config.toml (rig, resolution)".into(),
-        ),
-        _ => Ok(()),
+    let mut problems = Vec::new();
+    for i in 0..cfg.dataset.sequences {
+        for (file, text) in &want {
+            let rel = format!("sequences/{}/calib/{file}", cfg.sequence_name(i));
+            match std::fs::read_to_string(out.join(&rel)) {
+                Ok(t) if t != *text => problems.push(format!(
+                    "{rel}: differs from the calibration of the dataset's config.toml (rig, resolution)"
+                )),
+                _ => {}
+            }
+        }
     }
+    problems
 }
 
 /// dataset.json: the contents FORMAT.md names, agreeing with config.toml.
