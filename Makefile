@@ -15,7 +15,8 @@ export MIMALLOC_PURGE_DELAY ?= -1
 
 # System packages: Python 3 with numpy for the loader check, and a Vulkan
 # driver for the wgpu renderer (rig.renderer = "wgpu") and its tests: Mesa's
-# lavapipe (mesa-vulkan-drivers) runs Vulkan on the CPU.
+# lavapipe (mesa-vulkan-drivers) runs Vulkan on the CPU; cmake and nasm
+# build the vendored libjpeg-turbo (the JPEG encoder) with its SIMD code.
 # apt-get needs root: through sudo when make does not run as root
 SUDO ?= $(shell [ "$$(id -u)" -eq 0 ] || echo sudo)
 APT = $(SUDO) apt-get
@@ -24,6 +25,7 @@ deps:
 	@command -v $(CARGO) >/dev/null || { echo "kennel needs a Rust toolchain (cargo, rustc >= 1.85): see https://rustup.rs"; exit 1; }
 	@command -v $(PY) >/dev/null || { $(APT) update -qq && $(APT) install -y -qq python3 python3-pip; }
 	@$(PY) -c 'import numpy' 2>/dev/null || $(PY) -m pip install -q numpy 2>/dev/null || { $(APT) update -qq && $(APT) install -y -qq python3-numpy; }
+	@command -v cmake >/dev/null && command -v nasm >/dev/null || { $(APT) update -qq && $(APT) install -y -qq cmake nasm; }
 	@ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 || ls /usr/share/vulkan/icd.d/nvidia_icd.json >/dev/null 2>&1 || { $(APT) update -qq && $(APT) install -y -qq mesa-vulkan-drivers; }
 
 demo: deps
@@ -55,7 +57,7 @@ pycheck:
 
 test: deps lint rust-test pycheck
 
-bench:
+bench: deps
 	$(CARGO) build --release
 	./target/release/kennel bench
 

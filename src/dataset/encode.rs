@@ -7,17 +7,30 @@ use image::{ExtendedColorType, ImageEncoder};
 use npyz::WriterBuilder;
 use std::io::{Cursor, Write};
 
-/// JPEG of an RGB8 image (4:2:0 chroma subsampling, as cameras write).
+/// JPEG of an RGB8 image (4:2:0 chroma subsampling, as cameras write;
+/// libjpeg-turbo's accurate integer DCT, baseline Huffman tables).
 ///
-/// Encoded with the `jpeg-encoder` crate on its scalar code path, so the bytes do
-/// not depend on the CPU's vector extensions.
+/// libjpeg-turbo's SIMD paths give the bytes of its plain C path for these
+/// settings, so the bytes do not depend on the CPU's vector extensions
+/// (`jpeg_bytes_do_not_depend_on_simd` checks it).
 pub fn jpeg_rgb(width: u32, height: u32, rgb: &[u8], quality: u8) -> Result<Vec<u8>> {
-    let mut buf = Vec::new();
-    let (w, h) = (u16::try_from(width)?, u16::try_from(height)?);
-    let mut enc = jpeg_encoder::Encoder::new(&mut buf, quality);
-    enc.set_sampling_factor(jpeg_encoder::SamplingFactor::F_2_2);
-    enc.encode(rgb, w, h, jpeg_encoder::ColorType::Rgb)?;
-    Ok(buf)
+    let (w, h) = (width as usize, height as usize);
+    anyhow::ensure!(
+        rgb.len() == w * h * 3,
+        "JPEG of {w} x {h} RGB pixels given {} bytes",
+        rgb.len()
+    );
+    let mut c = turbojpeg::Compressor::new()?;
+    c.set_quality(i32::from(quality))?;
+    c.set_subsamp(turbojpeg::Subsamp::Sub2x2)?;
+    let image = turbojpeg::Image {
+        pixels: rgb,
+        width: w,
+        pitch: w * 3,
+        height: h,
+        format: turbojpeg::PixelFormat::RGB,
+    };
+    Ok(c.compress_to_vec(image)?)
 }
 
 fn png(width: u32, height: u32, data: &[u8], color: ExtendedColorType) -> Result<Vec<u8>> {
@@ -158,32 +171,86 @@ mod tests {
             .collect()
     }
 
-    /// The JPEG bytes are `jpeg-encoder`'s scalar path's, whatever the CPU.
-    /// Its `simd` feature (an AVX2 path chosen at run time) gives other
-    /// bytes for the two wider images here (checked on this build's AVX2
-    /// machine), so a dataset would depend on the machine that wrote it: the
-    /// feature stays off, and this test fails where it gets turned on. The
-    /// hashes are the scalar path's; 101 and 7 pixels wide take the encoder's
-    /// partial blocks.
-    #[test]
-    fn jpeg_bytes_are_the_scalar_paths() {
+    /// SHA-256 of the JPEGs of the test images, one per line: 2448 wide
+    /// (the PAL's width), and 101 and 7 wide, which take partial blocks.
+    fn jpeg_hashes() -> String {
         use sha2::{Digest, Sha256};
-        let hash = |w: usize, h: usize| {
-            let jpg = jpeg_rgb(w as u32, h as u32, &test_rgb(w, h), 92).unwrap();
-            format!("{:x}", Sha256::digest(&jpg))
-        };
-        let got: Vec<String> = [(2448, 64), (101, 37), (7, 5)]
+        [(2448, 64), (101, 37), (7, 5)]
             .iter()
-            .map(|&(w, h)| hash(w, h))
-            .collect();
+            .map(|&(w, h)| {
+                let jpg = jpeg_rgb(w as u32, h as u32, &test_rgb(w, h), 92).unwrap();
+                format!("{:x}\n", Sha256::digest(&jpg))
+            })
+            .collect()
+    }
+
+    /// The parent's child (run by `jpeg_bytes_do_not_depend_on_simd` with
+    /// libjpeg-turbo's SIMD forced off or to SSE2): prints the hashes.
+    #[test]
+    #[ignore = "run by jpeg_bytes_do_not_depend_on_simd in a child process"]
+    fn jpeg_hashes_of_a_child() {
+        println!("hashes:\n{}", jpeg_hashes());
+    }
+
+    /// libjpeg-turbo picks its SIMD path (AVX2, SSE2 or none) at run time,
+    /// from the CPU and the JSIMD_FORCE* variables it reads once: the same
+    /// bytes from each, so a dataset does not depend on the machine that
+    /// wrote it. The hashes are also pinned (libjpeg-turbo 3.1.0): an
+    /// upgrade that changes the bytes fails here.
+    #[test]
+    fn jpeg_bytes_do_not_depend_on_simd() {
+        let here = jpeg_hashes();
         assert_eq!(
-            got,
-            [
-                "a2b3d7d08e9e20f0574bbc967b7429824a3847ee87152a1b3dd7f7eda6e6e599",
-                "bcacdb8c51b73ac446ade0fa7962c1627fe6db841799de415b25d2a35ab1af83",
-                "d7766a434b36cfb071e105bc43e93bedec227377afe375a5f25e8cb22c5c93b0",
-            ]
+            here,
+            concat!(
+                "50a1126777a10649bc6768918fca1205fa0236d386c2696504ca4c48ff2e7c18\n",
+                "0f4d6c515b06c0dc914d342aac50c71b598f1b6359b1ef6cec8316b1ea9b6c55\n",
+                "f6f09c0b1ef97818d25efb3f8711f6e54a3c3cf27c059f87d4105b0fe2631b63\n",
+            )
         );
+        let exe = std::env::current_exe().unwrap();
+        let name = format!("{}::jpeg_hashes_of_a_child", module_path!())
+            .split_once("::")
+            .unwrap()
+            .1
+            .to_string();
+        for force in ["JSIMD_FORCENONE", "JSIMD_FORCESSE2"] {
+            let out = std::process::Command::new(&exe)
+                .args([
+                    "--exact",
+                    &name,
+                    "--ignored",
+                    "--nocapture",
+                    "--test-threads=1",
+                ])
+                .env(force, "1")
+                .output()
+                .unwrap();
+            let text = String::from_utf8_lossy(&out.stdout);
+            assert!(out.status.success(), "{force}: {text}");
+            let (_, child) = text.split_once("hashes:\n").expect("the child's hashes");
+            assert!(child.starts_with(&here), "{force}: {child} against {here}");
+        }
+    }
+
+    #[test]
+    fn jpegs_decode_close_to_their_pixels_and_refuse_a_short_buffer() {
+        let (w, h) = (101usize, 37usize);
+        let rgb = test_rgb(w, h);
+        let jpg = jpeg_rgb(w as u32, h as u32, &rgb, 92).unwrap();
+        let back = image::load_from_memory(&jpg).unwrap().into_rgb8();
+        assert_eq!(back.dimensions(), (w as u32, h as u32));
+        // PSNR of quality 92 on a smooth image with noise: above 30 dB
+        let mse = rgb
+            .iter()
+            .zip(back.as_raw())
+            .map(|(&a, &b)| (a as f64 - b as f64).powi(2))
+            .sum::<f64>()
+            / rgb.len() as f64;
+        let psnr = 10.0 * (255.0f64 * 255.0 / mse).log10();
+        assert!(psnr > 30.0, "{psnr} dB");
+        let err = jpeg_rgb(w as u32, h as u32, &rgb[..rgb.len() - 1], 92).unwrap_err();
+        assert!(err.to_string().contains("101 x 37"), "{err}");
     }
 
     #[test]
