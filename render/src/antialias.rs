@@ -10,8 +10,9 @@
 //! along the central differences of its neighbours' rays, so any camera
 //! model works without knowing it. They are cast by the G-buffer's source:
 //! against the BVH for the ray caster, through the frame's rasterized views
-//! for the rasterizers (`resolve::FrameVisibility`; there 0.2-0.5 % of the edge pixels'
-//! sub-pixel samples see another surface than a BVH ray would, at
+//! for the rasterizers (`resolve::FrameVisibility`, by the sub-pixel rays'
+//! rule of `resolve`; there 1.6-2.1 % of the edge pixels' sub-pixel samples
+//! at full resolution see another surface than a BVH ray would, at
 //! silhouettes finer than a texel). A sub-pixel sample on the centre's
 //! surface (same surface, range within 5 %, normal within 18 degrees) takes
 //! the centre's sun shadow and lamp light; the others get their own tests.

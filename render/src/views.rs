@@ -41,6 +41,13 @@ impl View {
     /// The texel a view-frame direction passes through (None outside the view
     /// or behind it).
     pub fn texel(&self, d_view: Vec3) -> Option<(u32, u32)> {
+        self.texel_quadrant(d_view).map(|(x, y, _)| (x, y))
+    }
+
+    /// [`View::texel`] and the quadrant of it the direction crosses, as
+    /// [`TexelRef::quadrant`]: bit 0 right of the texel's centre (or on
+    /// it), bit 1 below it.
+    pub fn texel_quadrant(&self, d_view: Vec3) -> Option<(u32, u32, u8)> {
         if d_view.z <= 0.0 {
             return None;
         }
@@ -48,7 +55,10 @@ impl View {
         let x = (u - self.u0) / (self.u1 - self.u0) * self.width as f32;
         let y = (self.v1 - v) / (self.v1 - self.v0) * self.height as f32;
         // the floors without libm's `floorf` (twice per sub-pixel sample)
-        Some((floor_index(x, self.width)?, floor_index(y, self.height)?))
+        let (tx, ty) = (floor_index(x, self.width)?, floor_index(y, self.height)?);
+        // texel t's centre is at t + 0.5
+        let (right, below) = (x >= tx as f32 + 0.5, y >= ty as f32 + 0.5);
+        Some((tx, ty, u8::from(right) | u8::from(below) << 1))
     }
 }
 
@@ -59,6 +69,10 @@ pub struct TexelRef {
     pub view: u16,
     pub x: u16,
     pub y: u16,
+    /// The quadrant of the texel the ray crosses: bit 0 right of its
+    /// centre, bit 1 below it (the 2 x 2 texels whose centres surround the
+    /// crossing are this one and its neighbours towards those sides).
+    pub quadrant: u8,
 }
 
 /// The views of one camera and, per ray, the texel it reads.
@@ -72,11 +86,12 @@ pub struct ViewPlan {
 impl ViewPlan {
     /// The texel of view `view` that the view-frame direction `d_view` passes through.
     pub fn texel_ref(&self, view: u16, d_view: Vec3) -> Option<TexelRef> {
-        let (x, y) = self.views[view as usize].texel(d_view)?;
+        let (x, y, quadrant) = self.views[view as usize].texel_quadrant(d_view)?;
         Some(TexelRef {
             view,
             x: x as u16,
             y: y as u16,
+            quadrant,
         })
     }
 }
@@ -308,7 +323,7 @@ impl ViewPlan {
 #[cfg(test)]
 mod tests {
     #[test]
-    fn the_texel_without_floor_is_the_floor_rule() {
+    fn the_texel_and_its_quadrant_without_floor_are_the_floor_rule() {
         let view = View {
             camera_from_view: Mat3::IDENTITY,
             u0: -0.7,
@@ -319,15 +334,18 @@ mod tests {
             height: 23,
         };
         // the rule written out: floor each coordinate, keep it inside the view
-        let by_floor = |d: Vec3| -> Option<(u32, u32)> {
+        // and the quadrant: the fractions from 0.5 on are right and below
+        let by_floor = |d: Vec3| -> Option<(u32, u32, u8)> {
             if d.z <= 0.0 {
                 return None;
             }
             let (u, v) = (d.x / d.z, d.y / d.z);
-            let x = ((u - view.u0) / (view.u1 - view.u0) * view.width as f32).floor();
-            let y = ((view.v1 - v) / (view.v1 - view.v0) * view.height as f32).floor();
-            (x >= 0.0 && y >= 0.0 && x < view.width as f32 && y < view.height as f32)
-                .then_some((x as u32, y as u32))
+            let x = (u - view.u0) / (view.u1 - view.u0) * view.width as f32;
+            let y = (view.v1 - v) / (view.v1 - view.v0) * view.height as f32;
+            let (fx, fy) = (x.floor(), y.floor());
+            let quadrant = u8::from(x - fx >= 0.5) | u8::from(y - fy >= 0.5) << 1;
+            (fx >= 0.0 && fy >= 0.0 && fx < view.width as f32 && fy < view.height as f32)
+                .then_some((fx as u32, fy as u32, quadrant))
         };
         let mut dirs = vec![
             Vec3::new(-0.7, 0.5, 1.0),
@@ -347,9 +365,17 @@ mod tests {
             let v = view.v1 - (view.v1 - view.v0) * j as f32 / view.height as f32;
             dirs.push(Vec3::new(u, v, 1.0) * (1.0 + (k % 7) as f32));
         }
+        let mut quadrants = [0usize; 4];
         for d in dirs {
-            assert_eq!(view.texel(d), by_floor(d), "{d}");
+            let want = by_floor(d);
+            assert_eq!(view.texel_quadrant(d), want, "{d}");
+            assert_eq!(view.texel(d), want.map(|(x, y, _)| (x, y)), "{d}");
+            if let Some((_, _, q)) = want {
+                quadrants[q as usize] += 1;
+            }
         }
+        // the sweep crosses all four quadrants
+        assert!(quadrants.iter().all(|&n| n > 1000), "{quadrants:?}");
     }
 
     use super::*;
