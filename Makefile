@@ -63,7 +63,7 @@ bench: deps
 
 # What scripts/gpu_bench.sh needs on a GPU machine without a toolchain or
 # network: the release binaries (stripped) and Debian's Vulkan loader packages.
-gpu-kit:
+gpu-kit: deps
 	$(CARGO) build --release
 	$(CARGO) build --release -p kennel-render --example sensor_bench --example texture_bench
 	mkdir -p .devbin .gl

@@ -15,7 +15,12 @@
 //! at full resolution see another surface than a BVH ray would, at
 //! silhouettes finer than a texel). A sub-pixel sample on the centre's
 //! surface (same surface, range within 5 %, normal within 18 degrees) takes
-//! the centre's sun shadow and lamp light; the others get their own tests.
+//! the centre's sun shadow and lamp light; the others get their own sun
+//! shadow test, and the lamp light of the first of the four neighbouring
+//! pixels on whose surface they lie (across an edge, most do: at night on
+//! the campus 65 % fewer lamp tests, the anti-aliasing 1.1-1.2x faster; the
+//! polarization image 0.16-0.18 % of the pixels other, by 3 codes on average)
+//! or, where none is, their own lamp tests.
 //! The labels (class, instance, depth) keep the pixel centre's sample.
 //!
 //! The polarization camera's edge pixels take their four samples instead
@@ -118,6 +123,19 @@ impl EdgeSamples {
             slot[i] = (k * PER_PIXEL) as u32;
         }
         let origin = g.origin_world_m;
+        // the first of pixel i's four neighbours on whose surface sample x lies
+        let neighbour_of = |x: &GSample, i: usize| -> Option<usize> {
+            let (px, py) = (i % w, i / w);
+            [
+                (px + 1 < w).then(|| i + 1),
+                (px > 0).then(|| i - 1),
+                (py + 1 < h).then(|| i + w),
+                (py > 0).then(|| i - w),
+            ]
+            .into_iter()
+            .flatten()
+            .find(|&j| on_same_surface(x, &s[j]))
+        };
         // collected per pixel into a vector of its exact size (a flat map
         // grew it, with copies and fresh zeroed pages: 4 % of kennel bench's
         // cycles), then flattened in place
@@ -132,6 +150,9 @@ impl EdgeSamples {
                         if on_same_surface(&x, &c) {
                             (x.sun_visible, x.lamp_irradiance_rgb, x.lamp_glint_rgb) =
                                 (c.sun_visible, c.lamp_irradiance_rgb, c.lamp_glint_rgb);
+                        } else if let Some(j) = neighbour_of(&x, i) {
+                            (x.lamp_irradiance_rgb, x.lamp_glint_rgb) =
+                                (s[j].lamp_irradiance_rgb, s[j].lamp_glint_rgb);
                         }
                         x
                     }
@@ -149,25 +170,38 @@ impl EdgeSamples {
             })
             .collect();
         let mut samples = samples.into_flattened();
-        // shadows and lamp light of the samples off the centre's surface
-        // (the centre's own, first of the spread layout, has them)
-        let own: Vec<usize> = (0..samples.len())
+        // the sun shadows of the samples off the centre's surface (the
+        // centre's own, first of the spread layout, has them), and the lamp
+        // light of those off every neighbour's surface too
+        let off_centre: Vec<usize> = (0..samples.len())
             .filter(|&k| {
                 let centre = &s[edges[k / PER_PIXEL]];
                 let is_centre = layout == SubpixelLayout::Spread && k % PER_PIXEL == 0;
                 !is_centre && !on_same_surface(&samples[k], centre)
             })
             .collect();
-        let mut sub = GBuffer {
-            width: own.len() as u32,
+        let unlit: Vec<usize> = off_centre
+            .iter()
+            .copied()
+            .filter(|&k| neighbour_of(&samples[k], edges[k / PER_PIXEL]).is_none())
+            .collect();
+        let tested = |picked: &[usize], samples: &[GSample]| GBuffer {
+            width: picked.len() as u32,
             height: 1,
             origin_world_m: origin,
-            samples: own.iter().map(|&k| samples[k]).collect(),
+            samples: picked.iter().map(|&k| samples[k]).collect(),
         };
-        sub.add_shadows(world, lamp_face, ShadowSampling::EveryPixel);
-        // taken out: this odd-sized buffer goes to the allocator, not the pool
-        for (&k, x) in own.iter().zip(std::mem::take(&mut sub.samples)) {
-            samples[k] = x;
+        let mut sun = tested(&off_centre, &samples);
+        sun.add_sun_shadows(world, ShadowSampling::EveryPixel);
+        // taken out: these odd-sized buffers go to the allocator, not the pool
+        for (&k, x) in off_centre.iter().zip(std::mem::take(&mut sun.samples)) {
+            samples[k].sun_visible = x.sun_visible;
+        }
+        let mut lamps = tested(&unlit, &samples);
+        lamps.add_lamp_light(world, lamp_face, ShadowSampling::EveryPixel);
+        for (&k, x) in unlit.iter().zip(std::mem::take(&mut lamps.samples)) {
+            (samples[k].lamp_irradiance_rgb, samples[k].lamp_glint_rgb) =
+                (x.lamp_irradiance_rgb, x.lamp_glint_rgb);
         }
         EdgeSamples {
             slot,

@@ -247,3 +247,64 @@ fn polarizer_micro_pixels_see_their_own_quarter_and_edges_read_falsely_polarized
         "{own} vs {common}"
     );
 }
+
+/// The lamp light the anti-aliasing gives its sub-pixel samples (the
+/// centre's, a neighbour's or their own test's) against every sample's own
+/// test, at night on the urban street through the polarization camera.
+#[test]
+fn at_night_off_centre_samples_take_lamp_light_close_to_their_own_tests() {
+    use glam::{Affine3A, Mat3};
+    use kennel_render::pinhole::PinholeModel;
+    use kennel_render::shadows::ShadowSampling;
+    let scene = Scene::generate(SceneType::UrbanStreet, Lighting::Night, 3).unwrap();
+    let world = WorldAt::new(&scene, 4.0);
+    let p = scene.route_m[scene.route_m.len() / 3];
+    let ground = scene.terrain_height_m(p.x, p.y);
+    let forward = Quat::from_rotation_z(0.4)
+        * Quat::from_mat3(&Mat3::from_cols(Vec3::NEG_Y, Vec3::NEG_Z, Vec3::X));
+    let pose = Affine3A::from_rotation_translation(forward, Vec3::new(p.x, p.y, ground + 0.5));
+    let rays = kennel_render::pinhole_rays(&PinholeModel::polar(2));
+    let mut g = GBuffer::render(&world, &pose, &rays);
+    g.add_shadows(&world, 64, ShadowSampling::Anchored);
+    let origin = Vec3::from(pose.translation);
+    let cast =
+        |_: usize, d: Vec3| cast_sample(&world, origin, pose.transform_vector3(d).normalize());
+    let aa = EdgeSamples::new(&world, &rays, &g, 64, SubpixelLayout::Spread, &cast);
+    // the sub-pixel samples with their lamp light as the anti-aliasing set
+    // it, against each one's own lamp test
+    let subs: Vec<_> = (0..g.samples.len())
+        .filter_map(|i| aa.of_pixel(i))
+        .flat_map(|sub| sub[1..].iter().copied())
+        .filter(|x| x.surface.is_some())
+        .collect();
+    let mut own = GBuffer {
+        width: subs.len() as u32,
+        height: 1,
+        origin_world_m: origin,
+        samples: subs.clone(),
+    };
+    own.add_lamp_light(&world, 64, ShadowSampling::EveryPixel);
+    let (mut diff, mut total, mut off) = (0.0f64, 0.0f64, 0usize);
+    for (a, b) in subs.iter().zip(&own.samples) {
+        let (a, b) = (
+            a.lamp_irradiance_rgb.unpack(),
+            b.lamp_irradiance_rgb.unpack(),
+        );
+        diff += (a - b).abs().element_sum() as f64;
+        total += b.element_sum() as f64;
+        off += usize::from((a - b).abs().max_element() > 0.1 * b.max_element().max(1e-3));
+    }
+    let share = off as f64 / subs.len() as f64;
+    eprintln!(
+        "{} sub-pixel samples on surfaces: lamp light off its own test by {:.4} of the total, {:.4} of them by over 10 %",
+        subs.len(),
+        diff / total,
+        share
+    );
+    assert!(subs.len() > 5000, "{}", subs.len());
+    assert!(total > 0.0, "no lamp light in the view");
+    // measured: 0.046 of the total and 0.057 of the samples (taking the
+    // centre's alone, the rule before the neighbours': 0.036 and 0.046)
+    assert!(diff / total < 0.06, "{}", diff / total);
+    assert!(share < 0.07, "{share}");
+}
