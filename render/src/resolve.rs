@@ -110,41 +110,22 @@ impl Visibility {
 }
 
 /// The ids of the 3 x 3 texels around texel (`x`, `y`) of a `width` x
-/// `height` view: its own, another one if there is one (the first in
-/// row-major order), and whether there are more than two distinct ids. The
-/// nine are gathered (coordinates clamped at the borders, which only repeats
-/// texels) and compared as a whole into a mask of those that differ from
-/// its own: one branch, on a uniform block (most texels), where a scan
-/// branched on every id and mispredicted on every edge.
+/// `height` view, summed up by [`distinct`] around the middle one (the
+/// first other in row-major order). Coordinates are clamped at the
+/// borders, which only repeats texels.
 fn neighbourhood(ids: &[u32], width: u32, height: u32, x: u32, y: u32) -> Neighbourhood {
     let (w, x, y) = (width as usize, x as usize, y as usize);
     let cols = [x.saturating_sub(1), x, (x + 1).min(w - 1)];
     let rows = [y.saturating_sub(1), y, (y + 1).min(height as usize - 1)];
     let around: [u32; 9] = std::array::from_fn(|k| ids[rows[k / 3] * w + cols[k % 3]]);
-    let own = around[4];
-    let differs = (0..9).fold(0u32, |m, k| m | u32::from(around[k] != own) << k);
-    if differs == 0 {
-        return Neighbourhood {
-            own,
-            other: None,
-            more: false,
-        };
-    }
-    // the first id that is not `own`
-    let other = around[differs.trailing_zeros() as usize];
-    let more = around.iter().any(|&id| id != own && id != other);
-    Neighbourhood {
-        own,
-        other: Some(other),
-        more,
-    }
+    distinct(around, 4)
 }
 
-/// The distinct ids of the 2 x 2 texels whose centres surround a ray's
-/// crossing of texel `t` of a `width` x `height` view (at the borders the
-/// block is clamped, which only repeats texels): the texel's own and
-/// another one if there is one, None for more than two.
-fn cell_ids(ids: &[u32], width: u32, height: u32, t: TexelRef) -> Option<(u32, Option<u32>)> {
+/// The ids of the 2 x 2 texels whose centres surround a ray's crossing of
+/// texel `t` of a `width` x `height` view (at the borders the block is
+/// clamped, which only repeats texels), summed up by [`distinct`] around
+/// the texel's own.
+fn cell(ids: &[u32], width: u32, height: u32, t: TexelRef) -> Neighbourhood {
     let (w, h, x, y) = (width as usize, height as usize, t.x as usize, t.y as usize);
     let x1 = match t.quadrant & 1 {
         0 => x.saturating_sub(1),
@@ -154,29 +135,46 @@ fn cell_ids(ids: &[u32], width: u32, height: u32, t: TexelRef) -> Option<(u32, O
         0 => y.saturating_sub(1),
         _ => (y + 1).min(h - 1),
     };
-    let four = [
-        ids[y * w + x],
-        ids[y * w + x1],
-        ids[y1 * w + x],
-        ids[y1 * w + x1],
-    ];
-    let own = four[0];
-    let mut other = None;
-    for &id in &four[1..] {
-        match other {
-            _ if id == own => {}
-            None => other = Some(id),
-            Some(o) if o != id => return None,
-            _ => {}
-        }
-    }
-    Some((own, other))
+    distinct(
+        [
+            ids[y * w + x],
+            ids[y * w + x1],
+            ids[y1 * w + x],
+            ids[y1 * w + x1],
+        ],
+        0,
+    )
 }
 
-/// What the 3 x 3 texels around a ray's texel saw (ids: triangle + 1, 0 for sky).
+/// Texel `own`'s id among `around`, the first other one if any, and
+/// whether there are more than two distinct ids. The block is compared as
+/// a whole into a mask of the ids that differ from its own: one branch on
+/// a uniform block (most texels), where a scan branched on every id and
+/// mispredicted on every edge.
+#[inline(always)]
+fn distinct<const N: usize>(around: [u32; N], own: usize) -> Neighbourhood {
+    let own = around[own];
+    let differs = (0..N).fold(0u32, |m, k| m | u32::from(around[k] != own) << k);
+    if differs == 0 {
+        return Neighbourhood {
+            own,
+            other: None,
+            more: false,
+        };
+    }
+    let other = around[differs.trailing_zeros() as usize];
+    let more = around.iter().any(|&id| id != own && id != other);
+    Neighbourhood {
+        own,
+        other: Some(other),
+        more,
+    }
+}
+
+/// What a block of texels saw (ids: triangle + 1, 0 for sky).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Neighbourhood {
-    /// The middle texel's.
+    /// The texel's own (the ray's, or the block's middle).
     own: u32,
     /// The first other id, if any.
     other: Option<u32>,
@@ -233,10 +231,14 @@ pub(crate) fn resolve(
     // four's, tested exactly
     let nine = !around.more;
     if around.more {
-        match cell_ids(view_ids, v.width, v.height, t).filter(|_| cells) {
-            Some((a, b)) => (own, other) = (a, b),
-            None => return cast(),
+        if !cells {
+            return cast();
         }
+        let four = cell(view_ids, v.width, v.height, t);
+        if four.more {
+            return cast();
+        }
+        (own, other) = (four.own, four.other);
     }
     let plane = |id: u32| {
         let t = id as usize - 1;
@@ -441,7 +443,11 @@ mod tests {
                     }
                 }
             }
-            (seen.len() <= 2).then(|| (seen[0], seen.get(1).copied()))
+            Neighbourhood {
+                own: seen[0],
+                other: seen.get(1).copied(),
+                more: seen.len() > 2,
+            }
         };
         let (w, h) = (7usize, 5usize);
         let ids: Vec<u32> = (0..w * h)
@@ -456,16 +462,18 @@ mod tests {
                     y: (i / w) as u16,
                     quadrant,
                 };
-                let got = cell_ids(&ids, w as u32, h as u32, t);
-                assert_eq!(
-                    got,
-                    reference(&ids, w, h, t),
-                    "texel {i} quadrant {quadrant}"
-                );
-                match got {
-                    Some((_, None)) => ones += 1,
-                    Some((_, Some(_))) => twos += 1,
-                    None => mores += 1,
+                let got = cell(&ids, w as u32, h as u32, t);
+                let want = reference(&ids, w, h, t);
+                // the reference's first other id is the block's first in
+                // row-major order, as the mask's; past two ids only `more` counts
+                assert_eq!(got.more, want.more, "texel {i} quadrant {quadrant}");
+                if !want.more {
+                    assert_eq!(got, want, "texel {i} quadrant {quadrant}");
+                }
+                match (got.more, got.other) {
+                    (false, None) => ones += 1,
+                    (false, Some(_)) => twos += 1,
+                    (true, _) => mores += 1,
                 }
             }
         }

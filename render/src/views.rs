@@ -322,6 +322,8 @@ impl ViewPlan {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
     fn the_texel_and_its_quadrant_without_floor_are_the_floor_rule() {
         let view = View {
@@ -377,8 +379,6 @@ mod tests {
         // the sweep crosses all four quadrants
         assert!(quadrants.iter().all(|&n| n > 1000), "{quadrants:?}");
     }
-
-    use super::*;
 
     fn fan(width: u32, height: u32, hfov_rad: f32, vfov_rad: f32) -> CameraRays {
         // a spherical grid around +x (azimuth about z, elevation)
