@@ -173,7 +173,10 @@ impl EdgeSamples {
         // the sun shadows of the samples off the centre's surface (the
         // centre's own, first of the spread layout, has them), and the lamp
         // light of those off every neighbour's surface too
+        // (in parallel: serial, these scans were 1.8-9 ms a camera a frame,
+        // which a single frame's wall time waited for)
         let off_centre: Vec<usize> = (0..samples.len())
+            .into_par_iter()
             .filter(|&k| {
                 let centre = &s[edges[k / PER_PIXEL]];
                 let is_centre = layout == SubpixelLayout::Spread && k % PER_PIXEL == 0;
@@ -181,7 +184,7 @@ impl EdgeSamples {
             })
             .collect();
         let unlit: Vec<usize> = off_centre
-            .iter()
+            .par_iter()
             .copied()
             .filter(|&k| neighbour_of(&samples[k], edges[k / PER_PIXEL]).is_none())
             .collect();
