@@ -173,8 +173,8 @@ impl EdgeSamples {
         // the sun shadows of the samples off the centre's surface (the
         // centre's own, first of the spread layout, has them), and the lamp
         // light of those off every neighbour's surface too
-        // (in parallel: serial, these scans were 1.8-9 ms a camera a frame,
-        // which a single frame's wall time waited for)
+        // (in parallel: serial, one frame's wall time waited 2.4-9.0 ms a
+        // camera for these scans)
         let off_centre: Vec<usize> = (0..samples.len())
             .into_par_iter()
             .filter(|&k| {
