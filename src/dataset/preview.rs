@@ -2,7 +2,7 @@
 //! polarization (S0, DoLP, AoLP), LiDAR and occupancy bird's-eye views with
 //! the class legend, and the sequence's jitter trace.
 
-use super::draw::draw_text;
+use super::draw::{draw_label, draw_text};
 use super::index::dataset_config;
 use super::layout::frame_file;
 use super::stokes::{aolp, cell_stokes, dolp};
@@ -18,7 +18,7 @@ const TEXT: Rgb<u8> = Rgb([235, 235, 235]);
 fn paste(canvas: &mut RgbImage, tile: &RgbImage, x: u32, y: u32, w: u32, h: u32, title: &str) {
     let scaled = imageops::resize(tile, w, h, imageops::FilterType::Triangle);
     imageops::replace(canvas, &scaled, x as i64, y as i64);
-    draw_text(canvas, x + 6, y + 6, title, TEXT, 2);
+    draw_label(canvas, x + 3, y + 3, title, TEXT, 2);
 }
 
 fn load_rgb(path: &Path) -> Result<RgbImage> {
@@ -46,7 +46,10 @@ fn polar_tiles(path: &Path) -> Result<[RgbImage; 3]> {
             let aolp = aolp(s); // -pi/2 .. pi/2
             let g = (s0 / 8.0).clamp(0.0, 255.0) as u8;
             out[0].put_pixel(x, y, Rgb([g, g, g]));
-            let d = (dolp * 4.0 * 255.0).clamp(0.0, 255.0) as u8;
+            // linear over 0 .. 1, as polarization viewers show it: a day
+            // scene's median is about 0.25 and its sky 0.5-0.7, which a
+            // stronger gain turned white
+            let d = (dolp * 255.0).clamp(0.0, 255.0) as u8;
             out[1].put_pixel(x, y, Rgb([d, d, d]));
             let hue = (aolp / std::f32::consts::PI + 0.5) * 6.0;
             let v = (dolp * 8.0).clamp(0.15, 1.0) * 255.0;
@@ -227,7 +230,7 @@ pub fn preview(out: &Path, sequence: Option<&str>, frame: u32, png: &Path) -> Re
     let y2 = y1 + 256;
     let [s0, dolp, aolp] = polar_tiles(&f("polar", "png"))?;
     paste(&mut canvas, &s0, 0, y2, 612, 512, "polar S0");
-    paste(&mut canvas, &dolp, 616, y2, 612, 512, "DoLP x4");
+    paste(&mut canvas, &dolp, 616, y2, 612, 512, "DoLP 0-1");
     paste(&mut canvas, &aolp, 1232, y2, 612, 512, "AoLP (hue)");
     let y3 = y2 + 512;
     paste(
