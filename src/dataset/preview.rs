@@ -27,37 +27,48 @@ fn load_rgb(path: &Path) -> Result<RgbImage> {
         .into_rgb8())
 }
 
+/// A 2 x 2 cell's largest S0: four pixels at 255 under each of the four angles, halved.
+const MAX_CELL_S0: f32 = 2040.0;
+
 /// S0, DoLP and AoLP images (half size) from the PolarizedAngles RGBA mosaic.
 fn polar_tiles(path: &Path) -> Result<[RgbImage; 3]> {
     let im = image::open(path)
         .with_context(|| format!("cannot read {}", path.display()))?
         .into_rgba8();
+    Ok(polar_tiles_of(&im))
+}
+
+/// [`polar_tiles`] of a decoded mosaic. S0 is linear in the raw data, so a
+/// night frame's is nearly black at a linear scale; the tile shows it with
+/// the display gamma 2.2 over 0 .. 2040 (a cell's largest S0), as the PAL
+/// JPEGs are.
+fn polar_tiles_of(im: &image::RgbaImage) -> [RgbImage; 3] {
     let (w, h) = (im.width() / 2, im.height() / 2);
+    let cells: Vec<[f32; 3]> = (0..h)
+        .flat_map(|y| (0..w).map(move |x| cell_stokes(im, x, y)))
+        .collect();
     let mut out = [
         RgbImage::new(w, h),
         RgbImage::new(w, h),
         RgbImage::new(w, h),
     ];
-    for y in 0..h {
-        for x in 0..w {
-            let s = cell_stokes(&im, x, y);
-            let s0 = s[0];
-            let dolp = dolp(s, 1.0).unwrap_or(0.0);
-            let aolp = aolp(s); // -pi/2 .. pi/2
-            let g = (s0 / 8.0).clamp(0.0, 255.0) as u8;
-            out[0].put_pixel(x, y, Rgb([g, g, g]));
-            // linear over 0 .. 1, as polarization viewers show it: a day
-            // scene's median is about 0.25 and its sky 0.5-0.7, which a
-            // stronger gain turned white
-            let d = (dolp * 255.0).clamp(0.0, 255.0) as u8;
-            out[1].put_pixel(x, y, Rgb([d, d, d]));
-            let hue = (aolp / std::f32::consts::PI + 0.5) * 6.0;
-            let v = (dolp * 8.0).clamp(0.15, 1.0) * 255.0;
-            let c = |k: f32| ((((hue + k) % 6.0) - 3.0).abs() - 1.0).clamp(0.0, 1.0) * v;
-            out[2].put_pixel(x, y, Rgb([c(0.0) as u8, c(4.0) as u8, c(2.0) as u8]));
-        }
+    for (i, &s) in cells.iter().enumerate() {
+        let (x, y) = (i as u32 % w, i as u32 / w);
+        let dolp = dolp(s, 1.0).unwrap_or(0.0);
+        let aolp = aolp(s); // -pi/2 .. pi/2
+        let g = (255.0 * (s[0] / MAX_CELL_S0).clamp(0.0, 1.0).powf(1.0 / 2.2)).round() as u8;
+        out[0].put_pixel(x, y, Rgb([g, g, g]));
+        // linear over 0 .. 1, as polarization viewers show it: a day
+        // scene's median is about 0.25 and its sky 0.5-0.7, which a
+        // stronger gain turned white
+        let d = (dolp * 255.0).clamp(0.0, 255.0) as u8;
+        out[1].put_pixel(x, y, Rgb([d, d, d]));
+        let hue = (aolp / std::f32::consts::PI + 0.5) * 6.0;
+        let v = (dolp * 8.0).clamp(0.15, 1.0) * 255.0;
+        let c = |k: f32| ((((hue + k) % 6.0) - 3.0).abs() - 1.0).clamp(0.0, 1.0) * v;
+        out[2].put_pixel(x, y, Rgb([c(0.0) as u8, c(4.0) as u8, c(2.0) as u8]));
     }
-    Ok(out)
+    out
 }
 
 fn lidar_bev(path: &Path, size: u32) -> Result<RgbImage> {
@@ -229,7 +240,7 @@ pub fn preview(out: &Path, sequence: Option<&str>, frame: u32, png: &Path) -> Re
     );
     let y2 = y1 + 256;
     let [s0, dolp, aolp] = polar_tiles(&f("polar", "png"))?;
-    paste(&mut canvas, &s0, 0, y2, 612, 512, "polar S0");
+    paste(&mut canvas, &s0, 0, y2, 612, 512, "polar S0 (gamma 2.2)");
     paste(&mut canvas, &dolp, 616, y2, 612, 512, "DoLP 0-1");
     paste(&mut canvas, &aolp, 1232, y2, 612, 512, "AoLP (hue)");
     let y3 = y2 + 512;
@@ -255,4 +266,32 @@ pub fn preview(out: &Path, sequence: Option<&str>, frame: u32, png: &Path) -> Re
         .save(png)
         .with_context(|| format!("cannot write {}", png.display()))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::{Rgba, RgbaImage};
+
+    #[test]
+    fn s0_is_shown_with_the_display_gamma_and_dolp_linearly() {
+        // cells of S0 2040 (white), 40 (a night wall: 43 with the gamma, 5
+        // at a linear 1/8) and 0, unpolarized; and one fully polarized at 0 deg
+        let mut im = RgbaImage::new(8, 2);
+        let cells = [[255; 4], [5, 5, 5, 5], [0; 4], [100, 50, 0, 50]];
+        for (k, px) in cells.iter().enumerate() {
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                im.put_pixel(2 * k as u32 + dx, dy, Rgba(*px));
+            }
+        }
+        let [s0, dolp, _] = polar_tiles_of(&im);
+        let want_night = (255.0 * (40.0f32 / 2040.0).powf(1.0 / 2.2)).round() as u8;
+        assert_eq!(want_night, 43);
+        let grey = |img: &RgbImage, x: u32| img.get_pixel(x, 0).0[0];
+        assert_eq!([grey(&s0, 0), grey(&s0, 1), grey(&s0, 2)], [255, 43, 0]);
+        assert_eq!(
+            [grey(&dolp, 0), grey(&dolp, 1), grey(&dolp, 3)],
+            [0, 0, 255]
+        );
+    }
 }
