@@ -44,29 +44,28 @@ fn polar_tiles(path: &Path) -> Result<[RgbImage; 3]> {
 /// JPEGs are.
 fn polar_tiles_of(im: &image::RgbaImage) -> [RgbImage; 3] {
     let (w, h) = (im.width() / 2, im.height() / 2);
-    let cells: Vec<[f32; 3]> = (0..h)
-        .flat_map(|y| (0..w).map(move |x| cell_stokes(im, x, y)))
-        .collect();
     let mut out = [
         RgbImage::new(w, h),
         RgbImage::new(w, h),
         RgbImage::new(w, h),
     ];
-    for (i, &s) in cells.iter().enumerate() {
-        let (x, y) = (i as u32 % w, i as u32 / w);
-        let dolp = dolp(s, 1.0).unwrap_or(0.0);
-        let aolp = aolp(s); // -pi/2 .. pi/2
-        let g = (255.0 * (s[0] / MAX_CELL_S0).clamp(0.0, 1.0).powf(1.0 / 2.2)).round() as u8;
-        out[0].put_pixel(x, y, Rgb([g, g, g]));
-        // linear over 0 .. 1, as polarization viewers show it: a day
-        // scene's median is about 0.25 and its sky 0.5-0.7, which a
-        // stronger gain turned white
-        let d = (dolp * 255.0).clamp(0.0, 255.0) as u8;
-        out[1].put_pixel(x, y, Rgb([d, d, d]));
-        let hue = (aolp / std::f32::consts::PI + 0.5) * 6.0;
-        let v = (dolp * 8.0).clamp(0.15, 1.0) * 255.0;
-        let c = |k: f32| ((((hue + k) % 6.0) - 3.0).abs() - 1.0).clamp(0.0, 1.0) * v;
-        out[2].put_pixel(x, y, Rgb([c(0.0) as u8, c(4.0) as u8, c(2.0) as u8]));
+    for y in 0..h {
+        for x in 0..w {
+            let s = cell_stokes(im, x, y);
+            let dolp = dolp(s, 1.0).unwrap_or(0.0);
+            let aolp = aolp(s); // -pi/2 .. pi/2
+            let g = (255.0 * (s[0] / MAX_CELL_S0).clamp(0.0, 1.0).powf(1.0 / 2.2)).round() as u8;
+            out[0].put_pixel(x, y, Rgb([g, g, g]));
+            // linear over 0 .. 1, as polarization viewers show it: a day
+            // scene's median is about 0.25 and its sky 0.5-0.7, which a
+            // stronger gain turned white
+            let d = (dolp * 255.0).clamp(0.0, 255.0) as u8;
+            out[1].put_pixel(x, y, Rgb([d, d, d]));
+            let hue = (aolp / std::f32::consts::PI + 0.5) * 6.0;
+            let v = (dolp * 8.0).clamp(0.15, 1.0) * 255.0;
+            let c = |k: f32| ((((hue + k) % 6.0) - 3.0).abs() - 1.0).clamp(0.0, 1.0) * v;
+            out[2].put_pixel(x, y, Rgb([c(0.0) as u8, c(4.0) as u8, c(2.0) as u8]));
+        }
     }
     out
 }
