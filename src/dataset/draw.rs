@@ -29,6 +29,20 @@ pub fn draw_text(img: &mut RgbImage, x: u32, y: u32, s: &str, color: Rgb<u8>, sc
     }
 }
 
+/// Fills the `w` x `h` rectangle whose top-left corner is (`x`, `y`) with
+/// `color`, clipped to the image.
+pub fn fill_rect(img: &mut RgbImage, x: u32, y: u32, w: u32, h: u32, color: Rgb<u8>) {
+    let (x1, y1) = (
+        x.saturating_add(w).min(img.width()),
+        y.saturating_add(h).min(img.height()),
+    );
+    for py in y.min(y1)..y1 {
+        for px in x.min(x1)..x1 {
+            img.put_pixel(px, py, color);
+        }
+    }
+}
+
 /// Width and height in pixels of `s` drawn by [`draw_text`] at `scale`.
 pub fn text_size(s: &str, scale: u32) -> (u32, u32) {
     (s.chars().count() as u32 * 8 * scale, 8 * scale)
@@ -45,15 +59,8 @@ pub const LABEL_BACKING: Rgb<u8> = Rgb([16, 16, 20]);
 /// top-left corner is (`x`, `y`); the text starts inside the margin.
 pub fn draw_label(img: &mut RgbImage, x: u32, y: u32, s: &str, color: Rgb<u8>, scale: u32) {
     let (w, h) = text_size(s, scale);
-    let (x1, y1) = (
-        (x + w + 2 * LABEL_MARGIN).min(img.width()),
-        (y + h + 2 * LABEL_MARGIN).min(img.height()),
-    );
-    for py in y.min(y1)..y1 {
-        for px in x.min(x1)..x1 {
-            img.put_pixel(px, py, LABEL_BACKING);
-        }
-    }
+    let m = 2 * LABEL_MARGIN;
+    fill_rect(img, x, y, w + m, h + m, LABEL_BACKING);
     draw_text(img, x + LABEL_MARGIN, y + LABEL_MARGIN, s, color, scale);
 }
 

@@ -2,7 +2,7 @@
 //! polarization (S0, DoLP, AoLP), LiDAR and occupancy bird's-eye views with
 //! the class legend, and the sequence's jitter trace.
 
-use super::draw::{draw_label, draw_text};
+use super::draw::{draw_label, draw_text, fill_rect};
 use super::index::dataset_config;
 use super::layout::frame_file;
 use super::stokes::{aolp, cell_stokes, dolp};
@@ -220,11 +220,7 @@ pub fn preview(out: &Path, sequence: Option<&str>, frame: u32, png: &Path) -> Re
     paste(&mut canvas, &occ, 1260, y0, 448, 448, "occupancy BEV");
     for (i, c) in Class::ALL.iter().enumerate() {
         let (x, y) = (1714, y0 + 8 + i as u32 * 40);
-        for dy in 0..24 {
-            for dx in 0..24 {
-                canvas.put_pixel(x + dx, y + dy, Rgb(c.color_rgb()));
-            }
-        }
+        fill_rect(&mut canvas, x, y, 24, 24, Rgb(c.color_rgb()));
         draw_text(&mut canvas, x + 30, y + 4, c.name(), TEXT, 2);
     }
     let y1 = y0 + 512;

@@ -1,7 +1,7 @@
 //! `kennel stats`: per scene type, the voxel class distribution of the labels
 //! (protocol and oracle) and how well the protocol labels agree with the oracle.
 
-use super::draw::draw_text;
+use super::draw::{draw_text, fill_rect};
 use super::index::dataset_config;
 use super::layout::frame_file;
 use anyhow::{Context, Result};
@@ -112,11 +112,16 @@ pub fn chart(report: &serde_json::Value, png: &Path) -> Result<()> {
                     .as_f64()
                     .unwrap_or(0.0);
                 let x1 = x + f * bar_w as f64;
-                for px in x as u32..(x1 as u32).min(w) {
-                    for py in y + j as u32 * 28..y + j as u32 * 28 + 24 {
-                        img.put_pixel(px, py, Rgb(c.color_rgb()));
-                    }
-                }
+                let (left, right) = (x as u32, x1 as u32);
+                let width = right.saturating_sub(left);
+                fill_rect(
+                    &mut img,
+                    left,
+                    y + j as u32 * 28,
+                    width,
+                    24,
+                    Rgb(c.color_rgb()),
+                );
                 x = x1;
             }
         }
@@ -124,11 +129,7 @@ pub fn chart(report: &serde_json::Value, png: &Path) -> Result<()> {
     let ly = 60 + row_h * types.len() as u32;
     for (i, c) in Class::ALL.iter().enumerate() {
         let (x, y) = (10 + (i as u32 % 4) * 390, ly + (i as u32 / 4) * 40);
-        for dy in 0..24 {
-            for dx in 0..24 {
-                img.put_pixel(x + dx, y + dy, Rgb(c.color_rgb()));
-            }
-        }
+        fill_rect(&mut img, x, y, 24, 24, Rgb(c.color_rgb()));
         draw_text(&mut img, x + 30, y + 4, c.name(), ink, 2);
     }
     if let Some(d) = png.parent().filter(|d| !d.as_os_str().is_empty()) {
