@@ -9,6 +9,7 @@ use super::stokes::{aolp, cell_stokes, dolp};
 use super::tables::parse_csv;
 use anyhow::{bail, Context, Result};
 use image::{imageops, Rgb, RgbImage};
+use kennel_render::shading::tone_curve;
 use kennel_scenes::class::{label_color_rgb, Class};
 use std::path::Path;
 
@@ -40,8 +41,8 @@ fn polar_tiles(path: &Path) -> Result<[RgbImage; 3]> {
 
 /// [`polar_tiles`] of a decoded mosaic. S0 is linear in the raw data, so a
 /// night frame's is nearly black at a linear scale; the tile shows it with
-/// the display gamma 2.2 over 0 .. 2040 (a cell's largest S0), as the PAL
-/// JPEGs are.
+/// the display gamma 2.2 over 0 .. 2040 (a cell's largest S0): the PAL's
+/// tone curve.
 fn polar_tiles_of(im: &image::RgbaImage) -> [RgbImage; 3] {
     let (w, h) = (im.width() / 2, im.height() / 2);
     let mut out = [
@@ -54,7 +55,7 @@ fn polar_tiles_of(im: &image::RgbaImage) -> [RgbImage; 3] {
             let s = cell_stokes(im, x, y);
             let dolp = dolp(s, 1.0).unwrap_or(0.0);
             let aolp = aolp(s); // -pi/2 .. pi/2
-            let g = (255.0 * (s[0] / MAX_CELL_S0).clamp(0.0, 1.0).powf(1.0 / 2.2)).round() as u8;
+            let g = tone_curve(s[0] / MAX_CELL_S0).round() as u8;
             out[0].put_pixel(x, y, Rgb([g, g, g]));
             // linear over 0 .. 1, as polarization viewers show it: a day
             // scene's median is about 0.25 and its sky 0.5-0.7, which a
