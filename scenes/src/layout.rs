@@ -180,9 +180,10 @@ impl Ctx<'_> {
             instance: 0,
         };
         let len = 2.0 * HALF_EXTENT_M;
+        // 15 cm into the ground: the poles' and bollards' bases end at 10 cm
         self.mesh.add_box(
-            Vec3::new(0.0, (y0 + y1) * 0.5, curb_m * 0.5 - 0.05),
-            Vec3::new(len, (y1 - y0).abs(), curb_m + 0.1),
+            Vec3::new(0.0, (y0 + y1) * 0.5, curb_m * 0.5 - 0.075),
+            Vec3::new(len, (y1 - y0).abs(), curb_m + 0.15),
             0.0,
             sf,
         );
@@ -208,19 +209,24 @@ impl Ctx<'_> {
     }
 
     fn trees_scattered(&mut self, count: usize, y_range: (f32, f32)) {
-        let mut placed = 0;
+        let mut trunks: Vec<(f32, f32)> = Vec::with_capacity(count);
         let mut tries = 0;
-        while placed < count && tries < count * 20 {
+        while trunks.len() < count && tries < count * 20 {
             tries += 1;
             let x = self.rand_x();
             let y = self.rng.random_range(y_range.0..y_range.1);
-            if !self.clear(y, 3.2) {
+            // off the roads, and a trunk's width (0.6 m at most) clear of
+            // the trunks placed before: trunks do not grow through each other
+            let near = |&(tx, ty): &(f32, f32)| {
+                (tx - x).powi(2) + (ty - y).powi(2) < MIN_TRUNK_GAP_M.powi(2)
+            };
+            if !self.clear(y, 3.2) || trunks.iter().any(near) {
                 continue;
             }
             let g = self.ground(x, y);
             let i = self.inst();
             o::tree(&mut self.mesh, g, self.rng, i);
-            placed += 1;
+            trunks.push((x, y));
         }
     }
 
@@ -232,6 +238,10 @@ impl Ctx<'_> {
         }
     }
 }
+
+/// Least distance (m) between two scattered trees' trunk axes: twice the
+/// largest trunk radius of [`o::tree`] and a margin.
+const MIN_TRUNK_GAP_M: f32 = 0.8;
 
 fn car_paint(rng: &mut ChaCha8Rng) -> MaterialId {
     // car paint colour varies through the material's texture; one paint material here
@@ -630,7 +640,9 @@ fn rural(c: &mut Ctx) {
         c.row_of((10.0, 10.001), |c, x| {
             let i = c.inst();
             let g = c.ground(x, side * 3.2);
-            o::fence(&mut c.mesh, g, 10.0, 0.0, ids::WOOD, i);
+            // 9.9 m fences every 10 m: neighbours' end posts side by side,
+            // not one inside the other (two instances on one box)
+            o::fence(&mut c.mesh, g, 9.9, 0.0, ids::WOOD, i);
         });
     }
     for k in 0..3 {

@@ -304,10 +304,12 @@ pub fn bench(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
         yaw_rad,
         sf,
     );
+    // the legs 5 cm shallower than the seat: with its depth their sides
+    // would lie in the seat's side planes, two materials on one plane
     for dx in [-0.8, 0.8] {
         m.add_box(
             at(base, yaw_rad, Vec3::new(dx, 0.0, 0.22)),
-            Vec3::new(0.06, 0.45, 0.45),
+            Vec3::new(0.06, 0.4, 0.45),
             yaw_rad,
             s(Class::Manmade, ids::METAL_POLE, inst),
         );
