@@ -143,19 +143,29 @@ fn the_search_finds_a_box_inside_another_box_face_and_not_touching_boxes() {
 fn generated_scenes_have_no_coplanar_overlapping_triangles() {
     for seed in [3, 11] {
         for t in SceneType::ALL {
-            let scene = Scene::generate(t, Lighting::Day, seed).unwrap();
-            let m = &scene.mesh;
-            let pairs = coplanar_overlaps(m);
-            let shown: Vec<_> = pairs
-                .iter()
-                .take(3)
-                .map(|&(i, j)| (m.surfaces[i], m.surfaces[j], m.triangle_m(i)[0]))
-                .collect();
-            assert!(
-                pairs.is_empty(),
-                "{t:?} seed {seed}: {} pairs, e.g. {shown:?}",
-                pairs.len()
-            );
+            for lighting in [Lighting::Day, Lighting::Night] {
+                let scene = Scene::generate(t, lighting, seed).unwrap();
+                let m = &scene.mesh;
+                let pairs = coplanar_overlaps(m);
+                let shown: Vec<_> = pairs
+                    .iter()
+                    .take(3)
+                    .map(|&(i, j)| (m.surfaces[i], m.surfaces[j], m.triangle_m(i)[0]))
+                    .collect();
+                let what = format!("{t:?} {lighting:?} seed {seed}");
+                assert!(
+                    pairs.is_empty(),
+                    "{what}: {} pairs, e.g. {shown:?}",
+                    pairs.len()
+                );
+                // the moving actors' meshes, each pose
+                for a in &scene.actors {
+                    for (k, (mesh, _)) in a.poses.iter().enumerate() {
+                        let pairs = coplanar_overlaps(mesh);
+                        assert!(pairs.is_empty(), "{what}: {} pose {k}: {pairs:?}", a.kind);
+                    }
+                }
+            }
         }
     }
 }
