@@ -305,11 +305,19 @@ pub fn bench(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
         sf,
     );
     // the legs 5 cm shallower than the seat: with its depth their sides
-    // would lie in the seat's side planes, two materials on one plane
+    // would lie in the seat's side planes, two materials on one plane; an
+    // upright on each carries the back (from inside the seat to 5 cm below
+    // the back's top, thinner than the back: no shared planes either)
     for dx in [-0.8, 0.8] {
         m.add_box(
             at(base, yaw_rad, Vec3::new(dx, 0.0, 0.22)),
             Vec3::new(0.06, 0.4, 0.45),
+            yaw_rad,
+            s(Class::Manmade, ids::METAL_POLE, inst),
+        );
+        m.add_box(
+            at(base, yaw_rad, Vec3::new(dx, 0.22, 0.675)),
+            Vec3::new(0.05, 0.04, 0.45),
             yaw_rad,
             s(Class::Manmade, ids::METAL_POLE, inst),
         );
