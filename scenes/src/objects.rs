@@ -132,7 +132,10 @@ pub fn pedestrian(m: &mut Mesh, base: Vec3, yaw_rad: f32, phase: f32, inst: u16)
     let swing = (phase * std::f32::consts::TAU).sin() * 0.35;
     for (side, sign) in [(0.1f32, 1.0f32), (-0.1, -1.0)] {
         let hip = at(base, yaw_rad, Vec3::new(0.0, side, 0.9));
-        let foot = at(base, yaw_rad, Vec3::new(sign * swing * 0.6, side, 0.05));
+        // the leg's end cap 2 cm up: tilted by the swing (14 deg at most)
+        // its lowest rim stays within 0-2 cm of the ground (at 5 cm the
+        // feet hovered 3-5 cm over it)
+        let foot = at(base, yaw_rad, Vec3::new(sign * swing * 0.6, side, 0.02));
         m.add_cylinder(foot, hip, 0.075, 6, sf);
         let shoulder = at(base, yaw_rad, Vec3::new(0.0, side * 2.2, 1.42));
         let hand = at(
@@ -423,4 +426,62 @@ pub fn pole(m: &mut Mesh, base: Vec3, height_m: f32, radius_m: f32, inst: u16) {
         8,
         s(Class::Pillar, ids::METAL_POLE, inst),
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lowest and highest vertex heights of a mesh (m).
+    fn z_span(m: &Mesh) -> (f32, f32) {
+        m.vertices_m
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(lo, hi), p| {
+                (lo.min(p.z), hi.max(p.z))
+            })
+    }
+
+    #[test]
+    fn a_pedestrian_stands_on_the_ground_in_every_phase() {
+        for k in 0..40 {
+            let mut m = Mesh::default();
+            let base = Vec3::new(3.0, -2.0, 0.12);
+            pedestrian(&mut m, base, k as f32 * 0.3, k as f32 / 40.0, 1);
+            let (lo, hi) = z_span(&m);
+            // the lower foot touches (within 2 cm, at most 5 mm into it)
+            assert!(
+                lo - base.z > -0.005 && lo - base.z < 0.0201,
+                "phase {}: lowest {lo}",
+                k as f32 / 40.0
+            );
+            assert!((1.7..1.8).contains(&(hi - base.z)), "height {hi}");
+        }
+    }
+
+    #[test]
+    fn a_bench_back_rests_on_its_uprights() {
+        let mut m = Mesh::default();
+        bench(&mut m, Vec3::ZERO, 0.0, 1);
+        // seat, back, two legs and two uprights: six boxes of 12 triangles
+        assert_eq!(m.triangles.len(), 72);
+        // every height from the ground to the back's top is inside some box
+        // at the legs' x: nothing floats
+        let x = 0.8;
+        let covered = |z: f32| {
+            m.triangles.chunks(12).any(|faces| {
+                let corners: Vec<Vec3> = faces
+                    .iter()
+                    .flat_map(|t| t.map(|v| m.vertices_m[v as usize]))
+                    .collect();
+                let (lo, hi) = corners.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), p| {
+                    (lo.min(*p), hi.max(*p))
+                });
+                (lo.x..=hi.x).contains(&x) && (lo.z..=hi.z).contains(&z)
+            })
+        };
+        for k in 0..95 {
+            let z = k as f32 * 0.01;
+            assert!(covered(z), "nothing at x {x}, z {z}");
+        }
+    }
 }
