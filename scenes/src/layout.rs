@@ -3,6 +3,7 @@
 
 use crate::actors::{self, Actor};
 use crate::class::Class;
+use crate::footprints::{clear_of_paths, Footprints};
 use crate::lighting::SceneLighting;
 use crate::material::{ids, MaterialId};
 use crate::mesh::{Mesh, Surface};
@@ -59,6 +60,8 @@ struct Ctx<'a> {
     corridor: f32,
     next_instance: u16,
     actors: Vec<Actor>,
+    /// What the static objects cover so far.
+    footprints: Footprints,
 }
 
 impl Ctx<'_> {
@@ -75,6 +78,11 @@ impl Ctx<'_> {
     /// True when a footprint of radius `r` at y stays out of the route corridor.
     fn clear(&self, y: f32, r: f32) -> bool {
         (y - self.route_y).abs() > self.corridor + r
+    }
+    /// True when no static object (foliage aside) stands within about
+    /// `r` of (x, y) ([`Footprints::free`]).
+    fn free(&mut self, x: f32, y: f32, r: f32) -> bool {
+        self.footprints.free(&self.mesh, x, y, r)
     }
     fn rand_x(&mut self) -> f32 {
         self.rng
@@ -208,25 +216,26 @@ impl Ctx<'_> {
         }
     }
 
+    /// Trees at random, off the route, clear of every static object placed
+    /// so far (their trunks of each other's) and of the moving actors'
+    /// paths: each scene scatters its trees last.
     fn trees_scattered(&mut self, count: usize, y_range: (f32, f32)) {
-        let mut trunks: Vec<(f32, f32)> = Vec::with_capacity(count);
-        let mut tries = 0;
-        while trunks.len() < count && tries < count * 20 {
+        let (mut placed, mut tries) = (0, 0);
+        while placed < count && tries < count * 20 {
             tries += 1;
             let x = self.rand_x();
             let y = self.rng.random_range(y_range.0..y_range.1);
-            // off the roads, and a trunk's width (0.6 m at most) clear of
-            // the trunks placed before: trunks do not grow through each other
-            let near = |&(tx, ty): &(f32, f32)| {
-                (tx - x).powi(2) + (ty - y).powi(2) < MIN_TRUNK_GAP_M.powi(2)
-            };
-            if !self.clear(y, 3.2) || trunks.iter().any(near) {
+            // a trunk is 0.3 m in radius at most
+            if !self.clear(y, 3.2)
+                || !self.free(x, y, 0.5)
+                || !clear_of_paths(&self.actors, x, y, 0.4)
+            {
                 continue;
             }
             let g = self.ground(x, y);
             let i = self.inst();
             o::tree(&mut self.mesh, g, self.rng, i);
-            trunks.push((x, y));
+            placed += 1;
         }
     }
 
@@ -238,10 +247,6 @@ impl Ctx<'_> {
         }
     }
 }
-
-/// Least distance (m) between two scattered trees' trunk axes: twice the
-/// largest trunk radius of [`o::tree`] and a margin.
-const MIN_TRUNK_GAP_M: f32 = 0.8;
 
 fn car_paint(rng: &mut ChaCha8Rng) -> MaterialId {
     // car paint colour varies through the material's texture; one paint material here
@@ -272,6 +277,7 @@ pub fn build(t: SceneType, lighting: Lighting, rng: &mut ChaCha8Rng) -> LayoutOu
         corridor,
         next_instance: 0,
         actors: Vec::new(),
+        footprints: Footprints::default(),
     };
     match t {
         SceneType::UrbanStreet => urban_street(&mut c),
@@ -343,6 +349,10 @@ fn urban_street(c: &mut Ctx) {
         o::car(&mut c.mesh, Vec3::new(x, side * 2.9, 0.0), 0.0, paint, i);
     });
     c.row_of((10.0, 20.0), |c, x| {
+        // not where a car is parked
+        if !c.free(x, -3.4, 1.2) {
+            return;
+        }
         let i = c.inst();
         o::motorcycle(&mut c.mesh, Vec3::new(x, -3.4, 0.0), 0.3, i);
     });
@@ -372,6 +382,10 @@ fn urban_street(c: &mut Ctx) {
         o::bicycle(&mut c.mesh, Vec3::new(x, 7.6, 0.12), 0.0, i);
     });
     c.row_of((10.0, 16.0), |c, x| {
+        // not where a bicycle stands
+        if !c.free(x, 7.5, 0.4) {
+            return;
+        }
         let i = c.inst();
         o::bin(&mut c.mesh, Vec3::new(x, 7.5, 0.12), i);
     });
@@ -468,8 +482,11 @@ fn campus(c: &mut Ctx) {
             i,
         );
     });
-    c.trees_scattered(18, (-16.0, 16.0));
     c.row_of((12.0, 20.0), |c, x| {
+        // in the gaps between the buildings, not inside them
+        if !c.free(x, 16.5, 0.4) {
+            return;
+        }
         let i = c.inst();
         o::pole(&mut c.mesh, Vec3::new(x, 16.5, 0.0), 4.0, 0.35, i);
     });
@@ -483,6 +500,8 @@ fn campus(c: &mut Ctx) {
     c.walker(-35.0, 20.0, 4.4, 0.0);
     c.rider(-40.0, 40.0, -5.3, 0.0);
     c.rider(-30.0, 40.0, -10.6, 0.0);
+    // last: clear of everything above
+    c.trees_scattered(18, (-16.0, 16.0));
 }
 
 fn residential(c: &mut Ctx) {
@@ -550,8 +569,6 @@ fn residential(c: &mut Ctx) {
         o::car(&mut c.mesh, Vec3::new(x, side * 2.5, 0.0), 0.0, paint, i);
     });
     c.row_of((18.0, 26.0), |c, x| c.lamp(x, -3.8));
-    c.trees_scattered(10, (7.5, 9.5));
-    c.trees_scattered(10, (-9.5, -7.5));
     c.row_of((14.0, 22.0), |c, x| {
         let i = c.inst();
         let ph = c.rng.random::<f32>();
@@ -560,6 +577,9 @@ fn residential(c: &mut Ctx) {
     // moving: a car driving slowly, neighbours on the far sidewalk
     c.driver(0.0, 1.0, 5.0);
     c.walker(-30.0, 30.0, -5.15, 0.10);
+    // last: clear of everything above
+    c.trees_scattered(10, (7.5, 9.5));
+    c.trees_scattered(10, (-9.5, -7.5));
 }
 
 fn green_space(c: &mut Ctx) {
@@ -570,7 +590,6 @@ fn green_space(c: &mut Ctx) {
             (Class::Terrain, ids::GRASS)
         }
     });
-    c.trees_scattered(45, (-HALF_EXTENT_M + 2.0, HALF_EXTENT_M - 2.0));
     for _ in 0..25 {
         let x = c.rand_x();
         let y = c.rng.random_range(-30.0..30.0f32);
@@ -624,6 +643,8 @@ fn green_space(c: &mut Ctx) {
     c.walker(-35.0, 25.0, -2.1, 0.0);
     c.walker(-20.0, 30.0, 5.5, 0.0);
     c.rider(-40.0, 40.0, -5.0, 0.0);
+    // last: clear of everything above
+    c.trees_scattered(45, (-HALF_EXTENT_M + 2.0, HALF_EXTENT_M - 2.0));
 }
 
 fn rural(c: &mut Ctx) {
@@ -669,7 +690,6 @@ fn rural(c: &mut Ctx) {
         let g = c.ground(x, -4.8);
         o::pole(&mut c.mesh, g, 7.0, 0.12, i);
     });
-    c.trees_scattered(14, (-HALF_EXTENT_M + 2.0, HALF_EXTENT_M - 2.0));
     let i = c.inst();
     let g = c.ground(12.0, 6.0);
     let paint = car_paint(c.rng);
@@ -679,11 +699,12 @@ fn rural(c: &mut Ctx) {
     o::bin(&mut c.mesh, g, i);
     // moving: a farmer walking along the field edge
     c.walker(-30.0, 30.0, 6.0, 0.0);
+    // last: clear of everything above
+    c.trees_scattered(14, (-HALF_EXTENT_M + 2.0, HALF_EXTENT_M - 2.0));
 }
 
 fn forest(c: &mut Ctx) {
     c.ground_tiles(|_, _| (Class::Terrain, ids::SOIL));
-    c.trees_scattered(260, (-HALF_EXTENT_M + 2.0, HALF_EXTENT_M - 2.0));
     for _ in 0..160 {
         let x = c.rand_x();
         let y = c
@@ -710,4 +731,6 @@ fn forest(c: &mut Ctx) {
     o::pedestrian(&mut c.mesh, g, std::f32::consts::PI, 0.3, i);
     // moving: a hiker coming along the trail
     c.walker(-35.0, 35.0, 2.0, 0.0);
+    // last: clear of everything above
+    c.trees_scattered(260, (-HALF_EXTENT_M + 2.0, HALF_EXTENT_M - 2.0));
 }

@@ -11,6 +11,7 @@ mod bvh_build;
 mod bvh_lanes;
 pub mod class;
 pub mod float;
+mod footprints;
 pub mod gltf_export;
 pub mod gltf_import;
 pub mod lamp_shadow;

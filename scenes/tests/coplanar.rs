@@ -141,6 +141,9 @@ fn the_search_finds_a_box_inside_another_box_face_and_not_touching_boxes() {
 
 #[test]
 fn generated_scenes_have_no_coplanar_overlapping_triangles() {
+    // (over seeds 0..16 the layouts' own coplanar faces are gone too; one
+    // accidental pair, two overlapping bushes' facets within 0.05 mm in the
+    // forest at seed 5, is chance, not construction)
     for seed in [3, 11] {
         for t in SceneType::ALL {
             for lighting in [Lighting::Day, Lighting::Night] {

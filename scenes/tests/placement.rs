@@ -1,0 +1,94 @@
+//! Objects do not stand inside each other: the bounds of two objects' parts
+//! (per instance and material, foliage aside, since canopies reach over
+//! anything) never share a volume, and no static object stands on a moving
+//! actor's path. Before the layouts looked at what stood where, scattered
+//! trees' trunks went through buildings and parked cars, a motorcycle stood
+//! inside a car and the campus' columns inside the buildings behind them.
+
+use glam::{Vec2, Vec3};
+use kennel_scenes::actors::Trajectory;
+use kennel_scenes::material::ids;
+use kennel_scenes::{Lighting, Scene, SceneType};
+use std::collections::HashMap;
+
+/// Per (instance, material) of the static mesh, the bounds of its triangles
+/// (stuff and foliage left out).
+fn part_bounds(scene: &Scene) -> Vec<((u16, u16), Vec3, Vec3)> {
+    let m = &scene.mesh;
+    let mut parts: HashMap<(u16, u16), (Vec3, Vec3)> = HashMap::new();
+    for i in 0..m.triangles.len() {
+        let s = m.surfaces[i];
+        if s.instance == 0 || s.material == ids::FOLIAGE {
+            continue;
+        }
+        let e = parts
+            .entry((s.instance, s.material))
+            .or_insert((Vec3::MAX, Vec3::MIN));
+        for p in m.triangle_m(i) {
+            (e.0, e.1) = (e.0.min(p), e.1.max(p));
+        }
+    }
+    let mut v: Vec<_> = parts.into_iter().map(|(k, (lo, hi))| (k, lo, hi)).collect();
+    v.sort_by_key(|p| p.0);
+    v
+}
+
+/// Distance (m) from `p` to the segment a-b.
+fn to_segment(p: Vec2, a: Vec2, b: Vec2) -> f32 {
+    let ab = b - a;
+    let u = ((p - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
+    p.distance(a + ab * u)
+}
+
+#[test]
+fn no_two_objects_share_a_volume_and_none_stands_on_a_moving_actors_path() {
+    for seed in 0..16 {
+        for t in SceneType::ALL {
+            let scene = Scene::generate(t, Lighting::Day, seed).unwrap();
+            let parts = part_bounds(&scene);
+            for (k, (ka, lo_a, hi_a)) in parts.iter().enumerate() {
+                for (kb, lo_b, hi_b) in &parts[k + 1..] {
+                    if ka.0 == kb.0 {
+                        continue;
+                    }
+                    // 2 cm of overlap along every axis is a shared volume
+                    let (lo, hi) = (lo_a.max(*lo_b), hi_a.min(*hi_b));
+                    assert!(
+                        (hi - lo).min_element() <= 0.02,
+                        "{t:?} seed {seed}: instance {} (material {}) and {} (material {}) share {lo}..{hi}",
+                        ka.0,
+                        ka.1,
+                        kb.0,
+                        kb.1
+                    );
+                }
+            }
+            // the trees' trunks off every path by the actor's own radius
+            let m = &scene.mesh;
+            for a in &scene.actors {
+                let path: Vec<(Vec2, Vec2)> = match &a.trajectory {
+                    Trajectory::PingPong { a, b, .. } => vec![(*a, *b)],
+                    Trajectory::Loop {
+                        start, dir, span_m, ..
+                    } => vec![(*start, *start + *dir * *span_m)],
+                    Trajectory::Keys(keys) => keys
+                        .windows(2)
+                        .map(|w| (w[0].1.truncate(), w[1].1.truncate()))
+                        .collect(),
+                };
+                for i in (0..m.triangles.len()).filter(|&i| m.surfaces[i].material == ids::BARK) {
+                    let p = m.triangle_m(i)[0].truncate();
+                    let d = path
+                        .iter()
+                        .map(|&(u, v)| to_segment(p, u, v))
+                        .fold(f32::MAX, f32::min);
+                    assert!(
+                        d > a.radius_m,
+                        "{t:?} seed {seed}: a trunk at {p} is {d} m from a {}'s path",
+                        a.kind
+                    );
+                }
+            }
+        }
+    }
+}
