@@ -15,8 +15,14 @@ use rand_chacha::ChaCha8Rng;
 
 /// Half the side of the square scene (m): scenes are 96 x 96 m.
 pub const HALF_EXTENT_M: f32 = 48.0;
-/// Where the parking car of the urban street stops (x, m; y = -2.9 m).
+/// Where the parking car of the urban street stops (x, m; y = -[`URBAN_PARKED_Y_M`]).
 const PARKING_SPOT_X_M: f32 = 30.0;
+/// The urban street's lanes and parked cars (|y|, m): a car is 1.86 m
+/// wide, so a lane at 1.05 leaves 14 cm to the parked cars at 3.0 and to
+/// the oncoming lane (at 1.6 and 2.9 the passing cars went 0.56 m into the
+/// parked ones).
+const URBAN_LANE_Y_M: f32 = 1.05;
+const URBAN_PARKED_Y_M: f32 = 3.0;
 /// Side of one ground tile (m).
 const TILE_M: f32 = 2.0;
 
@@ -346,11 +352,18 @@ fn urban_street(c: &mut Ctx) {
         if side < 0.0 && (PARKING_SPOT_X_M - 7.0..PARKING_SPOT_X_M + 7.0).contains(&x) {
             return;
         }
-        o::car(&mut c.mesh, Vec3::new(x, side * 2.9, 0.0), 0.0, paint, i);
+        o::car(
+            &mut c.mesh,
+            Vec3::new(x, side * URBAN_PARKED_Y_M, 0.0),
+            0.0,
+            paint,
+            i,
+        );
     });
     c.row_of((10.0, 20.0), |c, x| {
-        // not where a car is parked
-        if !c.free(x, -3.4, 1.2) {
+        // not where a car is parked or parks during the sequence
+        let spot = PARKING_SPOT_X_M - 7.0..PARKING_SPOT_X_M + 7.0;
+        if spot.contains(&x) || !c.free(x, -3.4, 1.2) {
             return;
         }
         let i = c.inst();
@@ -391,15 +404,15 @@ fn urban_street(c: &mut Ctx) {
     });
     // moving: cars in both lanes, pedestrians on the far sidewalk (clear of the
     // parked cars, bollards, poles and standing people)
-    c.driver(-1.6, 1.0, 8.0);
-    c.driver(1.6, -1.0, 6.5);
-    c.driver(-1.6, 1.0, 7.0);
+    c.driver(-URBAN_LANE_Y_M, 1.0, 8.0);
+    c.driver(URBAN_LANE_Y_M, -1.0, 6.5);
+    c.driver(-URBAN_LANE_Y_M, 1.0, 7.0);
     // a car that drives up the lane and parks at the kerb
     let i = c.inst();
     let car = actors::parking_car(
         i,
-        Vec2::new(-HALF_EXTENT_M, -1.6),
-        Vec2::new(PARKING_SPOT_X_M, -2.9),
+        Vec2::new(-HALF_EXTENT_M, -URBAN_LANE_Y_M),
+        Vec2::new(PARKING_SPOT_X_M, -URBAN_PARKED_Y_M),
         6.0,
         c.rng.random_range(2.0..20.0),
     );
@@ -458,7 +471,9 @@ fn campus(c: &mut Ctx) {
             &mut c.mesh,
             Vec3::new(
                 x,
-                -8.0 + if c.rng.random_bool(0.5) { 1.4 } else { -1.4 },
+                // 1.2 m off the road's middle: clear of the cyclists at
+                // -5.3 and -10.6 (at 1.4 one brushed the cars' sides)
+                -8.0 + if c.rng.random_bool(0.5) { 1.2 } else { -1.2 },
                 0.0,
             ),
             0.0,
@@ -476,7 +491,8 @@ fn campus(c: &mut Ctx) {
         let ph = c.rng.random::<f32>();
         o::pedestrian(
             &mut c.mesh,
-            Vec3::new(x, c.rng.random_range(3.0..6.0), 0.0),
+            // beyond the students' walks at y 3.2 and 4.4
+            Vec3::new(x, c.rng.random_range(5.2..6.5), 0.0),
             0.0,
             ph,
             i,
@@ -607,15 +623,21 @@ fn green_space(c: &mut Ctx) {
     });
     c.row_of((14.0, 22.0), |c, x| {
         let i = c.inst();
-        let g = c.ground(x, -2.4);
+        // behind the lamps, off the walk at y -2.1 (at -2.4 walkers passed
+        // through the bins)
+        let g = c.ground(x, -3.4);
         o::bin(&mut c.mesh, g, i);
     });
     c.row_of((14.0, 20.0), |c, x| c.lamp(x, -2.9));
     c.row_of((7.0, 12.0), |c, x| {
         let i = c.inst();
         let y = if c.rng.random_bool(0.5) { 3.6 } else { -3.8 };
-        let g = c.ground(x, y);
         let ph = c.rng.random::<f32>();
+        // not inside a bin
+        if !c.free(x, y, 0.35) {
+            return;
+        }
+        let g = c.ground(x, y);
         o::pedestrian(&mut c.mesh, g, 0.0, ph, i);
     });
     let i = c.inst();
@@ -691,7 +713,8 @@ fn rural(c: &mut Ctx) {
         o::pole(&mut c.mesh, g, 7.0, 0.12, i);
     });
     let i = c.inst();
-    let g = c.ground(12.0, 6.0);
+    // off the farmer's walk at y 6
+    let g = c.ground(12.0, 9.5);
     let paint = car_paint(c.rng);
     o::car(&mut c.mesh, g, 0.4, paint, i);
     let i = c.inst();

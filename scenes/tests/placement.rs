@@ -3,7 +3,9 @@
 //! anything) never share a volume, and no static object stands on a moving
 //! actor's path. Before the layouts looked at what stood where, scattered
 //! trees' trunks went through buildings and parked cars, a motorcycle stood
-//! inside a car and the campus' columns inside the buildings behind them.
+//! inside a car and the campus' columns inside the buildings behind them;
+//! the urban street's passing cars drove 0.56 m into the parked ones, and
+//! walkers went through standing people, bins and a parked car.
 
 use glam::{Vec2, Vec3};
 use kennel_scenes::actors::Trajectory;
@@ -76,6 +78,33 @@ fn no_two_objects_share_a_volume_and_none_stands_on_a_moving_actors_path() {
                         .map(|w| (w[0].1.truncate(), w[1].1.truncate()))
                         .collect(),
                 };
+                // no static part below 1.9 m within the actor's half width
+                // (across its direction of travel, from its poses) of its path
+                let half_width = a
+                    .poses
+                    .iter()
+                    .flat_map(|(pose, _)| pose.vertices_m.iter().map(|v| v.y.abs()))
+                    .fold(0f32, f32::max);
+                for i in 0..m.triangles.len() {
+                    let s = m.surfaces[i];
+                    if s.instance == 0 || s.material == ids::FOLIAGE {
+                        continue;
+                    }
+                    for p in m.triangle_m(i) {
+                        if p.z - scene.terrain_height_m(p.x, p.y) > 1.9 {
+                            continue;
+                        }
+                        let d = path
+                            .iter()
+                            .map(|&(u, v)| to_segment(p.truncate(), u, v))
+                            .fold(f32::MAX, f32::min);
+                        assert!(
+                            d > half_width,
+                            "{t:?} seed {seed}: a {}'s path passes {d} m from {s:?} at {p} (half width {half_width})",
+                            a.kind
+                        );
+                    }
+                }
                 for i in (0..m.triangles.len()).filter(|&i| m.surfaces[i].material == ids::BARK) {
                     let p = m.triangle_m(i)[0].truncate();
                     let d = path
