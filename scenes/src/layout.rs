@@ -23,6 +23,8 @@ const PARKING_SPOT_X_M: f32 = 30.0;
 /// parked ones).
 const URBAN_LANE_Y_M: f32 = 1.05;
 const URBAN_PARKED_Y_M: f32 = 3.0;
+/// The speed of the urban street's kerbside lane (m/s).
+const URBAN_KERB_LANE_MPS: f32 = 6.0;
 /// Side of one ground tile (m).
 const TILE_M: f32 = 2.0;
 
@@ -129,10 +131,16 @@ impl Ctx<'_> {
         ));
     }
 
-    /// A car driving along y = `lane` in direction `sign` (+1 or -1 along x).
+    /// A car driving along y = `lane` in direction `sign` (+1 or -1 along x),
+    /// from a random point.
     fn driver(&mut self, lane: f32, sign: f32, speed: f32) {
-        let i = self.inst();
         let x0 = self.rng.random_range(-HALF_EXTENT_M..HALF_EXTENT_M);
+        self.driver_from(lane, sign, speed, x0);
+    }
+
+    /// [`Ctx::driver`] at x = `x0` (m) at t = 0 (-`x0` for `sign` -1).
+    fn driver_from(&mut self, lane: f32, sign: f32, speed: f32, x0: f32) {
+        let i = self.inst();
         let start = Vec2::new(-sign * HALF_EXTENT_M, lane);
         let offset = (x0 + HALF_EXTENT_M) * sign;
         let car = actors::driving_car(
@@ -404,17 +412,32 @@ fn urban_street(c: &mut Ctx) {
     });
     // moving: cars in both lanes, pedestrians on the far sidewalk (clear of the
     // parked cars, bollards, poles and standing people)
-    c.driver(-URBAN_LANE_Y_M, 1.0, 8.0);
+    // the kerbside lane (+x) carries a car that drives in at t = 0 and parks
+    // at the kerb, and two more a third of the scene apart at its speed:
+    // cars of one lane at one speed, none catches up with another (at 8
+    // and 7 m/s behind one waiting at the scene's edge, they drove through
+    // each other); when the parking car slows down to pull over, the one
+    // behind is 32 m back
+    c.driver_from(
+        -URBAN_LANE_Y_M,
+        1.0,
+        URBAN_KERB_LANE_MPS,
+        32.0 - HALF_EXTENT_M,
+    );
     c.driver(URBAN_LANE_Y_M, -1.0, 6.5);
-    c.driver(-URBAN_LANE_Y_M, 1.0, 7.0);
-    // a car that drives up the lane and parks at the kerb
+    c.driver_from(
+        -URBAN_LANE_Y_M,
+        1.0,
+        URBAN_KERB_LANE_MPS,
+        64.0 - HALF_EXTENT_M,
+    );
     let i = c.inst();
     let car = actors::parking_car(
         i,
         Vec2::new(-HALF_EXTENT_M, -URBAN_LANE_Y_M),
         Vec2::new(PARKING_SPOT_X_M, -URBAN_PARKED_Y_M),
-        6.0,
-        c.rng.random_range(2.0..20.0),
+        URBAN_KERB_LANE_MPS,
+        0.0,
     );
     let car = c.car_lights(car);
     c.actors.push(car);

@@ -5,11 +5,15 @@
 //! trees' trunks went through buildings and parked cars, a motorcycle stood
 //! inside a car and the campus' columns inside the buildings behind them;
 //! the urban street's passing cars drove 0.56 m into the parked ones, and
-//! walkers went through standing people, bins and a parked car.
+//! walkers went through standing people, bins and a parked car. Nor do
+//! the moving actors meet: two cars of one lane at 8 and 7 m/s drove
+//! through each other and through the car waiting at the scene's edge to
+//! park.
 
 use glam::{Vec2, Vec3};
 use kennel_scenes::actors::Trajectory;
 use kennel_scenes::material::ids;
+use kennel_scenes::world::WorldAt;
 use kennel_scenes::{Lighting, Scene, SceneType};
 use std::collections::HashMap;
 
@@ -116,6 +120,48 @@ fn no_two_objects_share_a_volume_and_none_stands_on_a_moving_actors_path() {
                         "{t:?} seed {seed}: a trunk at {p} is {d} m from a {}'s path",
                         a.kind
                     );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn moving_actors_never_overlap_each_other() {
+    // a minute at 5 Hz (sequences are 40 s by default); the bounds of each
+    // actor's mesh at its pose, overlapping by 2 cm along every axis
+    for seed in [3, 11, 42] {
+        for t in SceneType::ALL {
+            let scene = Scene::generate(t, Lighting::Day, seed).unwrap();
+            for k in 0..300 {
+                let world = WorldAt::new(&scene, k as f64 * 0.2);
+                let bounds: Vec<(usize, Vec3, Vec3)> = world
+                    .placed
+                    .iter()
+                    .map(|p| {
+                        let mesh = &scene.actors[p.actor].poses[p.pose].0;
+                        let (lo, hi) =
+                            mesh.vertices_m
+                                .iter()
+                                .fold((Vec3::MAX, Vec3::MIN), |(lo, hi), v| {
+                                    let q = p.world_from_actor.transform_point3(*v);
+                                    (lo.min(q), hi.max(q))
+                                });
+                        (p.actor, lo, hi)
+                    })
+                    .collect();
+                for (i, a) in bounds.iter().enumerate() {
+                    for b in &bounds[i + 1..] {
+                        let (lo, hi) = (a.1.max(b.1), a.2.min(b.2));
+                        assert!(
+                            (hi - lo).min_element() <= 0.02,
+                            "{t:?} seed {seed} at {} s: a {} and a {} overlap by {}",
+                            world.t_s,
+                            scene.actors[a.0].kind,
+                            scene.actors[b.0].kind,
+                            hi - lo
+                        );
+                    }
                 }
             }
         }
