@@ -66,8 +66,17 @@ fn to_segment(p: Vec2, a: Vec2, b: Vec2) -> f32 {
     p.distance(a + ab * u)
 }
 
-/// True when (x, y) lies further than `r_m` plus each actor's own radius
-/// from every actor's path.
+/// An actor's half width (m) across its direction of travel (its local x):
+/// the largest |y| of its poses.
+pub fn half_width_m(a: &Actor) -> f32 {
+    a.poses
+        .iter()
+        .flat_map(|(mesh, _)| mesh.vertices_m.iter().map(|v| v.y.abs()))
+        .fold(0.0, f32::max)
+}
+
+/// True when (x, y) lies further than `r_m` plus each actor's half width
+/// ([`half_width_m`]) from every actor's path.
 pub fn clear_of_paths(actors: &[Actor], x: f32, y: f32, r_m: f32) -> bool {
     let p = Vec2::new(x, y);
     actors.iter().all(|a| {
@@ -81,7 +90,7 @@ pub fn clear_of_paths(actors: &[Actor], x: f32, y: f32, r_m: f32) -> bool {
                 .map(|w| to_segment(p, w[0].1.truncate(), w[1].1.truncate()))
                 .fold(f32::MAX, f32::min),
         };
-        d > r_m + a.radius_m
+        d > r_m + half_width_m(a)
     })
 }
 

@@ -232,17 +232,17 @@ impl Ctx<'_> {
 
     /// Trees at random, off the route, clear of every static object placed
     /// so far (their trunks of each other's) and of the moving actors'
-    /// paths: each scene scatters its trees last.
+    /// paths by their half width: each scene scatters its trees last.
     fn trees_scattered(&mut self, count: usize, y_range: (f32, f32)) {
         let (mut placed, mut tries) = (0, 0);
         while placed < count && tries < count * 20 {
             tries += 1;
             let x = self.rand_x();
             let y = self.rng.random_range(y_range.0..y_range.1);
-            // a trunk is 0.3 m in radius at most
+            // a trunk is 0.3 m in radius at most: 0.2 m to spare
             if !self.clear(y, 3.2)
                 || !self.free(x, y, 0.5)
-                || !clear_of_paths(&self.actors, x, y, 0.4)
+                || !clear_of_paths(&self.actors, x, y, 0.5)
             {
                 continue;
             }
