@@ -33,7 +33,36 @@ pub enum Trajectory {
     Keys(Vec<(f64, Vec3, f32)>),
 }
 
+/// Distance (m) from `p` to the segment a-b.
+fn to_segment(p: Vec2, a: Vec2, b: Vec2) -> f32 {
+    let ab = b - a;
+    let u = ((p - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
+    p.distance(a + ab * u)
+}
+
 impl Trajectory {
+    /// The ground path it follows (x, y), as segments.
+    pub fn path_segments_m(&self) -> Vec<(Vec2, Vec2)> {
+        match self {
+            Trajectory::PingPong { a, b, .. } => vec![(*a, *b)],
+            Trajectory::Loop {
+                start, dir, span_m, ..
+            } => vec![(*start, *start + *dir * *span_m)],
+            Trajectory::Keys(keys) => keys
+                .windows(2)
+                .map(|w| (w[0].1.truncate(), w[1].1.truncate()))
+                .collect(),
+        }
+    }
+
+    /// Distance (m) from the ground point `p` to its path.
+    pub fn distance_to_path_m(&self, p: Vec2) -> f32 {
+        self.path_segments_m()
+            .into_iter()
+            .map(|(a, b)| to_segment(p, a, b))
+            .fold(f32::MAX, f32::min)
+    }
+
     /// (x, y, z offset or absolute z, yaw, distance walked) at `t_s`; z is absolute for keys.
     fn raw_at(&self, t_s: f64) -> (Vec2, Option<f32>, f32, f32, f32) {
         match self {
@@ -108,6 +137,15 @@ pub struct Actor {
 }
 
 impl Actor {
+    /// Half its width (m) across its direction of travel (its local x):
+    /// the largest |y| of its poses.
+    pub fn half_width_m(&self) -> f32 {
+        self.poses
+            .iter()
+            .flat_map(|(mesh, _)| mesh.vertices_m.iter().map(|v| v.y.abs()))
+            .fold(0.0, f32::max)
+    }
+
     fn new(kind: &'static str, meshes: Vec<Mesh>, stride_m: f32, trajectory: Trajectory) -> Actor {
         let radius_m = meshes
             .iter()
@@ -291,6 +329,29 @@ pub fn operator(instance: u16, keys: Vec<(f64, Vec3, f32)>) -> Actor {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_distance_to_a_path_is_to_its_nearest_segment() {
+        let (a, b) = (Vec2::ZERO, Vec2::new(10.0, 0.0));
+        assert_eq!(to_segment(Vec2::new(5.0, 2.0), a, b), 2.0);
+        assert_eq!(to_segment(Vec2::new(-3.0, 4.0), a, b), 5.0);
+        assert_eq!(to_segment(Vec2::new(13.0, 0.0), a, b), 3.0);
+        let keys = Trajectory::Keys(vec![
+            (0.0, Vec3::ZERO, 0.0),
+            (1.0, Vec3::new(10.0, 0.0, 0.0), 0.0),
+            (2.0, Vec3::new(10.0, 10.0, 0.0), 0.0),
+        ]);
+        assert_eq!(keys.path_segments_m().len(), 2);
+        assert_eq!(keys.distance_to_path_m(Vec2::new(12.0, 6.0)), 2.0);
+        let looped = Trajectory::Loop {
+            start: Vec2::new(-5.0, 1.0),
+            dir: Vec2::X,
+            speed_mps: 1.0,
+            span_m: 10.0,
+            z_offset_m: 0.0,
+        };
+        assert_eq!(looped.distance_to_path_m(Vec2::new(0.0, 4.0)), 3.0);
+    }
+
     use super::*;
 
     #[test]

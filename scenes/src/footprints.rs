@@ -7,7 +7,7 @@
 //! the buildings behind it, and their surfaces gave the occupancy labels
 //! vegetation and pillar voxels inside buildings.
 
-use crate::actors::{Actor, Trajectory};
+use crate::actors::Actor;
 use crate::material::ids;
 use crate::mesh::Mesh;
 use glam::Vec2;
@@ -59,39 +59,13 @@ impl Footprints {
     }
 }
 
-/// Distance (m) from `p` to the segment a-b.
-fn to_segment(p: Vec2, a: Vec2, b: Vec2) -> f32 {
-    let ab = b - a;
-    let u = ((p - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
-    p.distance(a + ab * u)
-}
-
-/// An actor's half width (m) across its direction of travel (its local x):
-/// the largest |y| of its poses.
-pub fn half_width_m(a: &Actor) -> f32 {
-    a.poses
-        .iter()
-        .flat_map(|(mesh, _)| mesh.vertices_m.iter().map(|v| v.y.abs()))
-        .fold(0.0, f32::max)
-}
-
 /// True when (x, y) lies further than `r_m` plus each actor's half width
-/// ([`half_width_m`]) from every actor's path.
+/// ([`Actor::half_width_m`]) from every actor's path.
 pub fn clear_of_paths(actors: &[Actor], x: f32, y: f32, r_m: f32) -> bool {
     let p = Vec2::new(x, y);
-    actors.iter().all(|a| {
-        let d = match &a.trajectory {
-            Trajectory::PingPong { a, b, .. } => to_segment(p, *a, *b),
-            Trajectory::Loop {
-                start, dir, span_m, ..
-            } => to_segment(p, *start, *start + *dir * *span_m),
-            Trajectory::Keys(keys) => keys
-                .windows(2)
-                .map(|w| to_segment(p, w[0].1.truncate(), w[1].1.truncate()))
-                .fold(f32::MAX, f32::min),
-        };
-        d > r_m + half_width_m(a)
-    })
+    actors
+        .iter()
+        .all(|a| a.trajectory.distance_to_path_m(p) > r_m + a.half_width_m())
 }
 
 #[cfg(test)]
@@ -134,13 +108,5 @@ mod tests {
         ground.instance = 0;
         m.add_box(Vec3::new(-4.0, -4.0, 0.0), Vec3::splat(2.0), 0.0, ground);
         assert!(f.free(&m, -4.0, 0.0, 0.5) && f.free(&m, -4.0, -4.0, 0.5));
-    }
-
-    #[test]
-    fn the_distance_to_a_segment_is_to_its_nearest_point() {
-        let (a, b) = (Vec2::ZERO, Vec2::new(10.0, 0.0));
-        assert_eq!(to_segment(Vec2::new(5.0, 2.0), a, b), 2.0);
-        assert_eq!(to_segment(Vec2::new(-3.0, 4.0), a, b), 5.0);
-        assert_eq!(to_segment(Vec2::new(13.0, 0.0), a, b), 3.0);
     }
 }

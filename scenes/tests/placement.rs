@@ -10,8 +10,7 @@
 //! through each other and through the car waiting at the scene's edge to
 //! park.
 
-use glam::{Vec2, Vec3};
-use kennel_scenes::actors::Trajectory;
+use glam::Vec3;
 use kennel_scenes::material::ids;
 use kennel_scenes::world::WorldAt;
 use kennel_scenes::{Lighting, Scene, SceneType};
@@ -39,13 +38,6 @@ fn part_bounds(scene: &Scene) -> Vec<((u16, u16), Vec3, Vec3)> {
     v
 }
 
-/// Distance (m) from `p` to the segment a-b.
-fn to_segment(p: Vec2, a: Vec2, b: Vec2) -> f32 {
-    let ab = b - a;
-    let u = ((p - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
-    p.distance(a + ab * u)
-}
-
 #[test]
 fn no_two_objects_share_a_volume_and_none_stands_on_a_moving_actors_path() {
     for seed in 0..16 {
@@ -71,23 +63,9 @@ fn no_two_objects_share_a_volume_and_none_stands_on_a_moving_actors_path() {
             }
             let m = &scene.mesh;
             for a in &scene.actors {
-                let path: Vec<(Vec2, Vec2)> = match &a.trajectory {
-                    Trajectory::PingPong { a, b, .. } => vec![(*a, *b)],
-                    Trajectory::Loop {
-                        start, dir, span_m, ..
-                    } => vec![(*start, *start + *dir * *span_m)],
-                    Trajectory::Keys(keys) => keys
-                        .windows(2)
-                        .map(|w| (w[0].1.truncate(), w[1].1.truncate()))
-                        .collect(),
-                };
                 // no static part below 1.9 m within the actor's half width
                 // (across its direction of travel, from its poses) of its path
-                let half_width = a
-                    .poses
-                    .iter()
-                    .flat_map(|(pose, _)| pose.vertices_m.iter().map(|v| v.y.abs()))
-                    .fold(0f32, f32::max);
+                let half_width = a.half_width_m();
                 for i in 0..m.triangles.len() {
                     let s = m.surfaces[i];
                     if s.instance == 0 || s.material == ids::FOLIAGE {
@@ -97,10 +75,7 @@ fn no_two_objects_share_a_volume_and_none_stands_on_a_moving_actors_path() {
                         if p.z - scene.terrain_height_m(p.x, p.y) > 1.9 {
                             continue;
                         }
-                        let d = path
-                            .iter()
-                            .map(|&(u, v)| to_segment(p.truncate(), u, v))
-                            .fold(f32::MAX, f32::min);
+                        let d = a.trajectory.distance_to_path_m(p.truncate());
                         assert!(
                             d > half_width,
                             "{t:?} seed {seed}: a {}'s path passes {d} m from {s:?} at {p} (half width {half_width})",
