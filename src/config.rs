@@ -1,5 +1,7 @@
 //! The typed configuration: TOML with unknown keys rejected, every value
-//! range-checked, every error naming the file and the key.
+//! range-checked, every error naming the file and the key. A key or a whole
+//! section left out takes the embedded default's value (configs/default.toml),
+//! so a config file holds only what it changes.
 
 use anyhow::{bail, Result};
 use kennel_scenes::{Lighting, SceneType};
@@ -9,13 +11,76 @@ use std::path::Path;
 /// The embedded default configuration (configs/default.toml).
 pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
 
+/// The value of `section.key` in the embedded default (what a config that
+/// leaves the key out gets). Read from the TOML table, not through
+/// [`Config`], whose missing fields call these functions.
+fn embedded<T: serde::de::DeserializeOwned>(section: &str, key: &str) -> T {
+    static TABLE: std::sync::OnceLock<toml::Table> = std::sync::OnceLock::new();
+    let table = TABLE.get_or_init(|| DEFAULT_TOML.parse().expect("the embedded default parses"));
+    let mut v = table
+        .get(section)
+        .expect("a section of the embedded default");
+    if !key.is_empty() {
+        v = v.get(key).expect("a key of the embedded default");
+    }
+    v.clone()
+        .try_into()
+        .expect("the embedded default's value has the field's type")
+}
+
+/// Serde default functions, one per key: `name: Type = "section" . "key"`
+/// (key "" for a whole section).
+macro_rules! embedded_defaults {
+    ($($name:ident: $t:ty = $section:literal . $key:literal;)*) => {
+        $(fn $name() -> $t {
+            embedded($section, $key)
+        })*
+    };
+}
+
+embedded_defaults! {
+    d_dataset: DatasetConfig = "dataset" . "";
+    d_scenes: ScenesConfig = "scenes" . "";
+    d_robot: RobotConfig = "robot" . "";
+    d_rig: RigConfig = "rig" . "";
+    d_seed: u64 = "dataset" . "seed";
+    d_sequences: u32 = "dataset" . "sequences";
+    d_frames: u32 = "dataset" . "frames";
+    d_keyframe_stride: u32 = "dataset" . "keyframe_stride";
+    d_val_every: u32 = "dataset" . "val_every";
+    d_grid_frame: GridFrame = "dataset" . "grid_frame";
+    d_pal_format: ImageFormat = "dataset" . "pal_format";
+    d_jpeg_quality: u8 = "dataset" . "jpeg_quality";
+    d_types: Vec<SceneType> = "scenes" . "types";
+    d_lighting: LightingChoice = "scenes" . "lighting";
+    d_speed: f32 = "robot" . "speed_mps";
+    d_gait_hz: f32 = "robot" . "gait_hz";
+    d_jitter: f32 = "robot" . "jitter";
+    d_base_height: f32 = "robot" . "base_height_m";
+    d_trace_rate: f64 = "robot" . "trace_rate_hz";
+    d_gait: kennel_sim::Gait = "robot" . "gait";
+    d_recover_falls: bool = "robot" . "recover_falls";
+    d_kp: f32 = "robot" . "joint_kp_nm_per_rad";
+    d_kd: f32 = "robot" . "joint_kd_nms_per_rad";
+    d_divisor: u32 = "rig" . "resolution_divisor";
+    d_mount_yaw: f64 = "rig" . "lidar_mount_yaw_deg";
+    d_latency: f64 = "rig" . "camera_latency_s";
+    d_pattern: String = "rig" . "lidar_pattern_file";
+    d_renderer: Renderer = "rig" . "renderer";
+    d_antialias: bool = "rig" . "antialias";
+}
+
 /// Whole configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
+    #[serde(default = "d_dataset")]
     pub dataset: DatasetConfig,
+    #[serde(default = "d_scenes")]
     pub scenes: ScenesConfig,
+    #[serde(default = "d_robot")]
     pub robot: RobotConfig,
+    #[serde(default = "d_rig")]
     pub rig: RigConfig,
 }
 
@@ -24,20 +89,28 @@ pub struct Config {
 #[serde(deny_unknown_fields)]
 pub struct DatasetConfig {
     /// Master seed (default 42); every random stream derives from it.
+    #[serde(default = "d_seed")]
     pub seed: u64,
     /// Number of sequences (default 6), 1..=10000.
+    #[serde(default = "d_sequences")]
     pub sequences: u32,
     /// Frames per sequence at 10 Hz (default 400 = 40 s), 1..=36000.
+    #[serde(default = "d_frames")]
     pub frames: u32,
     /// Every n-th frame is a keyframe listed in the info files (default 5), 1..=100.
+    #[serde(default = "d_keyframe_stride")]
     pub keyframe_stride: u32,
     /// Sequence i goes to val when i % val_every == val_every - 1 (default 3); 0 = all train.
+    #[serde(default = "d_val_every")]
     pub val_every: u32,
     /// Grid frame of the labels: "lidar" or "gravity" (yaw-only, gravity-aligned at the LiDAR).
+    #[serde(default = "d_grid_frame")]
     pub grid_frame: GridFrame,
     /// PAL image format: "jpg" (default) or "png".
+    #[serde(default = "d_pal_format")]
     pub pal_format: ImageFormat,
     /// JPEG quality 1..=100 (default 92).
+    #[serde(default = "d_jpeg_quality")]
     pub jpeg_quality: u8,
 }
 
@@ -90,8 +163,10 @@ impl ImageFormat {
 #[serde(deny_unknown_fields)]
 pub struct ScenesConfig {
     /// Scene types cycled across sequences (default: all six).
+    #[serde(default = "d_types")]
     pub types: Vec<SceneType>,
     /// "day", "night" or "alternate" (default; even sequences by day, odd by night).
+    #[serde(default = "d_lighting")]
     pub lighting: LightingChoice,
     /// User glTF assets placed in the scenes (default: none), `[[scenes.assets]]` tables.
     #[serde(default)]
@@ -133,40 +208,33 @@ pub enum LightingChoice {
 #[serde(deny_unknown_fields)]
 pub struct RobotConfig {
     /// Commanded forward speed (m/s, default 1.0), 0.3..=1.5.
+    #[serde(default = "d_speed")]
     pub speed_mps: f32,
     /// Trot frequency (Hz, default 2.3), 2..=4.
+    #[serde(default = "d_gait_hz")]
     pub gait_hz: f32,
     /// Jitter scale (default 1.0): 0 smooth, 1 nominal trot, up to 4.
+    #[serde(default = "d_jitter")]
     pub jitter: f32,
     /// Nominal base height above ground (m, default 0.31), 0.29..=0.33.
+    #[serde(default = "d_base_height")]
     pub base_height_m: f32,
     /// Pose trace and IMU rate (Hz, default 200), 200..=2000.
+    #[serde(default = "d_trace_rate")]
     pub trace_rate_hz: f64,
     /// Footfall pattern: "trot" (default), "walk" or "pace".
-    #[serde(default = "trot")]
+    #[serde(default = "d_gait")]
     pub gait: kennel_sim::Gait,
     /// After a fall: false (default) stops with an error naming the sequence and
     /// time; true stands the robot up on its nominal pose and goes on.
-    #[serde(default)]
+    #[serde(default = "d_recover_falls")]
     pub recover_falls: bool,
     /// Joint position gain (N m/rad, default 150) and damping (N m s/rad,
     /// default 10) of the leg motors; too soft and the robot falls.
-    #[serde(default = "default_kp")]
+    #[serde(default = "d_kp")]
     pub joint_kp_nm_per_rad: f32,
-    #[serde(default = "default_kd")]
+    #[serde(default = "d_kd")]
     pub joint_kd_nms_per_rad: f32,
-}
-
-fn default_kp() -> f32 {
-    kennel_sim::EpisodeConfig::default().kp_nm_per_rad
-}
-
-fn default_kd() -> f32 {
-    kennel_sim::EpisodeConfig::default().kd_nms_per_rad
-}
-
-fn trot() -> kennel_sim::Gait {
-    kennel_sim::Gait::Trot
 }
 
 /// `[rig]`: the sensors.
@@ -174,24 +242,24 @@ fn trot() -> kennel_sim::Gait {
 #[serde(deny_unknown_fields)]
 pub struct RigConfig {
     /// Image sizes are the real sensors' divided by this: 1 (default, full resolution), 2, 4 or 8.
+    #[serde(default = "d_divisor")]
     pub resolution_divisor: u32,
     /// Yaw of the LiDAR on the body (deg, default 0: robot forward = LiDAR +x), -180..=180.
+    #[serde(default = "d_mount_yaw")]
     pub lidar_mount_yaw_deg: f64,
     /// Camera capture time minus LiDAR frame time (s, default 0), 0..=0.1.
+    #[serde(default = "d_latency")]
     pub camera_latency_s: f64,
     /// Optional MID-360 pattern table (CSV: index, azimuth_deg, zenith_deg; relative to the
     /// config file, saved absolute); "" = built-in pattern.
+    #[serde(default = "d_pattern")]
     pub lidar_pattern_file: String,
     /// Camera G-buffers: "raster" (default), "raycast" or "wgpu".
-    #[serde(default)]
+    #[serde(default = "d_renderer")]
     pub renderer: Renderer,
     /// Supersample the cameras' edge pixels (default true).
-    #[serde(default = "yes")]
+    #[serde(default = "d_antialias")]
     pub antialias: bool,
-}
-
-fn yes() -> bool {
-    true
 }
 
 /// Command-line overrides of `kennel generate`.
@@ -550,6 +618,51 @@ mod tests {
         assert_eq!(back, c);
         assert_eq!(c.sequence_name(3), "0003_green-space_night");
         assert!(c.is_val(2) && !c.is_val(3));
+    }
+
+    #[test]
+    fn a_key_or_section_left_out_takes_the_embedded_default() {
+        let d = Config::default_config();
+        assert_eq!(Config::from_toml("", "empty.toml").unwrap(), d);
+        // every key of the default, left out alone, reads as the default
+        let lines: Vec<&str> = DEFAULT_TOML.lines().collect();
+        let keys: Vec<usize> = (0..lines.len())
+            .filter(|&i| lines[i].contains('=') && !lines[i].trim_start().starts_with('#'))
+            .collect();
+        assert_eq!(keys.len(), 25);
+        for &i in &keys {
+            let text: String = lines
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != i)
+                .map(|(_, l)| format!("{l}\n"))
+                .collect();
+            let c = Config::from_toml(&text, "x.toml").unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(c, d, "without `{}`", lines[i]);
+        }
+        // a file holding only what it changes
+        let c = Config::from_toml("[rig]\nresolution_divisor = 8\n", "p.toml").unwrap();
+        assert_eq!(c.rig.resolution_divisor, 8);
+        assert_eq!(
+            Config {
+                rig: RigConfig {
+                    resolution_divisor: 1,
+                    ..c.rig.clone()
+                },
+                ..c
+            },
+            d
+        );
+        // the values left out are still checked with the ones given, and
+        // unknown keys are still rejected
+        let e = Config::from_toml("[robot]\nspeed_mps = 1.5\n", "s.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("s.toml: robot."), "{e}");
+        let e = Config::from_toml("[rig]\ndivisor = 8\n", "u.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("u.toml:2:") && e.contains("divisor"), "{e}");
     }
 
     #[test]

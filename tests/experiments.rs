@@ -359,7 +359,10 @@ fn stats_of_a_hand_made_frame_and_compare_with_itself_and_a_changed_copy() {
         .collect();
     assert_eq!(vox[0], 64 * 64 * 16 - 4);
     assert_eq!((vox[1], vox[7], vox[12]), (1, 2, 1));
-    assert_eq!(c["fraction_of_occupied"][6], 0.5);
+    // indexed by label id, as voxels and names are
+    assert_eq!(c["fraction_of_occupied"][7], 0.5);
+    assert_eq!(c["fraction_of_occupied"][0], 0.0);
+    assert_eq!(c["fraction_of_occupied"].as_array().unwrap().len(), 13);
     assert_eq!(c["names"][12], "pillar");
     // occupancy by distance: ring 0 (16 columns of 16) holds the two centre voxels
     let ring = &v["occupancy_vs_distance"]["occupied_fraction"];

@@ -65,7 +65,8 @@ pub fn domain_chart(title: &str, sets: &[(&str, &DomainStats)], png: &Path) -> R
                             .fraction_of_occupied
                             .iter()
                             .enumerate()
-                            .map(|(i, &f)| (i as f64 + 1.0, f))
+                            .skip(1)
+                            .map(|(id, &f)| (id as f64, f))
                             .collect(),
                     )
                 })

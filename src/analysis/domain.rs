@@ -58,7 +58,8 @@ pub struct Classes {
     /// Voxels per label id 0..12.
     pub voxels: Vec<u64>,
     pub names: Vec<String>,
-    /// Fraction of the occupied voxels per class 1..12 (index 0 = class 1).
+    /// Fraction of the occupied voxels per label id 0..12, aligned with
+    /// `voxels` and `names` (free, id 0, is none of them: 0).
     pub fraction_of_occupied: Vec<f64>,
 }
 
@@ -403,9 +404,12 @@ pub fn domain_stats(dir: &Path, frame_stride: u32) -> Result<DomainStats> {
             names: std::iter::once("free".to_string())
                 .chain(Class::ALL.iter().map(|c| c.name().to_string()))
                 .collect(),
-            fraction_of_occupied: classes[1..]
-                .iter()
-                .map(|&c| c as f64 / occupied.max(1) as f64)
+            fraction_of_occupied: std::iter::once(0.0)
+                .chain(
+                    classes[1..]
+                        .iter()
+                        .map(|&c| c as f64 / occupied.max(1) as f64),
+                )
                 .collect(),
         },
         lidar: Lidar {

@@ -44,8 +44,8 @@ fn spectrum_gap(a: &Option<Spectrum>, b: &Option<Spectrum>) -> Value {
 /// The gap report: one entry per figure, plus the largest JS divergence.
 pub fn gap(a: &DomainStats, b: &DomainStats) -> Value {
     let classes = match (
-        normalised(&a.classes.fraction_of_occupied),
-        normalised(&b.classes.fraction_of_occupied),
+        normalised(a.classes.fraction_of_occupied.get(1..).unwrap_or_default()),
+        normalised(b.classes.fraction_of_occupied.get(1..).unwrap_or_default()),
     ) {
         (Some(p), Some(q)) => {
             let occ = |s: &DomainStats| {
