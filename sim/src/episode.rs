@@ -24,8 +24,17 @@ pub enum SimError {
     },
     #[error("non-finite body state at t = {t_s:.3} s")]
     NonFinite { t_s: f64 },
-    #[error("the robot fell at t = {t_s:.3} s: {why}")]
+    #[error("the robot fell at t = {t_s:.3} s{}: {why}", warm_up_note(*.t_s))]
     Fell { t_s: f64, why: String },
+}
+
+/// " (in the warm-up ...)" for a time before the sequence's t = 0.
+fn warm_up_note(t_s: f64) -> &'static str {
+    if t_s < 0.0 {
+        " (in the warm-up walk before the sequence's t = 0)"
+    } else {
+        ""
+    }
 }
 
 /// Parameters of one episode.
@@ -417,6 +426,7 @@ mod tests {
                 assert!(t_s < 3.0, "{t_s}");
                 let msg = SimError::Fell { t_s, why }.to_string();
                 assert!(msg.contains("fell at t ="), "{msg}");
+                assert_eq!(msg.contains("warm-up"), t_s < 0.0, "{msg}");
             }
             other => panic!("soft legs did not fall: {:?}", other.map(|e| e.trace.len())),
         }
