@@ -157,6 +157,20 @@ pub fn domain_chart(title: &str, sets: &[(&str, &DomainStats)], png: &Path) -> R
             spectra(&|s| &s.jitter.attitude_pitch_deg),
         ),
         panel(
+            "roll PSD, jitter (jitter.csv)",
+            "Hz",
+            "deg^2/Hz",
+            true,
+            spectra(&|s| &s.jitter.jitter_roll_deg),
+        ),
+        panel(
+            "pitch PSD, jitter (jitter.csv)",
+            "Hz",
+            "deg^2/Hz",
+            true,
+            spectra(&|s| &s.jitter.jitter_pitch_deg),
+        ),
+        panel(
             "roll-rate PSD (imu.csv gyro_x)",
             "Hz",
             "(rad/s)^2/Hz",
