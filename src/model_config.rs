@@ -16,6 +16,21 @@ pub enum Schedule {
     Cosine,
 }
 
+/// Which frames of the train split a run learns from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrainFrames {
+    /// The keyframes the info files list (every `keyframe_stride`-th frame),
+    /// as SurroundOcc-style training reads the benchmark's annotated frames:
+    /// epochs then count what the paper's do.
+    #[default]
+    Keyframes,
+    /// Every frame: about `keyframe_stride` times the samples, neighbours
+    /// 0.1 s apart (more data from a small synthetic set; needs an occ file
+    /// for every frame, which kennel writes and real keyframe-only data lacks).
+    All,
+}
+
 /// `[train]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -38,6 +53,9 @@ pub struct TrainConfig {
     /// gain in 0.8..1.2; needs a dataset with lidar_mount_yaw_deg = 0.
     pub augment: bool,
     pub seed: u64,
+    /// "keyframes" (default) or "all" (see [`TrainFrames`]).
+    #[serde(default)]
+    pub frames: TrainFrames,
 }
 
 /// A model config file.

@@ -130,6 +130,19 @@ fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
     assert!(lines[124]["val"]["miou"].as_f64().is_some());
     let state = json(&run.join("state.json"));
     assert_eq!(state["step"], 250);
+    // with frames = "keyframes" (the default) an epoch is the one train
+    // keyframe (frame 0): two steps, two epochs
+    let key_model = d.join("model-keyframes.toml");
+    let text = MODEL_TINY.replace("frames = \"all\"", "frames = \"keyframes\"");
+    assert_ne!(text, MODEL_TINY);
+    std::fs::write(&key_model, text).unwrap();
+    let key_run = d.join("run-keyframes");
+    ok(&train(&data, &key_model, &key_run, 2));
+    let epochs = std::fs::read_to_string(key_run.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(epochs, 2);
 
     // the set it was trained on is learnt: mIoU >= 0.8 (the bar)
     let ev = d.join("eval");
@@ -147,6 +160,13 @@ fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
     assert_eq!(m["iou_per_class"].as_object().unwrap().len(), 13);
     assert_eq!(m["sectors_6"].as_array().unwrap().len(), 6);
     assert_eq!(m["sectors_8"].as_array().unwrap().len(), 8);
+    for s in m["sectors_6"].as_array().unwrap() {
+        let (a, b) = (
+            s["miou"].as_f64().unwrap(),
+            s["miou_with_pedestrian"].as_f64(),
+        );
+        assert!(b.is_some() && (0.0..=1.0).contains(&a), "{s}");
+    }
     assert_eq!(m["frames"], 2);
 
     // predictions: SurroundOcc (N, 4) int64 rows of occupied voxels inside the grid

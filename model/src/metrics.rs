@@ -106,6 +106,21 @@ impl Confusion {
     }
 }
 
+impl Scores {
+    /// [`Scores::miou`] with class `left_out` (1..12) left out: the mean
+    /// over the other classes that occur in the truth or the prediction.
+    pub fn miou_without(&self, left_out: usize) -> f64 {
+        let present: Vec<f64> = (1..self.iou_per_class.len())
+            .filter(|&k| k != left_out)
+            .filter_map(|k| self.iou_per_class[k])
+            .collect();
+        match present.is_empty() {
+            true => 0.0,
+            false => present.iter().sum::<f64>() / present.len() as f64,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -133,6 +148,11 @@ mod tests {
         assert_eq!(s.iou_per_class[3], Some(0.0));
         assert!((s.miou - (0.5 + 1.0 / 3.0) / 3.0).abs() < 1e-12);
         assert!((s.miou_truth_classes - (0.5 + 1.0 / 3.0) / 2.0).abs() < 1e-12);
+        // leaving class 3 out gives the mean before the false alarm; leaving
+        // out a class that never occurs changes nothing
+        assert!((s.miou_without(3) - (0.5 + 1.0 / 3.0) / 2.0).abs() < 1e-12);
+        assert_eq!(s.miou_without(7), s.miou);
+        assert!((s.miou_without(1) - (1.0 / 3.0) / 2.0).abs() < 1e-12);
     }
 
     #[test]

@@ -195,13 +195,18 @@ pub fn scores_json(s: &Scores) -> Value {
            "miou_truth_classes": s.miou_truth_classes, "truth_voxels_per_class": truth})
 }
 
+/// The sectors' scores. Their `miou` leaves pedestrian out, as the paper's
+/// field-of-view analysis does (RIG.md: the operator walks behind the robot
+/// in almost every frame, so pedestrian would weigh the rear sectors);
+/// `miou_with_pedestrian` keeps it.
 fn sectors_json(s: &SectorConfusion) -> Value {
     let w = 360.0 / s.sectors.len() as f64;
+    let pedestrian = kennel_scenes::class::Class::Pedestrian as usize;
     Value::Array(
         s.scores()
             .iter()
             .enumerate()
-            .map(|(k, sc)| json!({"azimuth_deg": [k as f64 * w, (k + 1) as f64 * w], "miou": sc.miou, "iou_geometry": sc.iou_geometry}))
+            .map(|(k, sc)| json!({"azimuth_deg": [k as f64 * w, (k + 1) as f64 * w], "miou": sc.miou_without(pedestrian), "miou_with_pedestrian": sc.miou, "iou_geometry": sc.iou_geometry}))
             .collect(),
     )
 }

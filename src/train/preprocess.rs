@@ -142,7 +142,10 @@ pub fn thermal_input(img: &image::GrayImage, w: usize, h: usize, aug: Augment) -
 
 /// The polarization buffer (RGBA = I0, I45, I90, I135, each a BayerRG mosaic)
 /// as a normalised (4, h, w) plane set: each 2 x 2 Bayer cell (R, G, G, B)
-/// averaged per angle first, so the colour pattern does not alias.
+/// averaged per angle first, so the colour pattern does not alias. Mirrored,
+/// a polarizer at angle a from the image's +x axis lies at 180 - a, so the
+/// 45 and 135 degree channels trade places (0 and 90 keep theirs): the
+/// mirrored scene's light passes the mirrored polarizers.
 pub fn polar_input(img: &image::RgbaImage, w: usize, h: usize, aug: Augment) -> Vec<f32> {
     let (bw, bh) = ((img.width() / 2).max(1), (img.height() / 2).max(1));
     let f: ImageBuffer<Rgba<f32>, Vec<f32>> = ImageBuffer::from_fn(bw, bh, |x, y| {
@@ -156,6 +159,9 @@ pub fn polar_input(img: &image::RgbaImage, w: usize, h: usize, aug: Augment) -> 
             for c in 0..4 {
                 s[c] += p[c] as f32 / (4.0 * 255.0);
             }
+        }
+        if aug.mirror {
+            s.swap(1, 3);
         }
         Rgba(s)
     });
@@ -280,6 +286,25 @@ mod tests {
                 "{c}: {}",
                 v[c * 4]
             );
+        }
+        // mirrored: columns flip, and I45 and I135 trade places
+        let img = image::RgbaImage::from_fn(4, 2, |x, _| {
+            image::Rgba([x as u8, 40 + x as u8, 80 + x as u8, 120 + x as u8])
+        });
+        let plain = polar_input(&img, 2, 1, Augment::NONE);
+        let mirrored = polar_input(
+            &img,
+            2,
+            1,
+            Augment {
+                mirror: true,
+                gain: 1.0,
+            },
+        );
+        for (c, from) in [(0, 0), (1, 3), (2, 2), (3, 1)] {
+            for x in 0..2 {
+                assert_eq!(mirrored[c * 2 + x], plain[from * 2 + 1 - x], "{c} {x}");
+            }
         }
     }
 

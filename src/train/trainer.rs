@@ -16,7 +16,7 @@ use super::dataset::{Dataset, FrameRef};
 use super::eval::{evaluate, scores_json, EvalSet};
 use super::preprocess::Augment;
 use crate::dataset::atomic::write_atomic;
-use crate::model_config::{ModelFile, Schedule, TrainConfig};
+use crate::model_config::{ModelFile, Schedule, TrainConfig, TrainFrames};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use kennel_model::burn::optim::{AdamWConfig, GradientsParams};
@@ -135,11 +135,16 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport> {
             ds.lidar_mount_yaw_deg
         );
     }
-    let frames = ds.frames("train");
+    let frames = match t.frames {
+        TrainFrames::Keyframes => ds.keyframes("train"),
+        TrainFrames::All => ds.frames("train"),
+    };
     if frames.is_empty() {
         bail!("{}: the train split has no frames", opts.data.display());
     }
-    let val = ds.frames("val");
+    // the per-epoch val mIoU is over the val keyframes, what `kennel eval`
+    // scores by default
+    let val = ds.keyframes("val");
     let geo = Geometry::new(&file.model, t.image_scale, &ds.calibration)?;
     let per_epoch = frames.len().div_ceil(t.batch) as u64;
     let total = match (t.steps, t.epochs) {
