@@ -63,15 +63,34 @@ pub fn poses_csv(rows: &[PoseRow]) -> String {
     s
 }
 
-/// imu.csv text (samples at t >= 0).
+/// Where imu.csv and trace.csv begin (s): one LiDAR sweep (100 ms) before
+/// frame 0, whose points were measured from then on (their dt down to
+/// -0.1 s), so that frame 0 can be motion-corrected like the others.
+pub const TABLES_START_S: f64 = -0.1;
+
+/// A table row's time: from [`TABLES_START_S`] on (to within rounding).
+fn in_tables(t_s: f64) -> bool {
+    t_s >= TABLES_START_S - 1e-9
+}
+
+/// A time as written: -0.000000 written 0.000000.
+fn table_time(t_s: f64) -> f64 {
+    if t_s.abs() < 1e-9 {
+        0.0
+    } else {
+        t_s
+    }
+}
+
+/// imu.csv text (samples from [`TABLES_START_S`] on).
 pub fn imu_csv(samples: &[ImuSample]) -> String {
     let mut s = format!("{IMU_HEADER}\n");
-    for m in samples.iter().filter(|m| m.t_s >= -1e-9) {
+    for m in samples.iter().filter(|m| in_tables(m.t_s)) {
         let (g, a) = (m.gyro_radps, m.accel_mps2);
         let _ = writeln!(
             s,
             "{:.6},{:.6},{:.6},{:.6},{:.5},{:.5},{:.5}",
-            m.t_s.max(0.0),
+            table_time(m.t_s),
             g.x,
             g.y,
             g.z,
@@ -119,13 +138,14 @@ rr_abduction,rr_hip,rr_knee,rl_abduction,rl_hip,rl_knee,\
 contact_fr,contact_fl,contact_rr,contact_rl";
 
 /// trace.csv text: world_from_base and its nominal twin, the jitter, the joint
-/// angles (rad) and the foot contacts (0/1) at the trace rate, samples at t >= 0.
+/// angles (rad) and the foot contacts (0/1) at the trace rate, samples from
+/// [`TABLES_START_S`] on.
 pub fn trace_csv(trace: &[PoseSample]) -> String {
     let mut s = String::from(TRACE_HEADER);
     s.push('\n');
-    for p in trace.iter().filter(|p| p.t_s >= -1e-9) {
+    for p in trace.iter().filter(|p| in_tables(p.t_s)) {
         let j = p.jitter;
-        let _ = write!(s, "{:.6}", p.t_s.max(0.0));
+        let _ = write!(s, "{:.6}", table_time(p.t_s));
         write_pose(&mut s, p.position_m, p.rotation);
         write_pose(&mut s, p.nominal_position_m, p.nominal_rotation);
         let _ = write!(

@@ -115,7 +115,8 @@ fn check_frame_table(cfg: &Config, text: &str, header: &str, timed: bool) -> Res
     Ok(())
 }
 
-/// imu.csv: times rising from 0, at most 1/200 s apart, to the last frame.
+/// imu.csv: times rising from 0 or before (kennel's: from the first sweep's
+/// start, -0.1 s), at most 1/200 s apart, to the last frame.
 fn check_imu(cfg: &Config, text: &str) -> Result<(), String> {
     let (h, rows) = parse_csv(text)?;
     header_is(&h, IMU_HEADER)?;

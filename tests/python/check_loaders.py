@@ -67,6 +67,14 @@ def main(root):
                 fail(f"only {len(pts)} LiDAR points")
             if pts[:, 4].min() < -0.1001 or pts[:, 4].max() > 0:
                 fail("dt outside [-0.1, 0]")
+            if info["frame_idx"] == 0:
+                # frame 0's points can be motion-corrected: the IMU and the
+                # trace begin before its first point (frame time 0 + dt)
+                seq_dir = os.path.dirname(os.path.dirname(os.path.join(root, info["lidar_path"])))
+                for table in ("imu.csv", "trace.csv"):
+                    t0 = float(np.loadtxt(os.path.join(seq_dir, table), delimiter=",", skiprows=1, usecols=0, max_rows=1))
+                    if t0 > pts[:, 4].min() + 1e-6:
+                        fail(f"{table} starts at {t0} s, after frame 0's first point ({pts[:, 4].min()} s)")
             r = np.linalg.norm(pts[:, :3], axis=1)
             if r.min() < 0.1:
                 fail("point inside the 0.1 m blind zone")
