@@ -284,6 +284,22 @@ fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
         ft_first["loss_mean"].as_f64().unwrap() < 0.5 * first,
         "{ft_first}"
     );
+
+    // data without jitter.csv (real data has none): no true shift, not a 0
+    std::fs::remove_file(data.join("sequences/0001_urban-street_night/jitter.csv")).unwrap();
+    let ev4 = d.join("eval4");
+    ok(&eval(&data, &run.join("final.bpk"), &ev4, &[]));
+    let vjc = &json(&ev4.join("metrics.json"))["vjc"];
+    assert_eq!(vjc["frames_with_row_shift"], 0, "{vjc}");
+    assert!(vjc["mae_px"].is_null(), "{vjc}");
+    let csv = std::fs::read_to_string(ev4.join("vjc.csv")).unwrap();
+    assert!(
+        csv.lines()
+            .nth(1)
+            .unwrap()
+            .starts_with("0001_urban-street_night,0,,"),
+        "{csv}"
+    );
 }
 
 #[test]

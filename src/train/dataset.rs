@@ -77,8 +77,9 @@ pub struct RawFrame {
     /// occ3d semantics and the chosen mask, when asked for.
     pub occ3d: Option<(Vec<u8>, Vec<u8>)>,
     /// jitter.csv's image-wide row shift (rows of the written strip; see
-    /// [`Dataset::row_shift_column`]).
-    pub erp_row_shift_px: f32,
+    /// [`Dataset::row_shift_column`]); None where the dataset has no
+    /// jitter.csv or no row for the frame (real data).
+    pub erp_row_shift_px: Option<f32>,
 }
 
 /// An opened dataset.
@@ -252,10 +253,7 @@ impl Dataset {
             }
             None => None,
         };
-        let erp_row_shift_px = self.row_shifts_px[&at.sequence]
-            .get(&at.frame)
-            .copied()
-            .unwrap_or(0.0);
+        let erp_row_shift_px = self.row_shifts_px[&at.sequence].get(&at.frame).copied();
         Ok(RawFrame {
             at: at.clone(),
             erp,

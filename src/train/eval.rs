@@ -55,7 +55,9 @@ pub struct FramePrediction {
     pub vjc_rows: Vec<f32>,
     /// Rows of the written ERP strip per ERP feature row.
     pub erp_px_per_row: f32,
-    pub erp_row_shift_px: f32,
+    /// The true image-wide row shift, where the dataset has jitter.csv (real
+    /// data has none).
+    pub erp_row_shift_px: Option<f32>,
 }
 
 /// Confusion matrices of an evaluation.
@@ -291,10 +293,9 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
         let rel = format!("pred/{}/{:06}.npy", p.at.sequence, p.at.frame);
         write_atomic(&opts.out, &rel, &npy_i64_rows(&rows)?)?;
         written.insert(rel);
-        csv.push_str(&format!(
-            "{},{},{}",
-            p.at.sequence, p.at.frame, p.erp_row_shift_px
-        ));
+        // an empty true shift where the dataset has none
+        let truth = p.erp_row_shift_px.map_or(String::new(), |v| v.to_string());
+        csv.push_str(&format!("{},{},{truth}", p.at.sequence, p.at.frame));
         for r in &p.vjc_rows {
             csv.push_str(&format!(",{r}"));
         }
@@ -304,7 +305,9 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
             .map(|r| r * p.erp_px_per_row)
             .unwrap_or(0.0);
         csv.push_str(&format!(",{c_px}\n"));
-        pairs.push((c_px as f64, p.erp_row_shift_px as f64));
+        if let Some(truth) = p.erp_row_shift_px {
+            pairs.push((c_px as f64, truth as f64));
+        }
         Ok(())
     })?;
     write_atomic(&opts.out, "vjc.csv", csv.as_bytes())?;
@@ -322,7 +325,7 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
         "mask": opts.mask,
         "style": if opts.mask.is_some() { "occ3d" } else { "surroundocc" },
         "modalities": file.model.modalities,
-        "vjc": {"enabled": vjc_on, "in_checkpoint": file.model.vjc, "correlation_with_row_shift": corr, "mae_px": mae, "row_shift_column": ds.row_shift_column},
+        "vjc": {"enabled": vjc_on, "in_checkpoint": file.model.vjc, "correlation_with_row_shift": corr, "mae_px": mae, "row_shift_column": ds.row_shift_column, "frames_with_row_shift": pairs.len()},
         "sectors_6": sectors_json(&tally.sectors6),
         "sectors_8": sectors_json(&tally.sectors8),
     });
