@@ -13,7 +13,9 @@
 //! mirrored, LiDAR y negated, label grid flipped along y; exact for the ERP
 //! rays up to twice the PAL's 0.9 deg residual yaw, as the strip is mirrored
 //! about a column 0.9 deg off LiDAR +x (1.8 deg, 0.4 m at the grid's edge),
-//! and for the pinholes up to their lateral offsets of a few centimetres;
+//! and for the pinholes up to their lateral offsets of a few centimetres
+//! and their principal points' distance from the image's centre column
+//! (the thermal's cx 325.1 against 319.5: 0.4 deg);
 //! only with the forward cameras along LiDAR +x, lidar_mount_yaw_deg = 0,
 //! which the trainer checks), and a brightness gain of 0.8..1.2 on the
 //! images.
