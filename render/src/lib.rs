@@ -195,6 +195,8 @@ impl SensorSuite {
     }
 
     /// Renders the PAL camera (raw annular image and ERP strip).
+    ///
+    /// Each camera's noise is keyed by [`camera_noise_key`] of the frame's key.
     pub fn render_pal(
         &self,
         world: &WorldAt,
@@ -202,7 +204,8 @@ impl SensorSuite {
         frame_key: u64,
     ) -> pal::PalImages {
         let (g, aa, _) = self.camera_gbuffer(Camera::Pal, world, world_from_pal);
-        self.pal.images(world, g, &aa, frame_key ^ 0x1)
+        self.pal
+            .images(world, g, &aa, camera_noise_key(frame_key, 1))
     }
 
     /// Renders the thermal camera; `sensor_seed` keys the fixed-pattern noise.
@@ -220,7 +223,7 @@ impl SensorSuite {
             &g,
             &aa,
             sensor_seed,
-            frame_key ^ 0x2,
+            camera_noise_key(frame_key, 2),
         );
         (img, g)
     }
@@ -240,7 +243,7 @@ impl SensorSuite {
             g.origin_world_m,
             &world_from_polar.inverse(),
             g.width,
-            frame_key ^ 0x3,
+            camera_noise_key(frame_key, 3),
         );
         (rgba, g)
     }
@@ -290,4 +293,48 @@ impl SensorSuite {
 /// The world-frame optical axis of a pinhole camera (its +z), for z-depth images.
 pub fn pinhole_axis_world(world_from_camera: &Affine3A) -> Vec3 {
     world_from_camera.transform_vector3(Vec3::Z).normalize()
+}
+
+/// The noise key of camera `camera` (1 PAL, 2 thermal, 3 polarization) in the
+/// frame keyed `frame_key`: the frame's key hashed with the camera's number,
+/// so that no pixel of one camera draws another's noise. (The cameras once
+/// took `frame_key ^ camera`, and with their per-pixel keys PAL raw pixel
+/// 128 j + 1 met thermal pixel j's: their noise correlated by 0.07-0.09.)
+pub fn camera_noise_key(frame_key: u64, camera: u64) -> u64 {
+    kennel_scenes::rng::mix64(frame_key ^ camera.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cameras_noise_keys_share_no_pixel_key() {
+        // the per-pixel keys of pal.rs, thermal.rs and polar.rs at full
+        // resolution: the raw image's, the thermal's and the polarization's
+        // pixel indices
+        use std::collections::HashSet;
+        let (pal_n, thermal_n, polar_n) = (2448u64 * 2048, 640u64 * 512, 1224u64 * 1024);
+        for frame_key in [0u64, 7, 0xDEAD_BEEF] {
+            let (p, t, q) = (
+                camera_noise_key(frame_key, 1),
+                camera_noise_key(frame_key, 2),
+                camera_noise_key(frame_key, 3),
+            );
+            let thermal: HashSet<u64> = (0..thermal_n).map(|j| t ^ (j << 8)).collect();
+            let polar: HashSet<u64> = (0..polar_n)
+                .map(|i| q ^ i.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+                .collect();
+            assert!(thermal.is_disjoint(&polar));
+            let shared = (0..pal_n)
+                .map(|i| p ^ (i << 1 | 1))
+                .filter(|k| thermal.contains(k) || polar.contains(k))
+                .count();
+            assert_eq!(shared, 0, "frame key {frame_key}");
+            // the old keys did share: PAL pixel 128 j + 1 and thermal pixel j
+            let old_thermal: HashSet<u64> =
+                (0..thermal_n).map(|j| (frame_key ^ 2) ^ (j << 8)).collect();
+            assert!((0..pal_n).any(|i| old_thermal.contains(&((frame_key ^ 1) ^ (i << 1 | 1)))));
+        }
+    }
 }
