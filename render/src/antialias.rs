@@ -32,7 +32,7 @@
 //! disagree where the scene changes within a super-pixel).
 
 use crate::gbuffer::{CameraRays, GBuffer, GSample};
-use crate::shadows::ShadowSampling;
+use crate::shadows::{ShadowSampling, SunCasters};
 use glam::Vec3;
 use kennel_scenes::world::WorldAt;
 use rayon::prelude::*;
@@ -115,6 +115,27 @@ impl EdgeSamples {
         layout: SubpixelLayout,
         cast: &(dyn Fn(usize, Vec3) -> GSample + Sync),
     ) -> EdgeSamples {
+        Self::new_cast_by(
+            world,
+            rays,
+            g,
+            lamp_face,
+            layout,
+            SunCasters::Everything,
+            cast,
+        )
+    }
+
+    /// [`EdgeSamples::new`] with the sun's shadows cast by `casters`.
+    pub fn new_cast_by(
+        world: &WorldAt,
+        rays: &CameraRays,
+        g: &GBuffer,
+        lamp_face: u32,
+        layout: SubpixelLayout,
+        casters: SunCasters,
+        cast: &(dyn Fn(usize, Vec3) -> GSample + Sync),
+    ) -> EdgeSamples {
         let (w, h) = (g.width as usize, g.height as usize);
         let s = &g.samples;
         let edges = edge_pixels(g);
@@ -195,7 +216,7 @@ impl EdgeSamples {
             samples: picked.iter().map(|&k| samples[k]).collect(),
         };
         let mut sun = tested(&off_centre, &samples);
-        sun.add_sun_shadows(world, ShadowSampling::EveryPixel);
+        sun.add_sun_shadows_cast_by(world, ShadowSampling::EveryPixel, casters);
         // taken out: these odd-sized buffers go to the allocator, not the pool
         for (&k, x) in off_centre.iter().zip(std::mem::take(&mut sun.samples)) {
             samples[k].sun_visible = x.sun_visible;

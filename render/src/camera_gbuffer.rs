@@ -3,6 +3,7 @@
 
 use crate::antialias::{EdgeSamples, SubpixelLayout};
 use crate::gbuffer::{cast_sample, CameraRays, GBuffer};
+use crate::shadows::SunCasters;
 use crate::{GBufferSource, SensorSuite};
 use glam::{Affine3A, Vec3};
 use kennel_scenes::world::WorldAt;
@@ -79,7 +80,12 @@ impl SensorSuite {
         };
         times.gbuffer_ms = ms_since(t);
         let t = Instant::now();
-        g.add_shadows(world, face, self.shadow_sampling);
+        // the thermal camera's temperatures keep no moving actor's shadow
+        let casters = match c {
+            Camera::Thermal => SunCasters::StaticScene,
+            Camera::Pal | Camera::Polar => SunCasters::Everything,
+        };
+        g.add_shadows_cast_by(world, face, self.shadow_sampling, casters);
         times.shadows_ms = ms_since(t);
         let t = Instant::now();
         // the polarization camera's four angles each see their own micro-pixel
@@ -89,9 +95,13 @@ impl SensorSuite {
         };
         let aa = match (self.antialias, &frame) {
             (false, _) => EdgeSamples::none(),
-            (true, None) => EdgeSamples::new(world, rays, &g, face, layout, &bvh_cast),
+            (true, None) => {
+                EdgeSamples::new_cast_by(world, rays, &g, face, layout, casters, &bvh_cast)
+            }
             (true, Some(f)) => {
-                EdgeSamples::new(world, rays, &g, face, layout, &|i, d| f.sample(i, d))
+                EdgeSamples::new_cast_by(world, rays, &g, face, layout, casters, &|i, d| {
+                    f.sample(i, d)
+                })
             }
         };
         times.antialias_ms = ms_since(t);

@@ -48,6 +48,20 @@ pub enum ShadowSampling {
     EveryPixel,
 }
 
+/// What casts the sun's shadows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SunCasters {
+    /// The static scene and the moving actors at the frame's time: what
+    /// the visible-light cameras see.
+    #[default]
+    Everything,
+    /// The static scene only: the thermal camera's surface temperatures. A
+    /// surface warms and cools over minutes, so the shadow of a passer-by or
+    /// a passing car, there for a moment, leaves it as warm as the sun made
+    /// it; the shadows of buildings, trees and parked cars stay.
+    StaticScene,
+}
+
 /// Pixels `i` and `j` are on one surface, facing alike.
 fn same_surface(samples: &[GSample], i: usize, j: usize) -> bool {
     let (a, b) = (&samples[i], &samples[j]);
@@ -260,13 +274,34 @@ impl TileLamps {
 impl GBuffer {
     /// Sun shadows, then lamp light with shadows (lamp maps of `lamp_face` texels a side).
     pub fn add_shadows(&mut self, world: &WorldAt, lamp_face: u32, sampling: ShadowSampling) {
-        self.add_sun_shadows(world, sampling);
+        self.add_shadows_cast_by(world, lamp_face, sampling, SunCasters::Everything);
+    }
+
+    /// [`GBuffer::add_shadows`] with the sun's shadows cast by `casters`.
+    pub fn add_shadows_cast_by(
+        &mut self,
+        world: &WorldAt,
+        lamp_face: u32,
+        sampling: ShadowSampling,
+        casters: SunCasters,
+    ) {
+        self.add_sun_shadows_cast_by(world, sampling, casters);
         self.add_lamp_light(world, lamp_face, sampling);
     }
 
     /// Sets `sun_visible` of every hit that faces the sun and whose ray
     /// towards it is free (by day).
     pub fn add_sun_shadows(&mut self, world: &WorldAt, sampling: ShadowSampling) {
+        self.add_sun_shadows_cast_by(world, sampling, SunCasters::Everything);
+    }
+
+    /// [`GBuffer::add_sun_shadows`] with the shadows cast by `casters`.
+    pub fn add_sun_shadows_cast_by(
+        &mut self,
+        world: &WorldAt,
+        sampling: ShadowSampling,
+        casters: SunCasters,
+    ) {
         let l = &world.lighting;
         if l.sun_irradiance_rgb.max_element() <= 0.0 {
             return;
@@ -278,7 +313,10 @@ impl GBuffer {
             // start off the surface along its normal (which faces the camera
             // and, here, the sun) so the ray does not hit its own triangle
             let p = s.point_m(origin) + s.normal_world * SHADOW_OFFSET_M;
-            !world.occluded_towards_sun(p, SUN_RANGE_M)
+            match casters {
+                SunCasters::Everything => !world.occluded_towards_sun(p, SUN_RANGE_M),
+                SunCasters::StaticScene => !world.scene.occluded_towards_sun(p, SUN_RANGE_M),
+            }
         });
         self.samples
             .par_iter_mut()

@@ -113,3 +113,38 @@ fn there_are_no_sun_shadows_at_night() {
     g.add_sun_shadows(&world, ShadowSampling::EveryPixel);
     assert!(g.samples.iter().all(|s| !s.sun_visible));
 }
+
+#[test]
+fn moving_actors_shade_the_visible_images_but_not_the_thermal_temperatures() {
+    use kennel_render::shadows::SunCasters;
+    let mut scene = Scene::generate(SceneType::UrbanStreet, Lighting::Day, 3).unwrap();
+    scene.lighting.sun_direction = sun(40.0, 60.0);
+    let rays = PalRenderer::new(4).pano_rays;
+    let (mut actor_shadows, mut lit_both) = (0, 0);
+    for t_s in [2.0, 6.0, 10.0] {
+        let world = WorldAt::new(&scene, t_s);
+        // the camera 3 m beside each moving actor in turn
+        for placed in world.placed.iter().take(3) {
+            let c = placed.center_m;
+            let (x, y) = (c.x + 2.0, c.y + 2.0);
+            let pose =
+                Affine3A::from_translation(Vec3::new(x, y, scene.terrain_height_m(x, y) + 0.75));
+            let g = GBuffer::render(&world, &pose, &rays);
+            let (mut all, mut fixed) = (g.clone(), g);
+            all.add_sun_shadows_cast_by(&world, ShadowSampling::EveryPixel, SunCasters::Everything);
+            fixed.add_sun_shadows_cast_by(
+                &world,
+                ShadowSampling::EveryPixel,
+                SunCasters::StaticScene,
+            );
+            for (a, s) in all.samples.iter().zip(&fixed.samples) {
+                // leaving the actors out only ever adds sun
+                assert!(!a.sun_visible || s.sun_visible);
+                actor_shadows += usize::from(s.sun_visible && !a.sun_visible);
+                lit_both += usize::from(s.sun_visible && a.sun_visible);
+            }
+        }
+    }
+    eprintln!("{actor_shadows} samples in a moving actor's shadow, {lit_both} lit");
+    assert!(actor_shadows >= 100 && lit_both > 10 * actor_shadows);
+}
