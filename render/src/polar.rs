@@ -134,10 +134,17 @@ pub fn bayer_rg_channel(x: u32, y: u32) -> usize {
     }
 }
 
-/// Linear gain from radiance to the 8-bit code (polarization raw data is linear).
+/// Linear gain from radiance to the 8-bit code (polarization raw data is
+/// linear). By day the brightest clear sky, blue at the zenith (radiance
+/// 0.95) at the sky's largest DoLP (0.7), sends 0.5 x 0.95 x 1.7 = 0.81 through
+/// its best polarizer: 227 codes at 1.1, 3.7 noise sigmas below full scale,
+/// so the sky's four angles keep its polarization. (At 1.6, on the campus
+/// by day, 99 % of the sky's blue pixels and 25 % of all its pixels had an
+/// angle at 255, now none; the sky's DoLP read 0.42 in blue against 0.52 in
+/// red and green.)
 pub fn polar_gain(l: &SceneLighting) -> f32 {
     match l.lighting {
-        kennel_scenes::Lighting::Day => 1.6,
+        kennel_scenes::Lighting::Day => 1.1,
         kennel_scenes::Lighting::Night => 4.5,
     }
 }
