@@ -47,7 +47,9 @@ pub struct TrueJitter {
     pub roll_rms_deg: f64,
     pub heave_rms_m: f64,
     /// The image-wide row shift (jitter.csv's pal_erp_row_shift_mean_px:
-    /// what one VJC offset can undo), RMS over the frames.
+    /// what one VJC offset can undo), RMS over the frames: 0 for the
+    /// rig's rotations (docs/FORMAT.md), so the sweep's VJC scores measure
+    /// how far a model's offset strays from 0.
     pub row_shift_rms_px: f64,
     /// Mean |image-wide shift|: the error of a compensation that predicts no shift.
     pub row_shift_mean_abs_px: f64,

@@ -165,6 +165,18 @@ mod tests {
             let fit = r.mean_px + r.cos_px * phase.cos() + r.sin_px * phase.sin();
             assert!((fit - r.centre_px).abs() < 0.05, "{name}: {fit} vs {r:?}");
         }
+        // the mean is 0 exactly at any rotation, not only small ones: each
+        // direction's shift is minus its opposite's (docs/FORMAT.md)
+        for (axis, deg) in [
+            (Vec3::new(0.3, -0.9, 0.2), 6.0f32),
+            (Vec3::new(1.0, 0.4, -0.5), 10.0),
+            (Vec3::new(-0.2, 0.1, 1.0), 20.0),
+        ] {
+            let actual = nominal * Affine3A::from_axis_angle(axis.normalize(), deg.to_radians());
+            let r = row_shifts(&nominal, &actual, &lidar_from_pal, &strip);
+            assert!(r.mean_px.abs() < 1e-3, "{deg} deg: {r:?}");
+            assert!(r.cos_px.hypot(r.sin_px) > 1.0, "{deg} deg: {r:?}");
+        }
         // a pure pitch (nose down, positive about y) raises the forward horizon
         let pitched = nominal * Affine3A::from_rotation_y(1f32.to_radians());
         let r = row_shifts(&nominal, &pitched, &lidar_from_pal, &strip);
