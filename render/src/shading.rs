@@ -63,12 +63,29 @@ pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> Surfa
         kennel_scenes::Lighting::Night => Vec3::from_array(m.night_emission_rgb),
         kennel_scenes::Lighting::Day => Vec3::ZERO,
     };
+    // the specular part reflects by Fresnel's law at the viewing angle: a
+    // window mirrors 4 % of the sky head-on and most of it at grazing
+    let specular = m.specular_fraction
+        * fresnel_reflectance(n.dot(-s.dir_world).clamp(0.0, 1.0), m.refractive_index);
     SurfaceRadiance {
         diffuse: albedo * irradiance * (1.0 - m.specular_fraction),
-        specular_sky: sky_radiance(l, mirror) * (0.5 * m.specular_fraction),
-        specular_glints: glints * m.specular_fraction,
+        specular_sky: sky_radiance(l, mirror) * specular,
+        specular_glints: glints * specular,
         emitted,
     }
+}
+
+/// Fresnel's reflectance of unpolarized light, (R_s + R_p) / 2, at a smooth
+/// dielectric of refractive index `index` seen at incidence cosine `cos_i`
+/// (from air): (n - 1)^2 / (n + 1)^2 head-on (0.043 for glass at 1.52),
+/// 1 at grazing incidence.
+#[inline]
+pub fn fresnel_reflectance(cos_i: f32, index: f32) -> f32 {
+    let sin_t2 = (1.0 - cos_i * cos_i) / (index * index);
+    let cos_t = (1.0 - sin_t2).max(0.0).sqrt();
+    let rs = (cos_i - index * cos_t) / (cos_i + index * cos_t);
+    let rp = (index * cos_i - cos_t) / (index * cos_i + cos_t);
+    0.5 * (rs * rs + rp * rp)
 }
 
 /// The view ray `view_dir` mirrored at a surface of unit normal `n`.
@@ -219,6 +236,35 @@ fn tone_from(t: &[f32; TONE_TABLE_LEN + 1], v: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fresnel_reflectance_head_on_at_brewster_and_grazing() {
+        // head-on (n - 1)^2 / (n + 1)^2
+        let n = 1.52f32;
+        let r0 = ((n - 1.0) / (n + 1.0)).powi(2);
+        assert!((fresnel_reflectance(1.0, n) - r0).abs() < 1e-6);
+        assert!((r0 - 0.0426).abs() < 1e-4);
+        // at Brewster's angle R_p = 0 and R_s = sin^2(i - t), i + t = 90 deg
+        let i = 1.5f32.atan();
+        let rs = (2.0 * i - std::f32::consts::FRAC_PI_2).sin().powi(2);
+        assert!((fresnel_reflectance(i.cos(), 1.5) - 0.5 * rs).abs() < 1e-5);
+        // grazing: everything; rising in between
+        assert!((fresnel_reflectance(0.0, n) - 1.0).abs() < 1e-6);
+        let r: Vec<f32> = (0..=10)
+            .map(|k| fresnel_reflectance(1.0 - k as f32 / 10.0, n))
+            .collect();
+        assert!(r.windows(2).all(|w| w[1] > w[0]), "{r:?}");
+        // and the polarization module's specular DoLP is (R_s - R_p) / (R_s + R_p) of it
+        let c = 60f32.to_radians().cos();
+        let t = ((1.0 - c * c) / (n * n)).sqrt().asin().cos();
+        let (rs, rp) = (
+            ((c - n * t) / (c + n * t)).powi(2),
+            ((n * c - t) / (n * c + t)).powi(2),
+        );
+        assert!((fresnel_reflectance(c, n) - 0.5 * (rs + rp)).abs() < 1e-6);
+        let dolp = crate::polar::specular_dolp_cos(n as f64, c as f64) as f32;
+        assert!(((rs - rp) / (rs + rp) - dolp).abs() < 1e-4, "{dolp}");
+    }
 
     #[test]
     fn glints_peak_at_the_mirror_direction_and_sharpen_with_smoothness() {
