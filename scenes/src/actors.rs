@@ -146,6 +146,15 @@ impl Actor {
             .fold(0.0, f32::max)
     }
 
+    /// Its height (m) above the ground it moves on: the largest z of its
+    /// poses (their frame's origin is on the ground).
+    pub fn height_m(&self) -> f32 {
+        self.poses
+            .iter()
+            .flat_map(|(mesh, _)| mesh.vertices_m.iter().map(|v| v.z))
+            .fold(0.0, f32::max)
+    }
+
     fn new(kind: &'static str, meshes: Vec<Mesh>, stride_m: f32, trajectory: Trajectory) -> Actor {
         let radius_m = meshes
             .iter()

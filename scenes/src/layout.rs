@@ -253,6 +253,33 @@ impl Ctx<'_> {
         }
     }
 
+    /// `count` bushes of radius `radius_m` (a range) at y in `y_range`, out
+    /// of the route's corridor of half width `corridor_m`, off every object
+    /// placed so far and off the moving actors' paths: called after the
+    /// actors (a walker went 0.2-0.3 m into a green space's bush).
+    fn bushes_scattered(
+        &mut self,
+        count: usize,
+        y_range: (f32, f32),
+        radius_m: (f32, f32),
+        corridor_m: f32,
+    ) {
+        for _ in 0..count {
+            let x = self.rand_x();
+            let y = self.rng.random_range(y_range.0..y_range.1);
+            let r = self.rng.random_range(radius_m.0..radius_m.1);
+            if !self.clear(y, corridor_m)
+                || !self.free(x, y, r)
+                || !clear_of_paths(&self.actors, x, y, r)
+            {
+                continue;
+            }
+            let i = self.inst();
+            let g = self.ground(x, y);
+            o::bush(&mut self.mesh, g, r, i);
+        }
+    }
+
     fn row_of<F: FnMut(&mut Self, f32)>(&mut self, spacing: (f32, f32), mut f: F) {
         let mut x = -HALF_EXTENT_M + self.rng.random_range(1.0..spacing.1);
         while x < HALF_EXTENT_M - 2.0 {
@@ -629,16 +656,6 @@ fn green_space(c: &mut Ctx) {
             (Class::Terrain, ids::GRASS)
         }
     });
-    for _ in 0..25 {
-        let x = c.rand_x();
-        let y = c.rng.random_range(-30.0..30.0f32);
-        if c.clear(y, 1.5) {
-            let i = c.inst();
-            let g = c.ground(x, y);
-            let r = c.rng.random_range(0.5..1.2);
-            o::bush(&mut c.mesh, g, r, i);
-        }
-    }
     c.row_of((8.0, 14.0), |c, x| {
         let i = c.inst();
         let g = c.ground(x, 2.6);
@@ -689,6 +706,7 @@ fn green_space(c: &mut Ctx) {
     c.walker(-20.0, 30.0, 5.5, 0.0);
     c.rider(-40.0, 40.0, -5.0, 0.0);
     // last: clear of everything above
+    c.bushes_scattered(25, (-30.0, 30.0), (0.5, 1.2), 1.5);
     c.trees_scattered(45, (-HALF_EXTENT_M + 2.0, HALF_EXTENT_M - 2.0));
 }
 
@@ -751,18 +769,6 @@ fn rural(c: &mut Ctx) {
 
 fn forest(c: &mut Ctx) {
     c.ground_tiles(|_, _| (Class::Terrain, ids::SOIL));
-    for _ in 0..160 {
-        let x = c.rand_x();
-        let y = c
-            .rng
-            .random_range(-HALF_EXTENT_M + 2.0..HALF_EXTENT_M - 2.0);
-        if c.clear(y, 1.0) {
-            let i = c.inst();
-            let g = c.ground(x, y);
-            let r = c.rng.random_range(0.3..0.9);
-            o::bush(&mut c.mesh, g, r, i);
-        }
-    }
     let i = c.inst();
     let g = c.ground(5.0, 2.6);
     o::bench(&mut c.mesh, g, 0.0, i);
@@ -778,5 +784,7 @@ fn forest(c: &mut Ctx) {
     // moving: a hiker coming along the trail
     c.walker(-35.0, 35.0, 2.0, 0.0);
     // last: clear of everything above
-    c.trees_scattered(260, (-HALF_EXTENT_M + 2.0, HALF_EXTENT_M - 2.0));
+    let edge = HALF_EXTENT_M - 2.0;
+    c.bushes_scattered(160, (-edge, edge), (0.3, 0.9), 1.0);
+    c.trees_scattered(260, (-edge, edge));
 }

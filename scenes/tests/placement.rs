@@ -63,16 +63,19 @@ fn no_two_objects_share_a_volume_and_none_stands_on_a_moving_actors_path() {
             }
             let m = &scene.mesh;
             for a in &scene.actors {
-                // no static part below 1.9 m within the actor's half width
+                // no static part below the actor's top within its half width
                 // (across its direction of travel, from its poses) of its path
-                let half_width = a.half_width_m();
+                let (half_width, height) = (a.half_width_m(), a.height_m());
+                assert!((1.0..2.2).contains(&height), "{} {height} m tall", a.kind);
                 for i in 0..m.triangles.len() {
-                    let s = m.surfaces[i];
-                    if s.instance == 0 || s.material == ids::FOLIAGE {
+                    // foliage too: bushes and hedges, and canopies reaching
+                    // below the actor's top
+                    if m.surfaces[i].instance == 0 {
                         continue;
                     }
+                    let s = m.surfaces[i];
                     for p in m.triangle_m(i) {
-                        if p.z - scene.terrain_height_m(p.x, p.y) > 1.9 {
+                        if p.z - scene.terrain_height_m(p.x, p.y) > height {
                             continue;
                         }
                         let d = a.trajectory.distance_to_path_m(p.truncate());
