@@ -476,7 +476,11 @@ fn campus(c: &mut Ctx) {
     c.ground_tiles(|_, y| {
         if y.abs() < 2.0 {
             (Class::Sidewalk, ids::CONCRETE)
-        } else if (y + 8.0).abs() < 3.0 {
+        } else if (y + 8.0).abs() < 4.0 {
+            // the 2 m tiles' centres decide: y -12 .. -4, 8 m of asphalt
+            // holding the parked cars and the cyclists beside them (at < 3
+            // the road was -10 .. -6: the cars hung over its edges, the
+            // cyclists rode on the grass)
             (Class::DriveableSurface, ids::ASPHALT)
         } else {
             (Class::Terrain, ids::GRASS)

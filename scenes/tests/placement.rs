@@ -132,3 +132,54 @@ fn moving_actors_never_overlap_each_other() {
         }
     }
 }
+
+#[test]
+fn campus_cars_and_cyclists_are_on_the_road() {
+    use kennel_scenes::class::Class;
+    // the class of the ground at (x, y): a ray up from below it
+    let ground_class = |scene: &Scene, x: f32, y: f32| {
+        let z = scene.terrain_height_m(x, y);
+        scene
+            .cast_ray(Vec3::new(x, y, z - 0.5), Vec3::Z, 1.0)
+            .map(|h| h.surface.class)
+    };
+    for seed in [3, 11, 42] {
+        let t = SceneType::Campus;
+        let scene = Scene::generate(t, Lighting::Day, seed).unwrap();
+        // the parked cars' tyres touch asphalt
+        let m = &scene.mesh;
+        let mut contacts = 0;
+        for i in 0..m.triangles.len() {
+            if m.surfaces[i].class != Class::Car {
+                continue;
+            }
+            for p in m.triangle_m(i) {
+                if p.z - scene.terrain_height_m(p.x, p.y) < 0.02 {
+                    contacts += 1;
+                    assert_eq!(
+                        ground_class(&scene, p.x, p.y),
+                        Some(Class::DriveableSurface),
+                        "{t:?} seed {seed}: a parked car's tyre at {p} is off the road"
+                    );
+                }
+            }
+        }
+        assert!(contacts > 0, "{t:?} seed {seed}: no parked car");
+        // the cyclists ride on it
+        for a in scene.actors.iter().filter(|a| a.kind == "cyclist") {
+            for (p, q) in a.trajectory.path_segments_m() {
+                for k in 0..=20 {
+                    let s = p + (q - p) * (k as f32 / 20.0);
+                    if s.x.abs() > scene.half_extent_m() - 1.0 {
+                        continue;
+                    }
+                    assert_eq!(
+                        ground_class(&scene, s.x, s.y),
+                        Some(Class::DriveableSurface),
+                        "{t:?} seed {seed}: a cyclist rides at {s} off the road"
+                    );
+                }
+            }
+        }
+    }
+}
