@@ -206,11 +206,11 @@ impl Actor {
     }
 }
 
-fn walking_meshes(instance: u16, rider_on_bicycle: bool) -> Vec<Mesh> {
+fn walking_meshes(instance: u16, rider_on_bicycle: bool, height_m: f32) -> Vec<Mesh> {
     (0..4)
         .map(|k| {
             let mut m = Mesh::default();
-            objects::pedestrian(&mut m, Vec3::ZERO, 0.0, k as f32 / 4.0, instance);
+            objects::pedestrian_sized(&mut m, Vec3::ZERO, 0.0, k as f32 / 4.0, height_m, instance);
             if rider_on_bicycle {
                 for s in &mut m.surfaces {
                     s.class = Class::Bicycle;
@@ -221,7 +221,7 @@ fn walking_meshes(instance: u16, rider_on_bicycle: bool) -> Vec<Mesh> {
         .collect()
 }
 
-/// A pedestrian walking between two points.
+/// A pedestrian of [`objects::PEDESTRIAN_HEIGHT_M`] walking between two points.
 pub fn walking_pedestrian(
     instance: u16,
     a: Vec2,
@@ -230,9 +230,30 @@ pub fn walking_pedestrian(
     phase_s: f32,
     z_offset_m: f32,
 ) -> Actor {
+    walking_pedestrian_sized(
+        instance,
+        a,
+        b,
+        speed_mps,
+        phase_s,
+        z_offset_m,
+        objects::PEDESTRIAN_HEIGHT_M,
+    )
+}
+
+/// [`walking_pedestrian`] of height `height_m`.
+pub fn walking_pedestrian_sized(
+    instance: u16,
+    a: Vec2,
+    b: Vec2,
+    speed_mps: f32,
+    phase_s: f32,
+    z_offset_m: f32,
+    height_m: f32,
+) -> Actor {
     Actor::new(
         "pedestrian",
-        walking_meshes(instance, false),
+        walking_meshes(instance, false, height_m),
         1.4,
         Trajectory::PingPong {
             a,
@@ -299,7 +320,7 @@ pub fn cyclist(
     phase_s: f32,
     z_offset_m: f32,
 ) -> Actor {
-    let meshes = walking_meshes(instance, true)
+    let meshes = walking_meshes(instance, true, objects::PEDESTRIAN_HEIGHT_M)
         .into_iter()
         .map(|mut rider| {
             // seat the rider: lift and shorten by moving the figure up over the frame
@@ -330,7 +351,7 @@ pub fn cyclist(
 pub fn operator(instance: u16, keys: Vec<(f64, Vec3, f32)>) -> Actor {
     Actor::new(
         "operator",
-        walking_meshes(instance, false),
+        walking_meshes(instance, false, objects::PEDESTRIAN_HEIGHT_M),
         1.4,
         Trajectory::Keys(keys),
     )

@@ -92,6 +92,10 @@ impl Ctx<'_> {
     fn free(&mut self, x: f32, y: f32, r: f32) -> bool {
         self.footprints.free(&self.mesh, x, y, r)
     }
+    /// A person's height (m), drawn from [`o::PEDESTRIAN_HEIGHTS_M`].
+    fn person_height(&mut self) -> f32 {
+        self.rng.random_range(o::PEDESTRIAN_HEIGHTS_M)
+    }
     fn rand_x(&mut self) -> f32 {
         self.rng
             .random_range(-HALF_EXTENT_M + 2.0..HALF_EXTENT_M - 2.0)
@@ -121,13 +125,15 @@ impl Ctx<'_> {
         let i = self.inst();
         let speed = self.rng.random_range(1.0..1.5);
         let phase = self.rng.random_range(0.0..60.0);
-        self.actors.push(actors::walking_pedestrian(
+        let height = self.rng.random_range(o::PEDESTRIAN_HEIGHTS_M);
+        self.actors.push(actors::walking_pedestrian_sized(
             i,
             Vec2::new(x0, y),
             Vec2::new(x1, y),
             speed,
             phase,
             z_off,
+            height,
         ));
     }
 
@@ -423,7 +429,8 @@ fn urban_street(c: &mut Ctx) {
         } else {
             std::f32::consts::PI
         };
-        o::pedestrian(&mut c.mesh, Vec3::new(x, -6.0, 0.12), yaw, ph, i);
+        let h = c.person_height();
+        o::pedestrian_sized(&mut c.mesh, Vec3::new(x, -6.0, 0.12), yaw, ph, h, i);
     });
     c.row_of((14.0, 24.0), |c, x| {
         let i = c.inst();
@@ -543,12 +550,14 @@ fn campus(c: &mut Ctx) {
     c.row_of((6.0, 12.0), |c, x| {
         let i = c.inst();
         let ph = c.rng.random::<f32>();
-        o::pedestrian(
+        let h = c.person_height();
+        o::pedestrian_sized(
             &mut c.mesh,
             // beyond the students' walks at y 3.2 and 4.4
             Vec3::new(x, c.rng.random_range(5.2..6.5), 0.0),
             0.0,
             ph,
+            h,
             i,
         );
     });
@@ -642,7 +651,8 @@ fn residential(c: &mut Ctx) {
     c.row_of((14.0, 22.0), |c, x| {
         let i = c.inst();
         let ph = c.rng.random::<f32>();
-        o::pedestrian(&mut c.mesh, Vec3::new(x, -4.5, 0.10), 0.0, ph, i);
+        let h = c.person_height();
+        o::pedestrian_sized(&mut c.mesh, Vec3::new(x, -4.5, 0.10), 0.0, ph, h, i);
     });
     // moving: a car driving slowly, neighbours on the far sidewalk
     c.driver(0.0, 1.0, 5.0);
@@ -682,7 +692,8 @@ fn green_space(c: &mut Ctx) {
             return;
         }
         let g = c.ground(x, y);
-        o::pedestrian(&mut c.mesh, g, 0.0, ph, i);
+        let h = c.person_height();
+        o::pedestrian_sized(&mut c.mesh, g, 0.0, ph, h, i);
     });
     let i = c.inst();
     let night = c.night();
@@ -784,7 +795,8 @@ fn forest(c: &mut Ctx) {
     o::fence(&mut c.mesh, g, 8.0, 0.0, ids::WOOD, i);
     let i = c.inst();
     let g = c.ground(-5.0, 3.2);
-    o::pedestrian(&mut c.mesh, g, std::f32::consts::PI, 0.3, i);
+    let h = c.person_height();
+    o::pedestrian_sized(&mut c.mesh, g, std::f32::consts::PI, 0.3, h, i);
     // moving: a hiker coming along the trail
     c.walker(-35.0, 35.0, 2.0, 0.0);
     // last: clear of everything above

@@ -128,34 +128,49 @@ pub fn bicycle(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
 
 /// A walking pedestrian in a mid-stride pose; `phase` in 0..1 sets the stride.
 pub fn pedestrian(m: &mut Mesh, base: Vec3, yaw_rad: f32, phase: f32, inst: u16) {
+    pedestrian_sized(m, base, yaw_rad, phase, PEDESTRIAN_HEIGHT_M, inst);
+}
+
+/// The height (m) of [`pedestrian`]'s figure, head top above the soles.
+pub const PEDESTRIAN_HEIGHT_M: f32 = 1.74;
+
+/// Adults' heights drawn for the scenes' people (m), uniformly: both sexes'
+/// usual range (NCD Risk Factor Collaboration, eLife 2016: national mean
+/// heights of about 1.50-1.83 m; within a population the standard
+/// deviation is about 7 cm).
+pub const PEDESTRIAN_HEIGHTS_M: std::ops::Range<f32> = 1.55..1.92;
+
+/// [`pedestrian`] scaled to `height_m`, all its proportions with it.
+pub fn pedestrian_sized(
+    m: &mut Mesh,
+    base: Vec3,
+    yaw_rad: f32,
+    phase: f32,
+    height_m: f32,
+    inst: u16,
+) {
+    let k = height_m / PEDESTRIAN_HEIGHT_M;
     let sf = s(Class::Pedestrian, ids::SKIN_CLOTH, inst);
     let swing = (phase * std::f32::consts::TAU).sin() * 0.35;
+    let local = |x: f32, y: f32, z: f32| at(base, yaw_rad, Vec3::new(x, y, z) * k);
     for (side, sign) in [(0.1f32, 1.0f32), (-0.1, -1.0)] {
-        let hip = at(base, yaw_rad, Vec3::new(0.0, side, 0.9));
+        let hip = local(0.0, side, 0.9);
         // the leg's end cap 2 cm up: tilted by the swing (14 deg at most)
         // its lowest rim stays within 0-2 cm of the ground (at 5 cm the
         // feet hovered 3-5 cm over it)
-        let foot = at(base, yaw_rad, Vec3::new(sign * swing * 0.6, side, 0.02));
-        m.add_cylinder(foot, hip, 0.075, 6, sf);
-        let shoulder = at(base, yaw_rad, Vec3::new(0.0, side * 2.2, 1.42));
-        let hand = at(
-            base,
-            yaw_rad,
-            Vec3::new(-sign * swing * 0.5, side * 2.4, 0.85),
-        );
-        m.add_cylinder(hand, shoulder, 0.045, 5, sf);
+        let foot = local(sign * swing * 0.6, side, 0.02);
+        m.add_cylinder(foot, hip, 0.075 * k, 6, sf);
+        let shoulder = local(0.0, side * 2.2, 1.42);
+        let hand = local(-sign * swing * 0.5, side * 2.4, 0.85);
+        m.add_cylinder(hand, shoulder, 0.045 * k, 5, sf);
     }
     m.add_box(
-        at(base, yaw_rad, Vec3::new(0.0, 0.0, 1.18)),
-        Vec3::new(0.24, 0.4, 0.56),
+        local(0.0, 0.0, 1.18),
+        Vec3::new(0.24, 0.4, 0.56) * k,
         yaw_rad,
         sf,
     );
-    m.add_ellipsoid(
-        at(base, yaw_rad, Vec3::new(0.0, 0.0, 1.62)),
-        Vec3::new(0.1, 0.09, 0.12),
-        sf,
-    );
+    m.add_ellipsoid(local(0.0, 0.0, 1.62), Vec3::new(0.1, 0.09, 0.12) * k, sf);
 }
 
 /// A tree: trunk and canopy.
@@ -456,6 +471,43 @@ mod tests {
             );
             assert!((1.7..1.8).contains(&(hi - base.z)), "height {hi}");
         }
+        // sized: the head's top at the height, the feet still on the ground
+        for (k, height) in [1.55f32, 1.74, 1.91].into_iter().enumerate() {
+            let mut m = Mesh::default();
+            let base = Vec3::new(-1.0, 4.0, 0.3);
+            pedestrian_sized(&mut m, base, 0.4, k as f32 * 0.3, height, 1);
+            let (lo, hi) = z_span(&m);
+            assert!((hi - base.z - height).abs() < 1e-4, "{height}: top {hi}");
+            assert!(
+                lo - base.z > -0.006 && lo - base.z < 0.023,
+                "{height}: lowest {lo}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_scenes_people_differ_in_height() {
+        // standing and walking, over the scene types: the drawn range
+        use crate::{Lighting, Scene, SceneType};
+        let mut heights = Vec::new();
+        for t in SceneType::ALL {
+            let scene = Scene::generate(t, Lighting::Day, 7).unwrap();
+            heights.extend(
+                scene
+                    .actors
+                    .iter()
+                    .filter(|a| a.kind == "pedestrian")
+                    .map(|a| a.height_m()),
+            );
+        }
+        let (lo, hi) = heights
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(lo, hi), &h| (lo.min(h), hi.max(h)));
+        assert!(heights.len() >= 6, "{heights:?}");
+        assert!(
+            lo >= 1.55 - 1e-3 && hi <= 1.92 + 1e-3 && hi - lo > 0.15,
+            "{heights:?}"
+        );
     }
 
     #[test]
