@@ -221,28 +221,8 @@ fn walking_meshes(instance: u16, rider_on_bicycle: bool, height_m: f32) -> Vec<M
         .collect()
 }
 
-/// A pedestrian of [`objects::PEDESTRIAN_HEIGHT_M`] walking between two points.
+/// A pedestrian of height `height_m` walking between two points.
 pub fn walking_pedestrian(
-    instance: u16,
-    a: Vec2,
-    b: Vec2,
-    speed_mps: f32,
-    phase_s: f32,
-    z_offset_m: f32,
-) -> Actor {
-    walking_pedestrian_sized(
-        instance,
-        a,
-        b,
-        speed_mps,
-        phase_s,
-        z_offset_m,
-        objects::PEDESTRIAN_HEIGHT_M,
-    )
-}
-
-/// [`walking_pedestrian`] of height `height_m`.
-pub fn walking_pedestrian_sized(
     instance: u16,
     a: Vec2,
     b: Vec2,
@@ -386,7 +366,15 @@ mod tests {
 
     #[test]
     fn ping_pong_turns_at_the_ends_and_walks_at_speed() {
-        let a = walking_pedestrian(1, Vec2::ZERO, Vec2::new(10.0, 0.0), 1.25, 0.0, 0.0);
+        let a = walking_pedestrian(
+            1,
+            Vec2::ZERO,
+            Vec2::new(10.0, 0.0),
+            1.25,
+            0.0,
+            0.0,
+            objects::PEDESTRIAN_HEIGHT_M,
+        );
         let flat = |_: f32, _: f32| 0.0;
         let x = |t: f64| a.placement(t, &flat).0.translation.x;
         assert!((x(4.0) - 5.0).abs() < 1e-4);

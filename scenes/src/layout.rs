@@ -126,7 +126,7 @@ impl Ctx<'_> {
         let speed = self.rng.random_range(1.0..1.5);
         let phase = self.rng.random_range(0.0..60.0);
         let height = self.rng.random_range(o::PEDESTRIAN_HEIGHTS_M);
-        self.actors.push(actors::walking_pedestrian_sized(
+        self.actors.push(actors::walking_pedestrian(
             i,
             Vec2::new(x0, y),
             Vec2::new(x1, y),

@@ -237,6 +237,7 @@ mod tests {
             1.0,
             0.0,
             0.0,
+            crate::objects::PEDESTRIAN_HEIGHT_M,
         ));
         let ground = s.terrain_height_m(35.0, 30.0);
         let down = |w: &WorldAt| w.cast_ray(Vec3::new(35.0, 30.0, ground + 5.0), Vec3::NEG_Z, 10.0);
