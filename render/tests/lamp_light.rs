@@ -190,8 +190,8 @@ fn headlights_light_the_road_ahead_and_not_behind() {
     // a car at (-20, 10) facing +x, standing still
     let start = Vec2::new(-20.0, 10.0);
     scene.actors.push(
-        actors::driving_car(5, start, Vec2::X, 1e-6, 80.0)
-            .with_lights(objects::running_car_lights()),
+        actors::driving_car(5, start, Vec2::X, 1e-6, 80.0, objects::CarSize::MODEL)
+            .with_lights(objects::running_car_lights(objects::CarSize::MODEL)),
     );
     let world = WorldAt::new(&scene, 0.0);
     assert_eq!(world.lighting.lamps.len(), 4);

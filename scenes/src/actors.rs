@@ -246,9 +246,16 @@ pub fn walking_pedestrian(
 }
 
 /// A car driving along a lane, wrapping around the scene.
-pub fn driving_car(instance: u16, start: Vec2, dir: Vec2, speed_mps: f32, span_m: f32) -> Actor {
+pub fn driving_car(
+    instance: u16,
+    start: Vec2,
+    dir: Vec2,
+    speed_mps: f32,
+    span_m: f32,
+    size: objects::CarSize,
+) -> Actor {
     let mut m = Mesh::default();
-    objects::running_car(&mut m, Vec3::ZERO, 0.0, instance);
+    objects::running_car(&mut m, Vec3::ZERO, 0.0, size, instance);
     Actor::new(
         "car",
         vec![m],
@@ -271,9 +278,10 @@ pub fn parking_car(
     spot: Vec2,
     speed_mps: f32,
     delay_s: f32,
+    size: objects::CarSize,
 ) -> Actor {
     let mut m = Mesh::default();
-    objects::running_car(&mut m, Vec3::ZERO, 0.0, instance);
+    objects::running_car(&mut m, Vec3::ZERO, 0.0, size, instance);
     let approach = Vec2::new(spot.x - 6.0, lane_start.y);
     let t1 = delay_s as f64 + lane_start.distance(approach) as f64 / speed_mps as f64;
     let t2 = t1 + 6.0f64.hypot((spot.y - lane_start.y) as f64) / (0.5 * speed_mps as f64);
@@ -399,7 +407,14 @@ mod tests {
 
     #[test]
     fn the_parking_car_drives_then_stays_in_its_spot() {
-        let c = parking_car(3, Vec2::new(-48.0, -1.6), Vec2::new(30.0, -2.9), 6.0, 2.0);
+        let c = parking_car(
+            3,
+            Vec2::new(-48.0, -1.6),
+            Vec2::new(30.0, -2.9),
+            6.0,
+            2.0,
+            objects::CarSize::MODEL,
+        );
         let flat = |_: f32, _: f32| 0.0;
         let pos = |t: f64| Vec3::from(c.placement(t, &flat).0.translation);
         assert_eq!(pos(1.0), Vec3::new(-48.0, -1.6, 0.0));

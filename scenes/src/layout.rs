@@ -104,9 +104,9 @@ impl Ctx<'_> {
         self.lighting.lighting == Lighting::Night
     }
     /// A running car with its lights on at night.
-    fn car_lights(&self, car: actors::Actor) -> actors::Actor {
+    fn car_lights(&self, car: actors::Actor, size: o::CarSize) -> actors::Actor {
         match self.night() {
-            true => car.with_lights(o::running_car_lights()),
+            true => car.with_lights(o::running_car_lights(size)),
             false => car,
         }
     }
@@ -149,14 +149,16 @@ impl Ctx<'_> {
         let i = self.inst();
         let start = Vec2::new(-sign * HALF_EXTENT_M, lane);
         let offset = (x0 + HALF_EXTENT_M) * sign;
+        let size = o::CarSize::draw(self.rng);
         let car = actors::driving_car(
             i,
             start + Vec2::X * offset,
             Vec2::X * sign,
             speed,
             2.0 * HALF_EXTENT_M,
+            size,
         );
-        let car = self.car_lights(car);
+        let car = self.car_lights(car, size);
         self.actors.push(car);
     }
 
@@ -390,14 +392,18 @@ fn urban_street(c: &mut Ctx) {
         let i = c.inst();
         let paint = car_paint(c.rng);
         // keep the spot of the car that parks during the sequence free
-        if side < 0.0 && (PARKING_SPOT_X_M - 7.0..PARKING_SPOT_X_M + 7.0).contains(&x) {
+        // (8 m either way: the parking car swings in over the last 6 m,
+        // and a parked car is up to 5 m long)
+        if side < 0.0 && (PARKING_SPOT_X_M - 8.0..PARKING_SPOT_X_M + 8.0).contains(&x) {
             return;
         }
+        let size = o::CarSize::draw(c.rng);
         o::car(
             &mut c.mesh,
             Vec3::new(x, side * URBAN_PARKED_Y_M, 0.0),
             0.0,
             paint,
+            size,
             i,
         );
     });
@@ -466,14 +472,16 @@ fn urban_street(c: &mut Ctx) {
         64.0 - HALF_EXTENT_M,
     );
     let i = c.inst();
+    let size = o::CarSize::draw(c.rng);
     let car = actors::parking_car(
         i,
         Vec2::new(-HALF_EXTENT_M, -URBAN_LANE_Y_M),
         Vec2::new(PARKING_SPOT_X_M, -URBAN_PARKED_Y_M),
         URBAN_KERB_LANE_MPS,
         0.0,
+        size,
     );
-    let car = c.car_lights(car);
+    let car = c.car_lights(car, size);
     c.actors.push(car);
     c.walker(-30.0, 30.0, -5.2, 0.12);
     c.walker(-20.0, 25.0, -6.8, 0.12);
@@ -528,6 +536,7 @@ fn campus(c: &mut Ctx) {
     c.row_of((8.0, 16.0), |c, x| {
         let i = c.inst();
         let paint = car_paint(c.rng);
+        let size = o::CarSize::draw(c.rng);
         o::car(
             &mut c.mesh,
             Vec3::new(
@@ -539,6 +548,7 @@ fn campus(c: &mut Ctx) {
             ),
             0.0,
             paint,
+            size,
             i,
         );
     });
@@ -645,7 +655,15 @@ fn residential(c: &mut Ctx) {
         let side = if c.rng.random_bool(0.5) { 1.0 } else { -1.0 };
         let i = c.inst();
         let paint = car_paint(c.rng);
-        o::car(&mut c.mesh, Vec3::new(x, side * 2.5, 0.0), 0.0, paint, i);
+        let size = o::CarSize::draw(c.rng);
+        o::car(
+            &mut c.mesh,
+            Vec3::new(x, side * 2.5, 0.0),
+            0.0,
+            paint,
+            size,
+            i,
+        );
     });
     c.row_of((18.0, 26.0), |c, x| c.lamp(x, -3.8));
     c.row_of((14.0, 22.0), |c, x| {
@@ -772,7 +790,8 @@ fn rural(c: &mut Ctx) {
     // off the farmer's walk at y 6
     let g = c.ground(12.0, 9.5);
     let paint = car_paint(c.rng);
-    o::car(&mut c.mesh, g, 0.4, paint, i);
+    let size = o::CarSize::draw(c.rng);
+    o::car(&mut c.mesh, g, 0.4, paint, size, i);
     let i = c.inst();
     let g = c.ground(-6.0, 5.0);
     o::bin(&mut c.mesh, g, i);

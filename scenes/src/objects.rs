@@ -22,60 +22,116 @@ fn at(base: Vec3, yaw_rad: f32, local: Vec3) -> Vec3 {
     base + Quat::from_rotation_z(yaw_rad) * local
 }
 
+/// A car's outer size (m): length, width, height.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CarSize {
+    pub length_m: f32,
+    pub width_m: f32,
+    pub height_m: f32,
+}
+
+impl CarSize {
+    /// The figure the car meshes are drawn at (a compact saloon).
+    pub const MODEL: CarSize = CarSize {
+        length_m: 4.3,
+        width_m: 1.8,
+        height_m: 1.5,
+    };
+
+    /// A size drawn from the range of European passenger cars, small car to
+    /// estate and compact SUV: 3.8-5.0 m long, 1.70-1.85 m wide (the body;
+    /// the urban street's lanes and parking rows, 1.95 m apart, leave room
+    /// for two at 1.85 with their tyres), 1.4-1.7 m high.
+    pub fn draw(rng: &mut ChaCha8Rng) -> CarSize {
+        CarSize {
+            length_m: rng.random_range(3.8..5.0),
+            width_m: rng.random_range(1.70..1.85),
+            height_m: rng.random_range(1.4..1.7),
+        }
+    }
+
+    /// The scale from [`CarSize::MODEL`] along each axis.
+    fn scale(&self) -> Vec3 {
+        Vec3::new(
+            self.length_m / CarSize::MODEL.length_m,
+            self.width_m / CarSize::MODEL.width_m,
+            self.height_m / CarSize::MODEL.height_m,
+        )
+    }
+}
+
 /// A parked car: body, cabin with glass, four wheels, and unlit tail lamps
 /// (their reflex reflectors still return the LiDAR's beam). `base` is the
 /// ground point under its centre.
-pub fn car(m: &mut Mesh, base: Vec3, yaw_rad: f32, paint: MaterialId, inst: u16) {
-    car_body(m, base, yaw_rad, paint, inst);
-    tail_lamps(m, base, yaw_rad, ids::TAILLIGHT_UNLIT, inst);
+pub fn car(m: &mut Mesh, base: Vec3, yaw_rad: f32, paint: MaterialId, size: CarSize, inst: u16) {
+    car_body(m, base, yaw_rad, paint, size, inst);
+    tail_lamps(m, base, yaw_rad, ids::TAILLIGHT_UNLIT, size, inst);
 }
 
 /// The car's two tail lamps, of `material`.
-fn tail_lamps(m: &mut Mesh, base: Vec3, yaw_rad: f32, material: MaterialId, inst: u16) {
+fn tail_lamps(
+    m: &mut Mesh,
+    base: Vec3,
+    yaw_rad: f32,
+    material: MaterialId,
+    size: CarSize,
+    inst: u16,
+) {
+    let k = size.scale();
     for dy in [0.62f32, -0.62] {
         m.add_box(
-            at(base, yaw_rad, Vec3::new(-2.16, dy, 0.8)),
-            Vec3::new(0.04, 0.3, 0.12),
+            at(base, yaw_rad, Vec3::new(-2.16, dy, 0.8) * k),
+            Vec3::new(0.04, 0.3, 0.12) * k,
             yaw_rad,
             s(Class::Car, material, inst),
         );
     }
 }
 
-/// A car without lamps: body, cabin with glass, four wheels.
-fn car_body(m: &mut Mesh, base: Vec3, yaw_rad: f32, paint: MaterialId, inst: u16) {
+/// A car without lamps: body, cabin with glass, four wheels, drawn at
+/// [`CarSize::MODEL`] and scaled to `size` along each axis.
+fn car_body(m: &mut Mesh, base: Vec3, yaw_rad: f32, paint: MaterialId, size: CarSize, inst: u16) {
+    let k = size.scale();
     m.add_box(
-        at(base, yaw_rad, Vec3::new(0.0, 0.0, 0.65)),
-        Vec3::new(4.3, 1.8, 0.7),
+        at(base, yaw_rad, Vec3::new(0.0, 0.0, 0.65) * k),
+        Vec3::new(4.3, 1.8, 0.7) * k,
         yaw_rad,
         s(Class::Car, paint, inst),
     );
     m.add_box(
-        at(base, yaw_rad, Vec3::new(-0.2, 0.0, 1.25)),
-        Vec3::new(2.3, 1.6, 0.5),
+        at(base, yaw_rad, Vec3::new(-0.2, 0.0, 1.25) * k),
+        Vec3::new(2.3, 1.6, 0.5) * k,
         yaw_rad,
         s(Class::Car, ids::GLASS, inst),
     );
+    // the wheels' radius with the height, so they touch the ground
     for (dx, dy) in [(1.35, 0.82), (1.35, -0.82), (-1.35, 0.82), (-1.35, -0.82)] {
-        let c = at(base, yaw_rad, Vec3::new(dx, dy, 0.33));
-        let axis = Quat::from_rotation_z(yaw_rad) * Vec3::Y * 0.11;
-        m.add_cylinder(c - axis, c + axis, 0.33, 10, s(Class::Car, ids::TYRE, inst));
+        let c = at(base, yaw_rad, Vec3::new(dx, dy, 0.33) * k);
+        let axis = Quat::from_rotation_z(yaw_rad) * Vec3::Y * (0.11 * k.y);
+        m.add_cylinder(
+            c - axis,
+            c + axis,
+            0.33 * k.z,
+            10,
+            s(Class::Car, ids::TYRE, inst),
+        );
     }
 }
 
 /// A car with its engine running and its lights on: the body warm, head and tail lights
 /// that glow at night.
-pub fn running_car(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
-    car_body(m, base, yaw_rad, ids::CAR_PAINT_RUNNING, inst);
+pub fn running_car(m: &mut Mesh, base: Vec3, yaw_rad: f32, size: CarSize, inst: u16) {
+    car_body(m, base, yaw_rad, ids::CAR_PAINT_RUNNING, size, inst);
+    let k = size.scale();
     for dy in [0.62f32, -0.62] {
         m.add_box(
-            at(base, yaw_rad, Vec3::new(2.16, dy, 0.75)),
-            Vec3::new(0.04, 0.3, 0.14),
+            at(base, yaw_rad, Vec3::new(2.16, dy, 0.75) * k),
+            Vec3::new(0.04, 0.3, 0.14) * k,
             yaw_rad,
             s(Class::Car, ids::HEADLIGHT, inst),
         );
     }
-    tail_lamps(m, base, yaw_rad, ids::TAILLIGHT, inst);
+    tail_lamps(m, base, yaw_rad, ids::TAILLIGHT, size, inst);
 }
 
 /// A motorcycle: two wheels, a body and a seat.
@@ -405,12 +461,12 @@ pub fn street_lamp(m: &mut Mesh, base: Vec3, inst: u16) -> PointLight {
 /// The lights of a running car (`running_car` at the origin, yaw 0, facing
 /// +x): two low-beam headlights aimed 3 degrees down and two red tail lights,
 /// each just outside its lamp's box.
-pub fn running_car_lights() -> Vec<PointLight> {
-    let mut out = Vec::new();
+pub fn running_car_lights(size: CarSize) -> Vec<PointLight> {
+    let (mut out, k) = (Vec::new(), size.scale());
     let down = 3f32.to_radians();
     for dy in [0.62f32, -0.62] {
         out.push(PointLight {
-            position_m: Vec3::new(2.25, dy, 0.75),
+            position_m: Vec3::new(2.25, dy, 0.75) * k,
             intensity_rgb: Vec3::new(9.0, 8.6, 7.4),
             spot: Some(crate::lighting::Spot {
                 axis: Vec3::new(down.cos(), 0.0, -down.sin()),
@@ -419,7 +475,7 @@ pub fn running_car_lights() -> Vec<PointLight> {
             }),
         });
         out.push(PointLight {
-            position_m: Vec3::new(-2.25, dy, 0.8),
+            position_m: Vec3::new(-2.25, dy, 0.8) * k,
             // a tail light is about a thousandth of a low beam
             intensity_rgb: Vec3::new(0.012, 0.0012, 0.0006),
             spot: Some(crate::lighting::Spot {
@@ -482,6 +538,40 @@ mod tests {
                 lo - base.z > -0.006 && lo - base.z < 0.023,
                 "{height}: lowest {lo}"
             );
+        }
+    }
+
+    #[test]
+    fn a_car_has_the_size_drawn_and_stands_on_its_wheels() {
+        let mut rng = crate::rng::stream(3, &[1]);
+        for _ in 0..8 {
+            let size = CarSize::draw(&mut rng);
+            let mut m = Mesh::default();
+            let base = Vec3::new(2.0, -1.0, 0.2);
+            car(&mut m, base, 0.0, ids::CAR_PAINT, size, 1);
+            let (lo, hi) = m
+                .vertices_m
+                .iter()
+                .fold((Vec3::MAX, Vec3::MIN), |(lo, hi), v| {
+                    (lo.min(*v), hi.max(*v))
+                });
+            let extent = hi - lo;
+            // the body's length and width, with the model's tail lamps 3 cm
+            // beyond its back and tyres 3 cm beyond its sides scaled alike;
+            // the cabin's top; the tyres touch the ground
+            let k = size.scale();
+            assert!((extent.x - 4.33 * k.x).abs() < 1e-3, "{size:?}: {extent}");
+            assert!((extent.y - 1.86 * k.y).abs() < 1e-3, "{size:?}: {extent}");
+            assert!(
+                (hi.z - base.z - size.height_m).abs() < 1e-3,
+                "{size:?}: {hi}"
+            );
+            // (the decagonal tyres' lowest corners 1.6-1.9 cm up)
+            assert!(
+                lo.z - base.z > 0.0 && lo.z - base.z < 0.02,
+                "{size:?}: lowest {lo}"
+            );
+            assert!((3.8..5.0).contains(&size.length_m) && (1.4..1.7).contains(&size.height_m));
         }
     }
 
