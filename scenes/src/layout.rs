@@ -238,6 +238,13 @@ impl Ctx<'_> {
         }
     }
 
+    /// True when a round thing of radius `r` (m) at (x, y) stays out of the
+    /// route's corridor of half width `corridor_m`, off every static object
+    /// placed so far and off the moving actors' paths.
+    fn open_spot(&mut self, x: f32, y: f32, corridor_m: f32, r: f32) -> bool {
+        self.clear(y, corridor_m) && self.free(x, y, r) && clear_of_paths(&self.actors, x, y, r)
+    }
+
     /// Trees at random, off the route, clear of every static object placed
     /// so far (their trunks of each other's) and of the moving actors'
     /// paths by their half width: each scene scatters its trees last.
@@ -248,10 +255,7 @@ impl Ctx<'_> {
             let x = self.rand_x();
             let y = self.rng.random_range(y_range.0..y_range.1);
             // a trunk is 0.3 m in radius at most: 0.2 m to spare
-            if !self.clear(y, 3.2)
-                || !self.free(x, y, 0.5)
-                || !clear_of_paths(&self.actors, x, y, 0.5)
-            {
+            if !self.open_spot(x, y, 3.2, 0.5) {
                 continue;
             }
             let g = self.ground(x, y);
@@ -276,10 +280,7 @@ impl Ctx<'_> {
             let x = self.rand_x();
             let y = self.rng.random_range(y_range.0..y_range.1);
             let r = self.rng.random_range(radius_m.0..radius_m.1);
-            if !self.clear(y, corridor_m)
-                || !self.free(x, y, r)
-                || !clear_of_paths(&self.actors, x, y, r)
-            {
+            if !self.open_spot(x, y, corridor_m, r) {
                 continue;
             }
             let i = self.inst();
