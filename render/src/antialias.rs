@@ -105,29 +105,10 @@ impl EdgeSamples {
     }
 
     /// The extra samples of `g`'s edge pixels (`rays`: the camera-frame rays
-    /// `g` was made from), with sun shadows and lamp light. `cast(pixel, dir)`
-    /// gives the sample of a camera-frame ray through `pixel`.
+    /// `g` was made from), with sun shadows (cast by `casters`) and lamp
+    /// light. `cast(pixel, dir)` gives the sample of a camera-frame ray
+    /// through `pixel`.
     pub fn new(
-        world: &WorldAt,
-        rays: &CameraRays,
-        g: &GBuffer,
-        lamp_face: u32,
-        layout: SubpixelLayout,
-        cast: &(dyn Fn(usize, Vec3) -> GSample + Sync),
-    ) -> EdgeSamples {
-        Self::new_cast_by(
-            world,
-            rays,
-            g,
-            lamp_face,
-            layout,
-            SunCasters::Everything,
-            cast,
-        )
-    }
-
-    /// [`EdgeSamples::new`] with the sun's shadows cast by `casters`.
-    pub fn new_cast_by(
         world: &WorldAt,
         rays: &CameraRays,
         g: &GBuffer,
@@ -216,7 +197,7 @@ impl EdgeSamples {
             samples: picked.iter().map(|&k| samples[k]).collect(),
         };
         let mut sun = tested(&off_centre, &samples);
-        sun.add_sun_shadows_cast_by(world, ShadowSampling::EveryPixel, casters);
+        sun.add_sun_shadows(world, ShadowSampling::EveryPixel, casters);
         // taken out: these odd-sized buffers go to the allocator, not the pool
         for (&k, x) in off_centre.iter().zip(std::mem::take(&mut sun.samples)) {
             samples[k].sun_visible = x.sun_visible;

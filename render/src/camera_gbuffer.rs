@@ -85,7 +85,7 @@ impl SensorSuite {
             Camera::Thermal => SunCasters::StaticScene,
             Camera::Pal | Camera::Polar => SunCasters::Everything,
         };
-        g.add_shadows_cast_by(world, face, self.shadow_sampling, casters);
+        g.add_shadows(world, face, self.shadow_sampling, casters);
         times.shadows_ms = ms_since(t);
         let t = Instant::now();
         // the polarization camera's four angles each see their own micro-pixel
@@ -95,14 +95,10 @@ impl SensorSuite {
         };
         let aa = match (self.antialias, &frame) {
             (false, _) => EdgeSamples::none(),
-            (true, None) => {
-                EdgeSamples::new_cast_by(world, rays, &g, face, layout, casters, &bvh_cast)
-            }
-            (true, Some(f)) => {
-                EdgeSamples::new_cast_by(world, rays, &g, face, layout, casters, &|i, d| {
-                    f.sample(i, d)
-                })
-            }
+            (true, None) => EdgeSamples::new(world, rays, &g, face, layout, casters, &bvh_cast),
+            (true, Some(f)) => EdgeSamples::new(world, rays, &g, face, layout, casters, &|i, d| {
+                f.sample(i, d)
+            }),
         };
         times.antialias_ms = ms_since(t);
         (g, aa, times)

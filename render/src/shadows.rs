@@ -272,31 +272,22 @@ impl TileLamps {
 }
 
 impl GBuffer {
-    /// Sun shadows, then lamp light with shadows (lamp maps of `lamp_face` texels a side).
-    pub fn add_shadows(&mut self, world: &WorldAt, lamp_face: u32, sampling: ShadowSampling) {
-        self.add_shadows_cast_by(world, lamp_face, sampling, SunCasters::Everything);
-    }
-
-    /// [`GBuffer::add_shadows`] with the sun's shadows cast by `casters`.
-    pub fn add_shadows_cast_by(
+    /// Sun shadows cast by `casters`, then lamp light with shadows (lamp
+    /// maps of `lamp_face` texels a side).
+    pub fn add_shadows(
         &mut self,
         world: &WorldAt,
         lamp_face: u32,
         sampling: ShadowSampling,
         casters: SunCasters,
     ) {
-        self.add_sun_shadows_cast_by(world, sampling, casters);
+        self.add_sun_shadows(world, sampling, casters);
         self.add_lamp_light(world, lamp_face, sampling);
     }
 
     /// Sets `sun_visible` of every hit that faces the sun and whose ray
-    /// towards it is free (by day).
-    pub fn add_sun_shadows(&mut self, world: &WorldAt, sampling: ShadowSampling) {
-        self.add_sun_shadows_cast_by(world, sampling, SunCasters::Everything);
-    }
-
-    /// [`GBuffer::add_sun_shadows`] with the shadows cast by `casters`.
-    pub fn add_sun_shadows_cast_by(
+    /// towards it is free of `casters` (by day).
+    pub fn add_sun_shadows(
         &mut self,
         world: &WorldAt,
         sampling: ShadowSampling,

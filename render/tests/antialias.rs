@@ -6,6 +6,7 @@ use glam::{Quat, Vec2, Vec3};
 use kennel_render::antialias::{EdgeSamples, SubpixelLayout, POLARIZER_OFFSETS};
 use kennel_render::gbuffer::{cast_sample, CameraRays, GBuffer};
 use kennel_render::polar::polar_mosaic;
+use kennel_render::shadows::SunCasters;
 use kennel_scenes::class::Class;
 use kennel_scenes::lighting::SceneLighting;
 use kennel_scenes::material::ids;
@@ -92,7 +93,15 @@ fn edge_samples_estimate_the_coverage_of_a_slanted_silhouette() {
     let g = GBuffer::render(&world, &pose, &rays);
     let on_box = |s: &kennel_render::gbuffer::GSample| s.surface.is_some_and(|x| x.instance == BOX);
     let cast = |_: usize, d: Vec3| cast_sample(&world, Vec3::ZERO, d);
-    let aa = EdgeSamples::new(&world, &rays, &g, 64, SubpixelLayout::Spread, &cast);
+    let aa = EdgeSamples::new(
+        &world,
+        &rays,
+        &g,
+        64,
+        SubpixelLayout::Spread,
+        SunCasters::Everything,
+        &cast,
+    );
     let (mut err_aa, mut err_centre, mut partial, mut found) = (0.0, 0.0, 0, 0);
     for i in 0..(W * W) as usize {
         let (x, y) = ((i % W as usize) as f32, (i / W as usize) as f32);
@@ -153,7 +162,16 @@ fn a_plain_wall_has_no_edge_pixels() {
         .all(|s| s.surface.is_some_and(|x| x.instance == 1)));
     let cast = |_: usize, d: Vec3| cast_sample(&world, Vec3::ZERO, d);
     assert_eq!(
-        EdgeSamples::new(&world, &rays, &g, 64, SubpixelLayout::Spread, &cast).edge_pixels(),
+        EdgeSamples::new(
+            &world,
+            &rays,
+            &g,
+            64,
+            SubpixelLayout::Spread,
+            SunCasters::Everything,
+            &cast
+        )
+        .edge_pixels(),
         0
     );
 }
@@ -194,7 +212,7 @@ fn polarizer_micro_pixels_see_their_own_quarter_and_edges_read_falsely_polarized
     let g = GBuffer::render(&world, &pose, &rays);
     let cast = |_: usize, d: Vec3| cast_sample(&world, Vec3::ZERO, d);
     let layout = SubpixelLayout::PolarizerQuadrants;
-    let aa = EdgeSamples::new(&world, &rays, &g, 64, layout, &cast);
+    let aa = EdgeSamples::new(&world, &rays, &g, 64, layout, SunCasters::Everything, &cast);
     assert!(aa.edge_pixels() > 50, "{}", aa.edge_pixels());
     // each of an edge pixel's samples is its micro-pixel's centre ray, in
     // channel order 0, 45, 90, 135 deg (bottom-right, top-right, top-left, bottom-left)
@@ -236,7 +254,15 @@ fn polarizer_micro_pixels_see_their_own_quarter_and_edges_read_falsely_polarized
     let mean = |m: &[u8]| at_split.iter().map(|&i| dolp(m, i)).sum::<f64>() / at_split.len() as f64;
     let (own, common) = (mean(&mosaic), mean(&shared));
     // samples spread over the pixel are averaged for all four angles alike
-    let spread = EdgeSamples::new(&world, &rays, &g, 64, SubpixelLayout::Spread, &cast);
+    let spread = EdgeSamples::new(
+        &world,
+        &rays,
+        &g,
+        64,
+        SubpixelLayout::Spread,
+        SunCasters::Everything,
+        &cast,
+    );
     let averaged = polar_mosaic(lighting, &g.samples, &spread, Vec3::ZERO, &cam, W, 3);
     assert!(mean(&averaged) < own / 4.0, "{} vs {own}", mean(&averaged));
     // with one sample per angle the split pixels polarize (0.61 here); with
@@ -265,11 +291,19 @@ fn at_night_off_centre_samples_take_lamp_light_close_to_their_own_tests() {
     let pose = Affine3A::from_rotation_translation(forward, Vec3::new(p.x, p.y, ground + 0.5));
     let rays = kennel_render::pinhole_rays(&PinholeModel::polar(2));
     let mut g = GBuffer::render(&world, &pose, &rays);
-    g.add_shadows(&world, 64, ShadowSampling::Anchored);
+    g.add_shadows(&world, 64, ShadowSampling::Anchored, SunCasters::Everything);
     let origin = Vec3::from(pose.translation);
     let cast =
         |_: usize, d: Vec3| cast_sample(&world, origin, pose.transform_vector3(d).normalize());
-    let aa = EdgeSamples::new(&world, &rays, &g, 64, SubpixelLayout::Spread, &cast);
+    let aa = EdgeSamples::new(
+        &world,
+        &rays,
+        &g,
+        64,
+        SubpixelLayout::Spread,
+        SunCasters::Everything,
+        &cast,
+    );
     // the sub-pixel samples with their lamp light as the anti-aliasing set
     // it, against each one's own lamp test
     let subs: Vec<_> = (0..g.samples.len())

@@ -6,7 +6,7 @@
 use glam::{Affine3A, Vec2, Vec3};
 use kennel_render::gbuffer::{GBuffer, GSample};
 use kennel_render::pal::PalRenderer;
-use kennel_render::shadows::ShadowSampling;
+use kennel_render::shadows::{ShadowSampling, SunCasters};
 use kennel_scenes::actors;
 use kennel_scenes::class::Class;
 use kennel_scenes::lighting::{PointLight, SceneLighting};
@@ -224,8 +224,18 @@ fn agreement(scene: &Scene, t: f64) -> (f64, f64) {
     let rays = PalRenderer::new(4).pano_rays;
     let base = GBuffer::render(&world, &pose, &rays);
     let (mut exact, mut anchored) = (base.clone(), base);
-    exact.add_shadows(&world, FACE / 4, ShadowSampling::EveryPixel);
-    anchored.add_shadows(&world, FACE / 4, ShadowSampling::Anchored);
+    exact.add_shadows(
+        &world,
+        FACE / 4,
+        ShadowSampling::EveryPixel,
+        SunCasters::Everything,
+    );
+    anchored.add_shadows(
+        &world,
+        FACE / 4,
+        ShadowSampling::Anchored,
+        SunCasters::Everything,
+    );
     let hits: Vec<usize> = (0..exact.samples.len())
         .filter(|&i| exact.samples[i].surface.is_some())
         .collect();

@@ -5,7 +5,7 @@ use glam::{Affine3A, Quat, Vec3};
 use kennel_render::gbuffer::{GBuffer, GSample};
 use kennel_render::pal::PalRenderer;
 use kennel_render::shading::surface_radiance;
-use kennel_render::shadows::ShadowSampling;
+use kennel_render::shadows::{ShadowSampling, SunCasters};
 use kennel_render::thermal::surface_temperature_k;
 use kennel_scenes::class::Class;
 use kennel_scenes::world::WorldAt;
@@ -34,7 +34,7 @@ fn shadows_grow_as_the_sun_sinks_and_darken_and_cool_the_ground() {
             g.samples.iter().all(|s| !s.sun_visible),
             "not before the pass"
         );
-        g.add_sun_shadows(&world, ShadowSampling::EveryPixel);
+        g.add_sun_shadows(&world, ShadowSampling::EveryPixel, SunCasters::Everything);
         let l = &scene.lighting;
         // ground facing the sun: lit or in a shadow
         let ground: Vec<GSample> = g
@@ -110,13 +110,12 @@ fn there_are_no_sun_shadows_at_night() {
         Affine3A::from_translation(Vec3::new(p.x, p.y, scene.terrain_height_m(p.x, p.y) + 0.75));
     let world = WorldAt::new(&scene, 1.0);
     let mut g = GBuffer::render(&world, &pose, &PalRenderer::new(8).pano_rays);
-    g.add_sun_shadows(&world, ShadowSampling::EveryPixel);
+    g.add_sun_shadows(&world, ShadowSampling::EveryPixel, SunCasters::Everything);
     assert!(g.samples.iter().all(|s| !s.sun_visible));
 }
 
 #[test]
 fn moving_actors_shade_the_visible_images_but_not_the_thermal_temperatures() {
-    use kennel_render::shadows::SunCasters;
     let mut scene = Scene::generate(SceneType::UrbanStreet, Lighting::Day, 3).unwrap();
     scene.lighting.sun_direction = sun(40.0, 60.0);
     let rays = PalRenderer::new(4).pano_rays;
@@ -131,12 +130,8 @@ fn moving_actors_shade_the_visible_images_but_not_the_thermal_temperatures() {
                 Affine3A::from_translation(Vec3::new(x, y, scene.terrain_height_m(x, y) + 0.75));
             let g = GBuffer::render(&world, &pose, &rays);
             let (mut all, mut fixed) = (g.clone(), g);
-            all.add_sun_shadows_cast_by(&world, ShadowSampling::EveryPixel, SunCasters::Everything);
-            fixed.add_sun_shadows_cast_by(
-                &world,
-                ShadowSampling::EveryPixel,
-                SunCasters::StaticScene,
-            );
+            all.add_sun_shadows(&world, ShadowSampling::EveryPixel, SunCasters::Everything);
+            fixed.add_sun_shadows(&world, ShadowSampling::EveryPixel, SunCasters::StaticScene);
             for (a, s) in all.samples.iter().zip(&fixed.samples) {
                 // leaving the actors out only ever adds sun
                 assert!(!a.sun_visible || s.sun_visible);
