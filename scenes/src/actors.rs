@@ -210,7 +210,7 @@ fn walking_meshes(instance: u16, rider_on_bicycle: bool, height_m: f32) -> Vec<M
     (0..4)
         .map(|k| {
             let mut m = Mesh::default();
-            objects::pedestrian_sized(&mut m, Vec3::ZERO, 0.0, k as f32 / 4.0, height_m, instance);
+            objects::pedestrian(&mut m, Vec3::ZERO, 0.0, k as f32 / 4.0, height_m, instance);
             if rider_on_bicycle {
                 for s in &mut m.surfaces {
                     s.class = Class::Bicycle;

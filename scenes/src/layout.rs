@@ -437,7 +437,7 @@ fn urban_street(c: &mut Ctx) {
             std::f32::consts::PI
         };
         let h = c.person_height();
-        o::pedestrian_sized(&mut c.mesh, Vec3::new(x, -6.0, 0.12), yaw, ph, h, i);
+        o::pedestrian(&mut c.mesh, Vec3::new(x, -6.0, 0.12), yaw, ph, h, i);
     });
     c.row_of((14.0, 24.0), |c, x| {
         let i = c.inst();
@@ -562,7 +562,7 @@ fn campus(c: &mut Ctx) {
         let i = c.inst();
         let ph = c.rng.random::<f32>();
         let h = c.person_height();
-        o::pedestrian_sized(
+        o::pedestrian(
             &mut c.mesh,
             // beyond the students' walks at y 3.2 and 4.4
             Vec3::new(x, c.rng.random_range(5.2..6.5), 0.0),
@@ -671,7 +671,7 @@ fn residential(c: &mut Ctx) {
         let i = c.inst();
         let ph = c.rng.random::<f32>();
         let h = c.person_height();
-        o::pedestrian_sized(&mut c.mesh, Vec3::new(x, -4.5, 0.10), 0.0, ph, h, i);
+        o::pedestrian(&mut c.mesh, Vec3::new(x, -4.5, 0.10), 0.0, ph, h, i);
     });
     // moving: a car driving slowly, neighbours on the far sidewalk
     c.driver(0.0, 1.0, 5.0);
@@ -712,7 +712,7 @@ fn green_space(c: &mut Ctx) {
         }
         let g = c.ground(x, y);
         let h = c.person_height();
-        o::pedestrian_sized(&mut c.mesh, g, 0.0, ph, h, i);
+        o::pedestrian(&mut c.mesh, g, 0.0, ph, h, i);
     });
     let i = c.inst();
     let night = c.night();
@@ -816,7 +816,7 @@ fn forest(c: &mut Ctx) {
     let i = c.inst();
     let g = c.ground(-5.0, 3.2);
     let h = c.person_height();
-    o::pedestrian_sized(&mut c.mesh, g, std::f32::consts::PI, 0.3, h, i);
+    o::pedestrian(&mut c.mesh, g, std::f32::consts::PI, 0.3, h, i);
     // moving: a hiker coming along the trail
     c.walker(-35.0, 35.0, 2.0, 0.0);
     // last: clear of everything above

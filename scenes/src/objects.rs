@@ -182,12 +182,7 @@ pub fn bicycle(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
     m.add_cylinder(p(-0.52, 0.34), p(0.05, 0.34), 0.02, 4, sf);
 }
 
-/// A walking pedestrian in a mid-stride pose; `phase` in 0..1 sets the stride.
-pub fn pedestrian(m: &mut Mesh, base: Vec3, yaw_rad: f32, phase: f32, inst: u16) {
-    pedestrian_sized(m, base, yaw_rad, phase, PEDESTRIAN_HEIGHT_M, inst);
-}
-
-/// The height (m) of [`pedestrian`]'s figure, head top above the soles.
+/// The height (m) the pedestrian figure is drawn at, head top above the soles.
 pub const PEDESTRIAN_HEIGHT_M: f32 = 1.74;
 
 /// Adults' heights drawn for the scenes' people (m), uniformly: both sexes'
@@ -196,15 +191,10 @@ pub const PEDESTRIAN_HEIGHT_M: f32 = 1.74;
 /// deviation is about 7 cm).
 pub const PEDESTRIAN_HEIGHTS_M: std::ops::Range<f32> = 1.55..1.92;
 
-/// [`pedestrian`] scaled to `height_m`, all its proportions with it.
-pub fn pedestrian_sized(
-    m: &mut Mesh,
-    base: Vec3,
-    yaw_rad: f32,
-    phase: f32,
-    height_m: f32,
-    inst: u16,
-) {
+/// A walking pedestrian `height_m` tall in a mid-stride pose; `phase` in
+/// 0..1 sets the stride. Drawn at [`PEDESTRIAN_HEIGHT_M`] and scaled, all
+/// its proportions with it.
+pub fn pedestrian(m: &mut Mesh, base: Vec3, yaw_rad: f32, phase: f32, height_m: f32, inst: u16) {
     let k = height_m / PEDESTRIAN_HEIGHT_M;
     let sf = s(Class::Pedestrian, ids::SKIN_CLOTH, inst);
     let swing = (phase * std::f32::consts::TAU).sin() * 0.35;
@@ -517,7 +507,14 @@ mod tests {
         for k in 0..40 {
             let mut m = Mesh::default();
             let base = Vec3::new(3.0, -2.0, 0.12);
-            pedestrian(&mut m, base, k as f32 * 0.3, k as f32 / 40.0, 1);
+            pedestrian(
+                &mut m,
+                base,
+                k as f32 * 0.3,
+                k as f32 / 40.0,
+                PEDESTRIAN_HEIGHT_M,
+                1,
+            );
             let (lo, hi) = z_span(&m);
             // the lower foot touches (within 2 cm, at most 5 mm into it)
             assert!(
@@ -531,7 +528,7 @@ mod tests {
         for (k, height) in [1.55f32, 1.74, 1.91].into_iter().enumerate() {
             let mut m = Mesh::default();
             let base = Vec3::new(-1.0, 4.0, 0.3);
-            pedestrian_sized(&mut m, base, 0.4, k as f32 * 0.3, height, 1);
+            pedestrian(&mut m, base, 0.4, k as f32 * 0.3, height, 1);
             let (lo, hi) = z_span(&m);
             assert!((hi - base.z - height).abs() < 1e-4, "{height}: top {hi}");
             assert!(
