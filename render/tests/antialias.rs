@@ -14,6 +14,18 @@ use kennel_scenes::mesh::{Mesh, Surface};
 use kennel_scenes::world::WorldAt;
 use kennel_scenes::{Lighting, Scene, SceneType};
 
+/// The edge samples of `g` with 64-texel lamp maps, the sun's shadows cast
+/// by everything.
+fn edge_samples(
+    world: &WorldAt,
+    rays: &CameraRays,
+    g: &GBuffer,
+    layout: SubpixelLayout,
+    cast: &(dyn Fn(usize, Vec3) -> kennel_render::gbuffer::GSample + Sync),
+) -> EdgeSamples {
+    EdgeSamples::new(world, rays, g, 64, layout, SunCasters::Everything, cast)
+}
+
 const W: u32 = 48;
 const F_PX: f32 = 50.0;
 const BOX: u16 = 7;
@@ -93,15 +105,7 @@ fn edge_samples_estimate_the_coverage_of_a_slanted_silhouette() {
     let g = GBuffer::render(&world, &pose, &rays);
     let on_box = |s: &kennel_render::gbuffer::GSample| s.surface.is_some_and(|x| x.instance == BOX);
     let cast = |_: usize, d: Vec3| cast_sample(&world, Vec3::ZERO, d);
-    let aa = EdgeSamples::new(
-        &world,
-        &rays,
-        &g,
-        64,
-        SubpixelLayout::Spread,
-        SunCasters::Everything,
-        &cast,
-    );
+    let aa = edge_samples(&world, &rays, &g, SubpixelLayout::Spread, &cast);
     let (mut err_aa, mut err_centre, mut partial, mut found) = (0.0, 0.0, 0, 0);
     for i in 0..(W * W) as usize {
         let (x, y) = ((i % W as usize) as f32, (i / W as usize) as f32);
@@ -162,16 +166,7 @@ fn a_plain_wall_has_no_edge_pixels() {
         .all(|s| s.surface.is_some_and(|x| x.instance == 1)));
     let cast = |_: usize, d: Vec3| cast_sample(&world, Vec3::ZERO, d);
     assert_eq!(
-        EdgeSamples::new(
-            &world,
-            &rays,
-            &g,
-            64,
-            SubpixelLayout::Spread,
-            SunCasters::Everything,
-            &cast
-        )
-        .edge_pixels(),
+        edge_samples(&world, &rays, &g, SubpixelLayout::Spread, &cast).edge_pixels(),
         0
     );
 }
@@ -212,7 +207,7 @@ fn polarizer_micro_pixels_see_their_own_quarter_and_edges_read_falsely_polarized
     let g = GBuffer::render(&world, &pose, &rays);
     let cast = |_: usize, d: Vec3| cast_sample(&world, Vec3::ZERO, d);
     let layout = SubpixelLayout::PolarizerQuadrants;
-    let aa = EdgeSamples::new(&world, &rays, &g, 64, layout, SunCasters::Everything, &cast);
+    let aa = edge_samples(&world, &rays, &g, layout, &cast);
     assert!(aa.edge_pixels() > 50, "{}", aa.edge_pixels());
     // each of an edge pixel's samples is its micro-pixel's centre ray, in
     // channel order 0, 45, 90, 135 deg (bottom-right, top-right, top-left, bottom-left)
@@ -254,15 +249,7 @@ fn polarizer_micro_pixels_see_their_own_quarter_and_edges_read_falsely_polarized
     let mean = |m: &[u8]| at_split.iter().map(|&i| dolp(m, i)).sum::<f64>() / at_split.len() as f64;
     let (own, common) = (mean(&mosaic), mean(&shared));
     // samples spread over the pixel are averaged for all four angles alike
-    let spread = EdgeSamples::new(
-        &world,
-        &rays,
-        &g,
-        64,
-        SubpixelLayout::Spread,
-        SunCasters::Everything,
-        &cast,
-    );
+    let spread = edge_samples(&world, &rays, &g, SubpixelLayout::Spread, &cast);
     let averaged = polar_mosaic(lighting, &g.samples, &spread, Vec3::ZERO, &cam, W, 3);
     assert!(mean(&averaged) < own / 4.0, "{} vs {own}", mean(&averaged));
     // with one sample per angle the split pixels polarize (0.61 here); with
@@ -295,15 +282,7 @@ fn at_night_off_centre_samples_take_lamp_light_close_to_their_own_tests() {
     let origin = Vec3::from(pose.translation);
     let cast =
         |_: usize, d: Vec3| cast_sample(&world, origin, pose.transform_vector3(d).normalize());
-    let aa = EdgeSamples::new(
-        &world,
-        &rays,
-        &g,
-        64,
-        SubpixelLayout::Spread,
-        SunCasters::Everything,
-        &cast,
-    );
+    let aa = edge_samples(&world, &rays, &g, SubpixelLayout::Spread, &cast);
     // the sub-pixel samples with their lamp light as the anti-aliasing set
     // it, against each one's own lamp test
     let subs: Vec<_> = (0..g.samples.len())
