@@ -442,7 +442,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             ..
         } => {
             set_threads(threads)?;
-            let report = kennel::pipeline::bench::bench(config, frames, None)?;
+            let report = kennel::pipeline::bench::bench(config, frames)?;
             println!("{}", serde_json::to_string_pretty(&report)?);
             Ok(ExitCode::SUCCESS)
         }

@@ -103,6 +103,7 @@ mod tests {
 
     #[test]
     fn logits_have_the_label_grid_shape() {
+        let _draws = crate::test_rng::seeded(1);
         let d = Device::flex();
         let enc = BevEncoderConfig::new(8)
             .with_width(8)

@@ -171,6 +171,7 @@ mod tests {
 
     #[test]
     fn conv2d_rows_equals_forward_for_strides_padding_and_dilation() {
+        let _draws = crate::test_rng::seeded(2);
         let d = Device::flex();
         for (k, stride, pad, dilation) in [(3, 1, 1, 1), (3, 2, 1, 1), (7, 2, 3, 1), (1, 2, 0, 1)]
             .into_iter()
@@ -191,6 +192,7 @@ mod tests {
 
     #[test]
     fn conv2d_rows_equals_forward_with_same_and_valid_padding() {
+        let _draws = crate::test_rng::seeded(3);
         let d = Device::flex();
         for (k, stride) in [(3, 1), (4, 1), (3, 2), (4, 3)] {
             for padding in [PaddingConfig2d::Same, PaddingConfig2d::Valid] {
@@ -211,6 +213,7 @@ mod tests {
 
     #[test]
     fn conv1d_rows_equals_forward() {
+        let _draws = crate::test_rng::seeded(4);
         let d = Device::flex();
         for (k, stride, padding) in [
             (3, 1, PaddingConfig1d::Explicit(1, 2)),
@@ -231,6 +234,7 @@ mod tests {
 
     #[test]
     fn conv_transpose2d_rows_equals_forward() {
+        let _draws = crate::test_rng::seeded(5);
         let d = Device::flex();
         let conv = ConvTranspose2dConfig::new([4, 3], [2, 2])
             .with_stride([2, 2])
@@ -251,6 +255,7 @@ mod tests {
 
     #[test]
     fn weight_gradients_equal_those_of_forward() {
+        let _draws = crate::test_rng::seeded(6);
         let d = Device::flex().autodiff();
         let conv = Conv2dConfig::new([2, 4], [3, 3])
             .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))

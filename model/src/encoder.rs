@@ -151,6 +151,7 @@ mod tests {
 
     #[test]
     fn features_come_out_at_one_eighth() {
+        let _draws = crate::test_rng::seeded(7);
         let d = Device::flex();
         let enc = EncoderConfig::new(3)
             .with_width(8)

@@ -20,6 +20,8 @@ pub mod losses;
 pub mod metrics;
 pub mod mipf;
 pub mod sectors;
+#[cfg(test)]
+mod test_rng;
 pub mod view;
 pub mod vjc;
 pub mod voxelhound;

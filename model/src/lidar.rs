@@ -164,6 +164,7 @@ mod tests {
 
     #[test]
     fn the_encoder_flattens_height_into_bev_channels() {
+        let _draws = crate::test_rng::seeded(8);
         let d = Device::flex();
         let enc = LidarEncoderConfig::new()
             .with_voxel_m(0.2)

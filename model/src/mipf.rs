@@ -201,6 +201,7 @@ mod tests {
 
     #[test]
     fn fusion_keeps_the_lidar_map_shape_and_gates_within_0_to_2() {
+        let _draws = crate::test_rng::seeded(9);
         let d = device();
         let mipf = MipfConfig::new(6, vec![4, 5], 16).init(&d);
         let lidar = Tensor::<4>::random([2, 6, 8, 8], burn::tensor::Distribution::Default, &d);
@@ -228,6 +229,7 @@ mod tests {
 
     #[test]
     fn one_image_modality_reaches_the_cells_it_covers() {
+        let _draws = crate::test_rng::seeded(10);
         // C+L: one prompt, so the attention is one vector for every cell; the
         // camera's BEV still changes the fused features where it changes
         let d = device();

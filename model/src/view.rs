@@ -180,6 +180,7 @@ mod tests {
 
     #[test]
     fn the_splat_conserves_context_mass_inside_the_grid() {
+        let _draws = crate::test_rng::seeded(11);
         let d = Device::flex();
         let vt = LiftSplatConfig::new(4, 3, 2).init(&d);
         // both bins inside the grid: the depth weights sum to one per pixel, so

@@ -141,6 +141,7 @@ mod tests {
 
     #[test]
     fn an_untrained_vjc_is_the_identity() {
+        let _draws = crate::test_rng::seeded(12);
         let vjc = VjcConfig::new(2).init(&device());
         let f = rows_map(8, 5);
         let (out, rows) = vjc.forward(f.clone());
@@ -180,6 +181,7 @@ mod tests {
 
     #[test]
     fn the_offset_is_bounded_by_a_quarter_of_the_map() {
+        let _draws = crate::test_rng::seeded(13);
         let d = device();
         // the regression's output r is its bias here (zero weights): rows =
         // (H / 4) tanh(r / (H / 4)), H / 4 = 2 rows on an 8-row map
@@ -200,6 +202,7 @@ mod tests {
 
     #[test]
     fn offsets_have_one_value_per_sample() {
+        let _draws = crate::test_rng::seeded(14);
         let vjc = VjcConfig::new(4).with_hidden(16).init(&device());
         let f = Tensor::<4>::ones([3, 4, 6, 10], &device());
         assert_eq!(vjc.offset_rows(f).dims(), [3]);

@@ -323,6 +323,7 @@ mod tests {
 
     #[test]
     fn every_subset_of_the_paper_runs_and_gives_the_label_grid() {
+        let _draws = crate::test_rng::seeded(15);
         let d = Device::flex();
         for subset in ["C", "C+T", "C+P", "C+T+P", "C+L", "C+L+T+P"] {
             for fusion in [Fusion::Mipf, Fusion::Concat] {
@@ -364,6 +365,7 @@ mod tests {
 
     #[test]
     fn without_vjc_reports_zero_offsets_and_drops_a_trained_shift() {
+        let _draws = crate::test_rng::seeded(16);
         let d = Device::flex();
         let cfg = tiny("C");
         let model = cfg.init(&d).unwrap();
@@ -448,6 +450,7 @@ mod tests {
 
     #[test]
     fn adamw_steps_fit_one_sample() {
+        let _draws = crate::test_rng::seeded(17);
         use crate::losses::total_loss;
         use burn::optim::{AdamWConfig, GradientsParams};
         let d = Device::flex().autodiff();

@@ -767,8 +767,11 @@ mod tests {
 
     #[test]
     fn table_pattern_is_read_and_bad_tables_are_rejected() {
-        let dir = std::env::temp_dir().join(format!("kennel-lidar-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let scratch = tempfile::Builder::new()
+            .prefix("kennel-lidar-")
+            .tempdir()
+            .unwrap();
+        let dir = scratch.path();
         let good = dir.join("good.csv");
         std::fs::write(&good, "index,azimuth,zenith\n0,0.0,90.0\n1,90.0,60.0\n").unwrap();
         let p = ScanPattern::from_csv(&good).unwrap();

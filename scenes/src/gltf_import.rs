@@ -201,10 +201,12 @@ mod tests {
     use crate::scene::Scene;
     use crate::{Lighting, SceneType};
 
-    fn tmp(name: &str) -> std::path::PathBuf {
-        let d = std::env::temp_dir().join(format!("kennel-gltf-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        d.join(name)
+    /// A scratch folder of the test's own, removed when it is dropped.
+    fn scratch() -> tempfile::TempDir {
+        tempfile::Builder::new()
+            .prefix("kennel-gltf-")
+            .tempdir()
+            .unwrap()
     }
 
     #[test]
@@ -223,20 +225,19 @@ mod tests {
     fn exported_world_imports_back_with_its_classes_and_coordinates() {
         let scene = Scene::generate(SceneType::Residential, Lighting::Day, 2).unwrap();
         let world = scene.at(0.0);
-        let path = tmp("world.glb");
+        let dir = scratch();
+        let path = dir.path().join("world.glb");
         std::fs::write(&path, export_glb(&world)).unwrap();
         let a = import_asset(&path, None).unwrap();
         let n_actor: usize = world.actor_triangles().count();
         assert_eq!(a.mesh.triangles.len(), scene.mesh.triangles.len() + n_actor);
         let count = |m: &Mesh, c: Class| m.surfaces.iter().filter(|s| s.class == c).count();
-        for c in [
-            Class::Building,
-            Class::Car,
-            Class::Vegetation,
-            Class::Terrain,
-        ] {
-            assert!(count(&a.mesh, c) >= count(&scene.mesh, c), "{}", c.name());
+        // the static classes come back one for one; cars also drive (actors)
+        for c in [Class::Building, Class::Vegetation, Class::Terrain] {
+            assert!(count(&scene.mesh, c) > 0, "{}", c.name());
+            assert_eq!(count(&a.mesh, c), count(&scene.mesh, c), "{}", c.name());
         }
+        assert!(count(&a.mesh, Class::Car) >= count(&scene.mesh, Class::Car));
         // the round trip through y-up keeps world coordinates
         let lo = |m: &Mesh| {
             m.vertices_m
@@ -267,7 +268,8 @@ mod tests {
             1.0,
         )
         .unwrap();
-        let path = tmp("bench.glb");
+        let dir = scratch();
+        let path = dir.path().join("bench.glb");
         std::fs::write(&path, export_glb(&one.at(0.0))).unwrap();
         let asset = import_asset(&path, None).unwrap();
         assert!(asset
@@ -308,6 +310,8 @@ mod tests {
 
     #[test]
     fn bad_files_get_clear_errors() {
+        let dir = scratch();
+        let tmp = |name: &str| dir.path().join(name);
         let junk = tmp("junk.glb");
         std::fs::write(&junk, b"this is not gltf").unwrap();
         let e = import_asset(&junk, None).unwrap_err().to_string();

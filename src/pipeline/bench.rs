@@ -10,25 +10,19 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 /// Runs the benchmark and returns its JSON report.
-pub fn bench(
-    config: Option<PathBuf>,
-    frames: u32,
-    keep: Option<PathBuf>,
-) -> Result<serde_json::Value> {
+/// Its dataset goes to a scratch folder that is removed when it returns,
+/// on an error too.
+pub fn bench(config: Option<PathBuf>, frames: u32) -> Result<serde_json::Value> {
     let base = Config::load(config.as_deref())?;
-    let dir = keep.unwrap_or_else(|| {
-        std::env::temp_dir().join(format!("kennel-bench-{}", std::process::id()))
-    });
-    if dir.exists() {
-        std::fs::remove_dir_all(&dir)?;
-    }
+    let scratch = tempfile::Builder::new().prefix("kennel-bench-").tempdir()?;
+    let dir = scratch.path().join("out");
     let overrides = Overrides {
         sequences: Some(1),
         frames: Some(frames),
         ..Default::default()
     };
     let cfg = base.clone().with_overrides(&overrides)?;
-    let cfg_path = dir.with_extension("toml");
+    let cfg_path = scratch.path().join("config.toml");
     std::fs::write(&cfg_path, base.to_toml())?;
     let opts = GenerateOptions {
         config: Some(cfg_path.clone()),
@@ -67,7 +61,5 @@ pub fn bench(
         "frames_per_s_with_setup": n / wall_s,
         "frames_per_s_note": "frames_per_s: the frames over the sequence's wall time (scene, walk, every frame, its files), which is what a long run sustains; frames_per_s_with_setup adds the one-off setup (sensor lookup tables, wgpu device) of this short run",
     });
-    std::fs::remove_file(&cfg_path).ok();
-    std::fs::remove_dir_all(&dir).ok();
     Ok(report)
 }

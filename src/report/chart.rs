@@ -353,8 +353,11 @@ mod tests {
 
     #[test]
     fn a_series_is_drawn_in_its_colour_and_an_empty_panel_says_so() {
-        let dir = std::env::temp_dir().join(format!("kennel-chart-{}", std::process::id()));
-        let png = dir.join("c.png");
+        let dir = tempfile::Builder::new()
+            .prefix("kennel-chart-")
+            .tempdir()
+            .unwrap();
+        let png = dir.path().join("c.png");
         let p = Panel {
             title: "t".into(),
             series: vec![Series {
@@ -370,7 +373,16 @@ mod tests {
         assert_eq!(img.dimensions(), (2 * PANEL_W, 36 + PANEL_H));
         let red = img.pixels().filter(|px| **px == PALETTE[3]).count();
         // the diagonal (about 540 x 2 px), the two markers and the legend swatch
-        assert!(red > 800, "{red}");
-        let _ = std::fs::remove_dir_all(dir);
+        assert!((800..2500).contains(&red), "{red}");
+        // "no data" in 16 px letters (7 x 16 px) where the empty panel's plot would be
+        let ink_in = |ox: u32| {
+            let (x0, y0) = (ox + LEFT + 40, 36 + PANEL_H / 2);
+            (x0..x0 + 7 * 16)
+                .flat_map(|x| (y0..y0 + 16).map(move |y| (x, y)))
+                .filter(|&(x, y)| *img.get_pixel(x, y) == INK)
+                .count()
+        };
+        assert!(ink_in(PANEL_W) > 150, "{}", ink_in(PANEL_W));
+        assert_eq!(ink_in(0), 0, "the drawn panel has no such text");
     }
 }

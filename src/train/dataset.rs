@@ -356,19 +356,21 @@ mod tests {
     use super::*;
     use crate::dataset::encode::npy_i64_rows;
 
-    /// `rows` written as an occ file of its own name under the temp folder.
-    fn occ_file(name: &str, rows: &[[i64; 4]]) -> PathBuf {
-        let path =
-            std::env::temp_dir().join(format!("kennel-occ-{}-{name}.npy", std::process::id()));
+    /// `rows` written as an occ file in a scratch folder (removed on drop).
+    fn occ_file(rows: &[[i64; 4]]) -> (tempfile::TempDir, PathBuf) {
+        let dir = tempfile::Builder::new()
+            .prefix("kennel-occ-")
+            .tempdir()
+            .unwrap();
+        let path = dir.path().join("000000.npy");
         std::fs::write(&path, npy_i64_rows(rows).unwrap()).unwrap();
-        path
+        (dir, path)
     }
 
     #[test]
     fn occ_label_zero_is_noise_read_as_ignore() {
-        let path = occ_file("noise", &[[0, 0, 0, 5], [1, 2, 3, 0], [63, 63, 15, 255]]);
+        let (_dir, path) = occ_file(&[[0, 0, 0, 5], [1, 2, 3, 0], [63, 63, 15, 255]]);
         let dense = read_occ(&path).unwrap();
-        std::fs::remove_file(&path).unwrap();
         let at = |x: usize, y: usize, z: usize| dense[(x * GRID_XY + y) * GRID_Z + z];
         assert_eq!((at(0, 0, 0), at(1, 2, 3), at(63, 63, 15)), (5, 255, 255));
         assert_eq!(dense.iter().filter(|&&l| l == 0).count(), GRID_VOXELS - 3);
@@ -376,9 +378,8 @@ mod tests {
 
     #[test]
     fn occ_labels_outside_the_classes_are_an_error() {
-        let path = occ_file("foreign", &[[0, 0, 0, 17]]);
+        let (_dir, path) = occ_file(&[[0, 0, 0, 17]]);
         let e = format!("{:#}", read_occ(&path).unwrap_err());
-        std::fs::remove_file(&path).unwrap();
         assert!(e.contains("label 17"), "{e}");
     }
 }
