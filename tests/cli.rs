@@ -69,15 +69,22 @@ fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     m
 }
 
-/// Waits (at most 120 s) until a running generate has journaled more than `n` files.
+/// Waits (at most 120 s, else fails) until a running generate has journaled
+/// more than `n` files.
 fn wait_for_journal_lines(journal: &Path, n: usize) {
     let t0 = std::time::Instant::now();
-    while std::fs::read_to_string(journal)
-        .map(|t| t.lines().count())
-        .unwrap_or(0)
-        <= n
-        && t0.elapsed().as_secs() < 120
-    {
+    let lines = || {
+        std::fs::read_to_string(journal)
+            .map(|t| t.lines().count())
+            .unwrap_or(0)
+    };
+    while lines() <= n {
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "{} has {} lines after 120 s, waiting for {n}",
+            journal.display(),
+            lines()
+        );
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
 }
@@ -258,9 +265,32 @@ fn three_shards_equal_one_run() {
         "index of an incomplete dataset must fail"
     );
     assert!(String::from_utf8_lossy(&o.stderr).contains("0001_urban-street_night"));
+    // a shard of another kennel build may not add its frames to the unfinished OUT
+    let build = sharded.join(".kennel/build");
+    let ours = std::fs::read_to_string(&build).unwrap();
+    std::fs::write(&build, "0123456789ab-another-build").unwrap();
+    let o = generate(&cfg, &sharded, &["--shard", "1/3"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("another kennel build") && err.contains("0123456789ab"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(!sharded.join("sequences/0001_urban-street_night").exists());
+    std::fs::write(&build, ours).unwrap();
     ok(&generate(&cfg, &sharded, &["--shard", "1/3"]));
     ok(&run(kennel().arg("index").arg(&sharded)));
     assert_same_tree(&one, &sharded);
+    // finished, it takes a resume by any build: nothing is written
+    std::fs::write(&build, "0123456789ab-another-build").unwrap();
+    let o = generate(&cfg, &sharded, &["--resume"]);
+    ok(&o);
+    assert!(
+        String::from_utf8_lossy(&o.stderr).starts_with("0 frames written"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 /// Runs a command that must fail with a one-line cause and leave no output.
@@ -587,7 +617,8 @@ fn help_version_and_default_config() {
 }
 
 #[test]
-fn ctrl_c_stops_cleanly_and_resume_completes() {
+fn a_stop_signal_stops_cleanly_and_resume_completes() {
+    // SIGTERM, as Slurm and Kubernetes stop a job; Ctrl-C's SIGINT takes the same handler
     let d = scratch("sigint");
     let text = TINY
         .replace("frames = 4", "frames = 40")
@@ -608,7 +639,7 @@ fn ctrl_c_stops_cleanly_and_resume_completes() {
     let journal = stopped.join(".kennel/journal/0000_campus_day.jsonl");
     wait_for_journal_lines(&journal, 30);
     ok(&run(
-        Command::new("kill").args(["-INT", &child.id().to_string()])
+        Command::new("kill").args(["-TERM", &child.id().to_string()])
     ));
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
@@ -617,7 +648,7 @@ fn ctrl_c_stops_cleanly_and_resume_completes() {
     assert!(!stopped.join("manifest.jsonl").exists());
     assert!(
         tree(&stopped).keys().all(|k| !k.contains(".kennel-tmp-")),
-        "temporary files left after Ctrl-C"
+        "temporary files left after the stop"
     );
     ok(&generate(&cfg, &stopped, &["--resume"]));
     assert_same_tree(&full, &stopped);

@@ -25,16 +25,34 @@ pub fn sha256_hex(data: &[u8]) -> String {
 }
 
 /// Writes `data` to `out/rel` through a temporary file in the same directory.
+/// The temporary name is new to the directory (created exclusively, with a
+/// random part): shards on other hosts, or each PID 1 in its own container,
+/// write the dataset's shared files into one OUT side by side. A failed
+/// write removes its temporary file.
 pub fn write_atomic(out: &Path, rel: &str, data: &[u8]) -> Result<FileRecord> {
+    use std::io::Write;
     let path = out.join(rel);
     let dir = path.parent().expect("file paths have a parent");
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create directory {}", dir.display()))?;
     let name = path.file_name().expect("file name").to_string_lossy();
-    let tmp = dir.join(format!(".{name}{TEMP_MARKER}{}", std::process::id()));
-    std::fs::write(&tmp, data).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, &path)
-        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
+    let prefix = format!(".{name}{TEMP_MARKER}");
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix);
+    #[cfg(unix)]
+    {
+        // the mode std::fs::write gives (0666 less the umask), not 0600
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let mut tmp = builder
+        .tempfile_in(dir)
+        .with_context(|| format!("cannot create a temporary file in {}", dir.display()))?;
+    tmp.write_all(data)
+        .with_context(|| format!("cannot write {}", tmp.path().display()))?;
+    let tmp_name = tmp.path().display().to_string();
+    tmp.persist(&path)
+        .with_context(|| format!("cannot rename {tmp_name} to {}", path.display()))?;
     Ok(FileRecord {
         path: rel.to_string(),
         bytes: data.len() as u64,
@@ -73,4 +91,56 @@ pub fn remove_temp_files(dir: &Path) -> std::io::Result<usize> {
         }
     }
     Ok(n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn concurrent_writers_of_one_file_do_not_collide() {
+        // shards in containers all run as PID 1: the same process id wrote
+        // the same temporary name, and one's rename found it gone
+        let dir = tempfile::tempdir().unwrap();
+        std::thread::scope(|s| {
+            for k in 0..8u8 {
+                let out = dir.path();
+                s.spawn(move || {
+                    for j in 0..40u8 {
+                        write_atomic(out, "infos/shared.json", &[k, j]).unwrap();
+                    }
+                });
+            }
+        });
+        let got = std::fs::read(dir.path().join("infos/shared.json")).unwrap();
+        assert_eq!((got.len(), got[1]), (2, 39), "{got:?}");
+        assert_eq!(
+            remove_temp_files(dir.path()).unwrap(),
+            0,
+            "temporary files left"
+        );
+    }
+
+    #[test]
+    fn files_get_the_mode_of_a_plain_write_and_their_record() {
+        let dir = tempfile::tempdir().unwrap();
+        let rec = write_atomic(dir.path(), "a/b.bin", b"kennel").unwrap();
+        assert_eq!(
+            rec,
+            FileRecord {
+                path: "a/b.bin".into(),
+                bytes: 6,
+                sha256: sha256_hex(b"kennel"),
+            }
+        );
+        assert!(matches_on_disk(dir.path(), &rec));
+        std::fs::write(dir.path().join("plain.bin"), b"x").unwrap();
+        let mode = |p: &str| std::fs::metadata(dir.path().join(p)).unwrap().permissions();
+        assert_eq!(mode("a/b.bin"), mode("plain.bin"));
+        // a failed write (the target is a directory) leaves no temporary file
+        std::fs::create_dir(dir.path().join("a/c.bin")).unwrap();
+        std::fs::write(dir.path().join("a/c.bin/x"), b"x").unwrap();
+        assert!(write_atomic(dir.path(), "a/c.bin", b"y").is_err());
+        assert_eq!(remove_temp_files(dir.path()).unwrap(), 0);
+    }
 }

@@ -37,8 +37,14 @@ impl FromStr for Shard {
             i.trim().parse::<u32>().map_err(|_| bad())?,
             n.trim().parse::<u32>().map_err(|_| bad())?,
         );
-        if count == 0 || index >= count {
-            return Err(bad());
+        if count == 0 {
+            return Err(format!("shard '{s}': N must be at least 1"));
+        }
+        if index >= count {
+            return Err(format!(
+                "shard '{s}': I must be below N (shards count from 0: 0/{count} .. {}/{count})",
+                count - 1
+            ));
         }
         Ok(Shard { index, count })
     }
@@ -118,7 +124,7 @@ fn prepare_out(out: &Path, cfg_toml: &str, dataset_json_text: &str) -> Result<()
     }
     std::fs::create_dir_all(out.join(STATE_DIR))
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
-    Ok(())
+    super::build_id::check_or_record(out, super::build_id::build_id()?)
 }
 
 /// dataset.json: version, effective config, seed, classes, grid, sensors, sequences.

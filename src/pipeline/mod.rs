@@ -2,6 +2,7 @@
 //! -> occupancy -> write (docs/ARCHITECTURE.md, "data flow of one frame").
 
 pub mod bench;
+pub mod build_id;
 pub mod camera_truth;
 pub mod frame;
 pub mod generate;
