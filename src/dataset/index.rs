@@ -70,7 +70,7 @@ pub fn build(out: &Path) -> Result<()> {
         let pkl = write_atomic(
             out,
             &format!("infos/kennel_infos_{split}.pkl"),
-            &to_pickle(&doc)?,
+            &to_pickle(&doc),
         )?;
         let js = write_atomic(
             out,
@@ -161,6 +161,17 @@ fn sequence_infos(out: &Path, cfg: &Config, i: u32) -> Result<Vec<Value>> {
     let lidar_from_base = base_from_lidar.inverse();
     let pal_ext = cfg.dataset.pal_format.ext();
     let latency = cfg.rig.camera_latency_s;
+    // the base's pose at the cameras' capture time, where that is not the frame time
+    let trace = if latency != 0.0 {
+        let path = dir.join("trace.csv");
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        parse_csv(&text)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?
+            .1
+    } else {
+        Vec::new()
+    };
     let mut infos = Vec::new();
     for k in (0..cfg.dataset.frames).step_by(cfg.dataset.keyframe_stride as usize) {
         let r = rows
@@ -177,15 +188,47 @@ fn sequence_infos(out: &Path, cfg: &Config, i: u32) -> Result<Vec<Value>> {
         let world_from_base = world_from_lidar * lidar_from_base;
         let ego_q = Quat::from_mat3(&Mat3::from(world_from_base.matrix3)).normalize();
         let lidar2ego_q = Quat::from_mat3(&Mat3::from(base_from_lidar.matrix3)).normalize();
+        let world_from_base_at_capture = if trace.is_empty() {
+            world_from_base
+        } else {
+            trace_pose_at(&trace, t + latency).with_context(|| {
+                format!(
+                    "{}: no rows around the capture time {:.3} s",
+                    dir.join("trace.csv").display(),
+                    t + latency
+                )
+            })?
+        };
+        let capture_q =
+            Quat::from_mat3(&Mat3::from(world_from_base_at_capture.matrix3)).normalize();
         let cam = |key: &str, dir: &str, ext: &str, typ: &str| -> Value {
             let c = &calib[key];
             let e = &c["extrinsic"];
+            let lidar_from_cam = Affine3A::from_mat3_translation(
+                m3(&e["sensor2lidar_rotation"]),
+                v3(&e["sensor2lidar_translation_m"]),
+            );
+            let base_from_cam = base_from_lidar * lidar_from_cam;
+            let rot = Mat3::from(base_from_cam.matrix3);
             let mut v = json!({
                 "data_path": frame_file(&seq, dir, k, ext),
                 "type": typ,
                 "timestamp": timestamp_us(i, t + latency),
                 "sensor2lidar_rotation": mat_rows(m3(&e["sensor2lidar_rotation"])),
                 "sensor2lidar_translation": e["sensor2lidar_translation_m"].clone(),
+                // the 4x4 that SurroundOcc takes in place of the two above
+                "lidar2cam": e["camera_from_lidar_4x4_row_major_m"].clone(),
+                // mmdet3d / BEVDet's per-camera poses: the camera on the base, and
+                // the base at the capture time
+                "sensor2ego_translation": Vec3::from(base_from_cam.translation).to_array(),
+                // a proper rotation has a quaternion; the PAL's reflection (det -1) has none
+                "sensor2ego_rotation": if rot.determinant() > 0.0 {
+                    wxyz(Quat::from_mat3(&rot).normalize())
+                } else {
+                    Value::Null
+                },
+                "ego2global_translation": Vec3::from(world_from_base_at_capture.translation).to_array(),
+                "ego2global_rotation": wxyz(capture_q),
             });
             if key == "pal" {
                 v["ocam"] = json!({"invpol_highest_first": c["invpol_highest_first"], "ss": c["ss"], "center_row": c["center_row"], "center_col": c["center_col"], "affine_cde": c["affine_cde"], "width": c["width"], "height": c["height"]});
@@ -212,6 +255,15 @@ fn sequence_infos(out: &Path, cfg: &Config, i: u32) -> Result<Vec<Value>> {
             "lidar2ego_rotation": wxyz(lidar2ego_q),
             "ego2global_translation": glam::Vec3::from(world_from_base.translation).to_array(),
             "ego2global_rotation": wxyz(ego_q),
+            // mmdet3d's NuScenesDataset reads these: no earlier sweeps listed,
+            // no box annotations (empty arrays in the pickle)
+            "sweeps": [],
+            "gt_boxes": [],
+            "gt_names": [],
+            "gt_velocity": [],
+            "num_lidar_pts": [],
+            "num_radar_pts": [],
+            "valid_flag": [],
             "cams": {
                 "PAL": cam("pal", "pal_erp", pal_ext, "PAL"),
                 "THERMAL": cam("thermal", "thermal", "png", "THERMAL"),
@@ -220,4 +272,30 @@ fn sequence_infos(out: &Path, cfg: &Config, i: u32) -> Result<Vec<Value>> {
         }));
     }
     Ok(infos)
+}
+
+/// world_from_base at `t_s` from trace.csv's rows (t_s, tx, ty, tz, qw, qx,
+/// qy, qz, ...): linear in translation and spherical in rotation between the
+/// rows either side; None outside the trace.
+fn trace_pose_at(rows: &[Vec<f64>], t_s: f64) -> Option<Affine3A> {
+    let pose = |r: &Vec<f64>| -> Option<(Vec3, Quat)> {
+        let x = |i: usize| r.get(i).map(|&v| v as f32);
+        Some((
+            Vec3::new(x(1)?, x(2)?, x(3)?),
+            Quat::from_xyzw(x(5)?, x(6)?, x(7)?, x(4)?).normalize(),
+        ))
+    };
+    let after = rows.partition_point(|r| r.first().is_some_and(|&t| t < t_s));
+    let (a, b) = (rows.get(after.checked_sub(1)?)?, rows.get(after)?);
+    let (ta, tb) = (a[0], b[0]);
+    let ((pa, qa), (pb, qb)) = (pose(a)?, pose(b)?);
+    let f = if tb > ta {
+        ((t_s - ta) / (tb - ta)) as f32
+    } else {
+        0.0
+    };
+    Some(Affine3A::from_rotation_translation(
+        qa.slerp(qb, f),
+        pa.lerp(pb, f),
+    ))
 }

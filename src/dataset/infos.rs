@@ -12,11 +12,10 @@ pub fn timestamp_us(seq_index: u32, t_s: f64) -> i64 {
     EPOCH_US + seq_index as i64 * 3_600_000_000 + (t_s * 1e6).round() as i64
 }
 
-/// The pickle bytes of `{"infos": [...], "metadata": {...}}` (protocol 3, as Python 3 writes).
-pub fn to_pickle(v: &Value) -> anyhow::Result<Vec<u8>> {
-    let mut buf = Vec::new();
-    serde_pickle::to_writer(&mut buf, v, serde_pickle::SerOptions::new())?;
-    Ok(buf)
+/// The pickle bytes of `{"infos": [...], "metadata": {...}}` (protocol 3,
+/// matrices as numpy arrays: [`super::pickle`]).
+pub fn to_pickle(v: &Value) -> Vec<u8> {
+    super::pickle::to_pickle(v)
 }
 
 /// The top-level info document.

@@ -12,6 +12,7 @@ pub mod infos;
 pub mod journal;
 pub mod json_numbers;
 pub mod layout;
+pub mod pickle;
 pub mod preview;
 pub mod rays;
 pub mod stats;

@@ -150,13 +150,11 @@ pub fn check_infos(out: &Path, cfg: &Config) -> Vec<String> {
         let (Ok(a), Ok(b)) = (std::fs::read(out.join(&pkl)), std::fs::read(out.join(&js))) else {
             continue;
         };
-        let (Ok(vp), Ok(vj)) = (
-            serde_pickle::from_slice::<Value>(&a, Default::default()),
-            serde_json::from_slice::<Value>(&b),
-        ) else {
+        let Ok(vj) = serde_json::from_slice::<Value>(&b) else {
             continue;
         };
-        if vp != vj {
+        // the pickle is the pickle of its twin, byte for byte
+        if crate::dataset::pickle::to_pickle(&vj) != a {
             p.push(format!("{pkl}: content differs from its JSON twin {js}"));
         }
         if !vj["metadata"]["version"]

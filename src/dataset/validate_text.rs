@@ -44,9 +44,14 @@ pub fn check_text(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
         _ if rel.ends_with(".json") => serde_json::from_slice::<Value>(data)
             .map(|_| ())
             .map_err(|e| e.to_string()),
-        _ if rel.ends_with(".pkl") => serde_pickle::from_slice::<Value>(data, Default::default())
-            .map(|_| ())
-            .map_err(|e| format!("not a pickle: {e}")),
+        // its content is checked against its JSON twin (validate_infos)
+        _ if rel.ends_with(".pkl") => {
+            if data.starts_with(&[0x80, 3]) && data.ends_with(b".") {
+                Ok(())
+            } else {
+                Err("not a pickle of protocol 3 (no PROTO 3 opcode first or no STOP last)".into())
+            }
+        }
         _ => Ok(()),
     }
 }
