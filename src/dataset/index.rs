@@ -286,7 +286,13 @@ fn trace_pose_at(rows: &[Vec<f64>], t_s: f64) -> Option<Affine3A> {
         ))
     };
     let after = rows.partition_point(|r| r.first().is_some_and(|&t| t < t_s));
-    let (a, b) = (rows.get(after.checked_sub(1)?)?, rows.get(after)?);
+    // the first row's own time has no row before it
+    let before = if after == 0 && rows.first()?.first() == Some(&t_s) {
+        0
+    } else {
+        after.checked_sub(1)?
+    };
+    let (a, b) = (rows.get(before)?, rows.get(after)?);
     let (ta, tb) = (a[0], b[0]);
     let ((pa, qa), (pb, qb)) = (pose(a)?, pose(b)?);
     let f = if tb > ta {
@@ -298,4 +304,33 @@ fn trace_pose_at(rows: &[Vec<f64>], t_s: f64) -> Option<Affine3A> {
         qa.slerp(qb, f),
         pa.lerp(pb, f),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_trace_pose_is_interpolated_between_its_rows() {
+        // 200 Hz rows: at 0 the base at the origin unrotated, at 0.005 s
+        // 1 cm along x and turned 2 deg about z
+        let q = Quat::from_rotation_z(2f32.to_radians());
+        let rows = vec![
+            vec![0.0, 0.0, 0.0, 0.3, 1.0, 0.0, 0.0, 0.0],
+            vec![
+                0.005, 0.01, 0.0, 0.3, q.w as f64, q.x as f64, q.y as f64, q.z as f64,
+            ],
+        ];
+        let mid = trace_pose_at(&rows, 0.0025).unwrap();
+        assert!((Vec3::from(mid.translation) - Vec3::new(0.005, 0.0, 0.3)).length() < 1e-7);
+        let (_, rot, _) = mid.to_scale_rotation_translation();
+        assert!(rot.angle_between(Quat::from_rotation_z(1f32.to_radians())) < 1e-5);
+        // a row's own time gives that row; outside the trace nothing
+        let end = trace_pose_at(&rows, 0.005).unwrap();
+        assert!((Vec3::from(end.translation).x - 0.01).abs() < 1e-7);
+        let start = trace_pose_at(&rows, 0.0).unwrap();
+        assert_eq!(Vec3::from(start.translation), Vec3::new(0.0, 0.0, 0.3));
+        assert!(trace_pose_at(&rows, -0.001).is_none());
+        assert!(trace_pose_at(&rows, 0.006).is_none());
+    }
 }
