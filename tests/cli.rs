@@ -552,10 +552,41 @@ fn validate_detects_truncation_dtype_and_hash_problems() {
     lines[1] = cols.join(",");
     std::fs::write(&other, lines.join("\n") + "\n").unwrap();
     corrupt_contents(&a);
+    // a stray frame, a leftover temporary file, a manifest line for no file,
+    // a deleted file and an npy header its parser draws below (several lines)
+    std::fs::copy(seq.join("occ/000000.npy"), seq.join("occ/000099.npy")).unwrap();
+    std::fs::write(a.join("infos/.x.pkl.kennel-tmp-1"), b"").unwrap();
+    let mut manifest = std::fs::read_to_string(a.join("manifest.jsonl")).unwrap();
+    manifest.push_str("{\"path\":\"sequences/9999_x/a\",\"bytes\":1,\"sha256\":\"00\"}\n");
+    std::fs::write(a.join("manifest.jsonl"), manifest).unwrap();
+    std::fs::remove_file(a.join("sequences/0001_urban-street_night/thermal/000002.png")).unwrap();
+    let occ1 = seq.join("occ/000001.npy");
+    let mut npy = std::fs::read(&occ1).unwrap();
+    let at = npy.windows(5).position(|w| w == b"descr").unwrap();
+    npy[at..at + 5].copy_from_slice(b"dxscr");
+    std::fs::write(&occ1, &npy).unwrap();
     let o = run(kennel().arg("validate").arg(&a));
     assert_eq!(o.status.code(), Some(1));
     let report = String::from_utf8_lossy(&o.stdout);
     assert_content_problems_found(&report);
+    for want in [
+        "occ/000099.npy: no file of this dataset",
+        "infos/.x.pkl.kennel-tmp-1: a temporary file",
+        "lists sequences/9999_x/a, which is no file of this dataset",
+        "sequence 0001_urban-street_night: 1 files missing, the first sequences/0001_urban-street_night/thermal/000002.png",
+        "occ/000001.npy: not an npy file",
+    ] {
+        assert!(report.contains(want), "'{want}' not in {report}");
+    }
+    // each problem is one line (the npy parser's context lines are cut), and
+    // an absent file is in its sequence's line only
+    assert!(
+        report
+            .lines()
+            .all(|l| l.contains(": ") || l.ends_with("problem(s)")),
+        "{report}"
+    );
+    assert!(!report.contains("000002.png: "), "{report}");
     assert!(
         report.contains("occ/000003.npy: occupied voxels differ from occ3d semantics"),
         "{report}"
@@ -577,6 +608,17 @@ fn validate_detects_truncation_dtype_and_hash_problems() {
     // a missing directory is a one-line error too
     let o = run(kennel().arg("validate").arg(d.join("nothing")));
     assert_eq!(o.status.code(), Some(1));
+    let all = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let lines: Vec<&str> = all.lines().filter(|l| !l.ends_with("problem(s)")).collect();
+    assert_eq!(lines.len(), 1, "{all}");
+    assert!(
+        lines[0].contains("nothing is not a kennel dataset"),
+        "{all}"
+    );
 }
 
 #[test]

@@ -60,7 +60,15 @@ pub fn build(out: &Path) -> Result<()> {
     for i in 0..cfg.dataset.sequences {
         let seq = cfg.sequence_name(i);
         if let Some(p) = first_missing(out, &cfg, &seq) {
-            bail!("sequence {seq} is not complete ({p} missing); finish every shard (generate --resume) before indexing");
+            let why = if out.join(&p).is_file() {
+                format!(
+                    "{p} is not recorded in {}",
+                    super::layout::journal_file(&seq)
+                )
+            } else {
+                format!("{p} missing")
+            };
+            bail!("sequence {seq} is not complete ({why}); finish every shard (generate --resume) before indexing");
         }
     }
     let (train, val) = split_infos(out, &cfg)?;

@@ -2,14 +2,14 @@
 //! own config: presence, manifest sizes and hashes, dtypes, shapes, ranges,
 //! and the info files against the files they point to.
 
-use super::atomic::{sha256_hex, FileRecord};
+use super::atomic::{sha256_hex, FileRecord, TEMP_MARKER};
 use super::index::{dataset_config, expected_files};
-use super::layout::{CONFIG_TOML, DATASET_JSON, INFO_FILES, MANIFEST};
+use super::layout::{CONFIG_TOML, DATASET_JSON, INFO_FILES, MANIFEST, STATE_DIR};
 use super::validate_infos::check_infos;
 use super::validate_text::{calib_matches_config, check_text};
 use crate::config::Config;
 use rayon::prelude::*;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::{Cursor, Read};
 use std::path::Path;
 
@@ -53,9 +53,38 @@ pub fn validate(out: &Path) -> Vec<String> {
             problems.push(format!("{p}: not listed in {MANIFEST}"));
         }
     }
-    let mut file_problems: Vec<String> = expected
+    let wanted: BTreeSet<&str> = expected.iter().map(String::as_str).collect();
+    for p in manifest.keys().filter(|p| !wanted.contains(p.as_str())) {
+        problems.push(format!(
+            "{MANIFEST}: lists {p}, which is no file of this dataset"
+        ));
+    }
+    problems.extend(stray_files(out, &wanted));
+    // absent files: one line per sequence (an unfinished run has hundreds)
+    let (present, absent): (Vec<&String>, Vec<&String>) =
+        expected.iter().partition(|p| out.join(p).is_file());
+    let mut absent_by_seq: BTreeMap<&str, Vec<&String>> = BTreeMap::new();
+    for p in absent {
+        let seq = p
+            .strip_prefix("sequences/")
+            .and_then(|r| r.split('/').next())
+            .unwrap_or("");
+        absent_by_seq.entry(seq).or_default().push(p);
+    }
+    for (seq, files) in absent_by_seq {
+        if seq.is_empty() {
+            problems.extend(files.iter().map(|p| format!("{p}: missing")));
+        } else {
+            problems.push(format!(
+                "sequence {seq}: {} files missing, the first {} (an unfinished run: generate --resume, then kennel index)",
+                files.len(),
+                files[0]
+            ));
+        }
+    }
+    let mut file_problems: Vec<String> = present
         .par_iter()
-        .flat_map_iter(|p| check_file(out, &cfg, p, manifest.get(p)))
+        .flat_map_iter(|p| check_file(out, &cfg, p, manifest.get(*p)))
         .collect();
     problems.append(&mut file_problems);
     problems.extend(check_infos(out, &cfg));
@@ -73,10 +102,55 @@ pub fn validate(out: &Path) -> Vec<String> {
     problems
 }
 
+/// Files under the dataset's own folders (sequences/, infos/) that are not
+/// in it, and temporary files anywhere but `.kennel`; other top-level files
+/// (a preview, a report) are the user's.
+fn stray_files(out: &Path, wanted: &BTreeSet<&str>) -> Vec<String> {
+    fn walk(dir: &Path, rel: &str, found: &mut Vec<String>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            let r = if rel.is_empty() {
+                name.clone()
+            } else {
+                format!("{rel}/{name}")
+            };
+            if e.file_type().is_ok_and(|t| t.is_dir()) {
+                if r != STATE_DIR {
+                    walk(&e.path(), &r, found);
+                }
+            } else {
+                found.push(r);
+            }
+        }
+    }
+    let mut found = Vec::new();
+    walk(out, "", &mut found);
+    found.sort();
+    found
+        .into_iter()
+        .filter_map(|r| {
+            if r.contains(TEMP_MARKER) {
+                Some(format!(
+                    "{r}: a temporary file left by an interrupted write; delete it"
+                ))
+            } else if (r.starts_with("sequences/") || r.starts_with("infos/"))
+                && !wanted.contains(r.as_str())
+            {
+                Some(format!("{r}: no file of this dataset"))
+            } else {
+                None
+            }
+        })
+        .collect()
+}
+
 fn check_file(out: &Path, cfg: &Config, rel: &str, rec: Option<&FileRecord>) -> Vec<String> {
     let data = match std::fs::read(out.join(rel)) {
         Ok(d) => d,
-        Err(e) => return vec![format!("{rel}: missing ({e})")],
+        Err(e) => return vec![format!("{rel}: cannot be read ({e})")],
     };
     let mut p = Vec::new();
     if let Some(r) = rec {
@@ -91,7 +165,11 @@ fn check_file(out: &Path, cfg: &Config, rel: &str, rec: Option<&FileRecord>) -> 
         }
     }
     if let Err(e) = check_content(cfg, rel, &data) {
-        p.push(format!("{rel}: {e}"));
+        // one line per problem (a parser's error may draw its context below)
+        p.push(format!(
+            "{rel}: {}",
+            e.lines().next().unwrap_or("").trim_end()
+        ));
     }
     p
 }
