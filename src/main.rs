@@ -377,6 +377,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 shard,
                 resume,
                 progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+                log_lines: !std::io::IsTerminal::is_terminal(&std::io::stderr()),
             };
             let rep = generate(&opts)?;
             let written: u32 = rep.sequences.iter().map(|(_, r)| r.frames_written).sum();

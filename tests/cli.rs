@@ -89,6 +89,16 @@ fn wait_for_journal_lines(journal: &Path, n: usize) {
     }
 }
 
+/// The last line of a command's output.
+fn last_line(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes)
+        .trim_end()
+        .lines()
+        .last()
+        .unwrap_or("")
+        .to_string()
+}
+
 fn assert_same_tree(a: &Path, b: &Path) {
     let (ta, tb) = (tree(a), tree(b));
     let ka: Vec<&String> = ta.keys().collect();
@@ -238,7 +248,14 @@ fn killed_run_resumes_to_the_same_bytes() {
     let o = generate(&cfg, &killed, &["--resume"]);
     ok(&o);
     assert!(
-        String::from_utf8_lossy(&o.stderr).starts_with("0 frames written, 32 already complete"),
+        last_line(&o.stderr).starts_with("0 frames written, 32 already complete"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // without a terminal, one plain line per sequence (for a job's log)
+    assert!(
+        String::from_utf8_lossy(&o.stderr)
+            .contains("0001_urban-street_night: 0 frames written, 16 already complete, in "),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
@@ -287,7 +304,7 @@ fn three_shards_equal_one_run() {
     let o = generate(&cfg, &sharded, &["--resume"]);
     ok(&o);
     assert!(
-        String::from_utf8_lossy(&o.stderr).starts_with("0 frames written"),
+        last_line(&o.stderr).starts_with("0 frames written"),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );

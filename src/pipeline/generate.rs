@@ -67,6 +67,9 @@ pub struct GenerateOptions {
     pub resume: bool,
     /// Show progress bars on stderr.
     pub progress: bool,
+    /// One plain line per finished sequence on stderr (for logs, a cluster
+    /// job's, where no bars are drawn).
+    pub log_lines: bool,
 }
 
 /// What a run did.
@@ -257,9 +260,20 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
                 .with_style(style.clone())
                 .with_prefix(name.clone()),
         );
+        let t_seq = std::time::Instant::now();
         let r = run_sequence(&cfg, out, i, &suite, opts.resume, &bar)?;
         total.inc(r.frames_written as u64 + r.frames_skipped as u64);
         bar.finish();
+        if opts.log_lines {
+            let s = t_seq.elapsed().as_secs_f64();
+            eprintln!(
+                "{name}: {} frames written, {} already complete, in {s:.1} s ({:.2} frames/s){}",
+                r.frames_written,
+                r.frames_skipped,
+                r.frames_written as f64 / s.max(1e-9),
+                if r.interrupted { ", interrupted" } else { "" }
+            );
+        }
         let interrupted = r.interrupted;
         report.sequences.push((name, r));
         if interrupted {
