@@ -407,15 +407,20 @@ fn bad_input_gives_one_clear_line() {
         &eval(&d, &not_ckpt, &d.join("ev"), &[]),
         "is not a burnpack checkpoint",
     );
+    // a backend this build lacks (CI builds none but flex), on real data
+    if cfg!(feature = "wgpu") {
+        return;
+    }
+    let data = dataset(&d, 2);
     let o = kennel()
         .args(["train", "--backend", "wgpu", "--data"])
-        .arg(d.join("nope"))
+        .arg(&data)
         .arg("--model-config")
         .arg(&model)
         .arg("--out")
         .arg(d.join("run"))
         .output()
         .unwrap();
-    assert!(!o.status.success());
-    assert!(!d.join("run").join("state.json").exists());
+    fails_with(&o, "--backend wgpu: this kennel was built without it");
+    assert!(!d.join("run").exists(), "the run folder was made");
 }

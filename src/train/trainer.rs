@@ -155,6 +155,8 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport> {
             opts.model_config.display()
         ),
     };
+    // a backend this build lacks fails before the run folder is made
+    let base = device(opts.backend)?;
 
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
@@ -173,7 +175,6 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport> {
     }
     write_atomic(&opts.out, "model.toml", cfg_text.as_bytes())?;
 
-    let base = device(opts.backend)?;
     base.seed(t.seed);
     let dev = base.clone().autodiff();
     let mut model = file.model.init(&dev).map_err(anyhow::Error::msg)?;
