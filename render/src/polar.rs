@@ -211,14 +211,32 @@ mod tests {
         assert!((brewster.to_degrees() - 56.31).abs() < 0.01);
         assert!((specular_dolp(n, brewster) - 1.0).abs() < 1e-9);
         assert!(specular_dolp(n, 0.3) < 0.5);
-        // diffuse DoLP per the formula at 60 deg
-        let t = 60f64.to_radians();
-        let (s2, c) = (t.sin().powi(2), t.cos());
-        let want = (n - 1.0 / n).powi(2) * s2
-            / (2.0 + 2.0 * n * n - (n + 1.0 / n).powi(2) * s2 + 4.0 * c * (n * n - s2).sqrt());
-        assert_eq!(diffuse_dolp(n, t), want);
+        // values computed apart (Python, the Fresnel amplitudes below)
+        assert!((diffuse_dolp(n, 60f64.to_radians()) - 0.095_941_48).abs() < 1e-7);
+        assert!((diffuse_dolp(n, 90f64.to_radians()) - 0.384_615_38).abs() < 1e-7);
+        assert!((specular_dolp(n, 45f64.to_radians()) - 0.831_479_42).abs() < 1e-7);
         assert!(diffuse_dolp(n, 0.0).abs() < 1e-12);
         assert!(diffuse_dolp(n, 1.4) > diffuse_dolp(n, 0.7));
+    }
+
+    #[test]
+    fn the_dolp_forms_follow_from_fresnels_reflectances() {
+        // Fresnel's power reflectances at incidence t on a dielectric of index
+        // n: reflection polarizes by (Rs - Rp) / (Rs + Rp); light leaving the
+        // surface (diffuse), transmitted with 1 - R by reciprocity, by
+        // (Tp - Ts) / (Tp + Ts) = (Rs - Rp) / (2 - Rs - Rp)
+        for n in [1.33, 1.5, 1.6] {
+            for k in 1..=85 {
+                let t = (k as f64).to_radians();
+                let (c, ct) = (t.cos(), (1.0 - (t.sin() / n).powi(2)).sqrt());
+                let rs = ((c - n * ct) / (c + n * ct)).powi(2);
+                let rp = ((n * c - ct) / (n * c + ct)).powi(2);
+                let specular = (rs - rp) / (rs + rp);
+                let diffuse = (rs - rp) / (2.0 - rs - rp);
+                assert!((specular_dolp(n, t) - specular).abs() < 1e-9, "{n} {k}");
+                assert!((diffuse_dolp(n, t) - diffuse).abs() < 1e-9, "{n} {k}");
+            }
+        }
     }
 
     #[test]

@@ -289,9 +289,13 @@ mod tests {
         for i in 0..5 {
             for j in 0..5 {
                 if t[i] < t[j] {
-                    assert!(a[i] <= a[j]);
+                    assert!(a[i] < a[j]);
                 }
             }
         }
+        // five single-value bins of the 400 over 290..310 K (0.05 K each),
+        // none clipped by the plateau: the CDF in fifths of 255
+        assert_eq!(a, [51, 153, 102, 255, 204]);
+        assert_eq!(agc(&[300.0; 7]), [128; 7]);
     }
 }
