@@ -444,8 +444,9 @@ mod tests {
             &|_| Affine3A::IDENTITY,
             1,
         );
-        // 20,000 rays, 0.5 % random dropout
-        assert!((19_800..=20_000).contains(&pts.len()), "{}", pts.len());
+        // 20,000 rays, all on the wall, 0.5 % random dropout: 19,900
+        // expected, sigma 10 (within 4 sigma, and some dropped)
+        assert!((19_860..=19_940).contains(&pts.len()), "{}", pts.len());
         for p in &pts {
             let el = (p.xyz_m.z / p.xyz_m.length()).asin().to_degrees();
             assert!((-7.5..=52.5).contains(&el), "{el}");

@@ -144,7 +144,16 @@ mod tests {
         assert_eq!(a, b);
         assert_eq!(&a[..2], b"PK");
         let mut z = zip::ZipArchive::new(Cursor::new(a)).unwrap();
-        assert_eq!(z.by_index(0).unwrap().name(), "semantics.npy");
+        let entry = z.by_index(0).unwrap();
+        assert_eq!(entry.name(), "semantics.npy");
+        // no wall clock in the archive (two calls a second apart would still
+        // agree above): the DOS epoch, and a fixed mode
+        let t = entry.last_modified();
+        assert_eq!(
+            (t.year(), t.month(), t.day(), t.hour(), t.minute(), t.second()),
+            (1980, 1, 1, 0, 0, 0)
+        );
+        assert_eq!(entry.unix_mode(), Some(0o100644));
     }
 
     /// A smooth colour image with noise (as the PAL's), `w` x `h` RGB8, in
