@@ -451,11 +451,21 @@ mod tests {
     #[test]
     fn ray_hits_ground_at_exact_range() {
         let s = Scene::generate(SceneType::UrbanStreet, Lighting::Day, 1).unwrap();
-        // the road is flat at z = 0 between the sidewalks
-        let h = s
-            .cast_ray(Vec3::new(0.5, 0.3, 2.0), Vec3::NEG_Z, 10.0)
-            .unwrap();
-        assert!((h.range_m - 2.0).abs() < 1e-4 || h.surface.class == Class::Car);
-        assert!(h.normal.z > 0.99);
+        // the road is flat at z = 0 between the sidewalks: straight down from
+        // 2 m, every ray that meets no car meets the road at 2 m
+        let mut road = 0;
+        for k in 0..40 {
+            let h = s
+                .cast_ray(Vec3::new(-19.5 + k as f32, 0.3, 2.0), Vec3::NEG_Z, 10.0)
+                .unwrap();
+            if h.surface.class == Class::Car {
+                continue;
+            }
+            assert_eq!(h.surface.class, Class::DriveableSurface, "x {k}");
+            assert!((h.range_m - 2.0).abs() < 1e-4, "{}", h.range_m);
+            assert!(h.normal.z > 0.99);
+            road += 1;
+        }
+        assert!(road >= 30, "{road} of 40 rays on the road");
     }
 }

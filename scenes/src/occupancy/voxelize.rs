@@ -243,11 +243,19 @@ mod tests {
         let l = voxelize_mesh(&m, &Affine3A::IDENTITY, &g);
         let occ = occupied(&l, &g);
         // inside: x in [11.8, 12.8) -> cells 61..=63, y [0, 0.4] -> 32..=33, z [0, 0.4] -> 6..=7
-        assert!(!occ.is_empty());
-        assert!(occ.iter().all(|i| i[0] >= 61 && i[0] <= 63));
+        let cells = |z0: usize| -> Vec<_> {
+            (61..=63)
+                .flat_map(|x| (32..=33).flat_map(move |y| (z0..=z0 + 1).map(move |z| [x, y, z])))
+                .collect()
+        };
+        let mut got = occ.clone();
+        got.sort();
+        assert_eq!(got, cells(6));
         // the grid-frame transform moves the box: shifted 0.4 m down, it starts one layer lower
         let t = Affine3A::from_translation(Vec3::new(0.0, 0.0, -0.4));
         let l2 = voxelize_mesh(&m, &t, &g);
-        assert!(occupied(&l2, &g).iter().all(|i| i[2] <= 6));
+        let mut got = occupied(&l2, &g);
+        got.sort();
+        assert_eq!(got, cells(5));
     }
 }
