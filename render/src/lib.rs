@@ -310,9 +310,8 @@ mod tests {
 
     #[test]
     fn the_cameras_noise_keys_share_no_pixel_key() {
-        // the per-pixel keys of pal.rs, thermal.rs and polar.rs at full
-        // resolution: the raw image's, the thermal's and the polarization's
-        // pixel indices
+        // the per-pixel keys the renderers use at full resolution: the raw
+        // image's, the thermal's and the polarization's pixel indices
         use std::collections::HashSet;
         let (pal_n, thermal_n, polar_n) = (2448u64 * 2048, 640u64 * 512, 1224u64 * 1024);
         for frame_key in [0u64, 7, 0xDEAD_BEEF] {
@@ -321,13 +320,15 @@ mod tests {
                 camera_noise_key(frame_key, 2),
                 camera_noise_key(frame_key, 3),
             );
-            let thermal: HashSet<u64> = (0..thermal_n).map(|j| t ^ (j << 8)).collect();
-            let polar: HashSet<u64> = (0..polar_n)
-                .map(|i| q ^ i.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+            let thermal: HashSet<u64> = (0..thermal_n as usize)
+                .map(|j| thermal::pixel_noise_key(t, j))
+                .collect();
+            let polar: HashSet<u64> = (0..polar_n as usize)
+                .map(|i| polar::pixel_noise_key(q, i))
                 .collect();
             assert!(thermal.is_disjoint(&polar));
-            let shared = (0..pal_n)
-                .map(|i| p ^ (i << 1 | 1))
+            let shared = (0..pal_n as usize)
+                .map(|i| pal::raw_noise_key(p, i))
                 .filter(|k| thermal.contains(k) || polar.contains(k))
                 .count();
             assert_eq!(shared, 0, "frame key {frame_key}");

@@ -184,8 +184,7 @@ impl PalRenderer {
                 let first = band * band_px;
                 for t in &taps.taps[taps.band_start[band]..taps.band_start[band + 1]] {
                     let i = t.pixel as usize;
-                    let px =
-                        exposure.encode(t.sample(radiance, w), frame_key ^ ((i as u64) << 1 | 1));
+                    let px = exposure.encode(t.sample(radiance, w), raw_noise_key(frame_key, i));
                     let o = (i - first) * 3;
                     out[o..o + 3].copy_from_slice(&px);
                 }
@@ -197,6 +196,13 @@ impl PalRenderer {
     pub fn erp_direction(&self, x: u32, y: u32) -> DVec3 {
         self.strip.direction(x as f64 + 0.5, y as f64 + 0.5)
     }
+}
+
+/// The noise key of raw pixel `pixel` (row-major) under the camera's key:
+/// odd, so no two pixels share one.
+#[inline]
+pub(crate) fn raw_noise_key(camera_key: u64, pixel: usize) -> u64 {
+    camera_key ^ ((pixel as u64) << 1 | 1)
 }
 
 /// The fractional panorama (x, y) that raw pixel `i` samples, None outside
@@ -336,10 +342,9 @@ mod tests {
         let want: Vec<u8> = (0..pixels)
             .flat_map(|i| match raw_source(&r.ocam, &r.strip, r.rows_above, i) {
                 None => [0u8; 3],
-                Some((x, y)) => e.encode(
-                    bilinear_wrap(&radiance, w, rows, x, y),
-                    9 ^ ((i as u64) << 1 | 1),
-                ),
+                Some((x, y)) => {
+                    e.encode(bilinear_wrap(&radiance, w, rows, x, y), raw_noise_key(9, i))
+                }
             })
             .collect();
         assert_eq!(r.remap_raw(&radiance, &e, 9), want);

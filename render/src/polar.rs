@@ -184,8 +184,7 @@ pub fn polar_mosaic(
                 // one (mean) Stokes vector for every angle
                 _ => [aa.mean(i, &samples[i], at); 4],
             };
-            let key = frame_key ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-            let noise = hash_normal4_fast(key);
+            let noise = hash_normal4_fast(pixel_noise_key(frame_key, i));
             for k in 0..4 {
                 let [s0, s1, s2] = per_angle[k].to_array();
                 let (c2, s2a) = CHANNEL_COS_SIN_2A[k];
@@ -197,6 +196,13 @@ pub fn polar_mosaic(
         }
     });
     out
+}
+
+/// The noise key of pixel `pixel` (row-major, of one angle's image) under
+/// the camera's key.
+#[inline]
+pub(crate) fn pixel_noise_key(camera_key: u64, pixel: usize) -> u64 {
+    camera_key ^ (pixel as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
 }
 
 #[cfg(test)]

@@ -128,8 +128,8 @@ pub fn thermal_images(
                 }
             };
             let t = table.brightness_temperature_k(radiance * vignette);
-            t + NETD_K * hash_normal3_fast(frame_key ^ (i as u64) << 8)[0] as f64
-                + FPN_K * hash_normal3_fast(sensor_seed ^ (i as u64) << 8)[1] as f64
+            t + NETD_K * hash_normal3_fast(pixel_noise_key(frame_key, i))[0] as f64
+                + FPN_K * hash_normal3_fast(pixel_noise_key(sensor_seed, i))[1] as f64
         })
         .collect();
     let raw_ck = raw_k
@@ -140,6 +140,13 @@ pub fn thermal_images(
         agc: agc(&raw_k),
         raw_ck,
     }
+}
+
+/// The noise key of pixel `pixel` (row-major) under a key (the frame's
+/// camera key for the temporal noise, the sensor's seed for the fixed pattern).
+#[inline]
+pub(crate) fn pixel_noise_key(key: u64, pixel: usize) -> u64 {
+    key ^ (pixel as u64) << 8
 }
 
 /// Bin width of the AGC histogram (K).

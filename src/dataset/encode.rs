@@ -150,7 +150,14 @@ mod tests {
         // agree above): the DOS epoch, and a fixed mode
         let t = entry.last_modified();
         assert_eq!(
-            (t.year(), t.month(), t.day(), t.hour(), t.minute(), t.second()),
+            (
+                t.year(),
+                t.month(),
+                t.day(),
+                t.hour(),
+                t.minute(),
+                t.second()
+            ),
             (1980, 1, 1, 0, 0, 0)
         );
         assert_eq!(entry.unix_mode(), Some(0o100644));
