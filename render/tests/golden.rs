@@ -8,8 +8,9 @@
 //! one machine (tests/cli.rs checks bytes); the tolerance absorbs libm and
 //! compiler differences between machines, not changes of the renderer. A
 //! change that moves an image on purpose rewrites the references with
-//! `KENNEL_BLESS=1 cargo test -p kennel-render --test golden`, and the
-//! commit shows the new PNGs.
+//! `KENNEL_BLESS=1 cargo test -p kennel-render --test golden` (which then
+//! fails, having compared nothing: rerun without it), and the commit shows
+//! the new PNGs.
 
 use glam::{Affine3A, Quat, Vec3};
 use image::{ExtendedColorType, ImageEncoder};
@@ -167,6 +168,11 @@ fn check(lighting: Lighting) {
             failures.push(format!("{}: mean {mean:.3}, far {far:.4}", img.name));
         }
     }
+    assert!(
+        !bless,
+        "references rewritten in {}: nothing was compared; rerun without KENNEL_BLESS",
+        dir.display()
+    );
     assert!(failures.is_empty(), "images moved: {failures:?}");
 }
 
