@@ -155,14 +155,37 @@ fn the_jitter_sweep_shares_the_world_and_reports_vjc_on_and_off() {
     let rows = report["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 2);
     for r in rows {
-        for k in ["vjc_on", "vjc_off"] {
-            let m = r[k]["miou"].as_f64().unwrap();
-            let g = r[k]["iou_geometry"].as_f64().unwrap();
-            assert!((0.0..=1.0).contains(&m) && (0.0..=1.0).contains(&g), "{r}");
-        }
-        assert!(r["vjc_on"]["vjc_mae_px"].as_f64().unwrap() >= 0.0);
-        // with VJC off the offsets are zero: the error is the mean |true shift|
         let s = r["jitter_scale"].as_f64().unwrap();
+        // the report's rows are its evaluations' figures
+        for (k, dir) in [("vjc_on", "vjc-on"), ("vjc_off", "vjc-off")] {
+            let m = json(&out.join(format!("eval/jitter-{s:.2}/{dir}/metrics.json")));
+            for key in ["miou", "iou_geometry"] {
+                assert_eq!(r[k][key], m[key], "{k} {key}: {r}");
+                let v = m[key].as_f64().unwrap();
+                assert!((0.0..=1.0).contains(&v), "{r}");
+            }
+        }
+        // VJC's error is the mean |C offset - true shift| over vjc.csv's rows
+        let csv = std::fs::read_to_string(out.join(format!("eval/jitter-{s:.2}/vjc-on/vjc.csv")))
+            .unwrap();
+        let mut lines = csv.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+        let (truth, c) = (col("pal_erp_row_shift_mean_px"), col("vjc_C_px"));
+        let errors: Vec<f64> = lines
+            .map(|l| {
+                let f: Vec<f64> = l.split(',').skip(2).map(|v| v.parse().unwrap()).collect();
+                (f[c - 2] - f[truth - 2]).abs()
+            })
+            .collect();
+        assert_eq!(errors.len(), 6, "{csv}");
+        let mae = errors.iter().sum::<f64>() / errors.len() as f64;
+        let reported = r["vjc_on"]["vjc_mae_px"].as_f64().unwrap();
+        assert!(
+            (mae - reported).abs() < 1e-6 * mae.max(1.0),
+            "{mae} vs {reported}"
+        );
+        // with VJC off the offsets are zero: the error is the mean |true shift|
         let off = json(&out.join(format!("eval/jitter-{s:.2}/vjc-off/metrics.json")));
         let mae_off = off["vjc"]["mae_px"].as_f64().unwrap();
         let mean_abs = r["truth"]["row_shift_mean_abs_px"].as_f64().unwrap();
