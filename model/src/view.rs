@@ -208,6 +208,6 @@ mod tests {
             .int()
             .sum()
             .into_scalar::<i64>();
-        assert!(nz <= 4, "{nz} cells");
+        assert_eq!(nz, 4, "{nz} cells");
     }
 }

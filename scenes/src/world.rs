@@ -253,11 +253,10 @@ mod tests {
         // before the ground is blocked at t = 5 only
         let side = |w: &WorldAt| w.occluded(Vec3::new(35.0, 27.0, ground + 1.0), Vec3::Y, 6.0);
         assert!(side(&at5));
-        assert_eq!(
-            side(&at0),
-            at0.cast_ray(Vec3::new(35.0, 27.0, ground + 1.0), Vec3::Y, 6.0)
-                .is_some()
-        );
+        assert!(!side(&at0));
+        assert!(at0
+            .cast_ray(Vec3::new(35.0, 27.0, ground + 1.0), Vec3::Y, 6.0)
+            .is_none());
     }
 
     #[test]

@@ -166,7 +166,13 @@ fn campus_cars_and_cyclists_are_on_the_road() {
         }
         assert!(contacts > 0, "{t:?} seed {seed}: no parked car");
         // the cyclists ride on it
-        for a in scene.actors.iter().filter(|a| a.kind == "cyclist") {
+        let cyclists: Vec<_> = scene
+            .actors
+            .iter()
+            .filter(|a| a.kind == "cyclist")
+            .collect();
+        assert!(!cyclists.is_empty(), "{t:?} seed {seed}: no cyclist");
+        for a in cyclists {
             for (p, q) in a.trajectory.path_segments_m() {
                 for k in 0..=20 {
                     let s = p + (q - p) * (k as f32 / 20.0);

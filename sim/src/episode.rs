@@ -367,6 +367,7 @@ mod tests {
                 );
             }
             if let Some((prev, pm)) = &last {
+                assert_eq!(prev.trace.len(), ep.trace.len());
                 for (a, b) in prev.trace.iter().zip(&ep.trace) {
                     assert_eq!(a.t_s, b.t_s);
                     assert_eq!(
