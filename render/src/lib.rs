@@ -270,7 +270,7 @@ impl SensorSuite {
         }
     }
 
-    /// The LiDAR sweep ending at `frame_time_s`.
+    /// The LiDAR sweep ending at `frame_time_s`, frame `frame` of the endless pattern.
     pub fn scan_lidar(
         &self,
         scene: &Scene,

@@ -264,7 +264,8 @@ pub struct LidarPoint {
     pub actor: Option<u16>,
 }
 
-/// Simulates frame `frame` (at `frame_time_s`): points at times
+/// Simulates one frame (at `frame_time_s`) that sweeps frame `frame` of the
+/// endless pattern (its points 20,000 `frame` + i): points at times
 /// frame_time - 0.1 + (i + 1) / 200 kHz. `world_from_lidar_at` gives the pose.
 pub fn scan_frame(
     scene: &Scene,

@@ -44,7 +44,22 @@ pub fn lidar_of(sh: &SequenceShared, k: u32) -> Vec<LidarPoint> {
     lidar_sweep(sh.cfg, sh.seq_index, sh.scene, &sh.poses, sh.suite, k)
 }
 
-/// The LiDAR sweep of frame `k` of sequence `seq_index` (noise keyed by seed and sequence).
+/// Start frames of the LiDAR pattern drawn from: a recording starts anywhere
+/// in the sensor's endless pattern (the built-in one turns about -87 deg a
+/// frame, the maker's table repeats every 40 frames).
+pub const LIDAR_PATTERN_STARTS: u64 = 100_000;
+
+/// The frame of the endless scan pattern that sequence `seq_index`'s frame 0
+/// sweeps, drawn from the seed.
+pub fn lidar_pattern_start(cfg: &Config, seq_index: u32) -> u64 {
+    derive_seed(
+        cfg.dataset.seed,
+        &[seq_index as u64, purpose("lidar-pattern-start")],
+    ) % LIDAR_PATTERN_STARTS
+}
+
+/// The LiDAR sweep of frame `k` of sequence `seq_index` (noise keyed by seed
+/// and sequence; the pattern from the sequence's start frame on).
 pub fn lidar_sweep(
     cfg: &Config,
     seq_index: u32,
@@ -59,7 +74,8 @@ pub fn lidar_sweep(
         &[seq_index as u64, purpose("lidar-noise")],
     );
     let pose = |tt: f64| poses.world_from_lidar(tt);
-    suite.scan_lidar(scene, k as u64, t, &pose, key)
+    let pattern_frame = lidar_pattern_start(cfg, seq_index) + k as u64;
+    suite.scan_lidar(scene, pattern_frame, t, &pose, key)
 }
 
 /// The paths of all files of frame `k`, relative to OUT.
@@ -296,4 +312,23 @@ pub fn labelled_points(points: &[LidarPoint], scene: &Scene, frame_time_s: f64) 
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_sequence_starts_the_lidar_pattern_elsewhere() {
+        let cfg = Config::load(None).unwrap();
+        let starts: Vec<u64> = (0..6).map(|i| lidar_pattern_start(&cfg, i)).collect();
+        assert!(starts.iter().all(|&s| s < LIDAR_PATTERN_STARTS));
+        let distinct: std::collections::BTreeSet<_> = starts.iter().collect();
+        assert_eq!(distinct.len(), 6, "{starts:?}");
+        // a function of the seed: the same again, another for another seed
+        assert_eq!(lidar_pattern_start(&cfg, 3), starts[3]);
+        let mut other = cfg.clone();
+        other.dataset.seed += 1;
+        assert_ne!(lidar_pattern_start(&other, 3), starts[3]);
+    }
 }
