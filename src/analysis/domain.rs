@@ -7,7 +7,7 @@
 //! be described the same way; a modality whose files are absent is left out.
 
 use super::histogram::Histogram;
-use super::psd::{Spectrum, Welch, IMU_SEGMENT, SEGMENT};
+use super::psd::{segment_samples, Spectrum, Welch, IMU_SEGMENT_S, SEGMENT_S};
 use crate::dataset::csv_table::CsvTable;
 use crate::dataset::layout::frame_file;
 use crate::dataset::stokes::{cell_stokes, dolp};
@@ -265,7 +265,7 @@ fn column_spectra(
     file: &str,
     columns: [&str; 2],
     rate_hz: Option<f64>,
-    segment: usize,
+    segment_s: f64,
 ) -> Result<[Option<Spectrum>; 2]> {
     let mut acc: Option<[Welch; 2]> = None;
     for s in sequences {
@@ -291,6 +291,7 @@ fn column_spectra(
                 }
             }
         };
+        let segment = segment_samples(rate, segment_s);
         let w = acc.get_or_insert_with(|| [Welch::new(rate, segment), Welch::new(rate, segment)]);
         if (w[0].rate_hz - rate).abs() > 1e-6 * rate {
             anyhow::bail!(
@@ -315,7 +316,7 @@ fn spectra(dir: &Path, sequences: &[SequenceEntry]) -> Result<Jitter> {
         "poses.csv",
         ["roll_deg", "pitch_deg"],
         Some(FRAME_RATE_HZ),
-        SEGMENT,
+        SEGMENT_S,
     )?;
     let [jitter_roll_deg, jitter_pitch_deg] = column_spectra(
         dir,
@@ -323,7 +324,7 @@ fn spectra(dir: &Path, sequences: &[SequenceEntry]) -> Result<Jitter> {
         "jitter.csv",
         ["d_roll_deg", "d_pitch_deg"],
         Some(FRAME_RATE_HZ),
-        SEGMENT,
+        SEGMENT_S,
     )?;
     let [gyro_roll_rate, gyro_pitch_rate] = column_spectra(
         dir,
@@ -331,7 +332,7 @@ fn spectra(dir: &Path, sequences: &[SequenceEntry]) -> Result<Jitter> {
         "imu.csv",
         ["gyro_x", "gyro_y"],
         None,
-        IMU_SEGMENT,
+        IMU_SEGMENT_S,
     )?;
     Ok(Jitter {
         attitude_roll_deg,

@@ -29,10 +29,19 @@ fn spectrum_gap(a: &Option<Spectrum>, b: &Option<Spectrum>) -> Value {
     let (Some(a), Some(b)) = (a, b) else {
         return Value::Null;
     };
-    match (normalised(&a.power_per_hz), normalised(&b.power_per_hz)) {
-        (Some(p), Some(q)) if p.len() == q.len() => {
+    // the same bins (equal spacing) up to the lower Nyquist limit: two IMUs
+    // at other rates compare over the band both see
+    let df = |s: &Spectrum| s.freq_hz.get(1).copied().unwrap_or(0.0);
+    if (df(a) - df(b)).abs() > 1e-9 * df(a).max(df(b)) {
+        return Value::Null;
+    }
+    let n = a.power_per_hz.len().min(b.power_per_hz.len());
+    let band = |s: &Spectrum| s.power_per_hz[..n].iter().sum::<f64>() * df(s);
+    match (normalised(&a.power_per_hz[..n]), normalised(&b.power_per_hz[..n])) {
+        (Some(p), Some(q)) => {
             let mut v = distances(&p, &q);
-            v["power_ratio_b_over_a"] = json!(ratio(a.total_power, b.total_power));
+            v["band_hz"] = json!([0.0, a.freq_hz[n - 1]]);
+            v["power_ratio_b_over_a"] = json!(ratio(band(a), band(b)));
             v["peak_hz_a"] = json!(a.peak_hz);
             v["peak_hz_b"] = json!(b.peak_hz);
             v
@@ -90,4 +99,39 @@ pub fn gap(a: &DomainStats, b: &DomainStats) -> Value {
         .fold(0.0, f64::max);
     v["max_js_bits"] = json!(max_js);
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::psd::{segment_samples, Welch, IMU_SEGMENT_S};
+
+    fn imu_spectrum(rate_hz: f64) -> Spectrum {
+        // 40 s of a 2.34375 Hz gait sinusoid (on a bin of 1 / 2.56 s) plus a
+        // slower one: the same signal at any rate
+        let x: Vec<f64> = (0..(40.0 * rate_hz) as usize)
+            .map(|i| {
+                let t = i as f64 / rate_hz;
+                (std::f64::consts::TAU * 2.34375 * t).sin()
+                    + 0.3 * (std::f64::consts::TAU * 0.78125 * t).cos()
+            })
+            .collect();
+        let mut w = Welch::new(rate_hz, segment_samples(rate_hz, IMU_SEGMENT_S));
+        w.add(&x);
+        w.spectrum().unwrap()
+    }
+
+    #[test]
+    fn imus_at_other_rates_compare_over_their_common_band() {
+        let (a, b) = (imu_spectrum(200.0), imu_spectrum(400.0));
+        assert_eq!((a.peak_hz, b.peak_hz), (2.34375, 2.34375));
+        let v = spectrum_gap(&Some(a.clone()), &Some(b));
+        assert!(v["js_bits"].as_f64().unwrap() < 1e-6, "{v}");
+        assert_eq!(v["band_hz"], json!([0.0, 100.0]));
+        assert!((v["power_ratio_b_over_a"].as_f64().unwrap() - 1.0).abs() < 1e-6, "{v}");
+        // bins of another spacing are not compared
+        let mut other = a.clone();
+        other.freq_hz = other.freq_hz.iter().map(|f| f * 1.1).collect();
+        assert!(spectrum_gap(&Some(a), &Some(other)).is_null());
+    }
 }

@@ -4,12 +4,19 @@
 
 use serde::Serialize;
 
-/// Segment length in samples at the 10 Hz frame rate: 3.2 s, 0.31 Hz bins,
-/// enough to resolve the trot's roll (gait frequency, ~2.3 Hz) and pitch
-/// (twice it, under the 5 Hz Nyquist limit).
-pub const SEGMENT: usize = 32;
-/// Segment length of the 200 Hz IMU: 2.56 s, 0.39 Hz bins.
-pub const IMU_SEGMENT: usize = 512;
+/// Segment length of the 10 Hz frame tables: 3.2 s (32 samples), 0.31 Hz
+/// bins, enough to resolve the trot's roll (gait frequency, ~2.3 Hz) and
+/// pitch (twice it, under the 5 Hz Nyquist limit).
+pub const SEGMENT_S: f64 = 3.2;
+/// Segment length of the IMU whatever its rate: 2.56 s (512 samples at 200
+/// Hz), 0.39 Hz bins, so two IMUs' spectra share their bins up to the lower
+/// Nyquist limit.
+pub const IMU_SEGMENT_S: f64 = 2.56;
+
+/// The segment length in samples for `seconds` at `rate_hz`: even, at least 4.
+pub fn segment_samples(rate_hz: f64, seconds: f64) -> usize {
+    (((seconds * rate_hz / 2.0).round() as usize) * 2).max(4)
+}
 
 /// Welch's estimate accumulated over series.
 #[derive(Clone, Debug, PartialEq)]
@@ -113,10 +120,10 @@ mod tests {
         let x: Vec<f64> = (0..400)
             .map(|i| 1.0 + 2.0 * (2.0 * std::f64::consts::PI * 2.5 * i as f64 / 10.0).sin())
             .collect();
-        let mut w = Welch::new(10.0, SEGMENT);
+        let mut w = Welch::new(10.0, segment_samples(10.0, SEGMENT_S));
         w.add(&x);
         let s = w.spectrum().unwrap();
-        assert_eq!(s.freq_hz.len(), SEGMENT / 2 + 1);
+        assert_eq!(s.freq_hz.len(), 32 / 2 + 1);
         assert_eq!(s.freq_hz[1], 10.0 / 32.0);
         assert_eq!(s.peak_hz, 2.5);
         assert_eq!(s.segments, (400 - 32) / 16 + 1);
@@ -130,7 +137,7 @@ mod tests {
 
     #[test]
     fn short_series_give_no_spectrum() {
-        let mut w = Welch::new(10.0, SEGMENT);
+        let mut w = Welch::new(10.0, segment_samples(10.0, SEGMENT_S));
         w.add(&[1.0; 31]);
         assert_eq!(w.spectrum(), None);
     }
