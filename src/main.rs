@@ -263,6 +263,24 @@ impl MaskArg {
     }
 }
 
+/// One stderr line naming what a dataset's figures leave out for lack of files
+/// (too short for a spectrum counts too).
+fn note_left_out(dir: &std::path::Path, left_out: &serde_json::Value) {
+    let names: Vec<&str> = left_out
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|v| v.as_str())
+        .collect();
+    if !names.is_empty() {
+        eprintln!(
+            "{}: left out for lack of files (or of samples, for spectra): {}",
+            dir.display(),
+            names.join(", ")
+        );
+    }
+}
+
 fn install_stop_handler(what: &'static str) -> Result<()> {
     ctrlc::set_handler(move || {
         kennel::pipeline::STOP.store(true, std::sync::atomic::Ordering::SeqCst);
@@ -454,6 +472,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         } => {
             let (report, written) =
                 kennel::analysis::report::stats(&dir, frame_stride, out.as_deref())?;
+            note_left_out(&dir, &report["left_out"]);
             for f in written {
                 eprintln!("wrote {}", f.display());
             }
@@ -467,6 +486,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
             frame_stride,
         } => {
             let report = kennel::analysis::report::compare(&a, &b, frame_stride, &out)?;
+            note_left_out(&a, &report["stats_a"]["left_out"]);
+            note_left_out(&b, &report["stats_b"]["left_out"]);
             eprintln!(
                 "largest Jensen-Shannon divergence {:.4} bits; wrote {} and {}",
                 report["gap"]["max_js_bits"].as_f64().unwrap_or(f64::NAN),

@@ -510,6 +510,46 @@ fn stats_of_a_hand_made_frame_and_compare_with_itself_and_a_changed_copy() {
     let g = json(&part.join("compare.json"))["gap"].clone();
     assert!(g["thermal_k"].is_null(), "{g}");
     assert_eq!(g["lidar_range_m"]["js_bits"], 0.0);
+    // without LiDAR and label files (an unlabelled real split): those
+    // figures are null, not a gap to zeros
+    let e = d.join("e");
+    copy_dir(&a, &e);
+    for s in std::fs::read_dir(e.join("sequences")).unwrap() {
+        for dir in ["lidar", "occ", "occ3d"] {
+            std::fs::remove_dir_all(s.as_ref().unwrap().path().join(dir)).unwrap();
+        }
+    }
+    let bare = d.join("bare");
+    ok(&kennel()
+        .arg("compare")
+        .arg(&a)
+        .arg(&e)
+        .args(["--frame-stride", "4", "--out"])
+        .arg(&bare)
+        .output()
+        .unwrap());
+    let report = json(&bare.join("compare.json"));
+    let g = &report["gap"];
+    for key in [
+        "lidar_points_per_frame",
+        "occupancy_vs_distance",
+        "classes",
+        "lidar_range_m",
+    ] {
+        assert!(g[key].is_null(), "{key}: {g}");
+    }
+    assert_eq!(g["dolp"]["js_bits"], 0.0, "{g}");
+    let left: Vec<&str> = report["stats_b"]["left_out"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert!(
+        left.contains(&"lidar") && left.contains(&"labels"),
+        "{left:?}"
+    );
+    assert!(!left.contains(&"polar"), "{left:?}");
 
     // not a dataset: one line
     fails_with(

@@ -66,7 +66,8 @@ pub struct Classes {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Lidar {
     pub frames: usize,
-    pub points_per_frame: CountSummary,
+    /// None without LiDAR files.
+    pub points_per_frame: Option<CountSummary>,
     pub range_m: Histogram,
     /// Elevation of the points in the LiDAR frame, 1-degree bins over -10 .. 55
     /// (the MID-360's field is -7 .. +52): the scan pattern's density.
@@ -112,7 +113,8 @@ pub struct Jitter {
 pub struct OccupancyByDistance {
     /// Lower edges of the horizontal-distance rings from the grid centre (m).
     pub edges_m: Vec<f64>,
-    /// Occupied voxels / voxels in the ring, over the used frames.
+    /// Occupied voxels / voxels in the ring, over the used frames; empty
+    /// without label files.
     pub occupied_fraction: Vec<f64>,
 }
 
@@ -127,6 +129,9 @@ pub struct DomainStats {
     pub images: Images,
     pub jitter: Jitter,
     pub occupancy_vs_distance: OccupancyByDistance,
+    /// What the dataset has no files of, so its figures are empty or null:
+    /// any of labels, lidar, erp, thermal, polar, poses.csv, jitter.csv, imu.csv.
+    pub left_out: Vec<String>,
 }
 
 /// One frame's contribution.
@@ -395,6 +400,20 @@ pub fn domain_stats(dir: &Path, frame_stride: u32) -> Result<DomainStats> {
         ring_voxels[r] += (GRID_Z * class_frames) as u64;
     }
     let jitter = spectra(dir, &ds.sequences)?;
+    let left_out = [
+        ("labels", class_frames == 0),
+        ("lidar", points.is_empty()),
+        ("erp", erp_frames == 0),
+        ("thermal", thermal_frames.max(agc_frames) == 0),
+        ("polar", polar_frames == 0),
+        ("poses.csv", jitter.attitude_roll_deg.is_none()),
+        ("jitter.csv", jitter.jitter_roll_deg.is_none()),
+        ("imu.csv", jitter.gyro_roll_rate.is_none()),
+    ]
+    .iter()
+    .filter(|(_, absent)| *absent)
+    .map(|(what, _)| what.to_string())
+    .collect();
     Ok(DomainStats {
         dataset: dir.display().to_string(),
         sequences: ds.sequences.len(),
@@ -415,7 +434,7 @@ pub fn domain_stats(dir: &Path, frame_stride: u32) -> Result<DomainStats> {
         },
         lidar: Lidar {
             frames: points.len(),
-            points_per_frame: CountSummary::of(&points),
+            points_per_frame: (!points.is_empty()).then(|| CountSummary::of(&points)),
             range_m: acc.range,
             elevation_deg: acc.elevation,
             intensity: acc.intensity,
@@ -430,13 +449,18 @@ pub fn domain_stats(dir: &Path, frame_stride: u32) -> Result<DomainStats> {
             dolp: dolp_h,
         },
         jitter,
+        left_out,
         occupancy_vs_distance: OccupancyByDistance {
             edges_m: (0..RINGS).map(|i| i as f64 * RING_M).collect(),
-            occupied_fraction: ring_occ
-                .iter()
-                .zip(ring_voxels)
-                .map(|(&o, v)| o as f64 / v.max(1) as f64)
-                .collect(),
+            occupied_fraction: if class_frames == 0 {
+                Vec::new()
+            } else {
+                ring_occ
+                    .iter()
+                    .zip(ring_voxels)
+                    .map(|(&o, v)| o as f64 / v.max(1) as f64)
+                    .collect()
+            },
         },
     })
 }

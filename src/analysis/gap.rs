@@ -37,7 +37,10 @@ fn spectrum_gap(a: &Option<Spectrum>, b: &Option<Spectrum>) -> Value {
     }
     let n = a.power_per_hz.len().min(b.power_per_hz.len());
     let band = |s: &Spectrum| s.power_per_hz[..n].iter().sum::<f64>() * df(s);
-    match (normalised(&a.power_per_hz[..n]), normalised(&b.power_per_hz[..n])) {
+    match (
+        normalised(&a.power_per_hz[..n]),
+        normalised(&b.power_per_hz[..n]),
+    ) {
         (Some(p), Some(q)) => {
             let mut v = distances(&p, &q);
             v["band_hz"] = json!([0.0, a.freq_hz[n - 1]]);
@@ -68,12 +71,25 @@ pub fn gap(a: &DomainStats, b: &DomainStats) -> Value {
         }
         _ => Value::Null,
     };
-    let (pa, pb) = (a.lidar.points_per_frame.mean, b.lidar.points_per_frame.mean);
+    // a figure one dataset lacks the files for is null, not a gap to zeros
+    let points = match (&a.lidar.points_per_frame, &b.lidar.points_per_frame) {
+        (Some(pa), Some(pb)) => {
+            json!({"mean_a": pa.mean, "mean_b": pb.mean, "ratio_b_over_a": ratio(pa.mean, pb.mean)})
+        }
+        _ => Value::Null,
+    };
     let da = &a.occupancy_vs_distance.occupied_fraction;
     let db = &b.occupancy_vs_distance.occupied_fraction;
+    let occupancy = if da.is_empty() || db.is_empty() {
+        Value::Null
+    } else {
+        json!({
+            "mean_abs_difference": da.iter().zip(db).map(|(x, y)| (x - y).abs()).sum::<f64>() / da.len() as f64
+        })
+    };
     let mut v = json!({
         "classes": classes,
-        "lidar_points_per_frame": {"mean_a": pa, "mean_b": pb, "ratio_b_over_a": ratio(pa, pb)},
+        "lidar_points_per_frame": points,
         "lidar_range_m": histogram_gap(&a.lidar.range_m, &b.lidar.range_m),
         "lidar_elevation_deg": histogram_gap(&a.lidar.elevation_deg, &b.lidar.elevation_deg),
         "lidar_intensity": histogram_gap(&a.lidar.intensity, &b.lidar.intensity),
@@ -87,9 +103,7 @@ pub fn gap(a: &DomainStats, b: &DomainStats) -> Value {
         "jitter_pitch_psd": spectrum_gap(&a.jitter.jitter_pitch_deg, &b.jitter.jitter_pitch_deg),
         "gyro_roll_rate_psd": spectrum_gap(&a.jitter.gyro_roll_rate, &b.jitter.gyro_roll_rate),
         "gyro_pitch_rate_psd": spectrum_gap(&a.jitter.gyro_pitch_rate, &b.jitter.gyro_pitch_rate),
-        "occupancy_vs_distance": {
-            "mean_abs_difference": da.iter().zip(db).map(|(x, y)| (x - y).abs()).sum::<f64>() / da.len().max(1) as f64
-        },
+        "occupancy_vs_distance": occupancy,
     });
     let max_js = v
         .as_object()
@@ -128,7 +142,10 @@ mod tests {
         let v = spectrum_gap(&Some(a.clone()), &Some(b));
         assert!(v["js_bits"].as_f64().unwrap() < 1e-6, "{v}");
         assert_eq!(v["band_hz"], json!([0.0, 100.0]));
-        assert!((v["power_ratio_b_over_a"].as_f64().unwrap() - 1.0).abs() < 1e-6, "{v}");
+        assert!(
+            (v["power_ratio_b_over_a"].as_f64().unwrap() - 1.0).abs() < 1e-6,
+            "{v}"
+        );
         // bins of another spacing are not compared
         let mut other = a.clone();
         other.freq_hz = other.freq_hz.iter().map(|f| f * 1.1).collect();

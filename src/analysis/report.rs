@@ -19,7 +19,7 @@ pub fn stats(dir: &Path, frame_stride: u32, out: Option<&Path>) -> Result<(Value
     // a dataset kennel wrote carries its config: scene types and oracle labels
     let kennel_own = dataset_config(dir).is_ok();
     if kennel_own {
-        let per_type = crate::dataset::stats::stats(dir)?;
+        let per_type = crate::dataset::stats::stats(dir, frame_stride)?;
         v["scene_types"] = per_type["scene_types"].clone();
     }
     let mut written = Vec::new();

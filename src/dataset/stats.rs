@@ -35,7 +35,9 @@ struct Acc {
 }
 
 /// Computes the statistics of a dataset; returns the JSON report.
-pub fn stats(out: &Path) -> Result<serde_json::Value> {
+/// Over every `frame_stride`-th frame, as the domain figures; a frame whose
+/// occ3d file is absent (a copy without labels) is skipped.
+pub fn stats(out: &Path, frame_stride: u32) -> Result<serde_json::Value> {
     let cfg = dataset_config(out)?;
     let mut by_type: BTreeMap<String, Acc> = BTreeMap::new();
     for i in 0..cfg.dataset.sequences {
@@ -43,8 +45,11 @@ pub fn stats(out: &Path) -> Result<serde_json::Value> {
         let acc = by_type
             .entry(cfg.scene_of(i).name().to_string())
             .or_default();
-        for k in 0..cfg.dataset.frames {
+        for k in (0..cfg.dataset.frames).step_by(frame_stride.max(1) as usize) {
             let p = out.join(frame_file(&seq, "occ3d", k, "npz"));
+            if !p.is_file() {
+                continue;
+            }
             let (prot, orac) = (
                 read_npz_u8(&p, "semantics")?,
                 read_npz_u8(&p, "semantics_oracle")?,
