@@ -498,6 +498,23 @@ fn stats_of_a_hand_made_frame_and_compare_with_itself_and_a_changed_copy() {
     assert_eq!(w["classes"], v["classes"]);
     assert_eq!(w["images"]["dolp"], v["images"]["dolp"]);
     assert!(w["jitter"]["jitter_roll_deg"].is_null());
+    // the preview of such a copy, without its thermal images and kennel's
+    // config too: the absent panel says so, the trace is the attitude
+    let real = d.join("real");
+    copy_dir(&c, &real);
+    std::fs::remove_dir_all(real.join("sequences/0000_campus_day/thermal")).unwrap();
+    std::fs::remove_file(real.join("config.toml")).unwrap();
+    let png = d.join("real.png");
+    ok(&kennel()
+        .arg("preview")
+        .arg(&real)
+        .arg("-o")
+        .arg(&png)
+        .output()
+        .unwrap());
+    let sheet = image::open(&png).unwrap().to_rgb8();
+    // the thermal panel (616.., 40..): the placeholder's grey near its corner
+    assert_eq!(sheet.get_pixel(616 + 600, 40 + 480).0, [30, 30, 30]);
     let part = d.join("part");
     ok(&kennel()
         .arg("compare")

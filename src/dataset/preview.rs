@@ -1,12 +1,13 @@
 //! `kennel preview`: one contact sheet of a frame: PAL raw, ERP strip, thermal,
 //! polarization (S0, DoLP, AoLP), LiDAR and occupancy bird's-eye views with
-//! the class legend, and the sequence's jitter trace.
+//! the class legend, and the sequence's jitter trace (its attitude without
+//! jitter.csv). Real data works too: a panel whose file is absent says so.
 
 use super::draw::{draw_label, draw_text, fill_rect};
-use super::index::dataset_config;
 use super::layout::frame_file;
 use super::stokes::{aolp, cell_stokes, dolp};
 use super::tables::parse_csv;
+use crate::train::dataset::Dataset;
 use anyhow::{bail, Context, Result};
 use image::{imageops, Rgb, RgbImage};
 use kennel_render::shading::tone_curve;
@@ -126,24 +127,61 @@ fn occupancy_bev(path: &Path, cell_px: u32) -> Result<RgbImage> {
     Ok(img)
 }
 
-fn jitter_plot(path: &Path, w: u32, h: u32) -> Result<RgbImage> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let (_, rows) = parse_csv(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+/// The sequence's roll and pitch per frame with the shown frame marked: the
+/// jitter (jitter.csv, synthetic data) or, without it, the attitude
+/// (poses.csv, what any dataset has).
+fn motion_plot(seq_dir: &Path, frame: u32, w: u32, h: u32) -> Result<RgbImage> {
+    let (path, cols, what) = if seq_dir.join("jitter.csv").is_file() {
+        (
+            seq_dir.join("jitter.csv"),
+            ["d_roll_deg", "d_pitch_deg"],
+            "jitter",
+        )
+    } else {
+        (
+            seq_dir.join("poses.csv"),
+            ["roll_deg", "pitch_deg"],
+            "attitude (no jitter.csv)",
+        )
+    };
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let (header, rows) =
+        parse_csv(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .with_context(|| format!("{}: no column {name}", path.display()))
+    };
+    let (roll, pitch) = (col(cols[0])?, col(cols[1])?);
+    // the attitude plotted about its mean (a slope's tilt would hide the gait)
+    let mean = |c: usize| rows.iter().map(|r| r[c]).sum::<f64>() / rows.len().max(1) as f64;
+    let (roll_mean, pitch_mean) = (mean(roll), mean(pitch));
+    let series = [(roll, roll_mean), (pitch, pitch_mean)];
     let mut img = RgbImage::from_pixel(w, h, Rgb([18, 18, 24]));
     let span = rows
         .iter()
-        .flat_map(|r| [r[1].abs(), r[2].abs()])
+        .flat_map(|r| series.map(|(c, m)| (r[c] - m).abs()))
         .fold(0.5f64, f64::max);
     for x in 0..w {
         img.put_pixel(x, h / 2, Rgb([70, 70, 70]));
     }
     let n = rows.len().max(2);
-    for (col, color) in [(1usize, Rgb([255u8, 120, 80])), (2, Rgb([90, 200, 255]))] {
+    let x_of = |i: f64| (i / (n - 1) as f64 * (w - 1) as f64) as i64;
+    // the shown frame
+    let fx = x_of(frame as f64).clamp(0, w as i64 - 1) as u32;
+    for y in 0..h {
+        img.put_pixel(fx, y, Rgb([110, 110, 60]));
+    }
+    for ((c, m), color) in series
+        .into_iter()
+        .zip([Rgb([255u8, 120, 80]), Rgb([90, 200, 255])])
+    {
         let mut prev: Option<(i64, i64)> = None;
         for (i, r) in rows.iter().enumerate() {
-            let x = (i as f64 / (n - 1) as f64 * (w - 1) as f64) as i64;
-            let y = (h as f64 / 2.0 - r[col] / span * (h as f64 * 0.42)) as i64;
+            let x = x_of(i as f64);
+            let y = (h as f64 / 2.0 - (r[c] - m) / span * (h as f64 * 0.42)) as i64;
             if let Some((px, py)) = prev {
                 let steps = (x - px).abs().max((y - py).abs()).max(1);
                 for s in 0..=steps {
@@ -161,7 +199,7 @@ fn jitter_plot(path: &Path, w: u32, h: u32) -> Result<RgbImage> {
         8,
         28,
         &format!(
-            "roll (orange) and pitch (blue) jitter, +-{span:.2} deg, {} frames",
+            "roll (orange) and pitch (blue) {what}, +-{span:.2} deg, {} frames; frame {frame} marked",
             rows.len()
         ),
         TEXT,
@@ -170,24 +208,43 @@ fn jitter_plot(path: &Path, w: u32, h: u32) -> Result<RgbImage> {
     Ok(img)
 }
 
-/// Writes the contact sheet of `sequence` (name or index) frame `frame` to `png`.
+/// A panel's image, or where its file is absent (real data may lack a
+/// modality) a dark tile saying so.
+fn or_absent(tile: Result<RgbImage>, what: &str) -> RgbImage {
+    tile.unwrap_or_else(|e| {
+        let mut img = RgbImage::from_pixel(512, 256, Rgb([30, 30, 30]));
+        draw_text(&mut img, 12, 110, &format!("no {what}"), TEXT, 2);
+        let cause = format!("{e:#}");
+        let short: String = cause.chars().take(60).collect();
+        draw_text(&mut img, 12, 140, &short, TEXT, 1);
+        img
+    })
+}
+
+/// Writes the contact sheet of `sequence` (name or index) frame `frame` to
+/// `png`. Any dataset of the contract will do (dataset.json names the
+/// sequences); a panel whose file is absent says so.
 pub fn preview(out: &Path, sequence: Option<&str>, frame: u32, png: &Path) -> Result<()> {
-    let cfg = dataset_config(out)?;
-    let seq = match sequence {
-        None => cfg.sequence_name(0),
-        Some(s) => match s.parse::<u32>() {
-            Ok(i) if i < cfg.dataset.sequences => cfg.sequence_name(i),
-            _ if (0..cfg.dataset.sequences).any(|i| cfg.sequence_name(i) == s) => s.to_string(),
-            _ => bail!("no sequence '{s}' in {}", out.display()),
+    let ds = Dataset::open(out)?;
+    let entry = match sequence {
+        None => &ds.sequences[0],
+        Some(s) => match s.parse::<usize>() {
+            Ok(i) if i < ds.sequences.len() => &ds.sequences[i],
+            _ => ds
+                .sequences
+                .iter()
+                .find(|e| e.name == s)
+                .with_context(|| format!("no sequence '{s}' in {}", out.display()))?,
         },
     };
-    if frame >= cfg.dataset.frames {
+    let seq = entry.name.clone();
+    if frame >= entry.frames {
         bail!(
             "frame {frame} out of range: sequence {seq} has {} frames",
-            cfg.dataset.frames
+            entry.frames
         );
     }
-    let ext = cfg.dataset.pal_format.ext();
+    let ext = ds.pal_ext.as_str();
     let f = |dir: &str, e: &str| out.join(frame_file(&seq, dir, frame, e));
     let mut canvas = RgbImage::from_pixel(W, 512 + 256 + 512 + 512 + 40, Rgb([0, 0, 0]));
     draw_text(
@@ -199,62 +256,59 @@ pub fn preview(out: &Path, sequence: Option<&str>, frame: u32, png: &Path) -> Re
         3,
     );
     let y0 = 40;
+    let raw = or_absent(load_rgb(&f("pal", ext)), "PAL raw image");
+    paste(&mut canvas, &raw, 0, y0, 612, 512, "PAL raw");
+    let thermal = or_absent(load_rgb(&f("thermal", "png")), "thermal image");
+    paste(&mut canvas, &thermal, 616, y0, 640, 512, "thermal AGC");
+    let occ = or_absent(occupancy_bev(&f("occ3d", "npz"), 7), "occ3d labels");
     paste(
         &mut canvas,
-        &load_rgb(&f("pal", ext))?,
-        0,
+        &occ,
+        1260,
         y0,
-        612,
-        512,
-        "PAL raw",
+        448,
+        448,
+        "occupancy BEV 25.6 m",
     );
-    paste(
-        &mut canvas,
-        &load_rgb(&f("thermal", "png"))?,
-        616,
-        y0,
-        640,
-        512,
-        "thermal AGC",
-    );
-    let occ = occupancy_bev(&f("occ3d", "npz"), 7)?;
-    paste(&mut canvas, &occ, 1260, y0, 448, 448, "occupancy BEV");
     for (i, c) in Class::ALL.iter().enumerate() {
         let (x, y) = (1714, y0 + 8 + i as u32 * 40);
         fill_rect(&mut canvas, x, y, 24, 24, Rgb(c.color_rgb()));
         draw_text(&mut canvas, x + 30, y + 4, c.name(), TEXT, 2);
     }
     let y1 = y0 + 512;
-    paste(
-        &mut canvas,
-        &load_rgb(&f("pal_erp", ext))?,
-        0,
-        y1,
-        W,
-        256,
-        "PAL ERP strip",
-    );
+    let erp = or_absent(load_rgb(&f("pal_erp", ext)), "ERP strip");
+    paste(&mut canvas, &erp, 0, y1, W, 256, "PAL ERP strip");
     let y2 = y1 + 256;
-    let [s0, dolp, aolp] = polar_tiles(&f("polar", "png"))?;
-    paste(&mut canvas, &s0, 0, y2, 612, 512, "polar S0 (gamma 2.2)");
-    paste(&mut canvas, &dolp, 616, y2, 612, 512, "DoLP 0-1");
-    paste(&mut canvas, &aolp, 1232, y2, 612, 512, "AoLP (hue)");
-    let y3 = y2 + 512;
+    let tiles = polar_tiles(&f("polar", "png")).map_err(|e| format!("{e:#}"));
+    let tile = |k: usize| {
+        or_absent(
+            tiles
+                .clone()
+                .map(|t| t[k].clone())
+                .map_err(anyhow::Error::msg),
+            "polarization image",
+        )
+    };
     paste(
         &mut canvas,
-        &lidar_bev(&f("lidar", "bin"), 512)?,
+        &tile(0),
         0,
-        y3,
+        y2,
+        612,
         512,
-        512,
-        "LiDAR BEV 51 m",
+        "polar S0 (gamma 2.2)",
     );
-    let jp = jitter_plot(
-        &out.join(format!("sequences/{seq}/jitter.csv")),
-        W - 520,
-        512,
-    )?;
-    imageops::replace(&mut canvas, &jp, 520, y3 as i64);
+    paste(&mut canvas, &tile(1), 616, y2, 612, 512, "DoLP 0-1");
+    paste(&mut canvas, &tile(2), 1232, y2, 612, 512, "AoLP (hue)");
+    let y3 = y2 + 512;
+    let lidar = or_absent(lidar_bev(&f("lidar", "bin"), 512), "LiDAR sweep");
+    paste(&mut canvas, &lidar, 0, y3, 512, 512, "LiDAR BEV 51.2 m");
+    let motion = or_absent(
+        motion_plot(&out.join(format!("sequences/{seq}")), frame, W - 520, 512),
+        "poses.csv",
+    );
+    let motion = imageops::resize(&motion, W - 520, 512, imageops::FilterType::Triangle);
+    imageops::replace(&mut canvas, &motion, 520, y3 as i64);
     if let Some(dir) = png.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }

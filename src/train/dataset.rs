@@ -91,7 +91,8 @@ pub struct Dataset {
     pub pal_ext: String,
     /// The first sequence's calibration (the rig is the same for a dataset).
     pub calibration: Calibration,
-    /// Every n-th frame is a keyframe (dataset.json's config; 1 when absent).
+    /// Every n-th frame is a keyframe (dataset.json's config; else the
+    /// step between the info files' frames; else 1).
     pub keyframe_stride: u32,
     /// dataset.json's grid_frame ("lidar" when absent) and
     /// lidar_mount_yaw_deg (0 when absent).
@@ -103,6 +104,52 @@ pub struct Dataset {
     /// mean (what one image-wide VJC offset can undo), or in datasets older
     /// than that column the centre column's shift.
     pub row_shift_column: &'static str,
+}
+
+/// The PAL images' extension where dataset.json does not say it: that of
+/// the first sequence's first ERP strip on disk (jpg when there is none).
+fn pal_ext_on_disk(root: &Path, first_sequence: &str) -> String {
+    let dir = root.join(format!("sequences/{first_sequence}/pal_erp"));
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .collect();
+    names.sort();
+    names
+        .iter()
+        .find_map(|n| n.rsplit_once('.').map(|(_, e)| e.to_string()))
+        .filter(|e| e == "png" || e == "jpg")
+        .unwrap_or_else(|| "jpg".into())
+}
+
+/// The keyframe stride where dataset.json's config does not give it: the
+/// smallest step between the frames the info files list within a sequence
+/// (None without info files).
+fn keyframe_stride_of_infos(root: &Path) -> Option<u32> {
+    let mut by_sequence: BTreeMap<String, Vec<u64>> = BTreeMap::new();
+    for split in ["train", "val"] {
+        let p = root.join(format!("infos/kennel_infos_{split}.json"));
+        let Ok(text) = std::fs::read_to_string(p) else {
+            continue;
+        };
+        let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+        for info in v["infos"].as_array().into_iter().flatten() {
+            if let (Some(s), Some(k)) = (info["scene_token"].as_str(), info["frame_idx"].as_u64()) {
+                by_sequence.entry(s.to_string()).or_default().push(k);
+            }
+        }
+    }
+    by_sequence
+        .values_mut()
+        .flat_map(|ks| {
+            ks.sort_unstable();
+            ks.windows(2).map(|w| w[1] - w[0]).collect::<Vec<_>>()
+        })
+        .filter(|&d| d > 0)
+        .min()
+        .and_then(|d| u32::try_from(d).ok())
 }
 
 impl Dataset {
@@ -143,12 +190,12 @@ impl Dataset {
         };
         let calibration =
             Calibration::load(&root.join(format!("sequences/{}/calib/calib.json", first.name)))?;
-        let pal_ext = v["sensors"]["pal"]["format"]
-            .as_str()
-            .unwrap_or("jpg")
-            .to_string();
+        let pal_ext = match v["sensors"]["pal"]["format"].as_str() {
+            Some(f) => f.to_string(),
+            None => pal_ext_on_disk(root, &first.name),
+        };
         let keyframe_stride = match &v["config"]["dataset"]["keyframe_stride"] {
-            serde_json::Value::Null => 1,
+            serde_json::Value::Null => keyframe_stride_of_infos(root).unwrap_or(1),
             k => k
                 .as_u64()
                 .filter(|&k| (1..=u32::MAX as u64).contains(&k))
