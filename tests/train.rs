@@ -423,4 +423,17 @@ fn bad_input_gives_one_clear_line() {
         .unwrap();
     fails_with(&o, "--backend wgpu: this kennel was built without it");
     assert!(!d.join("run").exists(), "the run folder was made");
+    // a model reading a modality the dataset lacks (real data may): named up front
+    std::fs::remove_dir_all(data.join("sequences/0000_campus_day/thermal")).unwrap();
+    let ct = d.join("ct.toml");
+    std::fs::write(
+        &ct,
+        MODEL_TINY.replace("modalities = \"C+L\"", "modalities = \"C+L+T\""),
+    )
+    .unwrap();
+    fails_with(
+        &train(&data, &ct, &d.join("run-t"), 1),
+        "the model (C+L+T) reads thermal images, which this dataset lacks",
+    );
+    assert!(!d.join("run-t").exists());
 }

@@ -273,6 +273,30 @@ impl Dataset {
         self.root.join(frame_file(&at.sequence, dir, at.frame, ext))
     }
 
+    /// An error naming the first file the model needs that frame `at` lacks
+    /// (real data may lack a modality): checked once, before a run starts.
+    pub fn require(&self, at: &FrameRef, want: Wanted, model: &str) -> Result<()> {
+        let mut need = vec![("the ERP strip", "pal_erp", self.pal_ext.as_str())];
+        need.extend(want.thermal.then_some(("thermal images", "thermal", "png")));
+        need.extend(
+            want.polar
+                .then_some(("polarization images", "polar", "png")),
+        );
+        need.extend(want.lidar.then_some(("LiDAR sweeps", "lidar", "bin")));
+        need.push(("labels", "occ", "npy"));
+        need.extend(want.mask.map(|_| ("occ3d masks", "occ3d", "npz")));
+        for (what, dir, ext) in need {
+            let p = self.path(at, dir, ext);
+            if !p.is_file() {
+                bail!(
+                    "{} is absent: the model ({model}) reads {what}, which this dataset lacks",
+                    p.display()
+                );
+            }
+        }
+        Ok(())
+    }
+
     /// Decodes a frame's files.
     pub fn load(&self, at: &FrameRef, want: Wanted) -> Result<RawFrame> {
         let open = |dir: &str, ext: &str| {

@@ -266,6 +266,9 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
         );
     }
     let geo = Geometry::new(&file.model, file.train.image_scale, &ds.calibration)?;
+    let mut want = geo.wanted();
+    want.mask = opts.mask;
+    ds.require(&frames[0], want, &file.model.modalities)?;
     let mods: Vec<Modality> = geo.branches.iter().map(|b| b.modality).collect();
     let mut csv = format!("sequence,frame,{}", ds.row_shift_column);
     for m in &mods {

@@ -146,6 +146,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport> {
     // scores by default
     let val = ds.keyframes("val");
     let geo = Geometry::new(&file.model, t.image_scale, &ds.calibration)?;
+    ds.require(&frames[0], geo.wanted(), &file.model.modalities)?;
     let per_epoch = frames.len().div_ceil(t.batch) as u64;
     let total = match (t.steps, t.epochs) {
         (Some(s), _) => s,
