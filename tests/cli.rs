@@ -89,6 +89,10 @@ fn wait_for_journal_lines(journal: &Path, n: usize) {
     }
 }
 
+fn read_json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
 /// The last line of a command's output.
 fn last_line(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes)
@@ -871,6 +875,14 @@ fn the_wgpu_renderer_writes_a_valid_dataset_that_matches_the_ray_caster() {
         "the adapter is logged: {err}"
     );
     ok(&run(kennel().arg("validate").arg(&a)));
+    // dataset.json records the adapter (the bytes depend on it), Vulkan here
+    let meta = read_json(&a.join("dataset.json"));
+    let adapter = &meta["renderer_adapter"];
+    assert_eq!(adapter["backend"], "Vulkan", "{meta}");
+    assert!(
+        err.contains(adapter["name"].as_str().unwrap()),
+        "{adapter} {err}"
+    );
     // the same bytes again on the same machine and driver
     ok(&generate(&cfg, &b, &["--sequences", "1", "--frames", "3"]));
     assert_same_tree(&a, &b);
@@ -886,6 +898,9 @@ fn the_wgpu_renderer_writes_a_valid_dataset_that_matches_the_ray_caster() {
         &rc,
         &["--sequences", "1", "--frames", "3"],
     ));
+    assert!(read_json(&rc.join("dataset.json"))
+        .get("renderer_adapter")
+        .is_none());
     // measured at 1/8 resolution: 0.9959-0.9997 (silhouettes finer than a texel)
     assert_camera_gt_agrees(&a, &rc, 0.99);
     // and the CPU rasterizer: the same views, the same ids but for

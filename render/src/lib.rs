@@ -181,6 +181,15 @@ impl SensorSuite {
         Ok(adapter)
     }
 
+    /// The wgpu adapter the cameras' views are rasterized on, None for the
+    /// CPU paths (whose bytes depend on no device).
+    pub fn gpu_adapter(&self) -> Option<gpu::AdapterRecord> {
+        match &self.source {
+            GBufferSource::Wgpu(c) => Some(c.raster.record()),
+            _ => None,
+        }
+    }
+
     /// Switches the cameras' G-buffers to the CPU rasterizer.
     pub fn use_cpu_raster(&mut self) {
         let raster = raster::CpuRasterizer::default();

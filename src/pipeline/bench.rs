@@ -39,7 +39,7 @@ pub fn bench(config: Option<PathBuf>, frames: u32) -> Result<serde_json::Value> 
         |f: fn(&super::timing::StageTimes) -> f64| median(seq.frame_times.iter().map(f).collect());
     let n = frames as f64;
     let report = json!({
-        "config": {"resolution_divisor": cfg.rig.resolution_divisor, "frames": frames, "scene": cfg.scene_of(0).name(), "lighting": cfg.lighting_of(0).name(), "threads": rayon::current_num_threads(), "renderer": cfg.rig.renderer},
+        "config": {"resolution_divisor": cfg.rig.resolution_divisor, "frames": frames, "scene": cfg.scene_of(0).name(), "lighting": cfg.lighting_of(0).name(), "threads": rayon::current_num_threads(), "renderer": cfg.rig.renderer, "adapter": rep.adapter},
         "stages_ms": {
             "scene": seq.scene_ms / n,
             "physics": seq.physics_ms / n,

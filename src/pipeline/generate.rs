@@ -81,6 +81,8 @@ pub struct GenerateReport {
     /// Milliseconds before the first sequence started: the sensors' lookup
     /// tables, the wgpu device, the assets and OUT's preparation.
     pub setup_ms: f64,
+    /// The wgpu adapter the views were rasterized on (None on the CPU paths).
+    pub adapter: Option<kennel_render::gpu::AdapterRecord>,
 }
 
 /// The effective config of a run.
@@ -111,7 +113,7 @@ fn prepare_out(out: &Path, cfg_toml: &str, dataset_json_text: &str) -> Result<()
         // same config, but an input file (asset, LiDAR pattern) or kennel itself changed
         if let Ok(old) = std::fs::read_to_string(out.join(DATASET_JSON)) {
             if old != dataset_json_text {
-                bail!("output {} holds a different dataset (same config, but dataset.json differs: an input file or the kennel version changed); choose another --out", out.display());
+                bail!("output {} holds a different dataset (same config, but dataset.json differs: an input file, the kennel version or the wgpu adapter changed); choose another --out", out.display());
             }
         }
     } else if out.is_dir()
@@ -182,6 +184,11 @@ pub fn dataset_json(cfg: &Config, suite: &SensorSuite) -> Result<serde_json::Val
         "sequences": sequences,
         "inputs": inputs,
     });
+    // the wgpu path's bytes depend on the adapter (driver and backend): a
+    // resume or shard on another one is another dataset
+    if let Some(a) = suite.gpu_adapter() {
+        v["renderer_adapter"] = serde_json::to_value(a)?;
+    }
     // the config's f32 values as their own decimals, not widened to f64
     crate::dataset::json_numbers::tidy_f32(&mut v);
     Ok(v)
@@ -251,6 +258,7 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
     );
     let mut report = GenerateReport {
         setup_ms: t_setup.elapsed().as_secs_f64() * 1e3,
+        adapter: suite.gpu_adapter(),
         ..Default::default()
     };
     for &i in &mine {

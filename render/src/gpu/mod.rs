@@ -64,6 +64,17 @@ pub struct GpuRasterizer {
     scene: Mutex<Option<SceneGeometry>>,
 }
 
+/// The adapter a dataset's views were rasterized on: output bytes are a
+/// function of the config, the seed and this (docs/FORMAT.md).
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct AdapterRecord {
+    pub name: String,
+    pub backend: String,
+    pub device_type: String,
+    pub driver: String,
+    pub driver_info: String,
+}
+
 /// One view's render target, depth buffer, uniforms and read-back buffer.
 #[derive(Debug)]
 struct Target {
@@ -113,8 +124,14 @@ impl GpuRasterizer {
     }
 
     async fn open() -> Result<GpuRasterizer, GpuError> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        // Vulkan, Metal or DX12 (lavapipe is Vulkan); GL only when asked for
+        // with WGPU_BACKEND: its rasterization differs in a few pixels, and a
+        // missing Vulkan driver should not fall back to it unnoticed
+        if std::env::var_os("WGPU_BACKEND").is_none() {
+            desc.backends = wgpu::Backends::PRIMARY;
+        }
+        let instance = wgpu::Instance::new(desc);
         let adapter = instance
             .request_adapter(&wgpu::RequestAdapterOptions {
                 power_preference: wgpu::PowerPreference::HighPerformance,
@@ -125,8 +142,13 @@ impl GpuRasterizer {
             .await
             .map_err(|_| GpuError::NoAdapter)?;
         let info = adapter.get_info();
+        // the adapter's own limits: the defaults' 256 MiB buffers would cap
+        // an imported scene at about 5.6 M triangles
         let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor::default())
+            .request_device(&wgpu::DeviceDescriptor {
+                required_limits: adapter.limits(),
+                ..Default::default()
+            })
             .await
             .map_err(|e| GpuError::Device {
                 adapter: info.name.clone(),
@@ -201,6 +223,17 @@ impl GpuRasterizer {
             layout,
             scene: Mutex::new(None),
         })
+    }
+
+    /// The adapter in use, as dataset.json records it.
+    pub fn record(&self) -> AdapterRecord {
+        AdapterRecord {
+            name: self.info.name.clone(),
+            backend: format!("{:?}", self.info.backend),
+            device_type: format!("{:?}", self.info.device_type),
+            driver: self.info.driver.clone(),
+            driver_info: self.info.driver_info.clone(),
+        }
     }
 
     /// The adapter in use, for the log.
@@ -284,11 +317,14 @@ impl GpuRasterizer {
         }
     }
 
-    /// Uploads the static triangles of `scene` unless they are on the device already.
-    fn upload_scene(&self, scene: &Scene) {
+    /// The static triangles of `scene` on the device (uploaded unless they
+    /// are there already), as handles: the upload and the read happen under
+    /// one lock, so another thread cannot swap the scene in between, and the
+    /// lock is not held while the views render.
+    fn scene_geometry(&self, scene: &Scene) -> (wgpu::Buffer, u32, Arc<[TrianglePlane]>) {
         let mut cur = self.scene.lock().expect("scene lock");
-        if cur.as_ref().is_some_and(|g| g.key == scene_key(scene)) {
-            return;
+        if let Some(g) = cur.as_ref().filter(|g| g.key == scene_key(scene)) {
+            return (g.vertices.clone(), g.triangles, g.planes.clone());
         }
         let n = scene.mesh.triangles.len();
         let bytes = vertex_bytes((0..n).map(|i| scene.mesh.triangle_m(i)), 1);
@@ -300,12 +336,14 @@ impl GpuRasterizer {
                 usage: wgpu::BufferUsages::VERTEX,
             });
         let planes = static_planes(scene);
+        let handles = (vertices.clone(), n as u32, planes.clone());
         *cur = Some(SceneGeometry {
             key: scene_key(scene),
             vertices,
             triangles: n as u32,
             planes,
         });
+        handles
     }
 
     /// Per view, the triangle id + 1 seen by each texel (0: nothing), row-major.
@@ -317,11 +355,8 @@ impl GpuRasterizer {
         world_from_camera: &Affine3A,
         actors: Vec<([Vec3; 3], Surface)>,
     ) -> Visibility {
-        self.upload_scene(world.scene);
-        let scene = self.scene.lock().expect("scene lock");
-        let geo = scene.as_ref().expect("uploaded");
-        let actor_bytes = vertex_bytes(actors.iter().map(|a| a.0), geo.triangles + 1);
-        let planes = geo.planes.clone();
+        let (static_vertices, static_triangles, planes) = self.scene_geometry(world.scene);
+        let actor_bytes = vertex_bytes(actors.iter().map(|a| a.0), static_triangles + 1);
         let actor_buf = (!actor_bytes.is_empty()).then(|| {
             self.device
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -398,8 +433,8 @@ impl GpuRasterizer {
                 });
                 rp.set_pipeline(&self.pipeline);
                 rp.set_bind_group(0, &t.bind, &[]);
-                rp.set_vertex_buffer(0, geo.vertices.slice(..));
-                rp.draw(0..geo.triangles * 3, 0..1);
+                rp.set_vertex_buffer(0, static_vertices.slice(..));
+                rp.draw(0..static_triangles * 3, 0..1);
                 if let Some(b) = &actor_buf {
                     rp.set_vertex_buffer(0, b.slice(..));
                     rp.draw(0..actors.len() as u32 * 3, 0..1);
