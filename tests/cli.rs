@@ -93,6 +93,16 @@ fn read_json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
+/// A successful generate that wrote no frame: its summary starts with `summary`.
+fn assert_wrote_nothing(o: &Output, summary: &str) {
+    ok(o);
+    assert!(
+        last_line(&o.stderr).starts_with(summary),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 /// The last line of a command's output.
 fn last_line(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes)
@@ -250,12 +260,7 @@ fn killed_run_resumes_to_the_same_bytes() {
     assert_same_tree(&full, &killed);
     // resuming a complete dataset redoes nothing
     let o = generate(&cfg, &killed, &["--resume"]);
-    ok(&o);
-    assert!(
-        last_line(&o.stderr).starts_with("0 frames written, 32 already complete"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_wrote_nothing(&o, "0 frames written, 32 already complete");
     // without a terminal, one plain line per sequence (for a job's log)
     assert!(
         String::from_utf8_lossy(&o.stderr)
@@ -306,12 +311,7 @@ fn three_shards_equal_one_run() {
     // finished, it takes a resume by any build: nothing is written
     std::fs::write(&build, "0123456789ab-another-build").unwrap();
     let o = generate(&cfg, &sharded, &["--resume"]);
-    ok(&o);
-    assert!(
-        last_line(&o.stderr).starts_with("0 frames written"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_wrote_nothing(&o, "0 frames written");
 }
 
 /// Runs a command that must fail with a one-line cause and leave no output.

@@ -268,6 +268,18 @@ fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
+/// `kennel compare A B --frame-stride 4 --out OUT`, which must succeed.
+fn compare(a: &Path, b: &Path, out: &Path) {
+    ok(&kennel()
+        .arg("compare")
+        .arg(a)
+        .arg(b)
+        .args(["--frame-stride", "4", "--out"])
+        .arg(out)
+        .output()
+        .unwrap());
+}
+
 fn dims(p: &Path) -> (u32, u32) {
     image::image_dimensions(p).unwrap()
 }
@@ -424,14 +436,7 @@ fn stats_of_a_hand_made_frame_and_compare_with_itself_and_a_changed_copy() {
 
     // compare: a dataset with itself shows no gap
     let same = d.join("same");
-    ok(&kennel()
-        .arg("compare")
-        .arg(&a)
-        .arg(&a)
-        .args(["--frame-stride", "4", "--out"])
-        .arg(&same)
-        .output()
-        .unwrap());
+    compare(&a, &a, &same);
     let g = json(&same.join("compare.json"))["gap"].clone();
     assert_eq!(g["max_js_bits"], 0.0, "{g}");
     for (k, e) in g.as_object().unwrap() {
@@ -452,14 +457,7 @@ fn stats_of_a_hand_made_frame_and_compare_with_itself_and_a_changed_copy() {
         .save(b.join("sequences/0000_campus_day/thermal_raw/000000.png"))
         .unwrap();
     let diff = d.join("diff");
-    ok(&kennel()
-        .arg("compare")
-        .arg(&a)
-        .arg(&b)
-        .args(["--frame-stride", "4", "--out"])
-        .arg(&diff)
-        .output()
-        .unwrap());
+    compare(&a, &b, &diff);
     let g = json(&diff.join("compare.json"))["gap"].clone();
     assert!(
         (g["thermal_k"]["js_bits"].as_f64().unwrap() - 1.0).abs() < 1e-12,
@@ -516,14 +514,7 @@ fn stats_of_a_hand_made_frame_and_compare_with_itself_and_a_changed_copy() {
     // the thermal panel (616.., 40..): the placeholder's grey near its corner
     assert_eq!(sheet.get_pixel(616 + 600, 40 + 480).0, [30, 30, 30]);
     let part = d.join("part");
-    ok(&kennel()
-        .arg("compare")
-        .arg(&a)
-        .arg(&c)
-        .args(["--frame-stride", "4", "--out"])
-        .arg(&part)
-        .output()
-        .unwrap());
+    compare(&a, &c, &part);
     let g = json(&part.join("compare.json"))["gap"].clone();
     assert!(g["thermal_k"].is_null(), "{g}");
     assert_eq!(g["lidar_range_m"]["js_bits"], 0.0);
@@ -537,14 +528,7 @@ fn stats_of_a_hand_made_frame_and_compare_with_itself_and_a_changed_copy() {
         }
     }
     let bare = d.join("bare");
-    ok(&kennel()
-        .arg("compare")
-        .arg(&a)
-        .arg(&e)
-        .args(["--frame-stride", "4", "--out"])
-        .arg(&bare)
-        .output()
-        .unwrap());
+    compare(&a, &e, &bare);
     let report = json(&bare.join("compare.json"));
     let g = &report["gap"];
     for key in [
