@@ -883,8 +883,13 @@ fn the_wgpu_renderer_writes_a_valid_dataset_that_matches_the_ray_caster() {
         err.contains(adapter["name"].as_str().unwrap()),
         "{adapter} {err}"
     );
-    // the same bytes again on the same machine and driver
-    ok(&generate(&cfg, &b, &["--sequences", "1", "--frames", "3"]));
+    // the same bytes again on the same machine and driver, on one thread
+    // (one set of view targets per camera) as on two (a set per frame in flight)
+    ok(&generate(
+        &cfg,
+        &b,
+        &["--sequences", "1", "--frames", "3", "--threads", "1"],
+    ));
     assert_same_tree(&a, &b);
     // against the ray caster: the camera ground truth agrees almost everywhere
     let cfg_rc = write_config(

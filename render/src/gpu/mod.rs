@@ -8,7 +8,7 @@
 //! texel) is it cast against the BVH. The result is the ray caster's
 //! G-buffer (tests measure the agreement); the GPU replaces the BVH
 //! traversal. Runs on lavapipe (Mesa's CPU Vulkan driver) and on any GPU.
-//! The context, the pipeline and each camera's targets are created once and
+//! The context, the pipeline and each camera's targets (a set per frame in flight) are created once and
 //! reused; the static scene is uploaded once per scene (with its triangles'
 //! planes), the actors per frame.
 
@@ -88,11 +88,13 @@ struct Target {
     row_bytes: u32,
 }
 
-/// A camera's views and targets, made once per camera.
+/// A camera's views and its sets of targets: one set per frame in flight,
+/// made when first needed and kept (frames running side by side render on
+/// the device at once instead of queuing on one set).
 #[derive(Debug)]
 pub struct GpuCamera {
     pub plan: ViewPlan,
-    targets: Mutex<Vec<Target>>,
+    targets: Mutex<Vec<Vec<Target>>>,
     /// Rays of the last G-buffer that were cast on the CPU (near edges).
     pub last_cpu_rays: std::sync::atomic::AtomicUsize,
 }
@@ -251,7 +253,7 @@ impl GpuRasterizer {
     /// Plans a camera's views and allocates their targets.
     pub fn camera(&self, rays: &CameraRays, oversample: f32) -> GpuCamera {
         let plan = ViewPlan::new(rays, oversample);
-        let targets = plan.views.iter().map(|v| self.target(*v)).collect();
+        let targets = vec![plan.views.iter().map(|v| self.target(*v)).collect()];
         GpuCamera {
             plan,
             targets: Mutex::new(targets),
@@ -365,7 +367,10 @@ impl GpuRasterizer {
                     usage: wgpu::BufferUsages::VERTEX,
                 })
         });
-        let targets = cam.targets.lock().expect("camera lock");
+        // a free set of targets, or a new one while another frame holds them
+        let free = cam.targets.lock().expect("camera lock").pop();
+        let targets =
+            free.unwrap_or_else(|| cam.plan.views.iter().map(|v| self.target(*v)).collect());
         let origin = Vec3::from(world_from_camera.translation);
         let world_from_cam = glam::Mat3::from(world_from_camera.matrix3);
         let mut enc = self.device.create_command_encoder(&Default::default());
@@ -463,12 +468,25 @@ impl GpuRasterizer {
             );
         }
         self.queue.submit([enc.finish()]);
+        let map_failed = Arc::new(std::sync::atomic::AtomicBool::new(false));
         for t in targets.iter() {
-            t.readback.slice(..).map_async(wgpu::MapMode::Read, |_| {});
+            let failed = map_failed.clone();
+            t.readback
+                .slice(..)
+                .map_async(wgpu::MapMode::Read, move |r| {
+                    if r.is_err() {
+                        failed.store(true, Ordering::Relaxed);
+                    }
+                });
         }
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
             .expect("wgpu device lost");
+        assert!(
+            !map_failed.load(Ordering::Relaxed),
+            "wgpu: mapping a view's read-back buffer failed on {}",
+            self.info.name
+        );
         let ids = targets
             .iter()
             .map(|t| {
@@ -487,6 +505,7 @@ impl GpuRasterizer {
                 ids
             })
             .collect();
+        cam.targets.lock().expect("camera lock").push(targets);
         Visibility::new(ids, actors, planes)
     }
 
