@@ -8,9 +8,9 @@
 //! texel) is it cast against the BVH. The result is the ray caster's
 //! G-buffer (tests measure the agreement); the GPU replaces the BVH
 //! traversal. Runs on lavapipe (Mesa's CPU Vulkan driver) and on any GPU.
-//! The context, the pipeline and each camera's targets (a set per frame in flight) are created once and
-//! reused; the static scene is uploaded once per scene (with its triangles'
-//! planes), the actors per frame.
+//! The context, the pipeline and each camera's targets (a set per frame in
+//! flight) are created once and reused; the static scene is uploaded once
+//! per scene (with its triangles' planes), the actors per frame.
 
 pub mod texture;
 
