@@ -155,7 +155,7 @@ pub fn check_infos(out: &Path, cfg: &Config) -> Vec<String> {
         };
         // the pickle is the pickle of its twin, byte for byte
         if crate::dataset::pickle::to_pickle(&vj) != a {
-            p.push(format!("{pkl}: content differs from its JSON twin {js}"));
+            p.push(format!("{pkl}: content differs from its JSON twin {js} (or is not in kennel's pickle form, matrices as numpy arrays: `kennel index` rewrites both)"));
         }
         if !vj["metadata"]["version"]
             .as_str()
