@@ -312,6 +312,15 @@ fn three_shards_equal_one_run() {
     std::fs::write(&build, "0123456789ab-another-build").unwrap();
     let o = generate(&cfg, &sharded, &["--resume"]);
     assert_wrote_nothing(&o, "0 frames written");
+    // but not where a frame would be redone: its bytes would be another build's
+    std::fs::remove_file(sharded.join("sequences/0001_urban-street_night/lidar/000001.bin"))
+        .unwrap();
+    let o = generate(&cfg, &sharded, &["--resume"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("another kennel build"));
+    assert!(!sharded
+        .join("sequences/0001_urban-street_night/lidar/000001.bin")
+        .exists());
 }
 
 /// Runs a command that must fail with a one-line cause and leave no output.

@@ -130,7 +130,8 @@ pub struct DomainStats {
     pub jitter: Jitter,
     pub occupancy_vs_distance: OccupancyByDistance,
     /// What the dataset has no files of, so its figures are empty or null:
-    /// any of labels, lidar, erp, thermal, polar, poses.csv, jitter.csv, imu.csv.
+    /// any of labels, lidar, erp, thermal, polar, and the spectra of
+    /// poses.csv, jitter.csv, imu.csv (absent, or shorter than a segment).
     pub left_out: Vec<String>,
 }
 
@@ -406,9 +407,10 @@ pub fn domain_stats(dir: &Path, frame_stride: u32) -> Result<DomainStats> {
         ("erp", erp_frames == 0),
         ("thermal", thermal_frames.max(agc_frames) == 0),
         ("polar", polar_frames == 0),
-        ("poses.csv", jitter.attitude_roll_deg.is_none()),
-        ("jitter.csv", jitter.jitter_roll_deg.is_none()),
-        ("imu.csv", jitter.gyro_roll_rate.is_none()),
+        // a spectrum needs its file and one segment's samples (3.2 s, 2.56 s)
+        ("poses.csv spectra", jitter.attitude_roll_deg.is_none()),
+        ("jitter.csv spectra", jitter.jitter_roll_deg.is_none()),
+        ("imu.csv spectra", jitter.gyro_roll_rate.is_none()),
     ]
     .iter()
     .filter(|(_, absent)| *absent)

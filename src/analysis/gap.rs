@@ -29,22 +29,39 @@ fn spectrum_gap(a: &Option<Spectrum>, b: &Option<Spectrum>) -> Value {
     let (Some(a), Some(b)) = (a, b) else {
         return Value::Null;
     };
-    // the same bins (equal spacing) up to the lower Nyquist limit: two IMUs
-    // at other rates compare over the band both see
+    // over the band both see (up to the lower Nyquist limit), B's density
+    // read at A's bins (linearly between B's; exact where the spacings
+    // agree, as kennel's 2.56 s segments make them at 200 and 400 Hz; a
+    // real IMU at 199.5 Hz lands a little off)
     let df = |s: &Spectrum| s.freq_hz.get(1).copied().unwrap_or(0.0);
-    if (df(a) - df(b)).abs() > 1e-9 * df(a).max(df(b)) {
+    let (dfa, dfb) = (df(a), df(b));
+    if dfa <= 0.0 || dfb <= 0.0 {
         return Value::Null;
     }
-    let n = a.power_per_hz.len().min(b.power_per_hz.len());
-    let band = |s: &Spectrum| s.power_per_hz[..n].iter().sum::<f64>() * df(s);
-    match (
-        normalised(&a.power_per_hz[..n]),
-        normalised(&b.power_per_hz[..n]),
-    ) {
+    let b_max = b.freq_hz.last().copied().unwrap_or(0.0);
+    let n = a
+        .freq_hz
+        .iter()
+        .take_while(|&&f| f <= b_max * (1.0 + 1e-9))
+        .count();
+    if n < 2 {
+        return Value::Null;
+    }
+    let last = b.power_per_hz.len() - 1;
+    let b_at = |f: f64| {
+        let x = (f / dfb).min(last as f64);
+        let k = (x.floor() as usize).min(last);
+        let w = x - k as f64;
+        b.power_per_hz[k] * (1.0 - w) + b.power_per_hz[(k + 1).min(last)] * w
+    };
+    let pa = &a.power_per_hz[..n];
+    let pb: Vec<f64> = a.freq_hz[..n].iter().map(|&f| b_at(f)).collect();
+    let (band_a, band_b) = (pa.iter().sum::<f64>() * dfa, pb.iter().sum::<f64>() * dfa);
+    match (normalised(pa), normalised(&pb)) {
         (Some(p), Some(q)) => {
             let mut v = distances(&p, &q);
             v["band_hz"] = json!([0.0, a.freq_hz[n - 1]]);
-            v["power_ratio_b_over_a"] = json!(ratio(band(a), band(b)));
+            v["power_ratio_b_over_a"] = json!(ratio(band_a, band_b));
             v["peak_hz_a"] = json!(a.peak_hz);
             v["peak_hz_b"] = json!(b.peak_hz);
             v
@@ -146,9 +163,14 @@ mod tests {
             (v["power_ratio_b_over_a"].as_f64().unwrap() - 1.0).abs() < 1e-6,
             "{v}"
         );
-        // bins of another spacing are not compared
-        let mut other = a.clone();
-        other.freq_hz = other.freq_hz.iter().map(|f| f * 1.1).collect();
-        assert!(spectrum_gap(&Some(a), &Some(other)).is_null());
+        // an IMU at 199.5 Hz (bins 0.2 % apart from A's): still compared, and close
+        let c = imu_spectrum(199.5);
+        let v = spectrum_gap(&Some(a.clone()), &Some(c));
+        assert!(v["js_bits"].as_f64().unwrap() < 0.05, "{v}");
+        // a spectrum without bins is not compared
+        let mut empty = a.clone();
+        empty.freq_hz.truncate(1);
+        empty.power_per_hz.truncate(1);
+        assert!(spectrum_gap(&Some(a), &Some(empty)).is_null());
     }
 }

@@ -293,6 +293,11 @@ fn trace_pose_at(rows: &[Vec<f64>], t_s: f64) -> Option<Affine3A> {
             Quat::from_xyzw(x(5)?, x(6)?, x(7)?, x(4)?).normalize(),
         ))
     };
+    // the rows hold microseconds: a capture time summed in floating point
+    // (0.2 + 0.1) may land a hair past the last row
+    let t_s = (t_s * 1e6).round() / 1e6;
+    let last = rows.last()?.first().copied()?;
+    let t_s = if (t_s - last).abs() < 1e-6 { last } else { t_s };
     let after = rows.partition_point(|r| r.first().is_some_and(|&t| t < t_s));
     // the first row's own time has no row before it
     let before = if after == 0 && rows.first()?.first() == Some(&t_s) {
@@ -339,6 +344,13 @@ mod tests {
         let start = trace_pose_at(&rows, 0.0).unwrap();
         assert_eq!(Vec3::from(start.translation), Vec3::new(0.0, 0.0, 0.3));
         assert!(trace_pose_at(&rows, -0.001).is_none());
+        // a summed capture time a hair past the last row (0.2 + 0.1 > 0.3) is that row
+        let rows3 = vec![
+            vec![0.2, 0.0, 0.0, 0.3, 1.0, 0.0, 0.0, 0.0],
+            vec![0.3, 0.02, 0.0, 0.3, 1.0, 0.0, 0.0, 0.0],
+        ];
+        let end = trace_pose_at(&rows3, 0.2 + 0.1).unwrap();
+        assert!((Vec3::from(end.translation).x - 0.02).abs() < 1e-7);
         assert!(trace_pose_at(&rows, 0.006).is_none());
     }
 }

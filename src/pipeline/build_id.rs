@@ -6,8 +6,8 @@
 //! cluster's container image or a copied binary keeps, and which changes with
 //! any rebuild that changes the code.
 
-use crate::dataset::atomic::{sha256_hex, write_atomic};
-use crate::dataset::layout::{MANIFEST, STATE_DIR};
+use crate::dataset::atomic::sha256_hex;
+use crate::dataset::layout::STATE_DIR;
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 use std::sync::OnceLock;
@@ -26,15 +26,17 @@ pub fn build_id() -> Result<&'static str> {
     Ok(ID.get_or_init(|| sha256_hex(&bytes)))
 }
 
-/// Records `build` as the OUT's build, or checks that an unfinished OUT
-/// (no manifest yet) was started by it. A finished OUT takes any build: a
-/// `--resume` there writes no frame.
-pub fn check_or_record(out: &Path, build: &str) -> Result<()> {
+/// Records `build` as the OUT's build, or checks that OUT was started by
+/// it. An OUT whose every frame is complete (`complete`: the run will write
+/// no frame, only the dataset's shared files) takes any build. The first
+/// writer wins: the file is created exclusively, and a second shard starting
+/// at the same time reads the first one's.
+pub fn check_or_record(out: &Path, build: &str, complete: bool) -> Result<()> {
     let file = out.join(BUILD_FILE);
     match std::fs::read_to_string(&file) {
         Ok(old) if old.trim() == build => Ok(()),
         Ok(old) => {
-            if out.join(MANIFEST).exists() {
+            if complete {
                 return Ok(());
             }
             bail!(
@@ -47,10 +49,33 @@ pub fn check_or_record(out: &Path, build: &str) -> Result<()> {
             )
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            std::fs::create_dir_all(out.join(STATE_DIR))
-                .with_context(|| format!("cannot create {}", out.join(STATE_DIR).display()))?;
-            write_atomic(out, BUILD_FILE, build.as_bytes())?;
-            Ok(())
+            let dir = out.join(STATE_DIR);
+            std::fs::create_dir_all(&dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+            // written whole to a temporary file of its own, then linked in
+            // place: a link fails where the name exists (another shard was first)
+            let mut builder = tempfile::Builder::new();
+            builder.prefix(".build.");
+            #[cfg(unix)]
+            {
+                // readable by the other users' shards (0666 less the umask)
+                use std::os::unix::fs::PermissionsExt;
+                builder.permissions(std::fs::Permissions::from_mode(0o666));
+            }
+            let mut tmp = builder
+                .tempfile_in(&dir)
+                .with_context(|| format!("cannot write in {}", dir.display()))?;
+            std::io::Write::write_all(&mut tmp, build.as_bytes())
+                .with_context(|| format!("cannot write {}", tmp.path().display()))?;
+            let linked = std::fs::hard_link(tmp.path(), &file);
+            drop(tmp);
+            match linked {
+                Ok(()) => Ok(()),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    check_or_record(out, build, complete)
+                }
+                Err(e) => Err(e).with_context(|| format!("cannot write {}", file.display())),
+            }
         }
         Err(e) => Err(e).with_context(|| format!("cannot read {}", file.display())),
     }
@@ -68,25 +93,40 @@ mod tests {
     fn an_unfinished_out_takes_only_its_own_build() {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path();
-        check_or_record(out, "aaaa").unwrap();
+        check_or_record(out, "aaaa", false).unwrap();
         assert_eq!(
             std::fs::read_to_string(out.join(BUILD_FILE)).unwrap(),
             "aaaa"
         );
-        check_or_record(out, "aaaa").unwrap();
-        let e = check_or_record(out, "bbbb").unwrap_err().to_string();
+        check_or_record(out, "aaaa", false).unwrap();
+        let e = check_or_record(out, "bbbb", false).unwrap_err().to_string();
         assert!(
             e.contains("another kennel build") && e.contains("aaaa"),
             "{e}"
         );
         assert_eq!(e.lines().count(), 1, "{e}");
-        // once finished (indexed), a resume writes nothing: any build may look
-        std::fs::write(out.join(MANIFEST), "").unwrap();
-        check_or_record(out, "bbbb").unwrap();
+        // every frame complete: the run writes none, any build may look
+        check_or_record(out, "bbbb", true).unwrap();
         assert_eq!(
             std::fs::read_to_string(out.join(BUILD_FILE)).unwrap(),
             "aaaa"
         );
+        // the first of two writers wins, the second is refused, no file left over
+        let fresh = tempfile::tempdir().unwrap();
+        let path = fresh.path();
+        let results: Vec<bool> = std::thread::scope(|s| {
+            let hs: Vec<_> = ["cccc", "dddd"]
+                .into_iter()
+                .map(|b| s.spawn(move || check_or_record(path, b, false).is_ok()))
+                .collect();
+            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        assert_eq!(results.iter().filter(|&&ok| ok).count(), 1, "{results:?}");
+        let names: Vec<String> = std::fs::read_dir(path.join(STATE_DIR))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
+        assert_eq!(names, ["build"]);
         // this process' own id is a SHA-256
         let id = build_id().unwrap();
         assert!(id.len() == 64 && id.bytes().all(|b| b.is_ascii_hexdigit()));

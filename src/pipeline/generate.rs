@@ -99,7 +99,7 @@ fn is_own_start(name: &str) -> bool {
 }
 
 /// Checks that OUT may receive this dataset; creates it.
-fn prepare_out(out: &Path, cfg_toml: &str, dataset_json_text: &str) -> Result<()> {
+fn prepare_out(out: &Path, cfg_toml: &str, dataset_json_text: &str, cfg: &Config) -> Result<()> {
     if out.exists() && !out.is_dir() {
         bail!("output {} exists and is not a directory", out.display());
     }
@@ -129,7 +129,9 @@ fn prepare_out(out: &Path, cfg_toml: &str, dataset_json_text: &str) -> Result<()
     }
     std::fs::create_dir_all(out.join(STATE_DIR))
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
-    super::build_id::check_or_record(out, super::build_id::build_id()?)
+    // every frame complete: this run writes none (a resume of a finished OUT)
+    let complete = existing.exists() && index::all_complete(out, cfg);
+    super::build_id::check_or_record(out, super::build_id::build_id()?, complete)
 }
 
 /// dataset.json: version, effective config, seed, classes, grid, sensors, sequences.
@@ -234,7 +236,7 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
     }
     let out = &opts.out;
     let dataset_json_text = serde_json::to_string_pretty(&dataset_json(&cfg, &suite)?)?;
-    prepare_out(out, &cfg_toml, &dataset_json_text)?;
+    prepare_out(out, &cfg_toml, &dataset_json_text, &cfg)?;
     write_atomic(out, CONFIG_TOML, cfg_toml.as_bytes())?;
     write_atomic(out, DATASET_JSON, dataset_json_text.as_bytes())?;
 

@@ -117,16 +117,21 @@ fn pal_ext_on_disk(root: &Path, first_sequence: &str) -> String {
         .map(|e| e.file_name().to_string_lossy().to_string())
         .collect();
     names.sort();
+    // not a hidden file (a leftover temporary one, .DS_Store)
     names
         .iter()
-        .find_map(|n| n.rsplit_once('.').map(|(_, e)| e.to_string()))
-        .filter(|e| e == "png" || e == "jpg")
+        .filter(|n| !n.starts_with('.'))
+        .find_map(|n| {
+            n.rsplit_once('.')
+                .map(|(_, e)| e.to_string())
+                .filter(|e| e == "png" || e == "jpg")
+        })
         .unwrap_or_else(|| "jpg".into())
 }
 
 /// The keyframe stride where dataset.json's config does not give it: the
-/// smallest step between the frames the info files list within a sequence
-/// (None without info files).
+/// greatest common divisor of the frames the info files list within a
+/// sequence (None without info files).
 fn keyframe_stride_of_infos(root: &Path) -> Option<u32> {
     let mut by_sequence: BTreeMap<String, Vec<u64>> = BTreeMap::new();
     for split in ["train", "val"] {
@@ -141,15 +146,15 @@ fn keyframe_stride_of_infos(root: &Path) -> Option<u32> {
             }
         }
     }
-    by_sequence
-        .values_mut()
-        .flat_map(|ks| {
-            ks.sort_unstable();
-            ks.windows(2).map(|w| w[1] - w[0]).collect::<Vec<_>>()
-        })
-        .filter(|&d| d > 0)
-        .min()
-        .and_then(|d| u32::try_from(d).ok())
+    fn gcd(a: u64, b: u64) -> u64 {
+        if b == 0 {
+            a
+        } else {
+            gcd(b, a % b)
+        }
+    }
+    let g = by_sequence.values().flatten().fold(0, |g, &k| gcd(g, k));
+    (g > 0).then(|| u32::try_from(g).ok()).flatten()
 }
 
 impl Dataset {
