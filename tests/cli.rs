@@ -497,7 +497,11 @@ fn corrupt_contents(a: &Path) {
     edit(&seq.join("trace.csv"), &|t| {
         let mut lines: Vec<String> = t.lines().map(str::to_string).collect();
         let mut cols: Vec<String> = lines[1].split(',').map(str::to_string).collect();
-        cols[4] = format!("{:.9}", cols[4].parse::<f64>().unwrap() * 1.001);
+        // all four components, whichever way the robot faces (qw is about 0
+        // walking -x)
+        for c in &mut cols[4..8] {
+            *c = format!("{:.9}", c.parse::<f64>().unwrap() * 1.001);
+        }
         lines[1] = cols.join(",");
         lines.join("\n") + "\n"
     });

@@ -337,9 +337,17 @@ pub fn build(t: SceneType, lighting: Lighting, rng: &mut ChaCha8Rng) -> LayoutOu
         SceneType::Rural => rural(&mut c),
         SceneType::Forest => forest(&mut c),
     }
-    let route_m = (0..=8)
+    let mut route_m: Vec<Vec2> = (0..=8)
         .map(|k| Vec2::new(-30.0 + k as f32 * 7.5, route_y))
         .collect();
+    // Half the scenes are walked the other way (towards -x): the road and
+    // the two sides of the street swap between the robot's left and right,
+    // so a class does not sit at the same lateral rows of the label grid in
+    // every sequence of a scene type. Drawn after the placements, so every
+    // object stands where it stood before.
+    if c.rng.random_bool(0.5) {
+        route_m.reverse();
+    }
     LayoutOutput {
         mesh: c.mesh,
         lighting: c.lighting,

@@ -449,6 +449,32 @@ mod tests {
     }
 
     #[test]
+    fn half_the_scenes_are_walked_the_other_way_with_the_road_on_the_left() {
+        // the urban street's road is |y| < 4 m, its route on the sidewalk at
+        // y = 5.8 m: walking +x the road is on the robot's right, walking -x
+        // on its left, so its voxels sit on the other side of the label grid
+        let mut ways = [0, 0];
+        for seed in 0..24 {
+            let s = Scene::generate(SceneType::UrbanStreet, Lighting::Day, seed).unwrap();
+            let (first, last) = (s.route_m[0], *s.route_m.last().unwrap());
+            assert_eq!(first.x.abs(), 30.0, "seed {seed}");
+            assert_eq!(last.x, -first.x, "seed {seed}");
+            assert!(s.route_m.windows(2).all(|w| w[0].y == w[1].y));
+            let heading = (last - first).normalize();
+            let left = Vec2::new(-heading.y, heading.x);
+            let mid = s.route_m[s.route_m.len() / 2];
+            let road_side = (Vec2::new(mid.x, 0.0) - mid).dot(left).signum();
+            let reversed = first.x > 0.0;
+            assert_eq!(road_side, if reversed { 1.0 } else { -1.0 });
+            ways[usize::from(reversed)] += 1;
+            // the same seed walks the same way
+            let again = Scene::generate(SceneType::UrbanStreet, Lighting::Day, seed).unwrap();
+            assert_eq!(again.route_m, s.route_m);
+        }
+        assert!(ways[0] >= 6 && ways[1] >= 6, "{ways:?} of 24 each way");
+    }
+
+    #[test]
     fn ray_hits_ground_at_exact_range() {
         let s = Scene::generate(SceneType::UrbanStreet, Lighting::Day, 1).unwrap();
         // the road is flat at z = 0 between the sidewalks: straight down from
