@@ -693,6 +693,50 @@ fn help_version_and_default_config() {
 }
 
 #[test]
+fn bench_reports_every_stage_and_the_host_reference() {
+    let dir = scratch("bench");
+    let cfg = write_config(&dir, "tiny.toml", TINY);
+    let o = run(kennel()
+        .args(["bench", "--frames", "2", "--threads", "2", "--config"])
+        .arg(&cfg));
+    ok(&o);
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["config"]["frames"], 2);
+    for stage in [
+        "scene",
+        "physics",
+        "lidar_protocol_prepass",
+        "lidar",
+        "pal",
+        "thermal",
+        "polar",
+        "camera_truth_images_and_masks",
+        "occupancy_oracle_and_lidar_mask",
+        "occupancy_protocol",
+        "encode_write",
+    ] {
+        let ms = j["stages_ms"][stage].as_f64().unwrap();
+        assert!(ms.is_finite() && ms >= 0.0, "{stage}: {ms}");
+    }
+    let fps = j["frames_per_s"].as_f64().unwrap();
+    let with_setup = j["frames_per_s_with_setup"].as_f64().unwrap();
+    assert!(fps > 0.0 && with_setup > 0.0 && with_setup <= fps, "{j}");
+    // the ratio is a frame's wall time over the median of all ten reference
+    // runs, which lies between the medians of the five before and the five after
+    let (before, after) = (
+        j["host_reference_ms"]["before"].as_f64().unwrap(),
+        j["host_reference_ms"]["after"].as_f64().unwrap(),
+    );
+    assert!(before > 0.0 && after > 0.0, "{j}");
+    let reference = 1e3 / fps / j["frame_ms_per_reference_ms"].as_f64().unwrap();
+    let (lo, hi) = (before.min(after), before.max(after));
+    assert!(
+        (lo * (1.0 - 1e-9)..=hi * (1.0 + 1e-9)).contains(&reference),
+        "{reference} outside {lo}..{hi}"
+    );
+}
+
+#[test]
 fn a_stop_signal_stops_cleanly_and_resume_completes() {
     // SIGTERM, as Slurm and Kubernetes stop a job; Ctrl-C's SIGINT takes the same handler
     let d = scratch("sigint");

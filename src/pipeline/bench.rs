@@ -2,12 +2,16 @@
 //! resolution unless the config says otherwise) with per-stage timings.
 
 use super::generate::{generate, GenerateOptions};
+use super::host_reference;
 use super::timing::median;
 use crate::config::{Config, Overrides};
 use anyhow::Result;
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
+
+/// Runs of the host reference before the frames, and again after them.
+const REFERENCE_RUNS: usize = 5;
 
 /// Runs the benchmark and returns its JSON report.
 /// Its dataset goes to a scratch folder that is removed when it returns,
@@ -31,13 +35,17 @@ pub fn bench(config: Option<PathBuf>, frames: u32) -> Result<serde_json::Value> 
         progress: false,
         ..Default::default()
     };
+    let reference_before = host_reference::reference_ms(REFERENCE_RUNS);
     let t0 = Instant::now();
     let rep = generate(&opts)?;
     let wall_s = t0.elapsed().as_secs_f64();
+    let reference_after = host_reference::reference_ms(REFERENCE_RUNS);
+    let reference = median([reference_before.clone(), reference_after.clone()].concat());
     let (_, seq) = &rep.sequences[0];
     let col =
         |f: fn(&super::timing::StageTimes) -> f64| median(seq.frame_times.iter().map(f).collect());
     let n = frames as f64;
+    let frames_per_s = n / (wall_s - rep.setup_ms * 1e-3);
     let report = json!({
         "config": {"resolution_divisor": cfg.rig.resolution_divisor, "frames": frames, "scene": cfg.scene_of(0).name(), "lighting": cfg.lighting_of(0).name(), "threads": rayon::current_num_threads(), "renderer": cfg.rig.renderer, "adapter": rep.adapter},
         "stages_ms": {
@@ -57,7 +65,10 @@ pub fn bench(config: Option<PathBuf>, frames: u32) -> Result<serde_json::Value> 
         "scene_build_ms": seq.scene_ms,
         "setup_ms": rep.setup_ms,
         "wall_s": wall_s,
-        "frames_per_s": n / (wall_s - rep.setup_ms * 1e-3),
+        "frames_per_s": frames_per_s,
+        "host_reference_ms": {"before": median(reference_before), "after": median(reference_after)},
+        "frame_ms_per_reference_ms": 1e3 / frames_per_s / reference,
+        "host_reference_note": "host_reference_ms: median wall time of a fixed workload (float arithmetic and random gathers on every thread, src/pipeline/host_reference.rs) run before and after the frames; frame_ms_per_reference_ms: a frame's wall time over the reference's median, which compares builds across the host's speed phases",
         "frames_per_s_with_setup": n / wall_s,
         "frames_per_s_note": "frames_per_s: the frames over the sequence's wall time (scene, walk, every frame, its files), which is what a long run sustains; frames_per_s_with_setup adds the one-off setup (sensor lookup tables, wgpu device) of this short run",
     });

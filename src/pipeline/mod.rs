@@ -6,6 +6,7 @@ pub mod build_id;
 pub mod camera_truth;
 pub mod frame;
 pub mod generate;
+pub mod host_reference;
 pub mod lidar_mask;
 pub mod poses;
 pub mod scene_export;
