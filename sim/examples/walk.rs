@@ -18,15 +18,34 @@ fn main() {
     };
     if let Ok(n) = std::env::var("SEEDS") {
         let n: u64 = n.parse().expect("SEEDS");
-        let falls: Vec<String> = (0..n)
-            .filter_map(|seed| {
-                let scene = Scene::generate(scene_type, Lighting::Day, seed).expect("scene");
-                Episode::simulate(&scene, &cfg, seed, 0)
-                    .err()
-                    .map(|e| format!("seed {seed}: {e}"))
-            })
-            .collect();
-        println!("{} of {n} fell: {falls:?}", falls.len());
+        let (mut falls, mut reversed) = (Vec::new(), 0);
+        let (mut nearest_actor_m, mut farthest_off_m) = (f32::INFINITY, 0.0f32);
+        for seed in 0..n {
+            let scene = Scene::generate(scene_type, Lighting::Day, seed).expect("scene");
+            reversed += usize::from(scene.route_m[0].x > scene.route_m[1].x);
+            let ep = match Episode::simulate(&scene, &cfg, seed, 0) {
+                Ok(ep) => ep,
+                Err(e) => {
+                    falls.push(format!("seed {seed}: {e}"));
+                    continue;
+                }
+            };
+            // the body's clearance from the route's line and from every actor
+            let route_y = scene.route_m[0].y;
+            for p in ep.trace.iter().step_by(20) {
+                farthest_off_m = farthest_off_m.max((p.position_m.y - route_y).abs());
+                for a in &scene.actors {
+                    let (pose, _) = a.placement(p.t_s, &|_, _| 0.0);
+                    let d = pose.translation.truncate().distance(p.position_m.truncate());
+                    nearest_actor_m = nearest_actor_m.min(d);
+                }
+            }
+        }
+        println!(
+            "{scene_type}: {} of {n} fell: {falls:?}; {reversed} walked -x; nearest actor {nearest_actor_m:.2} m, farthest off the route {farthest_off_m:.2} m (corridor half width {})",
+            falls.len(),
+            Scene::generate(scene_type, Lighting::Day, 0).expect("scene").corridor_half_width_m,
+        );
         return;
     }
     let scene = Scene::generate(scene_type, Lighting::Day, 1).expect("scene");
