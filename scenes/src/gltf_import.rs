@@ -291,7 +291,7 @@ mod tests {
             .collect();
         assert_eq!(new.len(), 5, "one instance id per copy");
         // clear of the corridor, and hit by rays now (the BVH was rebuilt)
-        let route_y = scene.route_m[0].y;
+        let route_y = scene.corridor_centre_y_m;
         for (i, s) in scene.mesh.surfaces[before..].iter().enumerate() {
             let [a, _, _] = scene.mesh.triangle_m(before + i);
             assert!(

@@ -33,8 +33,10 @@ const TILE_M: f32 = 2.0;
 pub struct LayoutOutput {
     pub mesh: Mesh,
     pub lighting: SceneLighting,
-    /// The walking route (world x, y), clear of obstacles within `corridor_half_width_m`.
+    /// The walking route (world x, y), inside the corridor.
     pub route_m: Vec<Vec2>,
+    /// The corridor, clear of static obstacles: its centre line's y and half width (m).
+    pub corridor_centre_y_m: f32,
     pub corridor_half_width_m: f32,
     /// Moving actors.
     pub actors: Vec<Actor>,
@@ -304,6 +306,12 @@ fn car_paint(rng: &mut ChaCha8Rng) -> MaterialId {
     ids::CAR_PAINT
 }
 
+/// Least distance (m) from the walking route to the corridor's edges: the
+/// Go2's half width at its feet (0.17 m, RIG.md: hip 0.0465 + thigh offset
+/// 0.0955 + foot radius 0.022 m), the 5 cm the body strays from its
+/// nominal path, and room to spare.
+pub const ROUTE_CLEARANCE_M: f32 = 0.5;
+
 /// Builds the layout of a scene type.
 pub fn build(t: SceneType, lighting: Lighting, rng: &mut ChaCha8Rng) -> LayoutOutput {
     let phases = [
@@ -337,8 +345,13 @@ pub fn build(t: SceneType, lighting: Lighting, rng: &mut ChaCha8Rng) -> LayoutOu
         SceneType::Rural => rural(&mut c),
         SceneType::Forest => forest(&mut c),
     }
+    // The route runs along the corridor off its centre line, by a random
+    // lateral offset that keeps it ROUTE_CLEARANCE_M inside the edges: with
+    // the direction below, where the classes lie across the label grid
+    // varies from sequence to sequence.
+    let offset_m = c.rng.random_range(-1.0..=1.0f32) * (corridor - ROUTE_CLEARANCE_M);
     let mut route_m: Vec<Vec2> = (0..=8)
-        .map(|k| Vec2::new(-30.0 + k as f32 * 7.5, route_y))
+        .map(|k| Vec2::new(-30.0 + k as f32 * 7.5, route_y + offset_m))
         .collect();
     // Half the scenes are walked the other way (towards -x): the road and
     // the two sides of the street swap between the robot's left and right,
@@ -352,6 +365,7 @@ pub fn build(t: SceneType, lighting: Lighting, rng: &mut ChaCha8Rng) -> LayoutOu
         mesh: c.mesh,
         lighting: c.lighting,
         route_m,
+        corridor_centre_y_m: route_y,
         corridor_half_width_m: corridor,
         actors: c.actors,
         terrain_phases: phases,

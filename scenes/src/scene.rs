@@ -42,7 +42,10 @@ pub struct Scene {
     pub lighting: SceneLighting,
     /// The walking route in the world x-y plane.
     pub route_m: Vec<Vec2>,
-    /// Half width of the obstacle-free corridor around the route (m).
+    /// The obstacle-free corridor the route runs in: its centre line's y
+    /// (m; the route is off it by up to its half width less
+    /// [`layout::ROUTE_CLEARANCE_M`]) and its half width (m).
+    pub corridor_centre_y_m: f32,
     pub corridor_half_width_m: f32,
     /// Moving actors (the world at t: [`crate::world::WorldAt`]).
     pub actors: Vec<Actor>,
@@ -80,6 +83,7 @@ impl Scene {
             out.route_m,
             out.corridor_half_width_m,
         )?;
+        scene.corridor_centre_y_m = out.corridor_centre_y_m;
         scene.actors = out.actors;
         scene.terrain_phases = out.terrain_phases;
         Ok(scene)
@@ -122,7 +126,8 @@ impl Scene {
         WorldAt::new(self, t_s)
     }
 
-    /// Wraps an existing mesh (used by tests and asset import).
+    /// Wraps an existing mesh (used by tests and asset import); the corridor
+    /// is centred on the route.
     pub fn from_mesh(
         scene_type: SceneType,
         lighting_kind: Lighting,
@@ -142,6 +147,7 @@ impl Scene {
             seed,
             mesh,
             lighting,
+            corridor_centre_y_m: route_m.first().map_or(0.0, |p| p.y),
             route_m,
             corridor_half_width_m,
             actors: Vec::new(),
@@ -168,7 +174,7 @@ impl Scene {
             .iter()
             .map(|v| v.truncate().length())
             .fold(0.0f32, f32::max);
-        let route_y = self.route_m.first().map_or(0.0, |p| p.y);
+        let route_y = self.corridor_centre_y_m;
         let next_instance = self
             .mesh
             .surfaces
@@ -449,11 +455,11 @@ mod tests {
     }
 
     #[test]
-    fn half_the_scenes_are_walked_the_other_way_with_the_road_on_the_left() {
+    fn routes_run_either_way_off_the_corridors_centre_line() {
         // the urban street's road is |y| < 4 m, its route on the sidewalk at
         // y = 5.8 m: walking +x the road is on the robot's right, walking -x
         // on its left, so its voxels sit on the other side of the label grid
-        let mut ways = [0, 0];
+        let (mut ways, mut offsets) = ([0, 0], Vec::new());
         for seed in 0..24 {
             let s = Scene::generate(SceneType::UrbanStreet, Lighting::Day, seed).unwrap();
             let (first, last) = (s.route_m[0], *s.route_m.last().unwrap());
@@ -467,11 +473,23 @@ mod tests {
             let reversed = first.x > 0.0;
             assert_eq!(road_side, if reversed { 1.0 } else { -1.0 });
             ways[usize::from(reversed)] += 1;
+            // off the corridor's centre line, inside its edges
+            let off = first.y - s.corridor_centre_y_m;
+            assert!(
+                off.abs() <= s.corridor_half_width_m - layout::ROUTE_CLEARANCE_M,
+                "seed {seed}: {off} m off the corridor's centre"
+            );
+            offsets.push(off);
             // the same seed walks the same way
             let again = Scene::generate(SceneType::UrbanStreet, Lighting::Day, seed).unwrap();
             assert_eq!(again.route_m, s.route_m);
         }
         assert!(ways[0] >= 6 && ways[1] >= 6, "{ways:?} of 24 each way");
+        // the offsets spread over the room there is (0.5 m either way here)
+        let (lo, hi) = offsets
+            .iter()
+            .fold((0.0f32, 0.0f32), |(l, h), &o| (l.min(o), h.max(o)));
+        assert!(lo < -0.3 && hi > 0.3, "offsets {lo}..{hi}");
     }
 
     #[test]

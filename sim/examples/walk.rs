@@ -20,6 +20,7 @@ fn main() {
         let n: u64 = n.parse().expect("SEEDS");
         let (mut falls, mut reversed) = (Vec::new(), 0);
         let (mut nearest_actor_m, mut farthest_off_m) = (f32::INFINITY, 0.0f32);
+        let mut nearest_edge_m = f32::INFINITY;
         for seed in 0..n {
             let scene = Scene::generate(scene_type, Lighting::Day, seed).expect("scene");
             reversed += usize::from(scene.route_m[0].x > scene.route_m[1].x);
@@ -34,17 +35,21 @@ fn main() {
             let route_y = scene.route_m[0].y;
             for p in ep.trace.iter().step_by(20) {
                 farthest_off_m = farthest_off_m.max((p.position_m.y - route_y).abs());
+                let centre_off_m = (p.position_m.y - scene.corridor_centre_y_m).abs();
+                nearest_edge_m = nearest_edge_m.min(scene.corridor_half_width_m - centre_off_m);
                 for a in &scene.actors {
                     let (pose, _) = a.placement(p.t_s, &|_, _| 0.0);
-                    let d = pose.translation.truncate().distance(p.position_m.truncate());
+                    let d = pose
+                        .translation
+                        .truncate()
+                        .distance(p.position_m.truncate());
                     nearest_actor_m = nearest_actor_m.min(d);
                 }
             }
         }
         println!(
-            "{scene_type}: {} of {n} fell: {falls:?}; {reversed} walked -x; nearest actor {nearest_actor_m:.2} m, farthest off the route {farthest_off_m:.2} m (corridor half width {})",
+            "{scene_type}: {} of {n} fell: {falls:?}; {reversed} walked -x; nearest actor {nearest_actor_m:.2} m, farthest off the route {farthest_off_m:.2} m, nearest the corridor's edge {nearest_edge_m:.2} m",
             falls.len(),
-            Scene::generate(scene_type, Lighting::Day, 0).expect("scene").corridor_half_width_m,
         );
         return;
     }

@@ -324,15 +324,14 @@ mod tests {
             assert!((0.71..2.12).contains(&m.roll_rms_deg), "{t}: {m:?}");
             assert!((0.35..1.41).contains(&m.pitch_rms_deg), "{t}: {m:?}");
             assert!((0.005..0.015).contains(&m.heave_amplitude_m), "{t}: {m:?}");
-            // on the route's corridor (clear of static obstacles by construction)
-            // and away from every actor
-            let route_y = scene.route_m[0].y;
+            // in the route's corridor (clear of static obstacles by
+            // construction) and away from every actor
+            let (route_y, centre_y) = (scene.route_m[0].y, scene.corridor_centre_y_m);
             for p in ep.trace.iter().step_by(20) {
                 let off = (p.position_m.y - route_y).abs();
-                assert!(
-                    off + 0.15 < scene.corridor_half_width_m,
-                    "{t}: {off} m off the route"
-                );
+                assert!(off < 0.1, "{t}: {off} m off the route");
+                let edge = scene.corridor_half_width_m - (p.position_m.y - centre_y).abs();
+                assert!(edge > 0.4, "{t}: {edge} m from the corridor's edge");
                 for a in &scene.actors {
                     let (pose, _) = a.placement(p.t_s, &|_, _| 0.0);
                     let d = pose
