@@ -271,7 +271,7 @@ fn at_night_off_centre_samples_take_lamp_light_close_to_their_own_tests() {
     use kennel_render::shadows::ShadowSampling;
     let scene = Scene::generate(SceneType::UrbanStreet, Lighting::Night, 3).unwrap();
     let world = WorldAt::new(&scene, 4.0);
-    let p = scene.route_m[scene.route_m.len() / 3];
+    let p = scene.corridor_point_m(-7.5);
     let ground = scene.terrain_height_m(p.x, p.y);
     let forward = Quat::from_rotation_z(0.4)
         * Quat::from_mat3(&Mat3::from_cols(Vec3::NEG_Y, Vec3::NEG_Z, Vec3::X));

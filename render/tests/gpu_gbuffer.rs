@@ -125,7 +125,7 @@ fn the_gpu_gbuffer_matches_the_ray_caster() {
     ] {
         let scene = Scene::generate(t, lighting, seed).unwrap();
         let world = WorldAt::new(&scene, 4.0);
-        let p = scene.route_m[scene.route_m.len() / 3];
+        let p = scene.corridor_point_m(-7.5);
         let ground = scene.terrain_height_m(p.x, p.y);
         // the PAL looks up (its z), the pinholes forward (+x of the robot)
         let pal_pose = Affine3A::from_rotation_translation(

@@ -217,7 +217,7 @@ fn headlights_light_the_road_ahead_and_not_behind() {
 
 /// Fraction of pixels whose anchored result equals the exact one.
 fn agreement(scene: &Scene, t: f64) -> (f64, f64) {
-    let p = scene.route_m[scene.route_m.len() / 3];
+    let p = scene.corridor_point_m(-7.5);
     let pose =
         Affine3A::from_translation(Vec3::new(p.x, p.y, scene.terrain_height_m(p.x, p.y) + 0.75));
     let world = WorldAt::new(scene, t);

@@ -19,7 +19,7 @@ fn sun(elevation_deg: f32, azimuth_deg: f32) -> Vec3 {
 #[test]
 fn shadows_grow_as_the_sun_sinks_and_darken_and_cool_the_ground() {
     let mut scene = Scene::generate(SceneType::Residential, Lighting::Day, 3).unwrap();
-    let p = scene.route_m[scene.route_m.len() / 3];
+    let p = scene.corridor_point_m(-7.5);
     let pose = Affine3A::from_rotation_translation(
         Quat::IDENTITY,
         Vec3::new(p.x, p.y, scene.terrain_height_m(p.x, p.y) + 0.75),
@@ -105,7 +105,7 @@ fn shadows_grow_as_the_sun_sinks_and_darken_and_cool_the_ground() {
 #[test]
 fn there_are_no_sun_shadows_at_night() {
     let scene = Scene::generate(SceneType::Campus, Lighting::Night, 2).unwrap();
-    let p = scene.route_m[1];
+    let p = scene.corridor_point_m(-22.5);
     let pose =
         Affine3A::from_translation(Vec3::new(p.x, p.y, scene.terrain_height_m(p.x, p.y) + 0.75));
     let world = WorldAt::new(&scene, 1.0);

@@ -34,7 +34,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| Scene::generate(t, Lighting::Day, 1).unwrap())
         });
         let scene = Scene::generate(t, Lighting::Day, 1).unwrap();
-        let p = scene.route_m[4];
+        let p = scene.corridor_point_m(0.0);
         let origin = Vec3::new(p.x, p.y, scene.ground_height_m(p.x, p.y, 2.0) + 0.5);
         let rs = rays(origin);
         let mut g = c.benchmark_group(format!("raycast/{t}"));

@@ -299,7 +299,7 @@ mod tests {
         // carried on past the light (which the hinted test must not count)
         let s = Scene::generate(SceneType::UrbanStreet, Lighting::Night, 3).unwrap();
         let bvh = TriangleBvh::build(&s.mesh.triangles_m());
-        let p = s.route_m[s.route_m.len() / 2];
+        let p = s.corridor_point_m(0.0);
         let light = Vec3::new(p.x, p.y, s.terrain_height_m(p.x, p.y) + 5.0);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let (mut hint, mut blocked, mut hint_held, mut beyond) = (u32::MAX, 0, 0, 0);

@@ -121,6 +121,13 @@ impl Scene {
         self.lamp_maps.get_or_init(|| build(self, face))
     }
 
+    /// The point at `x_m` on the corridor's centre line: a fixed spot for
+    /// tests and benches, whichever way and how far off it the route runs
+    /// (the route's points 0..=8 lay at x = -30 + 7.5 k on it before).
+    pub fn corridor_point_m(&self, x_m: f32) -> Vec2 {
+        Vec2::new(x_m, self.corridor_centre_y_m)
+    }
+
     /// The world at time `t_s`: static geometry plus the actors placed at t.
     pub fn at(&self, t_s: f64) -> WorldAt<'_> {
         WorldAt::new(self, t_s)

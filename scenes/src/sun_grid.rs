@@ -297,7 +297,7 @@ mod tests {
     fn a_scene_whose_sun_moves_after_the_first_query_still_answers_for_the_new_sun() {
         use crate::{Lighting, Scene, SceneType};
         let mut scene = Scene::generate(SceneType::Campus, Lighting::Day, 1).unwrap();
-        let r = scene.route_m[3];
+        let r = scene.corridor_point_m(-7.5);
         let p = Vec3::new(r.x, r.y, scene.ground_height_m(r.x, r.y, 2.0) + 0.01);
         let _ = scene.occluded_towards_sun(p, 400.0);
         // the sun straight below the ground: every ground point is blocked

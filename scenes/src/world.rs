@@ -265,7 +265,7 @@ mod tests {
         let w = WorldAt::new(&s, 3.0);
         let mut r = crate::rng::stream(7, &[1]);
         use rand::Rng;
-        let p = s.route_m[s.route_m.len() / 2];
+        let p = s.corridor_point_m(0.0);
         let (mut blocked, n) = (0, 2000);
         for _ in 0..n {
             let o = Vec3::new(

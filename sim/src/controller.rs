@@ -114,7 +114,7 @@ impl GaitController {
         let mut stance = [true; 4];
         // stance legs: the desired body with attitude feedback; swing legs: the
         // measured body, so swing feet reach their world targets
-        let err = (target.rotation.inverse() * state.rotation).to_scaled_axis();
+        let err = rotation_error(target.rotation, state.rotation);
         let rate_err = state.rotation.inverse() * state.angvel_radps
             - target.rotation.inverse() * (Vec3::Z * target.yaw_rate_radps);
         let correction = -(err * ATTITUDE_GAIN + rate_err * ATTITUDE_RATE_GAIN_S);
@@ -298,4 +298,14 @@ fn obstacle_top(terrain: &Terrain, a: Vec3, b: Vec3) -> f32 {
         top = top.max(terrain.height_m(p.x, p.y) + FOOT_RADIUS_M);
     }
     top
+}
+
+/// The rotation from `target` to `state` (in `target`'s frame) as a scaled
+/// axis, the short way round: `q` and `-q` are one rotation, and the nominal
+/// attitude's quaternion changes sign where its yaw wraps by a full turn
+/// (at each end of a walk's there-and-back cycle), which read as an error
+/// of a full turn and tipped the robot over.
+pub(crate) fn rotation_error(target: Quat, state: Quat) -> Vec3 {
+    let q = target.inverse() * state;
+    if q.w < 0.0 { -q } else { q }.to_scaled_axis()
 }

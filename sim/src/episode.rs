@@ -446,39 +446,50 @@ mod tests {
     #[test]
     fn long_walks_turn_at_the_route_end_and_keep_moving() {
         let scene = Scene::generate(SceneType::Campus, Lighting::Day, 2).unwrap();
-        // 1.5 m/s for 90 s = 135 m on a 60 m route: there and back with two turns
-        // in place; 1.5 m/s needs a quicker cadence than the default
+        // 1.5 m/s for 100 s on a 60 m route: there and back with two turns
+        // in place (a cycle of 90 s), then on into the next cycle, where the
+        // nominal yaw wraps by a full turn; 1.5 m/s needs a quicker cadence
+        // than the default
         let cfg = EpisodeConfig {
-            duration_s: 90.0,
+            duration_s: 100.0,
             speed_mps: 1.5,
             gait_hz: 3.5,
             ..Default::default()
         };
         let ep = Episode::simulate(&scene, &cfg, 1, 0).unwrap();
         let x = |t: f64| ep.sample_at(t).nominal_position_m.x;
+        // the route runs either way along x
+        let (start, end) = (scene.route_m[0].x, scene.route_m.last().unwrap().x);
+        let way = (end - start).signum();
         // a leg lasts 60 m / 1.5 m/s plus 2 s for speeding up and slowing down
         assert!(
-            (x(0.0) + 30.0).abs() < 0.01,
+            (x(0.0) - start).abs() < 0.01,
             "starts at the route's start: {}",
             x(0.0)
         );
         assert!(
-            (x(42.0) - 30.0).abs() < 0.01,
+            (x(42.0) - end).abs() < 0.01,
             "reaches the end at 42 s: {}",
             x(42.0)
         );
-        assert!((x(44.5) - 30.0).abs() < 0.01, "turns in place");
-        assert!(x(60.0) < x(50.0), "walks back");
-        // the body itself turned round and follows
+        assert!((x(44.5) - end).abs() < 0.01, "turns in place");
+        assert!((x(60.0) - x(50.0)) * way < 0.0, "walks back");
+        assert!((x(98.0) - x(94.0)) * way > 0.0, "and out again");
+        // the body itself turned round and follows, past the cycle's end too
         let fwd = |t: f64| ep.sample_at(t).rotation * glam::Vec3::X;
         assert!(
-            fwd(20.0).x > 0.98 && fwd(60.0).x < -0.98,
-            "{} {}",
+            fwd(20.0).x * way > 0.98 && fwd(60.0).x * way < -0.98 && fwd(98.0).x * way > 0.98,
+            "{} {} {}",
             fwd(20.0),
-            fwd(60.0)
+            fwd(60.0),
+            fwd(98.0)
         );
-        let p = ep.sample_at(60.0);
-        assert!(p.position_m.distance(p.nominal_position_m) < 0.15);
+        for t in [60.0, 95.0, 99.0] {
+            let p = ep.sample_at(t);
+            assert!(p.position_m.distance(p.nominal_position_m) < 0.15, "{t} s");
+            let tilt = p.nominal_rotation.angle_between(p.rotation).to_degrees();
+            assert!(tilt < 6.0, "{tilt} deg off the nominal attitude at {t} s");
+        }
     }
 
     #[test]

@@ -184,7 +184,7 @@ impl Walker<'_> {
                 Vec3::splat(POSITION_BIAS_MAX_M),
             );
             // the slow attitude loop: roll and pitch offsets (body frame) integrate out
-            let tilt = (n.rotation.inverse() * state.rotation).to_scaled_axis();
+            let tilt = crate::controller::rotation_error(n.rotation, state.rotation);
             let tilt = Vec3::new(tilt.x, tilt.y, 0.0);
             // (where the stabiliser is on it holds the attitude itself)
             tilt_bias = (tilt_bias - tilt * TILT_KI * (1.0 - w_stab) * dt as f32).clamp(

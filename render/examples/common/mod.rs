@@ -35,9 +35,7 @@ pub struct BenchPoses {
 }
 
 pub fn bench_poses(scene: &Scene) -> BenchPoses {
-    // a fixed spot on the corridor's centre line (the route's point 3 of
-    // 0..=8 before routes ran either way, off the centre)
-    let p = glam::Vec2::new(-7.5, scene.corridor_centre_y_m);
+    let p = scene.corridor_point_m(-7.5);
     let ground = scene.terrain_height_m(p.x, p.y);
     let yaw = Quat::from_rotation_z(0.4);
     let forward = yaw * Quat::from_mat3(&glam::Mat3::from_cols(Vec3::NEG_Y, Vec3::NEG_Z, Vec3::X));
