@@ -105,6 +105,9 @@ pub mod ids {
     pub const TAILLIGHT: MaterialId = 21;
     pub const SIGN_SHEETING: MaterialId = 22;
     pub const TAILLIGHT_UNLIT: MaterialId = 23;
+    pub const HOOD_RUNNING: MaterialId = 24;
+    pub const TYRE_RUNNING: MaterialId = 25;
+    pub const EXHAUST_RUNNING: MaterialId = 26;
 }
 
 /// ASTM D4956 type III (high-intensity prismatic) white sheeting's minimum
@@ -114,7 +117,7 @@ pub mod ids {
 const SIGN_SHEETING_RETRO_GAIN: f32 = std::f32::consts::PI * 250.0;
 
 /// The material table. Temperatures: [day sun-lit, day shaded, night] in C.
-pub const MATERIALS: [Material; 24] = [
+pub const MATERIALS: [Material; 27] = [
     mat(
         "asphalt",
         [0.08, 0.08, 0.09],
@@ -382,6 +385,42 @@ pub const MATERIALS: [Material; 24] = [
             0.50,
         )
     },
+    // A running car's hot parts (kennel's estimates; RIG.md gives only the
+    // sunlit body, 45-65 C): the bonnet and grille over the engine bay,
+    // warmed from below by the engine and its coolant (about 90 C), the
+    // car paint's optics
+    mat(
+        "hood_running",
+        [0.12, 0.18, 0.45],
+        0.2,
+        0.92,
+        [75.0, 64.0, 56.0],
+        1.5,
+        0.40,
+        0.50,
+    ),
+    // tyres warmed by rolling, 10 K or so above a parked car's
+    mat(
+        "tyre_running",
+        [0.03, 0.03, 0.03],
+        0.8,
+        0.95,
+        [56.0, 44.0, 35.0],
+        1.5,
+        0.05,
+        0.05,
+    ),
+    // the tailpipe: oxidised steel, well over 100 C with the engine warm
+    mat(
+        "exhaust_running",
+        [0.12, 0.11, 0.10],
+        0.5,
+        0.80,
+        [130.0, 122.0, 115.0],
+        2.5,
+        0.30,
+        0.20,
+    ),
 ];
 
 /// The material of an id; panics on an id outside the table (ids come from [`ids`]).
@@ -410,5 +449,17 @@ mod tests {
         assert_eq!(material(ids::SKIN_CLOTH).emissivity, 0.98);
         assert_eq!(material(ids::ASPHALT).emissivity, 0.93);
         assert_eq!(material(ids::LAMP_HEAD).name, "lamp_head");
+        assert_eq!(material(ids::EXHAUST_RUNNING).name, "exhaust_running");
+        // a running car's parts are warmer than its paint and a parked car's tyres
+        for t in [
+            |m: &Material| m.temperature.day_sunlit_c,
+            |m: &Material| m.temperature.day_shaded_c,
+            |m: &Material| m.temperature.night_c,
+        ] {
+            let paint = t(material(ids::CAR_PAINT_RUNNING));
+            assert!(t(material(ids::HOOD_RUNNING)) > paint + 5.0);
+            assert!(t(material(ids::EXHAUST_RUNNING)) > t(material(ids::HOOD_RUNNING)) + 30.0);
+            assert!(t(material(ids::TYRE_RUNNING)) > t(material(ids::TYRE)) + 7.0);
+        }
     }
 }

@@ -64,7 +64,7 @@ impl CarSize {
 /// (their reflex reflectors still return the LiDAR's beam). `base` is the
 /// ground point under its centre.
 pub fn car(m: &mut Mesh, base: Vec3, yaw_rad: f32, paint: MaterialId, size: CarSize, inst: u16) {
-    car_body(m, base, yaw_rad, paint, size, inst);
+    car_body(m, base, yaw_rad, (paint, ids::TYRE), size, inst);
     tail_lamps(m, base, yaw_rad, ids::TAILLIGHT_UNLIT, size, inst);
 }
 
@@ -88,9 +88,16 @@ fn tail_lamps(
     }
 }
 
-/// A car without lamps: body, cabin with glass, four wheels, drawn at
-/// [`CarSize::MODEL`] and scaled to `size` along each axis.
-fn car_body(m: &mut Mesh, base: Vec3, yaw_rad: f32, paint: MaterialId, size: CarSize, inst: u16) {
+/// A car without lamps: body, cabin with glass, four wheels of material
+/// `tyre`, drawn at [`CarSize::MODEL`] and scaled to `size` along each axis.
+fn car_body(
+    m: &mut Mesh,
+    base: Vec3,
+    yaw_rad: f32,
+    (paint, tyre): (MaterialId, MaterialId),
+    size: CarSize,
+    inst: u16,
+) {
     let k = size.scale();
     m.add_box(
         at(base, yaw_rad, Vec3::new(0.0, 0.0, 0.65) * k),
@@ -113,7 +120,7 @@ fn car_body(m: &mut Mesh, base: Vec3, yaw_rad: f32, paint: MaterialId, size: Car
             c + axis,
             0.33 * k.z,
             10,
-            s(Class::Car, ids::TYRE, inst),
+            s(Class::Car, tyre, inst),
         );
     }
 }
@@ -121,8 +128,33 @@ fn car_body(m: &mut Mesh, base: Vec3, yaw_rad: f32, paint: MaterialId, size: Car
 /// A car with its engine running and its lights on: the body warm, head and tail lights
 /// that glow at night.
 pub fn running_car(m: &mut Mesh, base: Vec3, yaw_rad: f32, size: CarSize, inst: u16) {
-    car_body(m, base, yaw_rad, ids::CAR_PAINT_RUNNING, size, inst);
+    let running = (ids::CAR_PAINT_RUNNING, ids::TYRE_RUNNING);
+    car_body(m, base, yaw_rad, running, size, inst);
     let k = size.scale();
+    // the engine bay's bonnet, 1 cm proud of the body's top in front of the
+    // cabin, and its grille between the headlights
+    m.add_box(
+        at(base, yaw_rad, Vec3::new(1.55, 0.0, 1.005) * k),
+        Vec3::new(1.2, 1.7, 0.01) * k,
+        yaw_rad,
+        s(Class::Car, ids::HOOD_RUNNING, inst),
+    );
+    m.add_box(
+        at(base, yaw_rad, Vec3::new(2.16, 0.0, 0.68) * k),
+        Vec3::new(0.04, 0.9, 0.26) * k,
+        yaw_rad,
+        s(Class::Car, ids::HOOD_RUNNING, inst),
+    );
+    // the tailpipe under the rear bumper, along the car
+    let pipe = at(base, yaw_rad, Vec3::new(-2.2, 0.5, 0.25) * k);
+    let along = Quat::from_rotation_z(yaw_rad) * Vec3::X * (0.08 * k.x);
+    m.add_cylinder(
+        pipe - along,
+        pipe + along,
+        0.035 * k.z,
+        8,
+        s(Class::Car, ids::EXHAUST_RUNNING, inst),
+    );
     for dy in [0.62f32, -0.62] {
         m.add_box(
             at(base, yaw_rad, Vec3::new(2.16, dy, 0.75) * k),
