@@ -50,7 +50,9 @@ pub fn imu_from_poses(t_s: &[f64], pos_m: &[Vec3], rot: &[Quat], seed: u64) -> V
         let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
         let dt = (t_s[b] - t_s[a]) as f32;
         let gyro = if dt > 0.0 {
+            // q and -q are one rotation: the short way round
             let dq = rot[a].conjugate() * rot[b];
+            let dq = if dq.w < 0.0 { -dq } else { dq };
             let (axis, angle) = dq.to_axis_angle();
             // body-frame rate, expressed in the frame of sample k (differences are tiny)
             axis * angle / dt
@@ -144,6 +146,29 @@ mod tests {
         let imu = imu_from_poses(&t, &p, &r, 2);
         let mean: f32 = imu.iter().map(|s| s.gyro_radps.z).sum::<f32>() / 200.0;
         assert!((mean - 0.5 - biases(2).0.z).abs() < 0.001, "{mean}");
+    }
+
+    #[test]
+    fn a_quaternions_sign_does_not_change_the_rate() {
+        // q and -q are one attitude: every other sample negated reads the same
+        let t: Vec<f64> = (0..50).map(|k| k as f64 / 200.0).collect();
+        let p = vec![Vec3::ZERO; 50];
+        let r: Vec<Quat> = t
+            .iter()
+            .map(|&t| Quat::from_rotation_z(0.5 * t as f32))
+            .collect();
+        let flipped: Vec<Quat> = r
+            .iter()
+            .enumerate()
+            .map(|(k, &q)| if k % 2 == 1 { -q } else { q })
+            .collect();
+        let (a, b) = (
+            imu_from_poses(&t, &p, &r, 2),
+            imu_from_poses(&t, &p, &flipped, 2),
+        );
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x.gyro_radps - y.gyro_radps).length() < 1e-4, "{x:?} {y:?}");
+        }
     }
 
     #[test]
