@@ -14,8 +14,12 @@ use rayon::prelude::*;
 
 /// NETD, 1 sigma (K): RIG.md 40-50 mK.
 pub const NETD_K: f64 = 0.045;
-/// Fixed-pattern noise, 1 sigma (K), constant per sensor.
-pub const FPN_K: f64 = 0.08;
+/// Fixed-pattern noise, 1 sigma (K), constant per sensor: its per-pixel
+/// part, and a per-column offset, the stripes a microbolometer's column
+/// read-out amplifiers leave after non-uniformity correction (kennel's
+/// estimate of the split; together 78 mK, the 80 of one white pattern before).
+pub const FPN_K: f64 = 0.06;
+pub const FPN_COLUMN_K: f64 = 0.05;
 /// Radiance loss at the image corner from vignetting (fraction).
 pub const VIGNETTING_AT_CORNER: f64 = 0.03;
 
@@ -107,6 +111,9 @@ pub fn thermal_images(
     let (samples, origin, width) = (&g.samples, g.origin_world_m, g.width);
     let around = SkyRadiance::new(table, l);
     let (w, h) = (g.width as f64, g.height as f64);
+    let column_offset_k: Vec<f64> = (0..width as usize)
+        .map(|x| FPN_COLUMN_K * hash_normal3_fast(column_noise_key(sensor_seed, x))[2] as f64)
+        .collect();
     let raw_k: Vec<f64> = samples
         .par_iter()
         .enumerate()
@@ -130,6 +137,7 @@ pub fn thermal_images(
             let t = table.brightness_temperature_k(radiance * vignette);
             t + NETD_K * hash_normal3_fast(pixel_noise_key(frame_key, i))[0] as f64
                 + FPN_K * hash_normal3_fast(pixel_noise_key(sensor_seed, i))[1] as f64
+                + column_offset_k[i % width as usize]
         })
         .collect();
     let raw_ck = raw_k
@@ -147,6 +155,13 @@ pub fn thermal_images(
 #[inline]
 pub(crate) fn pixel_noise_key(key: u64, pixel: usize) -> u64 {
     key ^ (pixel as u64) << 8
+}
+
+/// The noise key of column `x`'s fixed-pattern offset under the sensor's
+/// seed: the top bit set, which no pixel key has (their pixel bits are 8..28).
+#[inline]
+fn column_noise_key(sensor_seed: u64, x: usize) -> u64 {
+    sensor_seed ^ (1 << 63) ^ (x as u64) << 8
 }
 
 /// Bin width of the AGC histogram (K).
@@ -267,6 +282,55 @@ mod tests {
             eps * table.radiance(t_s) + (1.0 - eps) * (f * around.air + (1.0 - f) * wall_sky);
         let got = at_sensor_radiance(&table, &l, &wall, Vec3::ZERO);
         assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
+    }
+
+    #[test]
+    fn the_fixed_pattern_has_column_stripes_of_their_stated_size() {
+        // a uniform wall over the whole 640 x 512 image: neighbouring
+        // columns' means differ by the stripes (sigma FPN_COLUMN_K, times
+        // sqrt 2 for a difference) and hardly by the vignetting or the
+        // per-pixel noise (78 mK / sqrt 512 = 3 mK per column mean)
+        let (w, h) = (640usize, 512usize);
+        let l = SceneLighting::new(Lighting::Day, 0.0);
+        let wall = sample(ids::PLASTER, -Vec3::X);
+        let g = crate::gbuffer::GBuffer {
+            width: w as u32,
+            height: h as u32,
+            origin_world_m: Vec3::ZERO,
+            samples: vec![wall; w * h],
+        };
+        let table = RadianceTable::default();
+        let none = crate::antialias::EdgeSamples::none();
+        let column_means = |sensor_seed: u64, frame_key: u64| -> Vec<f64> {
+            let im = thermal_images(&table, &l, &g, &none, sensor_seed, frame_key);
+            (0..w)
+                .map(|x| {
+                    (0..h)
+                        .map(|y| im.raw_ck[y * w + x] as f64 * 0.01)
+                        .sum::<f64>()
+                        / h as f64
+                })
+                .collect()
+        };
+        let stripes = |m: &[f64]| -> Vec<f64> { m.windows(2).map(|p| p[1] - p[0]).collect() };
+        let sd = |v: &[f64]| {
+            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+        };
+        let (a, b) = (column_means(7, 1), column_means(7, 2));
+        // 639 differences: the sigma estimate's own error is about 3 %
+        let sigma = sd(&stripes(&a)) / 2f64.sqrt();
+        assert!((0.044..0.056).contains(&sigma), "column sigma {sigma} K");
+        // fixed: another frame keeps the stripes, another sensor has others
+        let (da, db) = (stripes(&a), stripes(&b));
+        let dc = stripes(&column_means(8, 1));
+        let corr = |x: &[f64], y: &[f64]| {
+            let dot: f64 = x.iter().zip(y).map(|(p, q)| p * q).sum();
+            dot / (x.iter().map(|p| p * p).sum::<f64>() * y.iter().map(|q| q * q).sum::<f64>())
+                .sqrt()
+        };
+        assert!(corr(&da, &db) > 0.95, "{}", corr(&da, &db));
+        assert!(corr(&da, &dc).abs() < 0.15, "{}", corr(&da, &dc));
     }
 
     #[test]
