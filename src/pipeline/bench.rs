@@ -68,7 +68,7 @@ pub fn bench(config: Option<PathBuf>, frames: u32) -> Result<serde_json::Value> 
         "frames_per_s": frames_per_s,
         "host_reference_ms": {"before": median(reference_before), "after": median(reference_after)},
         "frame_ms_per_reference_ms": 1e3 / frames_per_s / reference,
-        "host_reference_note": "host_reference_ms: median wall time of a fixed workload (float arithmetic and random gathers on every thread, src/pipeline/host_reference.rs) run before and after the frames; frame_ms_per_reference_ms: a frame's wall time over the reference's median, which compares builds across the host's speed phases",
+        "host_reference_note": "host_reference_ms: median wall time of a fixed workload (float arithmetic and random gathers on every thread, src/pipeline/host_reference.rs) run before and after the frames; frame_ms_per_reference_ms: a frame's wall time over the reference's median. The reference tells the host's speed phase (slower runs: a slower host) but its ratio to the frame time is not stable across phases, so compare builds by alternating runs",
         "frames_per_s_with_setup": n / wall_s,
         "frames_per_s_note": "frames_per_s: the frames over the sequence's wall time (scene, walk, every frame, its files), which is what a long run sustains; frames_per_s_with_setup adds the one-off setup (sensor lookup tables, wgpu device) of this short run",
     });

@@ -1,9 +1,11 @@
 //! A fixed reference workload that `kennel bench` times beside the
-//! pipeline, so that its figures can be compared across runs of a host
-//! whose speed drifts (this project's 2-core host has run the same build
-//! at 1.2 and at 2.7 frames/s on different days): the pipeline's cost in
-//! units of the reference's time changes with the code, not with the host's
-//! phase.
+//! pipeline, to tell the phase of a host whose speed drifts (this
+//! project's 2-core host has run the same build at 1.2 and at 2.7 frames/s
+//! on different days). It tells the phase but does not take it out: on
+//! 2026-12-24 it ran 31-34 ms a run while the bench ran 2.5-2.85 frames/s,
+//! and 47-79 ms when the bench ran 2.0, so a frame's time in its units
+//! went from 11.1-11.5 to 6.2-10.0 (docs/PERFORMANCE.md). Builds are
+//! compared by alternating runs.
 //!
 //! The workload is what the renderer's inner loops are made of: dependent
 //! float arithmetic with a square root and a division, and gathers at
