@@ -128,6 +128,21 @@ impl Scene {
         Vec2::new(x_m, self.corridor_centre_y_m)
     }
 
+    /// The horizontal distance (m) from `p_m` (world x, y) to the nearest
+    /// actor's origin at `t_s`, on flat ground; infinite without actors.
+    pub fn nearest_actor_m(&self, p_m: Vec2, t_s: f64) -> f32 {
+        self.actors
+            .iter()
+            .map(|a| {
+                a.placement(t_s, &|_, _| 0.0)
+                    .0
+                    .translation
+                    .truncate()
+                    .distance(p_m)
+            })
+            .fold(f32::INFINITY, f32::min)
+    }
+
     /// The world at time `t_s`: static geometry plus the actors placed at t.
     pub fn at(&self, t_s: f64) -> WorldAt<'_> {
         WorldAt::new(self, t_s)

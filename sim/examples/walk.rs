@@ -37,14 +37,8 @@ fn main() {
                 farthest_off_m = farthest_off_m.max((p.position_m.y - route_y).abs());
                 let centre_off_m = (p.position_m.y - scene.corridor_centre_y_m).abs();
                 nearest_edge_m = nearest_edge_m.min(scene.corridor_half_width_m - centre_off_m);
-                for a in &scene.actors {
-                    let (pose, _) = a.placement(p.t_s, &|_, _| 0.0);
-                    let d = pose
-                        .translation
-                        .truncate()
-                        .distance(p.position_m.truncate());
-                    nearest_actor_m = nearest_actor_m.min(d);
-                }
+                let d = scene.nearest_actor_m(p.position_m.truncate(), p.t_s);
+                nearest_actor_m = nearest_actor_m.min(d);
             }
         }
         println!(

@@ -332,14 +332,8 @@ mod tests {
                 assert!(off < 0.1, "{t}: {off} m off the route");
                 let edge = scene.corridor_half_width_m - (p.position_m.y - centre_y).abs();
                 assert!(edge > 0.4, "{t}: {edge} m from the corridor's edge");
-                for a in &scene.actors {
-                    let (pose, _) = a.placement(p.t_s, &|_, _| 0.0);
-                    let d = pose
-                        .translation
-                        .truncate()
-                        .distance(p.position_m.truncate());
-                    assert!(d > 0.6, "{t}: within {d} m of an actor at {} s", p.t_s);
-                }
+                let d = scene.nearest_actor_m(p.position_m.truncate(), p.t_s);
+                assert!(d > 0.6, "{t}: within {d} m of an actor at {} s", p.t_s);
             }
         }
     }
