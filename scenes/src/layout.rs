@@ -81,6 +81,12 @@ impl Ctx<'_> {
     fn ground(&self, x: f32, y: f32) -> Vec3 {
         Vec3::new(x, y, self.h(x, y))
     }
+    /// The terrain height as a function that borrows nothing of the
+    /// context, for objects that stand on the ground at several places.
+    fn ground_z(&self) -> impl Fn(f32, f32) -> f32 + Copy {
+        let (t, phases) = (self.t, self.phases);
+        move |x, y| terrain_height_m(t, phases, x, y)
+    }
     fn inst(&mut self) -> u16 {
         self.next_instance += 1;
         self.next_instance
@@ -617,6 +623,7 @@ fn campus(c: &mut Ctx) {
 }
 
 fn residential(c: &mut Ctx) {
+    let ground_z = c.ground_z();
     c.ground_tiles(|_, y| {
         if y.abs() < 3.5 {
             (Class::DriveableSurface, ids::ASPHALT)
@@ -667,6 +674,7 @@ fn residential(c: &mut Ctx) {
                     0.0,
                     ids::WOOD,
                     i,
+                    &ground_z,
                 );
             }
             let i = c.inst();
@@ -704,6 +712,7 @@ fn residential(c: &mut Ctx) {
 }
 
 fn green_space(c: &mut Ctx) {
+    let ground_z = c.ground_z();
     c.ground_tiles(|_, y| {
         if y.abs() < 1.6 {
             (Class::Sidewalk, ids::CONCRETE)
@@ -755,7 +764,7 @@ fn green_space(c: &mut Ctx) {
     o::sign(&mut c.mesh, g, 0.0, i);
     let i = c.inst();
     let g = c.ground(20.0, -6.0);
-    o::fence(&mut c.mesh, g, 12.0, 0.0, ids::METAL_POLE, i);
+    o::fence(&mut c.mesh, g, 12.0, 0.0, ids::METAL_POLE, i, &ground_z);
     // moving: walkers beside the path, a cyclist further out
     c.walker(-30.0, 30.0, 2.0, 0.0);
     c.walker(-35.0, 25.0, -2.1, 0.0);
@@ -767,6 +776,7 @@ fn green_space(c: &mut Ctx) {
 }
 
 fn rural(c: &mut Ctx) {
+    let ground_z = c.ground_z();
     c.ground_tiles(|x, y| {
         if y.abs() < 2.0 {
             (Class::DriveableSurface, ids::SOIL)
@@ -782,7 +792,7 @@ fn rural(c: &mut Ctx) {
             let g = c.ground(x, side * 3.2);
             // 9.9 m fences every 10 m: neighbours' end posts side by side,
             // not one inside the other (two instances on one box)
-            o::fence(&mut c.mesh, g, 9.9, 0.0, ids::WOOD, i);
+            o::fence(&mut c.mesh, g, 9.9, 0.0, ids::WOOD, i, &ground_z);
         });
     }
     for k in 0..3 {
@@ -825,6 +835,7 @@ fn rural(c: &mut Ctx) {
 }
 
 fn forest(c: &mut Ctx) {
+    let ground_z = c.ground_z();
     c.ground_tiles(|_, _| (Class::Terrain, ids::SOIL));
     let i = c.inst();
     let g = c.ground(5.0, 2.6);
@@ -834,7 +845,7 @@ fn forest(c: &mut Ctx) {
     o::sign(&mut c.mesh, g, 0.0, i);
     let i = c.inst();
     let g = c.ground(15.0, -2.8);
-    o::fence(&mut c.mesh, g, 8.0, 0.0, ids::WOOD, i);
+    o::fence(&mut c.mesh, g, 8.0, 0.0, ids::WOOD, i, &ground_z);
     let i = c.inst();
     let g = c.ground(-5.0, 3.2);
     let h = c.person_height();

@@ -344,7 +344,14 @@ pub fn building(
     }
 }
 
-/// A fence along the local x axis: posts and two rails.
+/// Depth (m) a fence post stands in the ground.
+const POST_FOOTING_M: f32 = 0.1;
+
+/// A fence along its local x, centred on `base` (only its x, y are used):
+/// posts every 2 m or less, each standing on the ground `ground_z(x, y)` at
+/// its own place ([`POST_FOOTING_M`] deep), and two rails from post to post,
+/// pitched with the ground between them (a level fence sank up to 0.55 m
+/// into the rural relief at one end).
 pub fn fence(
     m: &mut Mesh,
     base: Vec3,
@@ -352,25 +359,37 @@ pub fn fence(
     yaw_rad: f32,
     material: MaterialId,
     inst: u16,
+    ground_z: &dyn Fn(f32, f32) -> f32,
 ) {
     let sf = s(Class::Barrier, material, inst);
     let n = (length_m / 2.0).ceil().max(1.0) as i32;
-    for i in 0..=n {
-        let x = -length_m * 0.5 + i as f32 * length_m / n as f32;
+    let post_x = |i: i32| -length_m * 0.5 + i as f32 * length_m / n as f32;
+    let on_ground = |x: f32| {
+        let p = at(base, yaw_rad, Vec3::new(x, 0.0, 0.0));
+        Vec3::new(p.x, p.y, ground_z(p.x, p.y))
+    };
+    let posts: Vec<Vec3> = (0..=n).map(|i| on_ground(post_x(i))).collect();
+    let post_h = 1.1 + POST_FOOTING_M;
+    for p in &posts {
         m.add_box(
-            at(base, yaw_rad, Vec3::new(x, 0.0, 0.55)),
-            Vec3::new(0.1, 0.1, 1.1),
+            *p + Vec3::Z * (post_h * 0.5 - POST_FOOTING_M),
+            Vec3::new(0.1, 0.1, post_h),
             yaw_rad,
             sf,
         );
     }
-    for z in [0.45, 0.95] {
-        m.add_box(
-            at(base, yaw_rad, Vec3::new(0.0, 0.0, z)),
-            Vec3::new(length_m, 0.05, 0.08),
-            yaw_rad,
-            sf,
-        );
+    for pair in posts.windows(2) {
+        // from post to post, pitched with the ground between them
+        let d = pair[1] - pair[0];
+        let pitch = d.z.atan2(d.truncate().length());
+        let rot = Quat::from_rotation_z(yaw_rad) * Quat::from_rotation_y(-pitch);
+        let mid = (pair[0] + pair[1]) * 0.5;
+        // its ends 3 cm short of the posts' centres, inside the posts: the
+        // next rail's end face is not on the same plane
+        let length = d.length() - 0.06;
+        for z in [0.45, 0.95] {
+            m.add_oriented_box(mid + Vec3::Z * z, Vec3::new(length, 0.05, 0.08), rot, sf);
+        }
     }
 }
 
@@ -532,6 +551,61 @@ mod tests {
             .fold((f32::MAX, f32::MIN), |(lo, hi), p| {
                 (lo.min(p.z), hi.max(p.z))
             })
+    }
+
+    #[test]
+    fn a_fence_on_a_slope_stands_in_the_ground_post_by_post() {
+        // a 10 % slope along x: each post's foot 0.1 m below the ground at
+        // its own place, its top 1.1 m above
+        let ground = |x: f32, _y: f32| 0.1 * x + 2.0;
+        let mut m = Mesh::default();
+        fence(
+            &mut m,
+            Vec3::new(4.0, 1.0, 0.0),
+            9.9,
+            0.0,
+            ids::WOOD,
+            3,
+            &ground,
+        );
+        let boxes: Vec<(f32, f32, f32)> = m
+            .vertices_m
+            .chunks(24)
+            .map(|b| {
+                let (lo, hi) = z_span(&Mesh {
+                    vertices_m: b.to_vec(),
+                    ..Mesh::default()
+                });
+                let x = b.iter().map(|p| p.x).sum::<f32>() / b.len() as f32;
+                (x, lo, hi)
+            })
+            .collect();
+        // 6 posts (9.9 m in 5 gaps) and two rails per gap
+        assert_eq!(boxes.len(), 6 + 10);
+        for &(x, lo, hi) in &boxes[..6] {
+            approx::assert_abs_diff_eq!(lo, ground(x, 0.0) - 0.1, epsilon = 1e-4);
+            approx::assert_abs_diff_eq!(hi, ground(x, 0.0) + 1.1, epsilon = 1e-4);
+        }
+        // each rail's centre 0.45 or 0.95 m above the ground midway between
+        // its posts, and it climbs with the slope (0.198 m over its 1.98 m)
+        for rail in m.vertices_m[6 * 24..].chunks(24) {
+            let c = rail.iter().sum::<Vec3>() / 24.0;
+            let above = c.z - ground(c.x, 0.0);
+            assert!(
+                (above - 0.45).abs() < 1e-4 || (above - 0.95).abs() < 1e-4,
+                "{c}"
+            );
+            // the slope of z on x over its corners (the box is symmetric)
+            let cov: f32 = rail.iter().map(|p| (p.x - c.x) * (p.z - c.z)).sum();
+            let var: f32 = rail.iter().map(|p| (p.x - c.x).powi(2)).sum();
+            approx::assert_abs_diff_eq!(cov / var, 0.1, epsilon = 0.005);
+        }
+        // on flat ground: from the footing to the posts' tops
+        let mut flat = Mesh::default();
+        fence(&mut flat, Vec3::ZERO, 8.0, 0.0, ids::WOOD, 3, &|_, _| 0.0);
+        let (lo, hi) = z_span(&flat);
+        approx::assert_abs_diff_eq!(lo, -0.1, epsilon = 1e-6);
+        approx::assert_abs_diff_eq!(hi, 1.1, epsilon = 1e-6);
     }
 
     #[test]

@@ -515,6 +515,30 @@ mod tests {
     }
 
     #[test]
+    fn barriers_stand_in_the_relief_not_sunk_into_it() {
+        // fence posts stand on the ground at their own places, 0.1 m deep
+        // (level fences had sunk up to 0.55 m into the rural relief)
+        for t in [SceneType::Rural, SceneType::Forest, SceneType::GreenSpace] {
+            for seed in 0..3 {
+                let s = Scene::generate(t, Lighting::Day, seed).unwrap();
+                let mut barriers = 0;
+                for (tri, surface) in s.mesh.triangles.iter().zip(&s.mesh.surfaces) {
+                    if surface.class != Class::Barrier {
+                        continue;
+                    }
+                    barriers += 1;
+                    for &v in tri {
+                        let p = s.mesh.vertices_m[v as usize];
+                        let depth = s.terrain_height_m(p.x, p.y) - p.z;
+                        assert!(depth < 0.13, "{t} seed {seed}: {p} is {depth} m deep");
+                    }
+                }
+                assert!(barriers > 0 || t == SceneType::Forest, "{t}: no barriers");
+            }
+        }
+    }
+
+    #[test]
     fn ray_hits_ground_at_exact_range() {
         let s = Scene::generate(SceneType::UrbanStreet, Lighting::Day, 1).unwrap();
         // the road is flat at z = 0 between the sidewalks: straight down from
