@@ -420,10 +420,12 @@ fn urban_street(c: &mut Ctx) {
         let side = if c.rng.random_bool(0.5) { 1.0 } else { -1.0 };
         let i = c.inst();
         let paint = car_paint(c.rng);
-        // keep the spot of the car that parks during the sequence free
-        // (8 m either way: the parking car swings in over the last 6 m,
-        // and a parked car is up to 5 m long)
-        if side < 0.0 && (PARKING_SPOT_X_M - 8.0..PARKING_SPOT_X_M + 8.0).contains(&x) {
+        // keep the spot of the car that parks during the sequence free: 8 m
+        // ahead, 11 m behind (it swings in over the last 6 m, its rear
+        // corner reaching the parked row 7 m short of the spot, and a
+        // parked car is up to 5 m long; with 8 m behind, one scene in 200
+        // had the swing pass 5-20 cm into the car parked there)
+        if side < 0.0 && (PARKING_SPOT_X_M - 11.0..PARKING_SPOT_X_M + 8.0).contains(&x) {
             return;
         }
         let size = o::CarSize::draw(c.rng);

@@ -539,6 +539,46 @@ mod tests {
     }
 
     #[test]
+    fn the_parking_car_swings_in_clear_of_the_parked_cars() {
+        // the urban street's car that parks during the sequence: over its
+        // whole drive no vertex of it enters a parked car's box (the parked
+        // cars stand along x, so their boxes are their vertices' bounds)
+        for seed in 0..100 {
+            let s = Scene::generate(SceneType::UrbanStreet, Lighting::Day, seed).unwrap();
+            let mut parked: std::collections::BTreeMap<u16, (Vec3, Vec3)> = Default::default();
+            for (tri, surface) in s.mesh.triangles.iter().zip(&s.mesh.surfaces) {
+                if surface.class == Class::Car {
+                    let b = parked
+                        .entry(surface.instance)
+                        .or_insert((Vec3::INFINITY, Vec3::NEG_INFINITY));
+                    for &v in tri {
+                        let p = s.mesh.vertices_m[v as usize];
+                        *b = (b.0.min(p), b.1.max(p));
+                    }
+                }
+            }
+            let Some(car) = s.actors.iter().find(|a| {
+                a.kind == "car" && matches!(a.trajectory, crate::actors::Trajectory::Keys(_))
+            }) else {
+                panic!("seed {seed}: no parking car");
+            };
+            let mesh = &car.poses[0].0;
+            for k in 0..=400 {
+                let t = k as f64 * 0.1;
+                let (pose, _) = car.placement(t, &|x, y| s.terrain_height_m(x, y));
+                for v in &mesh.vertices_m {
+                    let p = pose.transform_point3(*v);
+                    for (inst, (lo, hi)) in &parked {
+                        let inside = p.cmpgt(*lo + Vec3::splat(0.01)).all()
+                            && p.cmplt(*hi - Vec3::splat(0.01)).all();
+                        assert!(!inside, "seed {seed}: at {t} s the parking car is inside parked car {inst} at {p}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
     fn ray_hits_ground_at_exact_range() {
         let s = Scene::generate(SceneType::UrbanStreet, Lighting::Day, 1).unwrap();
         // the road is flat at z = 0 between the sidewalks: straight down from
