@@ -118,10 +118,8 @@ pub fn thermal_images(
         .par_iter()
         .enumerate()
         .map(|(i, s)| {
-            let (u, v) = (
-                (i % width as usize) as f64 + 0.5,
-                (i / width as usize) as f64 + 0.5,
-            );
+            let (x, y) = (i % width as usize, i / width as usize);
+            let (u, v) = (x as f64 + 0.5, y as f64 + 0.5);
             let r2 = ((u - w * 0.5) / (w * 0.5)).powi(2) * 0.5
                 + ((v - h * 0.5) / (h * 0.5)).powi(2) * 0.5;
             let vignette = 1.0 - VIGNETTING_AT_CORNER * r2;
@@ -137,7 +135,7 @@ pub fn thermal_images(
             let t = table.brightness_temperature_k(radiance * vignette);
             t + NETD_K * hash_normal3_fast(pixel_noise_key(frame_key, i))[0] as f64
                 + FPN_K * hash_normal3_fast(pixel_noise_key(sensor_seed, i))[1] as f64
-                + column_offset_k[i % width as usize]
+                + column_offset_k[x]
         })
         .collect();
     let raw_ck = raw_k
