@@ -2,10 +2,10 @@
 //! journals once every sequence is complete (after one run, or after all shards).
 
 use super::atomic::{sha256_hex, write_atomic, FileRecord};
+use super::csv_table::CsvTable;
 use super::infos::{info_document, timestamp_us, to_pickle};
 use super::journal::read_records;
 use super::layout::{frame_file, sequence_files, CONFIG_TOML, DATASET_JSON, INFO_FILES, MANIFEST};
-use super::tables::parse_csv;
 use crate::config::Config;
 use crate::pipeline::frame::{frame_paths, FRAME_PERIOD_S};
 use anyhow::{bail, Context, Result};
@@ -149,10 +149,7 @@ fn wxyz(q: Quat) -> Value {
 fn sequence_infos(out: &Path, cfg: &Config, i: u32) -> Result<Vec<Value>> {
     let seq = cfg.sequence_name(i);
     let dir = out.join("sequences").join(&seq);
-    let poses_text = std::fs::read_to_string(dir.join("poses.csv"))
-        .with_context(|| format!("cannot read {}", dir.join("poses.csv").display()))?;
-    let (_, rows) = parse_csv(&poses_text)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.join("poses.csv").display()))?;
+    let rows = CsvTable::read(&dir.join("poses.csv"))?.rows;
     let calib: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("calib/calib.json"))?)?;
     let v3 = |v: &Value| -> Vec3 {
@@ -171,12 +168,7 @@ fn sequence_infos(out: &Path, cfg: &Config, i: u32) -> Result<Vec<Value>> {
     let latency = cfg.rig.camera_latency_s;
     // the base's pose at the cameras' capture time, where that is not the frame time
     let trace = if latency != 0.0 {
-        let path = dir.join("trace.csv");
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        parse_csv(&text)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?
-            .1
+        CsvTable::read(&dir.join("trace.csv"))?.rows
     } else {
         Vec::new()
     };

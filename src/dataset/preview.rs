@@ -3,10 +3,10 @@
 //! the class legend, and the sequence's jitter trace (its attitude without
 //! jitter.csv). Real data works too: a panel whose file is absent says so.
 
+use super::csv_table::CsvTable;
 use super::draw::{draw_label, draw_text, fill_rect};
 use super::layout::frame_file;
 use super::stokes::{aolp, cell_stokes, dolp};
-use super::tables::parse_csv;
 use crate::train::dataset::Dataset;
 use anyhow::{bail, Context, Result};
 use image::{imageops, Rgb, RgbImage};
@@ -144,12 +144,11 @@ fn motion_plot(seq_dir: &Path, frame: u32, w: u32, h: u32) -> Result<RgbImage> {
             "attitude (no jitter.csv)",
         )
     };
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let (header, rows) =
-        parse_csv(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let table = CsvTable::read(&path)?;
+    let rows = &table.rows;
     let col = |name: &str| {
-        header
+        table
+            .header
             .iter()
             .position(|h| h == name)
             .with_context(|| format!("{}: no column {name}", path.display()))
@@ -279,27 +278,16 @@ pub fn preview(out: &Path, sequence: Option<&str>, frame: u32, png: &Path) -> Re
     let erp = or_absent(load_rgb(&f("pal_erp", ext)), "ERP strip");
     paste(&mut canvas, &erp, 0, y1, W, 256, "PAL ERP strip");
     let y2 = y1 + 256;
-    let tiles = polar_tiles(&f("polar", "png")).map_err(|e| format!("{e:#}"));
-    let tile = |k: usize| {
-        or_absent(
-            tiles
-                .clone()
-                .map(|t| t[k].clone())
-                .map_err(anyhow::Error::msg),
-            "polarization image",
-        )
+    let [s0, dolp, aolp] = match polar_tiles(&f("polar", "png")) {
+        Ok(tiles) => tiles,
+        Err(e) => {
+            let absent = or_absent(Err(e), "polarization image");
+            [absent.clone(), absent.clone(), absent]
+        }
     };
-    paste(
-        &mut canvas,
-        &tile(0),
-        0,
-        y2,
-        612,
-        512,
-        "polar S0 (gamma 2.2)",
-    );
-    paste(&mut canvas, &tile(1), 616, y2, 612, 512, "DoLP 0-1");
-    paste(&mut canvas, &tile(2), 1232, y2, 612, 512, "AoLP (hue)");
+    paste(&mut canvas, &s0, 0, y2, 612, 512, "polar S0 (gamma 2.2)");
+    paste(&mut canvas, &dolp, 616, y2, 612, 512, "DoLP 0-1");
+    paste(&mut canvas, &aolp, 1232, y2, 612, 512, "AoLP (hue)");
     let y3 = y2 + 512;
     let lidar = or_absent(lidar_bev(&f("lidar", "bin"), 512), "LiDAR sweep");
     paste(&mut canvas, &lidar, 0, y3, 512, 512, "LiDAR BEV 51.2 m");

@@ -27,16 +27,17 @@ pub fn build_id() -> Result<&'static str> {
 }
 
 /// Records `build` as the OUT's build, or checks that OUT was started by
-/// it. An OUT whose every frame is complete (`complete`: the run will write
-/// no frame, only the dataset's shared files) takes any build. The first
+/// it. An OUT whose every frame is complete (`complete()`, asked only when
+/// the builds differ: the run will write no frame, only the dataset's
+/// shared files) takes any build. The first
 /// writer wins: the file is created exclusively, and a second shard starting
 /// at the same time reads the first one's.
-pub fn check_or_record(out: &Path, build: &str, complete: bool) -> Result<()> {
+pub fn check_or_record(out: &Path, build: &str, complete: &dyn Fn() -> bool) -> Result<()> {
     let file = out.join(BUILD_FILE);
     match std::fs::read_to_string(&file) {
         Ok(old) if old.trim() == build => Ok(()),
         Ok(old) => {
-            if complete {
+            if complete() {
                 return Ok(());
             }
             bail!(
@@ -93,20 +94,22 @@ mod tests {
     fn an_unfinished_out_takes_only_its_own_build() {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path();
-        check_or_record(out, "aaaa", false).unwrap();
+        check_or_record(out, "aaaa", &|| false).unwrap();
         assert_eq!(
             std::fs::read_to_string(out.join(BUILD_FILE)).unwrap(),
             "aaaa"
         );
-        check_or_record(out, "aaaa", false).unwrap();
-        let e = check_or_record(out, "bbbb", false).unwrap_err().to_string();
+        check_or_record(out, "aaaa", &|| false).unwrap();
+        let e = check_or_record(out, "bbbb", &|| false)
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("another kennel build") && e.contains("aaaa"),
             "{e}"
         );
         assert_eq!(e.lines().count(), 1, "{e}");
         // every frame complete: the run writes none, any build may look
-        check_or_record(out, "bbbb", true).unwrap();
+        check_or_record(out, "bbbb", &|| true).unwrap();
         assert_eq!(
             std::fs::read_to_string(out.join(BUILD_FILE)).unwrap(),
             "aaaa"
@@ -117,7 +120,7 @@ mod tests {
         let results: Vec<bool> = std::thread::scope(|s| {
             let hs: Vec<_> = ["cccc", "dddd"]
                 .into_iter()
-                .map(|b| s.spawn(move || check_or_record(path, b, false).is_ok()))
+                .map(|b| s.spawn(move || check_or_record(path, b, &|| false).is_ok()))
                 .collect();
             hs.into_iter().map(|h| h.join().unwrap()).collect()
         });

@@ -130,8 +130,8 @@ fn prepare_out(out: &Path, cfg_toml: &str, dataset_json_text: &str, cfg: &Config
     std::fs::create_dir_all(out.join(STATE_DIR))
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
     // every frame complete: this run writes none (a resume of a finished OUT)
-    let complete = existing.exists() && index::all_complete(out, cfg);
-    super::build_id::check_or_record(out, super::build_id::build_id()?, complete)
+    let complete = || existing.exists() && index::all_complete(out, cfg);
+    super::build_id::check_or_record(out, super::build_id::build_id()?, &complete)
 }
 
 /// dataset.json: version, effective config, seed, classes, grid, sensors, sequences.
