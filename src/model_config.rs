@@ -49,8 +49,9 @@ pub struct TrainConfig {
     /// Image scale relative to the sensor resolution (1 = full, 0.125 = 1/8).
     pub image_scale: f64,
     /// A seeded mirror of each sample about the LiDAR's x-z plane (images
-    /// flipped left-right, LiDAR points and labels y -> -y) and a brightness
-    /// gain in 0.8..1.2; needs a dataset with lidar_mount_yaw_deg = 0.
+    /// flipped left-right, LiDAR points and labels y -> -y, the image
+    /// features splatted exactly: `src/train/preprocess.rs`) and a brightness
+    /// gain in 0.8..1.2.
     pub augment: bool,
     pub seed: u64,
     /// "keyframes" (default) or "all" (see [`TrainFrames`]).

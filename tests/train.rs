@@ -355,38 +355,26 @@ fn a_resumed_run_equals_an_uninterrupted_one() {
         &train_with(&data, &model, &b, 6, &["--init".as_ref(), init.as_os_str()]),
         "holds a run to resume",
     );
-    // a dataset whose forward cameras do not look along LiDAR +x refuses the
-    // mirror augmentation; labels in the gravity frame are refused
+    // labels in the gravity frame are refused (the mirror augmentation is
+    // exact for any LiDAR mount yaw: the model splats mirrored features
+    // along their own rays)
     let doc = json(&data.join("dataset.json"));
     let seq = doc["sequences"][0]["name"].as_str().unwrap();
-    for (key, value, needle) in [
-        (
-            "lidar_mount_yaw_deg",
-            serde_json::json!(90.0),
-            "augment = true mirrors",
-        ),
-        (
-            "grid_frame",
-            serde_json::json!("gravity"),
-            "labels are in the gravity frame",
-        ),
-    ] {
-        let other = d.join(format!("with-{key}"));
-        let calib = other.join(format!("sequences/{seq}/calib"));
-        std::fs::create_dir_all(&calib).unwrap();
-        std::fs::copy(
-            data.join(format!("sequences/{seq}/calib/calib.json")),
-            calib.join("calib.json"),
-        )
-        .unwrap();
-        let mut doc = doc.clone();
-        doc[key] = value;
-        std::fs::write(other.join("dataset.json"), doc.to_string()).unwrap();
-        fails_with(
-            &train(&other, &model, &d.join(format!("run-{key}")), 1),
-            needle,
-        );
-    }
+    let other = d.join("with-grid_frame");
+    let calib = other.join(format!("sequences/{seq}/calib"));
+    std::fs::create_dir_all(&calib).unwrap();
+    std::fs::copy(
+        data.join(format!("sequences/{seq}/calib/calib.json")),
+        calib.join("calib.json"),
+    )
+    .unwrap();
+    let mut doc = doc.clone();
+    doc["grid_frame"] = serde_json::json!("gravity");
+    std::fs::write(other.join("dataset.json"), doc.to_string()).unwrap();
+    fails_with(
+        &train(&other, &model, &d.join("run-grid_frame"), 1),
+        "labels are in the gravity frame",
+    );
 }
 
 #[test]

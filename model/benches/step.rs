@@ -37,6 +37,7 @@ fn step(c: &mut Criterion) {
                     Inputs {
                         images: vec![image.clone()],
                         lidar: Some(lidar.clone()),
+                        mirrored: Vec::new(),
                     },
                     &splats,
                 );
@@ -57,6 +58,7 @@ fn step(c: &mut Criterion) {
                     Inputs {
                         images: vec![image.clone()],
                         lidar: Some(lidar.clone()),
+                        mirrored: Vec::new(),
                     },
                     &splats,
                 );

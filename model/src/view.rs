@@ -110,7 +110,49 @@ impl LiftSplatConfig {
     }
 }
 
+/// `x` (B, ...) with each sample b for which `mirrored[b]` is true flipped
+/// along `dim` (samples past `mirrored`'s end are not).
+pub fn flip_samples(x: Tensor<4>, mirrored: &[bool], dim: usize) -> Tensor<4> {
+    let b = x.dims()[0];
+    let flipped = |i: usize| mirrored.get(i).copied().unwrap_or(false);
+    if !(0..b).any(flipped) {
+        return x;
+    }
+    let parts: Vec<Tensor<4>> = (0..b)
+        .map(|i| {
+            let s = x.clone().narrow(0, i, 1);
+            if flipped(i) {
+                s.flip([dim])
+            } else {
+                s
+            }
+        })
+        .collect();
+    Tensor::cat(parts, 0)
+}
+
 impl LiftSplat {
+    /// [`LiftSplat::forward`] of a batch in which the samples marked in
+    /// `mirrored` show the scene mirrored about the LiDAR's x-z plane
+    /// (y -> -y): their images flipped left-right, their points and labels
+    /// mirrored. The image of a mirrored scene is the flipped image only for
+    /// a camera on that plane looking along it; for the real rig (the PAL's
+    /// 0.9 deg yaw, the thermal's principal point 5.6 px off centre, the
+    /// cameras 35 mm off the plane) the flipped image's columns do not lie
+    /// along the index's rays. So a mirrored sample's features are flipped
+    /// back, splatted along the rays they were seen on, and the BEV is
+    /// mirrored (cell y -> 63 - y, the grid being symmetric about y = 0):
+    /// exact for any rig.
+    pub fn forward_mirrored(
+        &self,
+        features: Tensor<4>,
+        index: &SplatIndex,
+        mirrored: &[bool],
+    ) -> Tensor<4> {
+        let seen = flip_samples(features, mirrored, 3);
+        flip_samples(self.forward(seen, index), mirrored, 3)
+    }
+
     /// Features (B, C, H, W) -> BEV (B, channels, 64, 64), with `index` built
     /// for this feature size and this module's depth bins.
     pub fn forward(&self, features: Tensor<4>, index: &SplatIndex) -> Tensor<4> {
@@ -209,5 +251,64 @@ mod tests {
             .sum()
             .into_scalar::<i64>();
         assert_eq!(nz, 4, "{nz} cells");
+    }
+
+    /// A camera 0.5 m off the mirror plane (y = 0), yawed 10 deg, its eight
+    /// columns 6 deg apart: no column's mirror is another column.
+    fn off_plane_rays() -> RayTable {
+        let w = 8;
+        let directions = (0..w)
+            .map(|u| {
+                let az = (10.0f32 + (u as f32 - 3.5) * 6.0).to_radians();
+                [az.cos(), az.sin(), 0.0]
+            })
+            .collect();
+        RayTable {
+            height: 1,
+            width: w,
+            origins_m: vec![[0.0, 0.5, 0.0]; w],
+            directions,
+        }
+    }
+
+    fn values(t: Tensor<4>) -> Vec<f32> {
+        t.into_data().try_to_vec::<f32>().unwrap()
+    }
+
+    fn max_diff(a: &[f32], b: &[f32]) -> f32 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn a_mirrored_sample_splats_into_the_mirrored_cells() {
+        let _draws = crate::test_rng::seeded(12);
+        let d = Device::flex();
+        // one depth bin: each pixel's whole context lands in one cell
+        let vt = LiftSplatConfig::new(4, 3, 1).init(&d);
+        let idx = SplatIndex::new(&off_plane_rays(), &[6.0]);
+        let f = Tensor::<4>::random([1, 4, 1, 8], burn::tensor::Distribution::Default, &d);
+        let plain = values(vt.forward(f.clone(), &idx));
+        // the mirrored scene's BEV: cell (x, y) -> (x, 63 - y)
+        let mirrored_bev = values(vt.forward(f.clone(), &idx).flip([3]));
+        // a batch of the sample and its mirror (image flipped left-right)
+        let batch = Tensor::cat(vec![f.clone(), f.clone().flip([3])], 0);
+        let got = vt.forward_mirrored(batch, &idx, &[false, true]);
+        let (got0, got1) = (
+            values(got.clone().narrow(0, 0, 1)),
+            values(got.narrow(0, 1, 1)),
+        );
+        assert!(max_diff(&got0, &plain) < 1e-6, "the plain sample moved");
+        assert!(
+            max_diff(&got1, &mirrored_bev) < 1e-6,
+            "the mirrored sample is not the mirrored BEV"
+        );
+        assert!(got1.iter().any(|&v| v.abs() > 1e-3), "an empty BEV");
+        // splatting the flipped image along the rays as they are puts its
+        // columns in other cells: what the mirror did before
+        let naive = values(vt.forward(f.flip([3]), &idx));
+        assert!(max_diff(&naive, &mirrored_bev) > 1e-2);
     }
 }

@@ -126,6 +126,9 @@ pub struct VoxelHound {
 pub struct Inputs {
     pub images: Vec<Tensor<4>>,
     pub lidar: Option<Tensor<5>>,
+    /// Per sample: its scene is mirrored y -> -y (images flipped, points and
+    /// labels mirrored; see [`LiftSplat::forward_mirrored`]). Empty: none is.
+    pub mirrored: Vec<bool>,
 }
 
 /// The model's outputs: logits (B, 13, 64, 64, 16) and, per image branch, the
@@ -261,8 +264,13 @@ impl VoxelHound {
     /// Runs the model; `splats` holds each image branch's splat index (built
     /// from its rays at its feature size).
     pub fn forward(&self, inputs: Inputs, splats: &[SplatIndex]) -> Outputs {
+        let Inputs {
+            images,
+            lidar,
+            mirrored,
+        } = inputs;
         assert_eq!(
-            inputs.images.len(),
+            images.len(),
             self.images.len(),
             "one image per image branch"
         );
@@ -273,7 +281,7 @@ impl VoxelHound {
         );
         let mut bevs = Vec::new();
         let mut vjc_rows = Vec::new();
-        for ((branch, image), splat) in self.images.iter().zip(inputs.images).zip(splats) {
+        for ((branch, image), splat) in self.images.iter().zip(images).zip(splats) {
             let b = image.dims()[0];
             let f = branch.encoder.forward(image);
             let f = match &branch.vjc {
@@ -287,9 +295,9 @@ impl VoxelHound {
                     f
                 }
             };
-            bevs.push(branch.view.forward(f, splat));
+            bevs.push(branch.view.forward_mirrored(f, splat, &mirrored));
         }
-        let fused = match (&self.lidar, inputs.lidar) {
+        let fused = match (&self.lidar, lidar) {
             (Some(enc), Some(voxels)) => {
                 let l = enc.forward(voxels);
                 match &self.mipf {
@@ -346,7 +354,14 @@ mod tests {
                 let lidar = mods
                     .contains(&Modality::L)
                     .then(|| Tensor::<5>::zeros([1, 4, 16, 64, 64], &d));
-                let out = model.forward(Inputs { images, lidar }, &splats);
+                let out = model.forward(
+                    Inputs {
+                        images,
+                        lidar,
+                        mirrored: Vec::new(),
+                    },
+                    &splats,
+                );
                 assert_eq!(out.logits.dims(), [1, 13, 64, 64, 16], "{subset}");
                 assert_eq!(
                     out.vjc_rows.len(),
@@ -385,6 +400,7 @@ mod tests {
                 Inputs {
                     images: vec![image.clone()],
                     lidar: None,
+                    mirrored: Vec::new(),
                 },
                 &splats,
             );
@@ -425,6 +441,7 @@ mod tests {
                 Inputs {
                     images: vec![image_a.clone()],
                     lidar: None,
+                    mirrored: Vec::new(),
                 },
                 &splats,
             );
@@ -485,6 +502,7 @@ mod tests {
                 Inputs {
                     images: vec![image.clone()],
                     lidar: Some(lidar.clone()),
+                    mirrored: Vec::new(),
                 },
                 &splats,
             );

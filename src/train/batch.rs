@@ -95,6 +95,8 @@ pub struct Prepared {
     pub lidar: Option<(Vec<f32>, [usize; 3])>,
     /// Dense x-major labels.
     pub labels: Vec<u8>,
+    /// The sample is mirrored (its augmentation's mirror).
+    pub mirrored: bool,
 }
 
 /// Preprocesses a decoded frame for a geometry.
@@ -122,6 +124,7 @@ pub fn prepare(raw: &RawFrame, geo: &Geometry, aug: Augment) -> Result<Prepared>
         images,
         lidar,
         labels: labels_input(&raw.labels, aug),
+        mirrored: aug.mirror,
     })
 }
 
@@ -158,5 +161,13 @@ pub fn collate(samples: &[Prepared], geo: &Geometry, device: &Device) -> (Inputs
         .collect();
     let labels = Tensor::<1, Int>::from_ints(labels.as_slice(), device)
         .reshape([b, GRID_XY, GRID_XY, GRID_Z]);
-    (Inputs { images, lidar }, labels)
+    let mirrored = samples.iter().map(|s| s.mirrored).collect();
+    (
+        Inputs {
+            images,
+            lidar,
+            mirrored,
+        },
+        labels,
+    )
 }

@@ -69,6 +69,7 @@ pub fn synthetic_sample(geo: &Geometry) -> Prepared {
         images,
         lidar,
         labels,
+        mirrored: false,
     }
 }
 

@@ -8,17 +8,14 @@
 //! the polarization angles, which have no such statistics, as (v / 255 - 0.5) / 0.25.
 //!
 //! Augmentation (train only, drawn per sample from the seed, epoch and
-//! position): a left-right mirror of the whole scene (y -> -y: ERP columns
-//! mirrored about the forward column, thermal and polarization images
-//! mirrored, LiDAR y negated, label grid flipped along y; exact for the ERP
-//! rays up to twice the PAL's 0.9 deg residual yaw, as the strip is mirrored
-//! about a column 0.9 deg off LiDAR +x (1.8 deg, 0.4 m at the grid's edge),
-//! and for the pinholes up to their lateral offsets of a few centimetres
-//! and their principal points' distance from the image's centre column
-//! (the thermal's cx 325.1 against 319.5: 0.4 deg);
-//! only with the forward cameras along LiDAR +x, lidar_mount_yaw_deg = 0,
-//! which the trainer checks), and a brightness gain of 0.8..1.2 on the
-//! images.
+//! position): a left-right mirror of the whole scene about the LiDAR's x-z
+//! plane (y -> -y: the ERP strip, thermal and polarization images flipped
+//! left-right, the polarization's 45 and 135 degree channels swapped, LiDAR
+//! y negated, the label grid flipped along y; the model splats a mirrored
+//! sample's image features along the rays they were seen on and mirrors the
+//! BEV, `kennel_model::view::LiftSplat::forward_mirrored`, so the geometry
+//! is exact for the real rig's yaw, principal points and offsets), and a
+//! brightness gain of 0.8..1.2 on the images.
 
 use image::imageops::{self, FilterType};
 use image::{ImageBuffer, Luma, Pixel, Rgb, Rgba};

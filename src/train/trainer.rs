@@ -125,16 +125,6 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport> {
     let t = file.train.clone();
     let ds = Dataset::open(&opts.data)?;
     ds.require_lidar_grid()?;
-    if t.augment && ds.lidar_mount_yaw_deg != 0.0 {
-        // the mirror flips the forward cameras' images left-right and the
-        // labels and points y -> -y: one plane only while the forward
-        // cameras look along LiDAR +x
-        bail!(
-            "{}: augment = true mirrors the scene about the LiDAR's x-z plane, which is the forward cameras' plane only at lidar_mount_yaw_deg = 0 (this dataset: {}); set augment = false",
-            opts.model_config.display(),
-            ds.lidar_mount_yaw_deg
-        );
-    }
     let frames = match t.frames {
         TrainFrames::Keyframes => ds.keyframes("train"),
         TrainFrames::All => ds.frames("train"),
