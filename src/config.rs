@@ -100,7 +100,7 @@ pub struct DatasetConfig {
     /// Every n-th frame is a keyframe listed in the info files (default 5), 1..=100.
     #[serde(default = "d_keyframe_stride")]
     pub keyframe_stride: u32,
-    /// Sequence i goes to val when i % val_every == val_every - 1 (default 3); 0 = all train.
+    /// One sequence in val_every goes to val (default 3; see [`Config::is_val`]); 0 = all train.
     #[serde(default = "d_val_every")]
     pub val_every: u32,
     /// Grid frame of the labels: "lidar" or "gravity" (yaw-only, gravity-aligned at the LiDAR).
@@ -546,12 +546,22 @@ impl Config {
         self.scenes.types[i as usize % self.scenes.types.len()]
     }
 
-    /// Lighting of sequence `i`.
+    /// The cycle of the scene types sequence `i` is in (0 for the first
+    /// `scenes.types.len()` sequences).
+    fn cycle_of(&self, i: u32) -> u32 {
+        i / self.scenes.types.len() as u32
+    }
+
+    /// Lighting of sequence `i`. Alternating, the first cycle of the scene
+    /// types goes day, night, day, ... and each further cycle starts with
+    /// the other: with an even number of types, i % 2 alone would give each
+    /// type one lighting in every cycle.
     pub fn lighting_of(&self, i: u32) -> Lighting {
+        let n = self.scenes.types.len() as u32;
         match self.scenes.lighting {
             LightingChoice::Day => Lighting::Day,
             LightingChoice::Night => Lighting::Night,
-            LightingChoice::Alternate if i % 2 == 0 => Lighting::Day,
+            LightingChoice::Alternate if (i % n + self.cycle_of(i)) % 2 == 0 => Lighting::Day,
             LightingChoice::Alternate => Lighting::Night,
         }
     }
@@ -565,9 +575,14 @@ impl Config {
         )
     }
 
-    /// True when sequence `i` belongs to the validation split.
+    /// True when sequence `i` belongs to the validation split: one in
+    /// `val_every`, counted from `val_every - 1` in the first cycle of the
+    /// scene types and one later in each further cycle, so that every scene
+    /// type takes its turn in val (counting i alone, with six types and
+    /// val_every 3, val would only ever hold types 2 and 5).
     pub fn is_val(&self, i: u32) -> bool {
-        self.dataset.val_every > 0 && i % self.dataset.val_every == self.dataset.val_every - 1
+        let v = self.dataset.val_every;
+        v > 0 && (i + self.cycle_of(i)) % v == v - 1
     }
 }
 
@@ -618,6 +633,50 @@ mod tests {
         assert_eq!(back, c);
         assert_eq!(c.sequence_name(3), "0003_green-space_night");
         assert!(c.is_val(2) && !c.is_val(3));
+    }
+
+    #[test]
+    fn every_scene_type_gets_both_lightings_and_a_turn_in_val() {
+        use std::collections::BTreeSet;
+        let mut c = Config::default_config();
+        // the first cycle (the default dataset) as before: even day, odd
+        // night, val 2 and 5
+        let first: Vec<(String, bool)> =
+            (0..6).map(|i| (c.sequence_name(i), c.is_val(i))).collect();
+        let names = [
+            "0000_campus_day",
+            "0001_urban-street_night",
+            "0002_residential_day",
+            "0003_green-space_night",
+            "0004_rural_day",
+            "0005_forest_night",
+        ];
+        for (i, (name, val)) in first.iter().enumerate() {
+            assert_eq!((name.as_str(), *val), (names[i], i == 2 || i == 5));
+        }
+        // 36 sequences: every (type, lighting) pair, and each in val once
+        let (mut pairs, mut val_pairs) = (BTreeSet::new(), Vec::new());
+        for i in 0..36 {
+            let key = (c.scene_of(i).name(), c.lighting_of(i).name());
+            pairs.insert(key);
+            if c.is_val(i) {
+                val_pairs.push(key);
+            }
+        }
+        assert_eq!(pairs.len(), 12, "{pairs:?}");
+        assert_eq!(val_pairs.len(), 12);
+        assert_eq!(
+            val_pairs.iter().collect::<BTreeSet<_>>().len(),
+            12,
+            "{val_pairs:?}"
+        );
+        // one type alone still alternates, one in val_every in val
+        c.scenes.types = vec![SceneType::Forest];
+        let lights: Vec<&str> = (0..4).map(|i| c.lighting_of(i).name()).collect();
+        assert_eq!(lights, ["day", "night", "day", "night"]);
+        assert_eq!((0..30).filter(|&i| c.is_val(i)).count(), 10);
+        c.dataset.val_every = 0;
+        assert!((0..30).all(|i| !c.is_val(i)));
     }
 
     #[test]
