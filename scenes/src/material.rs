@@ -301,13 +301,15 @@ pub const MATERIALS: [Material; 27] = [
             0.08,
         )
     },
+    // a luminaire: glass lens in a painted housing, LWIR emissivity 0.94
+    // (RIG.md: glass 0.92-0.94, paint 0.92-0.96)
     Material {
         night_emission_rgb: [6.0, 5.2, 3.8],
         ..mat(
             "lamp_head",
             [0.8, 0.8, 0.75],
             0.3,
-            0.90,
+            0.94,
             [40.0, 32.0, 45.0],
             1.5,
             0.20,
@@ -325,13 +327,14 @@ pub const MATERIALS: [Material; 27] = [
         0.40,
         0.50,
     ),
+    // polycarbonate lenses, head and tail: plastics, 0.94 (RIG.md)
     Material {
         night_emission_rgb: [5.0, 4.8, 4.2],
         ..mat(
             "headlight",
             [0.85, 0.85, 0.85],
             0.05,
-            0.90,
+            0.94,
             [45.0, 40.0, 38.0],
             1.5,
             0.80,
@@ -348,7 +351,7 @@ pub const MATERIALS: [Material; 27] = [
             "taillight",
             [0.5, 0.02, 0.02],
             0.1,
-            0.90,
+            0.94,
             [40.0, 36.0, 32.0],
             1.5,
             0.60,
@@ -357,13 +360,14 @@ pub const MATERIALS: [Material; 27] = [
     },
     // a traffic sign's face: retro-reflective sheeting (EN 12899-1 requires
     // it) on an aluminium plate; acrylic film, so LWIR emissivity as plastics
+    // (RIG.md: 0.94)
     Material {
         lidar_retro_gain: SIGN_SHEETING_RETRO_GAIN,
         ..mat(
             "sign_sheeting",
             [0.70, 0.70, 0.68],
             0.3,
-            0.90,
+            0.94,
             [44.0, 30.0, 20.0],
             1.49,
             0.25,
@@ -378,7 +382,7 @@ pub const MATERIALS: [Material; 27] = [
             "taillight_unlit",
             [0.5, 0.02, 0.02],
             0.1,
-            0.90,
+            0.94,
             [46.0, 31.0, 23.0],
             1.5,
             0.60,
