@@ -268,7 +268,27 @@ def main(root):
         fail(f"LiDAR against the depth images: median error {fixed:.4f} after the motion correction (mean before {raw:.4f})")
     if n_infos != want_infos:
         fail(f"{n_infos} infos, expected {want_infos} ({keyframes} keyframes x {len(meta['sequences'])} sequences)")
+    effocc_layout(root)
     print(f"check_loaders: ok, {n_infos} keyframes read as SurroundOcc / EFFOcc do")
+
+
+def effocc_layout(root):
+    """scripts/effocc_labels.py's layout, read as BEVDet / EFFOcc's
+    LoadOccGTFromFile and evaluation do: os.path.join(occ_path, "labels.npz")."""
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts"))
+    import effocc_labels
+
+    effocc_labels.main(root)
+    effocc_labels.main(root)  # a second run keeps the links
+    for split in ("train", "val"):
+        with open(os.path.join(root, "effocc", f"kennel_infos_{split}.pkl"), "rb") as f:
+            infos = pickle.load(f)["infos"]
+        for info in infos:
+            gt = np.load(os.path.join(root, info["occ_path"], "labels.npz"))
+            own = np.load(os.path.join(root, info["occ3d_path"]))
+            for k in ("semantics", "mask_lidar", "mask_camera"):
+                if not np.array_equal(gt[k], own[k]):
+                    fail(f"EFFOcc layout: {info['occ_path']}: {k} differs from {info['occ3d_path']}")
 
 
 if __name__ == "__main__":
