@@ -6,7 +6,7 @@ use super::csv_table::CsvTable;
 use super::infos::{info_document, timestamp_us, to_pickle};
 use super::journal::read_records;
 use super::layout::{frame_file, sequence_files, CONFIG_TOML, DATASET_JSON, INFO_FILES, MANIFEST};
-use crate::config::Config;
+use crate::config::{Config, GridFrame};
 use crate::pipeline::frame::{frame_paths, FRAME_PERIOD_S};
 use anyhow::{bail, Context, Result};
 use glam::{Affine3A, Mat3, Quat, Vec3};
@@ -141,6 +141,26 @@ fn mat_rows(m: Mat3) -> Value {
     ])
 }
 
+/// `a` as a 4x4 matrix, row by row.
+fn rows_4x4(a: &Affine3A) -> Value {
+    let m = glam::Mat4::from(*a);
+    json!((0..4).map(|r| m.row(r).to_array()).collect::<Vec<_>>())
+}
+
+/// grid_from_lidar of a frame whose LiDAR is at `world_from_lidar` (docs/FORMAT.md):
+/// the identity for the LiDAR grid; for the gravity grid Rz(-yaw) R, R the
+/// LiDAR's rotation and yaw the heading of its +x, without translation.
+fn grid_from_lidar(world_from_lidar: &Affine3A, frame: GridFrame) -> Affine3A {
+    match frame {
+        GridFrame::Lidar => Affine3A::IDENTITY,
+        GridFrame::Gravity => {
+            let fwd = world_from_lidar.transform_vector3(Vec3::X);
+            let yaw = fwd.y.atan2(fwd.x);
+            Affine3A::from_mat3(Mat3::from_rotation_z(-yaw) * Mat3::from(world_from_lidar.matrix3))
+        }
+    }
+}
+
 fn wxyz(q: Quat) -> Value {
     json!([q.w, q.x, q.y, q.z])
 }
@@ -186,6 +206,7 @@ fn sequence_infos(out: &Path, cfg: &Config, i: u32) -> Result<Vec<Value>> {
             Vec3::new(r[2] as f32, r[3] as f32, r[4] as f32),
         );
         let world_from_base = world_from_lidar * lidar_from_base;
+        let grid_from_lidar = grid_from_lidar(&world_from_lidar, cfg.dataset.grid_frame);
         let ego_q = Quat::from_mat3(&Mat3::from(world_from_base.matrix3)).normalize();
         let lidar2ego_q = Quat::from_mat3(&Mat3::from(base_from_lidar.matrix3)).normalize();
         let world_from_base_at_capture = if trace.is_empty() {
@@ -251,6 +272,9 @@ fn sequence_infos(out: &Path, cfg: &Config, i: u32) -> Result<Vec<Value>> {
             "lidar_path": frame_file(&seq, "lidar", k, "bin"),
             "occ_path": frame_file(&seq, "occ", k, "npy"),
             "occ3d_path": frame_file(&seq, "occ3d", k, "npz"),
+            // kennel's addition: the label grid's frame from the LiDAR's
+            // (4x4, row-major; the identity unless grid_frame = "gravity")
+            "lidar2grid": rows_4x4(&grid_from_lidar),
             "lidar2ego_translation": glam::Vec3::from(base_from_lidar.translation).to_array(),
             "lidar2ego_rotation": wxyz(lidar2ego_q),
             "ego2global_translation": glam::Vec3::from(world_from_base.translation).to_array(),

@@ -13,11 +13,12 @@
 use serde_json::Value;
 
 /// Keys whose non-empty list values become `numpy.array(value)`.
-pub const ARRAY_KEYS: [&str; 4] = [
+pub const ARRAY_KEYS: [&str; 5] = [
     "cam_intrinsic",
     "sensor2lidar_rotation",
     "sensor2lidar_translation",
     "lidar2cam",
+    "lidar2grid",
 ];
 
 /// Keys whose empty list values become `numpy.zeros(shape, dtype)`: the

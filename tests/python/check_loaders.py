@@ -143,6 +143,26 @@ def surroundocc_camera(cam_info):
     return viewpad @ lidar2cam_rt.T
 
 
+def points_in_occupied(info, points, dense, grid_frame):
+    """The fraction of `points` (LiDAR frame at the frame time) inside the
+    label grid that lie in an occupied voxel of `dense` once moved into the
+    grid's frame by the info's lidar2grid (a rotation: the identity for the
+    LiDAR grid, the tilt for the gravity grid)."""
+    m = info["lidar2grid"]
+    if not isinstance(m, np.ndarray) or m.shape != (4, 4) or m.dtype != np.float64:
+        fail("lidar2grid is not a float64 4x4 array")
+    r = m[:3, :3]
+    if not np.allclose(r.T @ r, np.eye(3), atol=1e-6) or np.linalg.det(r) < 0 or np.abs(m[:3, 3]).max() > 1e-9:
+        fail("lidar2grid is not a rotation")
+    if grid_frame == "lidar" and not np.array_equal(m, np.eye(4)):
+        fail("lidar2grid is not the identity for the LiDAR grid")
+    g = points @ r.T
+    idx = np.floor((g - np.array([-12.8, -12.8, -2.4])) / 0.4).astype(int)
+    inside = np.all((idx >= 0) & (idx < np.array([64, 64, 16])), axis=1)
+    idx = idx[inside]
+    return float((dense[idx[:, 0], idx[:, 1], idx[:, 2]] > 0).mean())
+
+
 def mmdet3d_annotations(info):
     """mmdet3d's NuScenesDataset.get_ann_info (use_valid_flag, with_velocity)."""
     mask = info["valid_flag"]
@@ -165,6 +185,7 @@ def main(root):
     want_infos = keyframes * len(meta["sequences"])
     n_infos = 0
     depth_errors = {"raw": [], "corrected": []}
+    grid_fraction = []
     for split in ("train", "val"):
         with open(os.path.join(root, "infos", f"kennel_infos_{split}.pkl"), "rb") as f:
             data = pickle.load(f)  # as SurroundOcc's NuScenes-style dataset does
@@ -229,6 +250,7 @@ def main(root):
             r = np.linalg.norm(pts[:, :3], axis=1)
             if r.min() < 0.1:
                 fail("point inside the 0.1 m blind zone")
+            grid_fraction.append(points_in_occupied(info, corrected, dense, meta["grid_frame"]))
             for cam in ("PAL", "THERMAL", "POLAR"):
                 c = info["cams"][cam]
                 for key in ("data_path", "type", "timestamp", "sensor2lidar_rotation", "sensor2lidar_translation", "cam_intrinsic", "distortion"):
@@ -266,6 +288,12 @@ def main(root):
     print(f"check_loaders: LiDAR against the depth images: median error {fixed:.4f} at most after the motion correction, {raw:.4f} on average before")
     if fixed > 0.03 or np.mean(depth_errors["corrected"]) >= raw:
         fail(f"LiDAR against the depth images: median error {fixed:.4f} after the motion correction (mean before {raw:.4f})")
+    # in the label grid's frame (lidar2grid), the motion-corrected points
+    # lie in occupied voxels (99.7-100 % measured in the LiDAR frame)
+    worst = min(grid_fraction)
+    print(f"check_loaders: {worst:.4f} of a frame's points in the grid at least lie in occupied voxels ({meta['grid_frame']} grid)")
+    if worst < 0.95:
+        fail(f"only {worst:.4f} of a frame's points through lidar2grid lie in occupied voxels")
     if n_infos != want_infos:
         fail(f"{n_infos} infos, expected {want_infos} ({keyframes} keyframes x {len(meta['sequences'])} sequences)")
     effocc_layout(root)
