@@ -195,6 +195,17 @@ fn the_jitter_sweep_shares_the_world_and_reports_vjc_on_and_off() {
         assert!((mae_on - mae_off).abs() > 1e-5, "{mae_on} vs {mae_off}");
         assert_eq!(off["vjc"]["enabled"], false);
         assert_eq!(off["vjc"]["in_checkpoint"], true);
+        // against the centre column's shift too (the contract's VJC truth):
+        // it moves with the pitch, so it has a correlation
+        let on = json(&out.join(format!("eval/jitter-{s:.2}/vjc-on/metrics.json")));
+        let centre = &on["vjc"]["centre_column"];
+        assert_eq!(centre["frames"], 6, "{centre}");
+        assert!(centre["mae_px"].as_f64().unwrap() > 0.0, "{centre}");
+        assert_eq!(r["vjc_on"]["vjc_centre_mae_px"], centre["mae_px"]);
+        assert!(
+            header.contains(&"pal_erp_row_shift_px"),
+            "vjc.csv has the centre column: {header:?}"
+        );
     }
     // the true motion grows with the scale: the horizon's tilt (the
     // image-wide mean shift of a rotation is second order, small at both)

@@ -68,6 +68,11 @@ pub struct Scores {
     pub iou_geometry: f64,
     pub vjc_correlation: Option<f64>,
     pub vjc_mae_px: Option<f64>,
+    /// Against the shift at the strip's centre column (jitter.csv's
+    /// pal_erp_row_shift_px, the contract's VJC ground truth): the pitch's
+    /// move of the forward horizon, which the image-wide mean cancels out.
+    pub vjc_centre_correlation: Option<f64>,
+    pub vjc_centre_mae_px: Option<f64>,
 }
 
 /// One row of the report.
@@ -167,6 +172,8 @@ fn scores_of(m: &Value) -> Scores {
         iou_geometry: m["iou_geometry"].as_f64().unwrap_or(f64::NAN),
         vjc_correlation: m["vjc"]["correlation_with_row_shift"].as_f64(),
         vjc_mae_px: m["vjc"]["mae_px"].as_f64(),
+        vjc_centre_correlation: m["vjc"]["centre_column"]["correlation"].as_f64(),
+        vjc_centre_mae_px: m["vjc"]["centre_column"]["mae_px"].as_f64(),
     }
 }
 
@@ -274,14 +281,14 @@ pub fn report_csv(rows: &[Row]) -> String {
         "jitter_scale,frames,pitch_rms_deg,roll_rms_deg,heave_rms_m,row_shift_rms_px,\
          row_shift_mean_abs_px,row_shift_max_abs_px,horizon_tilt_rms_px,miou_vjc_on,miou_truth_classes_vjc_on,\
          iou_geometry_vjc_on,miou_vjc_off,miou_truth_classes_vjc_off,iou_geometry_vjc_off,\
-         vjc_correlation,vjc_mae_px\n",
+         vjc_correlation,vjc_mae_px,vjc_centre_correlation,vjc_centre_mae_px\n",
     );
     for r in rows {
         let t = &r.truth;
         let on = r.vjc_on.as_ref();
         let off = r.vjc_off.as_ref();
         s.push_str(&format!(
-            "{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{},{}\n",
+            "{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{},{},{},{}\n",
             r.jitter_scale,
             t.frames,
             t.pitch_rms_deg,
@@ -299,6 +306,8 @@ pub fn report_csv(rows: &[Row]) -> String {
             opt(off.map(|s| s.iou_geometry)),
             opt(on.and_then(|s| s.vjc_correlation)),
             opt(on.and_then(|s| s.vjc_mae_px)),
+            opt(on.and_then(|s| s.vjc_centre_correlation)),
+            opt(on.and_then(|s| s.vjc_centre_mae_px)),
         ));
     }
     s
@@ -361,9 +370,14 @@ fn chart(rows: &[Row], png: &Path) -> Result<()> {
         panel(
             "VJC offset correlation with the true shift",
             "Pearson r",
-            vec![series("VJC", 0, rows, |r| {
-                r.vjc_on.as_ref().and_then(|s| s.vjc_correlation)
-            })],
+            vec![
+                series("VJC vs image-wide shift", 0, rows, |r| {
+                    r.vjc_on.as_ref().and_then(|s| s.vjc_correlation)
+                }),
+                series("VJC vs centre column's shift", 1, rows, |r| {
+                    r.vjc_on.as_ref().and_then(|s| s.vjc_centre_correlation)
+                }),
+            ],
         ),
         Panel {
             title: "VJC offset against the true ERP row shift, per frame".into(),
@@ -454,6 +468,8 @@ mod tests {
                     iou_geometry: 0.5,
                     vjc_correlation: Some(0.9),
                     vjc_mae_px: Some(1.5),
+                    vjc_centre_correlation: Some(0.5),
+                    vjc_centre_mae_px: Some(3.0),
                 }),
                 vjc_off: Some(Scores::default()),
                 offsets_px: vec![],
@@ -474,9 +490,9 @@ mod tests {
         assert!(lines.iter().all(|l| l.split(',').count() == header));
         assert_eq!(
             lines[1],
-            "0,4,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.125000,0.250000,0.750000,0.500000,0.000000,0.000000,0.000000,0.900000,1.500000"
+            "0,4,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.125000,0.250000,0.750000,0.500000,0.000000,0.000000,0.000000,0.900000,1.500000,0.500000,3.000000"
         );
-        assert!(lines[2].ends_with(",,,,,,,,"), "{}", lines[2]);
+        assert!(lines[2].ends_with(",,,,,,,,,,"), "{}", lines[2]);
     }
 
     #[test]

@@ -80,6 +80,9 @@ pub struct RawFrame {
     /// [`Dataset::row_shift_column`]); None where the dataset has no
     /// jitter.csv or no row for the frame (real data).
     pub erp_row_shift_px: Option<f32>,
+    /// jitter.csv's `pal_erp_row_shift_px`, the shift at the strip's centre
+    /// column (the contract's VJC ground truth); None as above.
+    pub erp_row_shift_centre_px: Option<f32>,
 }
 
 /// An opened dataset.
@@ -100,6 +103,8 @@ pub struct Dataset {
     pub lidar_mount_yaw_deg: f64,
     /// jitter.csv's image-wide row shift per sequence and frame, read once.
     row_shifts_px: BTreeMap<String, BTreeMap<u32, f32>>,
+    /// jitter.csv's centre-column shift per sequence and frame.
+    centre_row_shifts_px: BTreeMap<String, BTreeMap<u32, f32>>,
     /// The jitter.csv column the row shifts come from: the horizon fit's
     /// mean (what one image-wide VJC offset can undo), or in datasets older
     /// than that column the centre column's shift.
@@ -214,13 +219,14 @@ impl Dataset {
         let grid_frame = v["grid_frame"].as_str().unwrap_or("lidar").to_string();
         let lidar_mount_yaw_deg = v["lidar_mount_yaw_deg"].as_f64().unwrap_or(0.0);
         let mut row_shift_column = ROW_SHIFT_MEAN;
-        let mut row_shifts_px = BTreeMap::new();
+        let (mut row_shifts_px, mut centre_row_shifts_px) = (BTreeMap::new(), BTreeMap::new());
         for s in &sequences {
-            let (column, shifts) = row_shifts(root, &s.name)?;
+            let (column, shifts, centre) = row_shifts(root, &s.name)?;
             if column == ROW_SHIFT_CENTRE {
                 row_shift_column = column;
             }
             row_shifts_px.insert(s.name.clone(), shifts);
+            centre_row_shifts_px.insert(s.name.clone(), centre);
         }
         Ok(Dataset {
             root: root.to_path_buf(),
@@ -231,6 +237,7 @@ impl Dataset {
             grid_frame,
             lidar_mount_yaw_deg,
             row_shifts_px,
+            centre_row_shifts_px,
             row_shift_column,
         })
     }
@@ -330,6 +337,9 @@ impl Dataset {
             None => None,
         };
         let erp_row_shift_px = self.row_shifts_px[&at.sequence].get(&at.frame).copied();
+        let erp_row_shift_centre_px = self.centre_row_shifts_px[&at.sequence]
+            .get(&at.frame)
+            .copied();
         Ok(RawFrame {
             at: at.clone(),
             erp,
@@ -339,6 +349,7 @@ impl Dataset {
             labels,
             occ3d,
             erp_row_shift_px,
+            erp_row_shift_centre_px,
         })
     }
 }
@@ -402,29 +413,33 @@ pub fn read_occ(path: &Path) -> Result<Vec<u8>> {
 const ROW_SHIFT_MEAN: &str = "pal_erp_row_shift_mean_px";
 const ROW_SHIFT_CENTRE: &str = "pal_erp_row_shift_px";
 
-/// A sequence's image-wide row shift by frame from jitter.csv, and the
-/// column it came from (empty when the file is absent: shifts then read as 0).
-fn row_shifts(root: &Path, sequence: &str) -> Result<(&'static str, BTreeMap<u32, f32>)> {
+/// Shifts by frame.
+type Shifts = BTreeMap<u32, f32>;
+
+/// A sequence's image-wide row shift by frame from jitter.csv and the column
+/// it came from, and the centre column's shift (both empty when the file is
+/// absent: shifts then read as 0).
+fn row_shifts(root: &Path, sequence: &str) -> Result<(&'static str, Shifts, Shifts)> {
     let p = root.join(format!("sequences/{sequence}/jitter.csv"));
     if !p.exists() {
-        return Ok((ROW_SHIFT_MEAN, BTreeMap::new()));
+        return Ok((ROW_SHIFT_MEAN, BTreeMap::new(), BTreeMap::new()));
     }
     let t = CsvTable::read(&p)?;
     let column = match t.column(ROW_SHIFT_MEAN) {
         Some(_) => ROW_SHIFT_MEAN,
         None => ROW_SHIFT_CENTRE,
     };
-    let (Some(frames), Some(shifts)) = (t.column("frame"), t.column(column)) else {
-        bail!("{}: no frame or {column} column", p.display());
-    };
-    Ok((
-        column,
-        frames
+    let by_frame = |name: &str| -> Result<Shifts> {
+        let (Some(frames), Some(shifts)) = (t.column("frame"), t.column(name)) else {
+            bail!("{}: no frame or {name} column", p.display());
+        };
+        Ok(frames
             .iter()
             .zip(shifts)
             .map(|(&k, v)| (k as u32, v as f32))
-            .collect(),
-    ))
+            .collect())
+    };
+    Ok((column, by_frame(column)?, by_frame(ROW_SHIFT_CENTRE)?))
 }
 
 #[cfg(test)]

@@ -58,6 +58,9 @@ pub struct FramePrediction {
     /// The true image-wide row shift, where the dataset has jitter.csv (real
     /// data has none).
     pub erp_row_shift_px: Option<f32>,
+    /// The true shift at the strip's centre column (jitter.csv's
+    /// `pal_erp_row_shift_px`), likewise.
+    pub erp_row_shift_centre_px: Option<f32>,
 }
 
 /// Confusion matrices of an evaluation.
@@ -169,6 +172,7 @@ pub fn evaluate(
                 vjc_rows: rows.iter().map(|r| r[i]).collect(),
                 erp_px_per_row: raw.erp.height() as f32 / erp_feature_rows as f32,
                 erp_row_shift_px: raw.erp_row_shift_px,
+                erp_row_shift_centre_px: raw.erp_row_shift_centre_px,
             })?;
         }
     }
@@ -241,6 +245,8 @@ pub struct EvalReport {
     pub metrics: Value,
     /// Per frame, (VJC's C offset, true ERP row shift) in strip pixels, as in vjc.csv.
     pub vjc_px: Vec<(f64, f64)>,
+    /// Per frame, (VJC's C offset, true shift at the strip's centre column).
+    pub vjc_centre_px: Vec<(f64, f64)>,
 }
 
 /// Runs `kennel eval`.
@@ -271,11 +277,17 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
     ds.require(&frames[0], want, &file.model.modalities)?;
     let mods: Vec<Modality> = geo.branches.iter().map(|b| b.modality).collect();
     let mut csv = format!("sequence,frame,{}", ds.row_shift_column);
+    // the centre column's shift beside the image-wide one (in datasets
+    // older than the mean column, the one column is the centre's)
+    let with_centre = ds.row_shift_column != "pal_erp_row_shift_px";
+    if with_centre {
+        csv.push_str(",pal_erp_row_shift_px");
+    }
     for m in &mods {
         csv.push_str(&format!(",vjc_{m:?}_rows"));
     }
     csv.push_str(",vjc_C_px\n");
-    let mut pairs = Vec::new();
+    let (mut pairs, mut centre_pairs) = (Vec::new(), Vec::new());
     let mut written = std::collections::BTreeSet::new();
     let set = EvalSet {
         ds: &ds,
@@ -299,6 +311,12 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
         // an empty true shift where the dataset has none
         let truth = p.erp_row_shift_px.map_or(String::new(), |v| v.to_string());
         csv.push_str(&format!("{},{},{truth}", p.at.sequence, p.at.frame));
+        if with_centre {
+            let centre = p
+                .erp_row_shift_centre_px
+                .map_or(String::new(), |v| v.to_string());
+            csv.push_str(&format!(",{centre}"));
+        }
         for r in &p.vjc_rows {
             csv.push_str(&format!(",{r}"));
         }
@@ -311,11 +329,15 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
         if let Some(truth) = p.erp_row_shift_px {
             pairs.push((c_px as f64, truth as f64));
         }
+        if let Some(truth) = p.erp_row_shift_centre_px {
+            centre_pairs.push((c_px as f64, truth as f64));
+        }
         Ok(())
     })?;
     write_atomic(&opts.out, "vjc.csv", csv.as_bytes())?;
     remove_stale_predictions(&opts.out, &written)?;
     let (corr, mae) = agreement(&pairs);
+    let (centre_corr, centre_mae) = agreement(&centre_pairs);
     let mut report = scores_json(&tally.all.scores());
     let extra = json!({
         "checkpoint": opts.checkpoint.display().to_string(),
@@ -328,7 +350,7 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
         "mask": opts.mask,
         "style": if opts.mask.is_some() { "occ3d" } else { "surroundocc" },
         "modalities": file.model.modalities,
-        "vjc": {"enabled": vjc_on, "in_checkpoint": file.model.vjc, "correlation_with_row_shift": corr, "mae_px": mae, "row_shift_column": ds.row_shift_column, "frames_with_row_shift": pairs.len()},
+        "vjc": {"enabled": vjc_on, "in_checkpoint": file.model.vjc, "correlation_with_row_shift": corr, "mae_px": mae, "row_shift_column": ds.row_shift_column, "frames_with_row_shift": pairs.len(), "centre_column": {"column": "pal_erp_row_shift_px", "correlation": centre_corr, "mae_px": centre_mae, "frames": centre_pairs.len()}},
         "sectors_6": sectors_json(&tally.sectors6),
         "sectors_8": sectors_json(&tally.sectors8),
     });
@@ -344,6 +366,7 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
     Ok(EvalReport {
         metrics: report,
         vjc_px: pairs,
+        vjc_centre_px: centre_pairs,
     })
 }
 
