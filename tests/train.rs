@@ -184,7 +184,7 @@ fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
     let mut vl = vjc.lines();
     assert_eq!(
         vl.next(),
-        Some("sequence,frame,pal_erp_row_shift_mean_px,vjc_C_rows,vjc_C_px")
+        Some("sequence,frame,pal_erp_row_shift_mean_px,pal_erp_row_shift_px,vjc_C_rows,vjc_C_px")
     );
     let rows: Vec<&str> = vl.collect();
     assert_eq!(rows.len(), 2);
@@ -194,10 +194,14 @@ fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
         let want: f64 = j.split(',').nth(5).unwrap().parse().unwrap();
         let got: f64 = r.split(',').nth(2).unwrap().parse().unwrap();
         assert!((got - want).abs() < 1e-4 * (1.0 + want.abs()), "{r} vs {j}");
+        // and beside it the centre column's pal_erp_row_shift_px
+        let want: f64 = j.split(',').nth(4).unwrap().parse().unwrap();
+        let got: f64 = r.split(',').nth(3).unwrap().parse().unwrap();
+        assert!((got - want).abs() < 1e-4 * (1.0 + want.abs()), "{r} vs {j}");
         let f: Vec<f64> = r.split(',').skip(2).map(|v| v.parse().unwrap()).collect();
         assert!(f.iter().all(|v| v.is_finite()));
         // px = rows x (64 strip rows / 8 feature rows)
-        assert!((f[2] - 8.0 * f[1]).abs() < 1e-3 * (1.0 + f[2].abs()), "{r}");
+        assert!((f[3] - 8.0 * f[2]).abs() < 1e-3 * (1.0 + f[3].abs()), "{r}");
     }
 
     // the same checkpoint evaluates to the same bytes
@@ -292,6 +296,7 @@ fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
     let vjc = &json(&ev4.join("metrics.json"))["vjc"];
     assert_eq!(vjc["frames_with_row_shift"], 0, "{vjc}");
     assert!(vjc["mae_px"].is_null(), "{vjc}");
+    assert_eq!(vjc["centre_column"]["frames"], 0, "{vjc}");
     let csv = std::fs::read_to_string(ev4.join("vjc.csv")).unwrap();
     assert!(
         csv.lines()
