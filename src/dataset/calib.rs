@@ -99,7 +99,7 @@ pub fn pal_ocam_txt(m: &OcamModel) -> String {
     let ss = fit_ss(m);
     format!(
         "#polynomial coefficients for the DIRECT mapping function (ocam_model.ss in MATLAB). These are used by cam2world \
-         [kennel: fitted to the refined invpol below]\n\n{} {}\n\n\
+         [kennel: fitted to the refined invpol below; evaluate in float64 as written]\n\n{} {}\n\n\
          #polynomial coefficients for the inverse mapping function (ocam_model.invpol in MATLAB). These are used by world2cam \
          [highest order first, as the rig's files]\n\n{} {}\n\n\
          #center: \"row\" and \"column\", starting from 0 (C convention)\n\n{} {}\n\n\
