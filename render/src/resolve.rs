@@ -247,21 +247,29 @@ pub(crate) fn resolve(
             false => (vis.actor_planes[t - n_static], vis.actors[t - n_static].1),
         }
     };
-    let hit = |t: f32, normal: Vec3, surface: Surface| {
+    // the sample of a hit at range t on triangle `id`, with the static
+    // triangles' shading normal (`Scene::shading_normal`, as the ray caster)
+    let hit = |t: f32, id: u32| {
         if t > MAX_CAMERA_RANGE_M {
             return GSample::sky(dir_world);
         }
-        let n = if normal.dot(dir_world) > 0.0 {
-            -normal
+        let (p, surface) = plane(id);
+        let n = if p.normal.dot(dir_world) > 0.0 {
+            -p.normal
         } else {
-            normal
+            p.normal
+        };
+        let tri = id as usize - 1;
+        let n = match tri < n_static {
+            true => world.scene.shading_normal(tri, origin + dir_world * t, n),
+            false => n,
         };
         GSample::hit(t, dir_world, n, surface)
     };
     if nine && own != 0 && other.is_none() {
-        let (p, surface) = plane(own);
+        let (p, _) = plane(own);
         if let Some(t) = p.range_m(origin, dir_world) {
-            return hit(t, p.normal, surface);
+            return hit(t, own);
         }
     }
     let corners = |id: u32| {
@@ -283,10 +291,7 @@ pub(crate) fn resolve(
         }
     }
     match best {
-        Some((t, id)) => {
-            let (p, surface) = plane(id);
-            hit(t, p.normal, surface)
-        }
+        Some((t, id)) => hit(t, id),
         // no neighbour's triangle is on the ray: sky when every texel
         // around is sky, else a silhouette or a gap: exactly
         None if nine && own == 0 && other.is_none() => GSample::sky(dir_world),

@@ -26,7 +26,7 @@ const URBAN_PARKED_Y_M: f32 = 3.0;
 /// The speed of the urban street's kerbside lane (m/s).
 const URBAN_KERB_LANE_MPS: f32 = 6.0;
 /// Side of one ground tile (m).
-const TILE_M: f32 = 2.0;
+pub const TILE_M: f32 = 2.0;
 
 /// What a layout produces besides the mesh.
 #[derive(Debug)]
@@ -41,10 +41,12 @@ pub struct LayoutOutput {
     /// Moving actors.
     pub actors: Vec<Actor>,
     pub terrain_phases: [f32; 3],
+    /// The ground tiles' triangles in `mesh`.
+    pub ground_triangles: std::ops::Range<u32>,
 }
 
 /// Terrain relief amplitude (m) of a scene type.
-fn relief_m(t: SceneType) -> f32 {
+pub fn relief_m(t: SceneType) -> f32 {
     match t {
         SceneType::Rural => 0.3,
         SceneType::Forest => 0.45,
@@ -60,6 +62,18 @@ pub fn terrain_height_m(t: SceneType, phases: [f32; 3], x: f32, y: f32) -> f32 {
         + 0.5 * (0.53 * x + 0.41 * y + phases[2]).sin())
 }
 
+/// The unit upward normal of the terrain relief at (x, y): the analytic
+/// gradient of [`terrain_height_m`].
+pub fn terrain_normal(t: SceneType, phases: [f32; 3], x: f32, y: f32) -> Vec3 {
+    let a = relief_m(t);
+    let (sx, cx) = (0.21 * x + phases[0]).sin_cos();
+    let (sy, cy) = (0.17 * y + phases[1]).sin_cos();
+    let c2 = (0.53 * x + 0.41 * y + phases[2]).cos();
+    let dh_dx = a * (0.21 * cx * cy + 0.5 * 0.53 * c2);
+    let dh_dy = a * (-0.17 * sx * sy + 0.5 * 0.41 * c2);
+    Vec3::new(-dh_dx, -dh_dy, 1.0).normalize()
+}
+
 struct Ctx<'a> {
     t: SceneType,
     phases: [f32; 3],
@@ -72,6 +86,8 @@ struct Ctx<'a> {
     actors: Vec<Actor>,
     /// What the static objects cover so far.
     footprints: Footprints,
+    /// The ground tiles' triangles in the mesh.
+    ground_triangles: std::ops::Range<u32>,
 }
 
 impl Ctx<'_> {
@@ -187,6 +203,7 @@ impl Ctx<'_> {
 
     /// Tiles the ground with the class and material `region` gives for each tile centre.
     fn ground_tiles(&mut self, region: impl Fn(f32, f32) -> (Class, MaterialId)) {
+        let first = self.mesh.triangles.len() as u32;
         let n = (2.0 * HALF_EXTENT_M / TILE_M) as i32;
         for j in 0..n {
             for i in 0..n {
@@ -208,6 +225,7 @@ impl Ctx<'_> {
                 self.mesh.add_quad(a, b, c, d, sf);
             }
         }
+        self.ground_triangles = first..self.mesh.triangles.len() as u32;
     }
 
     /// A raised sidewalk strip along x between y0 and y1 (curb height in m).
@@ -342,6 +360,7 @@ pub fn build(t: SceneType, lighting: Lighting, rng: &mut ChaCha8Rng) -> LayoutOu
         next_instance: 0,
         actors: Vec::new(),
         footprints: Footprints::default(),
+        ground_triangles: 0..0,
     };
     match t {
         SceneType::UrbanStreet => urban_street(&mut c),
@@ -375,6 +394,7 @@ pub fn build(t: SceneType, lighting: Lighting, rng: &mut ChaCha8Rng) -> LayoutOu
         corridor_half_width_m: corridor,
         actors: c.actors,
         terrain_phases: phases,
+        ground_triangles: c.ground_triangles,
     }
 }
 

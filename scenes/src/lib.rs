@@ -14,6 +14,7 @@ pub mod float;
 mod footprints;
 pub mod gltf_export;
 pub mod gltf_import;
+pub mod ground_normals;
 pub mod lamp_shadow;
 pub mod layout;
 pub mod lighting;

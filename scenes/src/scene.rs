@@ -51,6 +51,8 @@ pub struct Scene {
     pub actors: Vec<Actor>,
     /// Phases of the terrain relief (see [`layout::terrain_height_m`]).
     pub terrain_phases: [f32; 3],
+    /// The ground tiles' smooth shading normals, on scenes with relief.
+    pub ground_normals: Option<crate::ground_normals::GroundNormals>,
     bvh: TriangleBvh,
     /// The static lamps' shadow cube maps, cast on first use.
     lamp_maps: std::sync::OnceLock<Vec<crate::lamp_shadow::LampDepthMap>>,
@@ -86,6 +88,12 @@ impl Scene {
         scene.corridor_centre_y_m = out.corridor_centre_y_m;
         scene.actors = out.actors;
         scene.terrain_phases = out.terrain_phases;
+        scene.ground_normals = crate::ground_normals::GroundNormals::new(
+            scene_type,
+            out.terrain_phases,
+            out.ground_triangles,
+            &scene.mesh,
+        );
         Ok(scene)
     }
 
@@ -174,6 +182,7 @@ impl Scene {
             corridor_half_width_m,
             actors: Vec::new(),
             terrain_phases: [0.0; 3],
+            ground_normals: None,
             bvh,
             lamp_maps: Default::default(),
             sun_grid: Default::default(),
@@ -279,7 +288,26 @@ impl Scene {
         HALF_EXTENT_M
     }
 
-    /// Casts a ray (unit `dir`) from `origin_m` up to `max_range_m`; both faces of a triangle count.
+    /// The normal to shade static triangle `triangle` with at its point
+    /// `p_m`, given its facet normal `facet` (unit, facing the viewer): the
+    /// ground tiles' smooth normal on scenes with relief
+    /// ([`crate::ground_normals`]), turned to the facet's side; else the facet's.
+    #[inline]
+    pub fn shading_normal(&self, triangle: usize, p_m: Vec3, facet: Vec3) -> Vec3 {
+        match self
+            .ground_normals
+            .as_ref()
+            .and_then(|g| g.normal(triangle, p_m))
+        {
+            Some(n) if n.dot(facet) < 0.0 => -n,
+            Some(n) => n,
+            None => facet,
+        }
+    }
+
+    /// Casts a ray (unit `dir`) from `origin_m` up to `max_range_m`; both
+    /// faces of a triangle count. The normal is the shading normal
+    /// ([`Scene::shading_normal`]).
     pub fn cast_ray(&self, origin_m: Vec3, dir: Vec3, max_range_m: f32) -> Option<Hit> {
         let hit = self.bvh.cast(origin_m, dir, max_range_m)?;
         let tri = hit.triangle as usize;
@@ -287,10 +315,11 @@ impl Scene {
         if n.dot(dir) > 0.0 {
             n = -n;
         }
+        let point_m = origin_m + dir * hit.t;
         Some(Hit {
             range_m: hit.t,
-            point_m: origin_m + dir * hit.t,
-            normal: n,
+            point_m,
+            normal: self.shading_normal(tri, point_m, n),
             surface: self.mesh.surfaces[tri],
         })
     }
