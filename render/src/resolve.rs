@@ -249,23 +249,7 @@ pub(crate) fn resolve(
     };
     // the sample of a hit at range t on triangle `id`, with the static
     // triangles' shading normal (`Scene::shading_normal`, as the ray caster)
-    let hit = |t: f32, id: u32| {
-        if t > MAX_CAMERA_RANGE_M {
-            return GSample::sky(dir_world);
-        }
-        let (p, surface) = plane(id);
-        let n = if p.normal.dot(dir_world) > 0.0 {
-            -p.normal
-        } else {
-            p.normal
-        };
-        let tri = id as usize - 1;
-        let n = match tri < n_static {
-            true => world.scene.shading_normal(tri, origin + dir_world * t, n),
-            false => n,
-        };
-        GSample::hit(t, dir_world, n, surface)
-    };
+    let hit = |t: f32, id: u32| hit_sample(world, vis, (origin, dir_world), t, id);
     if nine && own != 0 && other.is_none() {
         let (p, _) = plane(own);
         if let Some(t) = p.range_m(origin, dir_world) {
@@ -297,6 +281,44 @@ pub(crate) fn resolve(
         None if nine && own == 0 && other.is_none() => GSample::sky(dir_world),
         None => cast(),
     }
+}
+
+/// The sample of a ray (world-frame origin and unit direction) that hits
+/// triangle `id` (views' id: static triangles first, then the actors) at
+/// range `t`, with the static triangles' shading normal.
+#[inline(always)]
+fn hit_sample(
+    world: &WorldAt,
+    vis: &Visibility,
+    (origin, dir_world): (Vec3, Vec3),
+    t: f32,
+    id: u32,
+) -> GSample {
+    if t > MAX_CAMERA_RANGE_M {
+        return GSample::sky(dir_world);
+    }
+    let n_static = world.scene.mesh.triangles.len();
+    let tri = id as usize - 1;
+    let (normal, surface) = match tri < n_static {
+        true => (
+            vis.static_planes[tri].normal,
+            world.scene.mesh.surfaces[tri],
+        ),
+        false => (
+            vis.actor_planes[tri - n_static].normal,
+            vis.actors[tri - n_static].1,
+        ),
+    };
+    let n = if normal.dot(dir_world) > 0.0 {
+        -normal
+    } else {
+        normal
+    };
+    let n = match tri < n_static {
+        true => world.scene.shading_normal(tri, origin + dir_world * t, n),
+        false => n,
+    };
+    GSample::hit(t, dir_world, n, surface)
 }
 
 /// The G-buffer of `rays` at `world_from_camera` from the views' ids in
