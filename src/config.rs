@@ -575,14 +575,23 @@ impl Config {
         )
     }
 
-    /// True when sequence `i` belongs to the validation split: one in
-    /// `val_every`, counted from `val_every - 1` in the first cycle of the
-    /// scene types and one later in each further cycle, so that every scene
-    /// type takes its turn in val (counting i alone, with six types and
-    /// val_every 3, val would only ever hold types 2 and 5).
+    /// True when sequence `i` belongs to the validation split: type t of
+    /// cycle c (of the scene types) when (t + c + k) % val_every ==
+    /// val_every - 1, k = 0 for an odd val_every and c / val_every for an
+    /// even one. Over val_every cycles every type is val once, one sequence
+    /// in val_every; k moves the val sequences to the other lighting every
+    /// val_every cycles, which (t + c), the lighting's parity, alone would
+    /// tie to night for an even val_every. The first cycle is i % val_every
+    /// == val_every - 1, as before; counting i alone, six types and
+    /// val_every 3 had put only types 2 and 5 in val.
     pub fn is_val(&self, i: u32) -> bool {
-        let v = self.dataset.val_every;
-        v > 0 && (i + self.cycle_of(i)) % v == v - 1
+        let (n, v) = (self.scenes.types.len() as u32, self.dataset.val_every);
+        if v == 0 {
+            return false;
+        }
+        let c = self.cycle_of(i);
+        let k = if v % 2 == 0 { c / v } else { 0 };
+        (i % n + c + k) % v == v - 1
     }
 }
 
@@ -641,8 +650,6 @@ mod tests {
         let mut c = Config::default_config();
         // the first cycle (the default dataset) as before: even day, odd
         // night, val 2 and 5
-        let first: Vec<(String, bool)> =
-            (0..6).map(|i| (c.sequence_name(i), c.is_val(i))).collect();
         let names = [
             "0000_campus_day",
             "0001_urban-street_night",
@@ -651,30 +658,39 @@ mod tests {
             "0004_rural_day",
             "0005_forest_night",
         ];
-        for (i, (name, val)) in first.iter().enumerate() {
-            assert_eq!((name.as_str(), *val), (names[i], i == 2 || i == 5));
+        for (i, name) in names.iter().enumerate() {
+            let i = i as u32;
+            assert_eq!(
+                (c.sequence_name(i).as_str(), c.is_val(i)),
+                (*name, i == 2 || i == 5)
+            );
         }
-        // 36 sequences: every (type, lighting) pair, and each in val once
-        let (mut pairs, mut val_pairs) = (BTreeSet::new(), Vec::new());
-        for i in 0..36 {
-            let key = (c.scene_of(i).name(), c.lighting_of(i).name());
-            pairs.insert(key);
-            if c.is_val(i) {
-                val_pairs.push(key);
+        // any number of types and any val_every: over 2 x val_every cycles
+        // one sequence in val_every is val, and every (type, lighting) pair
+        // of the types is in val (and in train, but with val_every 1)
+        for n in 1..=8usize {
+            c.scenes.types = SceneType::ALL.iter().cycle().take(n).copied().collect();
+            for v in 1..=6u32 {
+                c.dataset.val_every = v;
+                let total = (n as u32) * 2 * v;
+                let val: Vec<u32> = (0..total).filter(|&i| c.is_val(i)).collect();
+                assert_eq!(val.len() as u32 * v, total, "n {n}, val_every {v}");
+                let pair = |i: u32| (i % n as u32, c.lighting_of(i).name());
+                let in_val: BTreeSet<_> = val.iter().map(|&i| pair(i)).collect();
+                let all: BTreeSet<_> = (0..total).map(pair).collect();
+                assert_eq!(all.len(), 2 * n, "n {n}: both lightings for every type");
+                assert_eq!(in_val, all, "n {n}, val_every {v}: {val:?}");
             }
         }
-        assert_eq!(pairs.len(), 12, "{pairs:?}");
-        assert_eq!(val_pairs.len(), 12);
-        assert_eq!(
-            val_pairs.iter().collect::<BTreeSet<_>>().len(),
-            12,
-            "{val_pairs:?}"
-        );
-        // one type alone still alternates, one in val_every in val
+        // one type alone still alternates, and its val_every-th sequence is
+        // val (the tiny config's two sequences of one type: the second)
         c.scenes.types = vec![SceneType::Forest];
         let lights: Vec<&str> = (0..4).map(|i| c.lighting_of(i).name()).collect();
         assert_eq!(lights, ["day", "night", "day", "night"]);
-        assert_eq!((0..30).filter(|&i| c.is_val(i)).count(), 10);
+        for v in 1..=6 {
+            c.dataset.val_every = v;
+            assert!((0..v).all(|i| c.is_val(i) == (i == v - 1)), "val_every {v}");
+        }
         c.dataset.val_every = 0;
         assert!((0..30).all(|i| !c.is_val(i)));
     }
