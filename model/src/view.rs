@@ -142,7 +142,9 @@ impl LiftSplat {
     /// along the index's rays. So a mirrored sample's features are flipped
     /// back, splatted along the rays they were seen on, and the BEV is
     /// mirrored (cell y -> 63 - y, the grid being symmetric about y = 0):
-    /// exact for any rig.
+    /// what the mirrored rig's own rays would give, whatever the rig. (The
+    /// caller flips the images about the column that puts the flipped-back
+    /// features where the plain ones are: kennel's `src/train/preprocess.rs`.)
     pub fn forward_mirrored(
         &self,
         features: Tensor<4>,
@@ -291,8 +293,19 @@ mod tests {
         let idx = SplatIndex::new(&off_plane_rays(), &[6.0]);
         let f = Tensor::<4>::random([1, 4, 1, 8], burn::tensor::Distribution::Default, &d);
         let plain = values(vt.forward(f.clone(), &idx));
-        // the mirrored scene's BEV: cell (x, y) -> (x, 63 - y)
-        let mirrored_bev = values(vt.forward(f.clone(), &idx).flip([3]));
+        // the mirrored rig: each camera ray y -> -y, its columns reversed
+        // (column u of the flipped image is column w - 1 - u of the plain)
+        let rays = off_plane_rays();
+        let m = |v: [f32; 3]| [v[0], -v[1], v[2]];
+        let w = rays.width;
+        let mirrored_rays = RayTable {
+            origins_m: (0..w).map(|u| m(rays.origins_m[w - 1 - u])).collect(),
+            directions: (0..w).map(|u| m(rays.directions[w - 1 - u])).collect(),
+            ..rays
+        };
+        let mirrored_rig = SplatIndex::new(&mirrored_rays, &[6.0]);
+        assert_ne!(mirrored_rig, idx);
+        let mirrored_bev = values(vt.forward(f.clone().flip([3]), &mirrored_rig));
         // a batch of the sample and its mirror (image flipped left-right)
         let batch = Tensor::cat(vec![f.clone(), f.clone().flip([3])], 0);
         let got = vt.forward_mirrored(batch, &idx, &[false, true]);
@@ -303,7 +316,7 @@ mod tests {
         assert!(max_diff(&got0, &plain) < 1e-6, "the plain sample moved");
         assert!(
             max_diff(&got1, &mirrored_bev) < 1e-6,
-            "the mirrored sample is not the mirrored BEV"
+            "the mirrored sample is not what the mirrored rig's rays give"
         );
         assert!(got1.iter().any(|&v| v.abs() > 1e-3), "an empty BEV");
         // splatting the flipped image along the rays as they are puts its
