@@ -15,26 +15,35 @@ use glam::Vec3;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 
-/// Triangles grouped by object, then by material.
-type Objects = BTreeMap<(u8, u16), BTreeMap<MaterialId, Vec<[Vec3; 3]>>>;
+/// Triangles (corners and their normals) grouped by object, then by material.
+type Objects = BTreeMap<(u8, u16), BTreeMap<MaterialId, Vec<([Vec3; 3], [Vec3; 3])>>>;
+
+/// A triangle's facet normal at each corner.
+fn facet_normals([a, b, c]: [Vec3; 3]) -> [Vec3; 3] {
+    [(b - a).cross(c - a).normalize_or(Vec3::Z); 3]
+}
 
 /// The GLB bytes of the world at `world.t_s` (static scene plus placed actors).
 pub fn export_glb(world: &WorldAt) -> Vec<u8> {
     let mut objects: Objects = BTreeMap::new();
     let mesh = &world.scene.mesh;
-    let mut add = |tri: [Vec3; 3], s: Surface| {
+    let mut add = |tri: [Vec3; 3], normals: [Vec3; 3], s: Surface| {
         objects
             .entry((s.class.id(), s.instance))
             .or_default()
             .entry(s.material)
             .or_default()
-            .push(tri)
+            .push((tri, normals))
     };
     for i in 0..mesh.triangles.len() {
-        add(mesh.triangle_m(i), mesh.surfaces[i]);
+        let tri = mesh.triangle_m(i);
+        // the renderer's shading normals (smooth on the relief's ground tiles)
+        let facet = facet_normals(tri)[0];
+        let normals = tri.map(|v| world.scene.shading_normal(i, v, facet));
+        add(tri, normals, mesh.surfaces[i]);
     }
     for (tri, s) in world.actor_triangles() {
-        add(tri, s);
+        add(tri, facet_normals(tri), s);
     }
     build_glb(&objects, &world.scene.lighting, world.t_s)
 }
@@ -56,7 +65,7 @@ fn build_glb(objects: &Objects, lighting: &SceneLighting, t_s: f64) -> Vec<u8> {
         for (mat, tris) in by_material {
             let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
             let pos_offset = bin.len();
-            for t in tris {
+            for (t, _) in tris {
                 for v in t {
                     lo = lo.min(*v);
                     hi = hi.max(*v);
@@ -64,9 +73,8 @@ fn build_glb(objects: &Objects, lighting: &SceneLighting, t_s: f64) -> Vec<u8> {
                 }
             }
             let norm_offset = bin.len();
-            for [a, b, c] in tris {
-                let n = (*b - *a).cross(*c - *a).normalize_or(Vec3::Z);
-                for _ in 0..3 {
+            for (_, normals) in tris {
+                for n in normals {
                     bin.extend(n.to_array().iter().flat_map(|c| c.to_le_bytes()));
                 }
             }
@@ -189,5 +197,45 @@ mod tests {
                 .1[0],
             -std::f32::consts::FRAC_1_SQRT_2
         );
+    }
+
+    #[test]
+    fn the_relief_ground_exports_its_shading_normals() {
+        let scene = Scene::generate(SceneType::Rural, Lighting::Day, 4).unwrap();
+        let glb = export_glb(&scene.at(1.0));
+        let (doc, buffers, _) = gltf::import_slice(&glb).expect("valid glTF");
+        let (mut n_vertices, mut off_facet) = (0usize, 0usize);
+        for node in doc.nodes() {
+            let (Some(mesh), Some(name)) = (node.mesh(), node.name()) else {
+                continue;
+            };
+            if !name.starts_with("terrain.") {
+                continue;
+            }
+            for p in mesh.primitives() {
+                let r = p.reader(|b| Some(&buffers[b.index()]));
+                let pos: Vec<[f32; 3]> = r.read_positions().unwrap().collect();
+                let nor: Vec<[f32; 3]> = r.read_normals().unwrap().collect();
+                for (t, (q, n)) in pos.chunks(3).zip(nor.chunks(3)).enumerate() {
+                    let [a, b, c] = [q[0], q[1], q[2]].map(Vec3::from_array);
+                    let facet = (b - a).cross(c - a).normalize();
+                    for (v, n) in [a, b, c].iter().zip(n) {
+                        let n = Vec3::from_array(*n);
+                        let want = crate::layout::terrain_normal(
+                            scene.scene_type,
+                            scene.terrain_phases,
+                            v.x,
+                            v.y,
+                        );
+                        assert!(n.dot(want) > 0.999_99, "triangle {t}: {n} vs {want}");
+                        off_facet += usize::from(n.dot(facet) < 0.9999);
+                        n_vertices += 1;
+                    }
+                }
+            }
+        }
+        assert!(n_vertices > 3000, "{n_vertices}");
+        // the corners' normals are the relief's, not the facets'
+        assert!(off_facet > n_vertices / 2, "{off_facet} of {n_vertices}");
     }
 }
