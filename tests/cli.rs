@@ -523,10 +523,12 @@ fn corrupt_contents(a: &Path) {
         infos[1]["timestamp"] = serde_json::json!(1.7e15);
         v.to_string()
     });
-    // the train infos without their last keyframe
+    // the train infos without their last keyframe, and the first with a
+    // turned label grid
     edit(&a.join("infos/kennel_infos_train.json"), &|t| {
         let mut v: serde_json::Value = serde_json::from_str(&t).unwrap();
         v["infos"].as_array_mut().unwrap().pop();
+        v["infos"][0]["lidar2grid"][0][1] = serde_json::json!(0.5);
         v.to_string()
     });
 }
@@ -548,6 +550,7 @@ fn assert_content_problems_found(report: &str) {
         "frame 1 of 0001_urban-street_night listed but not a keyframe (stride 2)",
         "infos: keyframe 2 of 0000_campus_day not listed",
         "kennel_infos_train.json: differs from the infos of the sequences' poses.csv",
+        "lidar2grid is not the lidar grid's frame from poses.csv frame 0 (off by 0.5)",
     ] {
         assert!(report.contains(needle), "{needle} not in {report}");
     }

@@ -5,13 +5,13 @@
 use super::index::split_infos;
 use super::infos::info_document;
 use super::tables::parse_csv;
-use crate::config::Config;
+use crate::config::{Config, GridFrame};
 use serde_json::Value;
 use std::collections::BTreeSet;
 use std::path::Path;
 
 /// The keys every info holds (FORMAT.md, "Info files").
-const INFO_KEYS: [&str; 14] = [
+const INFO_KEYS: [&str; 15] = [
     "token",
     "scene_token",
     "frame_idx",
@@ -21,6 +21,7 @@ const INFO_KEYS: [&str; 14] = [
     "lidar_path",
     "occ_path",
     "occ3d_path",
+    "lidar2grid",
     "lidar2ego_translation",
     "lidar2ego_rotation",
     "ego2global_translation",
@@ -50,6 +51,10 @@ fn check_keys(info: &Value) -> Result<(), String> {
             "timestamp {} is not an integer (microseconds)",
             info["timestamp"]
         ));
+    }
+    let rows4 = info["lidar2grid"].as_array();
+    if !rows4.is_some_and(|r| r.len() == 4 && r.iter().all(|row| is_numbers(row, 4))) {
+        return Err("lidar2grid is not a 4x4 of numbers".into());
     }
     for (key, n) in [
         ("lidar2ego_translation", 3),
@@ -88,8 +93,14 @@ fn check_keys(info: &Value) -> Result<(), String> {
     Ok(())
 }
 
-/// ego2global x lidar2ego of an info equals world_from_lidar in poses.csv.
-fn pose_matches_poses_csv(out: &Path, info: &serde_json::Value) -> Result<(), String> {
+/// ego2global x lidar2ego of an info equals world_from_lidar in poses.csv,
+/// and its lidar2grid is the grid's frame from that pose (docs/FORMAT.md:
+/// the identity, or for the gravity grid Rz(-yaw) R without translation).
+fn pose_matches_poses_csv(
+    out: &Path,
+    info: &serde_json::Value,
+    grid_frame: GridFrame,
+) -> Result<(), String> {
     let seq = info["scene_token"].as_str().ok_or("no scene_token")?;
     let k = info["frame_idx"].as_u64().ok_or("no frame_idx")? as usize;
     let text = std::fs::read_to_string(out.join(format!("sequences/{seq}/poses.csv")))
@@ -129,6 +140,34 @@ fn pose_matches_poses_csv(out: &Path, info: &serde_json::Value) -> Result<(), St
     if got_t.distance(t) > 1e-3 || got_r.dot(rot).abs() < 1.0 - 1e-5 {
         return Err(format!(
             "ego2global x lidar2ego disagrees with poses.csv frame {k}"
+        ));
+    }
+    let r = glam::Mat3::from_quat(rot.normalize());
+    let want = match grid_frame {
+        GridFrame::Lidar => glam::Mat4::IDENTITY,
+        GridFrame::Gravity => {
+            let yaw = r.x_axis.y.atan2(r.x_axis.x);
+            glam::Mat4::from_mat3(glam::Mat3::from_rotation_z(-yaw) * r)
+        }
+    };
+    let got = &info["lidar2grid"];
+    let off = (0..4)
+        .flat_map(|i| (0..4).map(move |j| (i, j)))
+        .map(|(i, j)| {
+            let g = got[i][j].as_f64().unwrap_or(f64::NAN) as f32;
+            (g - want.row(i)[j]).abs()
+        })
+        .fold(
+            0.0f32,
+            |a, b| if b.is_nan() { f32::INFINITY } else { a.max(b) },
+        );
+    if off > 1e-4 {
+        return Err(format!(
+            "lidar2grid is not the {} grid's frame from poses.csv frame {k} (off by {off})",
+            match grid_frame {
+                GridFrame::Lidar => "lidar",
+                GridFrame::Gravity => "gravity",
+            }
         ));
     }
     Ok(())
@@ -178,7 +217,7 @@ pub fn check_infos(out: &Path, cfg: &Config) -> Vec<String> {
                 p.push(format!("{js}: {token} {e}"));
                 continue;
             }
-            if let Err(e) = pose_matches_poses_csv(out, info) {
+            if let Err(e) = pose_matches_poses_csv(out, info, cfg.dataset.grid_frame) {
                 p.push(format!("{js}: {token} {e}"));
             }
             let ts = info["timestamp"].as_i64().unwrap_or(i64::MIN);
