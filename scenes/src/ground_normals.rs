@@ -7,11 +7,13 @@
 //! the thermal camera, warmed by the sun) a little differently, with edges
 //! no real ground has. The tiles' surface is shaded instead with the
 //! relief's own normal at the tiles' corners (the height's analytic
-//! gradient), interpolated bilinearly across each tile and normalized: one
-//! normal per corner, shared by the four tiles around it, so the shading is
-//! continuous over the ground. The geometry (ranges, depth, labels) keeps
-//! the flat triangles. Flat scenes have no relief and keep the triangles'
-//! normals exactly.
+//! gradient), interpolated linearly across each triangle from its three
+//! corners and renormalized (Phong's normal interpolation): two triangles
+//! sharing an edge interpolate between the same two corner normals along
+//! it, so the shading is continuous over the ground. Each triangle's
+//! interpolation is kept as an affine map of (x, y), a few products a hit.
+//! The geometry (ranges, depth, labels) keeps the flat triangles. Flat
+//! scenes have no relief and keep the triangles' normals exactly.
 
 use crate::layout::terrain_normal;
 use crate::mesh::Mesh;
@@ -73,11 +75,13 @@ impl GroundNormals {
             .fields
             .get((triangle as u32).checked_sub(self.triangles.start)? as usize)?;
         let n = *a + *b * p_m.x + *c * p_m.y;
-        // |n|^2 is within a few 1e-3 of 1 (the corners' normals differ by a
-        // few degrees): the series of 1 / |n| to second order is exact to
-        // about 1e-7 there, without a square root and a division
+        // |n|^2 lies within 0.01 of 1 on most tiles (the corners' normals
+        // differ by a few degrees; up to 0.021 off on the steepest forest
+        // tiles, which take the exact branch): there the series of 1 / |n|
+        // to second order is exact to 3e-7, without a square root and a
+        // division
         let e = 1.0 - n.length_squared();
-        Some(match e < 0.01 {
+        Some(match e.abs() < 0.01 {
             // 1 / sqrt(1 - e) = 1 + e / 2 + 3 e^2 / 8 + O(e^3)
             true => n * (1.0 + e * (0.5 + 0.375 * e)),
             false => n.normalize(),
