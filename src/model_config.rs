@@ -50,7 +50,7 @@ pub struct TrainConfig {
     pub image_scale: f64,
     /// A seeded mirror of each sample about the LiDAR's x-z plane (images
     /// flipped left-right, LiDAR points and labels y -> -y, the image
-    /// features splatted exactly: `src/train/preprocess.rs`) and a brightness
+    /// features splatted along their own rays: `src/train/preprocess.rs`) and a brightness
     /// gain in 0.8..1.2.
     pub augment: bool,
     pub seed: u64,
