@@ -143,8 +143,8 @@ impl LiftSplat {
     /// back, splatted along the rays they were seen on, and the BEV is
     /// mirrored (cell y -> 63 - y, the grid being symmetric about y = 0):
     /// what the mirrored rig's own rays would give, whatever the rig. (The
-    /// caller flips the images about the column that puts the flipped-back
-    /// features where the plain ones are: kennel's `src/train/preprocess.rs`.)
+    /// images are flipped about their centre: pixel u of the flipped image
+    /// is what the mirrored rig's ray u sees.)
     pub fn forward_mirrored(
         &self,
         features: Tensor<4>,

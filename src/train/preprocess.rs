@@ -11,15 +11,12 @@
 //! position): a left-right mirror of the whole scene about the LiDAR's x-z
 //! plane (y -> -y: the ERP strip, thermal and polarization images flipped
 //! left-right, the polarization's 45 and 135 degree channels swapped, LiDAR
-//! y negated, the label grid flipped along y; the images flipped about a
-//! column S - 1 pixels left of their centre, so that the encoder's stride-S
-//! features, flipped back, fall where the plain image's do (see `resized`),
-//! and the model splats them along the rays they were seen on and mirrors
-//! the BEV, `kennel_model::view::LiftSplat::forward_mirrored`: the rig's
-//! yaw, principal points and offsets need no symmetry), and a brightness
-//! gain of 0.8..1.2 on the images.
+//! y negated, the label grid flipped along y; the model splats a mirrored
+//! sample's image features along the rays they were seen on and mirrors the
+//! BEV, `kennel_model::view::LiftSplat::forward_mirrored`, so the geometry
+//! is exact for the real rig's yaw, principal points and offsets), and a
+//! brightness gain of 0.8..1.2 on the images.
 
-use crate::train::batch::FEATURE_STRIDE;
 use image::imageops::{self, FilterType};
 use image::{ImageBuffer, Luma, Pixel, Rgb, Rgba};
 use kennel_model::voxelhound::Modality;
@@ -85,55 +82,32 @@ impl Augment {
     }
 }
 
-/// How a mirrored image's columns beyond its edge are filled.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Edge {
-    /// The ERP strip goes all round: columns wrap.
-    Wraps,
-    /// A pinhole image: the edge column repeats.
-    Repeats,
-}
-
-/// `img` resized to the network input (w, h) and, mirrored, flipped
-/// left-right about column (w - S) / 2 (S = [`FEATURE_STRIDE`]) rather than
-/// its centre: input column u takes column w - S - u. The encoder's stride-S
-/// features are centred on input columns S a (each stride-2 layer has an odd
-/// kernel and half its width of padding), so features of an image flipped
-/// about its centre, flipped back, are centred on S a + S - 1 while the
-/// plain image's are on S a; about (w - S) / 2 they land on S a again, and
-/// the model's splat of the flipped-back features (`LiftSplat::forward_mirrored`)
-/// puts them along the rays the plain features have. (The FPN's coarser
-/// levels, upsampled by nearest, still come one feature column, S input
-/// pixels, to the side.) The S - 1 columns the flip brings in from beyond
-/// the edge wrap round the ERP strip and repeat the edge column of a pinhole
-/// image.
 fn resized<P>(
     img: ImageBuffer<P, Vec<f32>>,
     w: usize,
     h: usize,
     aug: Augment,
-    edge: Edge,
 ) -> ImageBuffer<P, Vec<f32>>
 where
     P: Pixel<Subpixel = f32> + 'static,
 {
-    let img = if (img.width() as usize, img.height() as usize) == (w, h) {
+    let mut img = if (img.width() as usize, img.height() as usize) == (w, h) {
         img
     } else {
         imageops::resize(&img, w as u32, h as u32, FilterType::Triangle)
     };
-    if !aug.mirror {
-        return img;
+    // about the image's centre: pixel u takes pixel w - 1 - u, so the
+    // flipped image is what the mirrored rig (each ray y -> -y) sees of the
+    // mirrored scene, pixel for pixel, and the encoder stands to its rays
+    // as to the plain image's. (Flipping about another column to line the
+    // flipped-back features up with the plain image's columns was tried:
+    // it turns the encoder's own offset of a feature from its ray, 3.5 px
+    // for the stride-8 grid's block centres, to the other side for mirrored
+    // samples, 7 px between the two.)
+    if aug.mirror {
+        imageops::flip_horizontal_in_place(&mut img);
     }
-    let (w, s) = (img.width() as i64, FEATURE_STRIDE as i64);
-    ImageBuffer::from_fn(img.width(), img.height(), |x, y| {
-        let from = w - s - x as i64;
-        let from = match edge {
-            Edge::Wraps => from.rem_euclid(w),
-            Edge::Repeats => from.clamp(0, w - 1),
-        };
-        *img.get_pixel(from as u32, y)
-    })
+    img
 }
 
 /// Interleaved pixels to planar channels, each normalised by (v * gain - mean) / std.
@@ -156,7 +130,7 @@ pub fn erp_input(img: &image::RgbImage, w: usize, h: usize, aug: Augment) -> Vec
             Rgb(p.map(|v| v as f32 / 255.0))
         });
     planar(
-        &resized(f, w, h, aug, Edge::Wraps),
+        &resized(f, w, h, aug),
         3,
         &IMAGENET_MEAN,
         &IMAGENET_STD,
@@ -170,13 +144,7 @@ pub fn thermal_input(img: &image::GrayImage, w: usize, h: usize, aug: Augment) -
         ImageBuffer::from_fn(img.width(), img.height(), |x, y| {
             Luma([img.get_pixel(x, y).0[0] as f32 / 255.0])
         });
-    planar(
-        &resized(f, w, h, aug, Edge::Repeats),
-        1,
-        &[0.5],
-        &[0.25],
-        aug.gain,
-    )
+    planar(&resized(f, w, h, aug), 1, &[0.5], &[0.25], aug.gain)
 }
 
 /// The polarization buffer (RGBA = I0, I45, I90, I135, each a BayerRG mosaic)
@@ -204,13 +172,7 @@ pub fn polar_input(img: &image::RgbaImage, w: usize, h: usize, aug: Augment) -> 
         }
         Rgba(s)
     });
-    planar(
-        &resized(f, w, h, aug, Edge::Repeats),
-        4,
-        &[0.5; 4],
-        &[0.25; 4],
-        aug.gain,
-    )
+    planar(&resized(f, w, h, aug), 4, &[0.5; 4], &[0.25; 4], aug.gain)
 }
 
 /// LiDAR points mirrored with the scene (y -> -y) when the augmentation says so.
@@ -271,29 +233,18 @@ mod tests {
         assert!((plain[1] - want(10.0, 0)).abs() < 1e-6);
         assert!((plain[n] - want(0.0, 1)).abs() < 1e-6);
         assert!((plain[2 * n] - want(255.0, 2)).abs() < 1e-6);
-        // mirrored: column x takes column 16 - 8 - x of a 16-wide image (the
-        // flip about (w - S) / 2, S = 8), wrapping round the ERP strip and
-        // repeating a pinhole image's edge column
-        let wide = image::RgbImage::from_fn(16, 2, |x, y| image::Rgb([(10 * x + y) as u8, 0, 9]));
-        let mirror = Augment {
-            mirror: true,
-            gain: 1.0,
-        };
-        let (plain, mirrored) = (
-            erp_input(&wide, 16, 2, Augment::NONE),
-            erp_input(&wide, 16, 2, mirror),
-        );
-        let gray = image::GrayImage::from_fn(16, 2, |x, y| image::Luma([(10 * x + y) as u8]));
-        let (plain_t, mirrored_t) = (
-            thermal_input(&gray, 16, 2, Augment::NONE),
-            thermal_input(&gray, 16, 2, mirror),
+        let mirrored = erp_input(
+            &img,
+            4,
+            2,
+            Augment {
+                mirror: true,
+                gain: 1.0,
+            },
         );
         for y in 0..2 {
-            for x in 0..16i64 {
-                let (wraps, repeats) = ((8 - x).rem_euclid(16), (8 - x).clamp(0, 15));
-                let at = |u: i64| y * 16 + u as usize;
-                assert_eq!(mirrored[at(x)], plain[at(wraps)], "{x}");
-                assert_eq!(mirrored_t[at(x)], plain_t[at(repeats)], "{x}");
+            for x in 0..4 {
+                assert_eq!(mirrored[y * 4 + x], plain[y * 4 + 3 - x]);
             }
         }
         // labels flip along y, LiDAR y negated
@@ -343,15 +294,14 @@ mod tests {
                 v[c * 4]
             );
         }
-        // mirrored: columns flip (about (w - 8) / 2, the edge column
-        // repeating), and I45 and I135 trade places
-        let img = image::RgbaImage::from_fn(32, 2, |x, _| {
+        // mirrored: columns flip, and I45 and I135 trade places
+        let img = image::RgbaImage::from_fn(4, 2, |x, _| {
             image::Rgba([x as u8, 40 + x as u8, 80 + x as u8, 120 + x as u8])
         });
-        let plain = polar_input(&img, 16, 1, Augment::NONE);
+        let plain = polar_input(&img, 2, 1, Augment::NONE);
         let mirrored = polar_input(
             &img,
-            16,
+            2,
             1,
             Augment {
                 mirror: true,
@@ -359,13 +309,8 @@ mod tests {
             },
         );
         for (c, from) in [(0, 0), (1, 3), (2, 2), (3, 1)] {
-            for x in 0..16i64 {
-                let src = (8 - x).clamp(0, 15) as usize;
-                assert_eq!(
-                    mirrored[c * 16 + x as usize],
-                    plain[from * 16 + src],
-                    "{c} {x}"
-                );
+            for x in 0..2 {
+                assert_eq!(mirrored[c * 2 + x], plain[from * 2 + 1 - x], "{c} {x}");
             }
         }
     }
