@@ -195,7 +195,7 @@ fn one() -> u32 {
 }
 
 /// Lighting of the sequences.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum LightingChoice {
     Day,
@@ -575,23 +575,69 @@ impl Config {
         )
     }
 
-    /// True when sequence `i` belongs to the validation split: type t of
-    /// cycle c (of the scene types) when (t + c + k) % val_every ==
-    /// val_every - 1, k = 0 for an odd val_every and c / val_every for an
-    /// even one. Over val_every cycles every type is val once, one sequence
-    /// in val_every; k moves the val sequences to the other lighting every
-    /// val_every cycles, which (t + c), the lighting's parity, alone would
-    /// tie to night for an even val_every. The first cycle is i % val_every
-    /// == val_every - 1, as before; counting i alone, six types and
-    /// val_every 3 had put only types 2 and 5 in val.
+    /// True when sequence `i` belongs to the validation split: one sequence
+    /// of every block of `val_every` (sequences b val_every .. (b + 1)
+    /// val_every - 1), the one whose (scene type, lighting) pair has been
+    /// val least often in the blocks before, then its lighting, then its
+    /// type, ties going to the last of the block. So any `val_every`
+    /// sequences hold one val, and it turns through the types and both
+    /// lightings for any number of types (a rule on i alone, i % val_every,
+    /// kept val to types 2 and 5 of six, and one on (type + cycle) left
+    /// some blocks without val or all val at night). The default's first
+    /// cycle keeps its split (residential and forest with six types and
+    /// val_every 3), and i depends on nothing after it.
     pub fn is_val(&self, i: u32) -> bool {
-        let (n, v) = (self.scenes.types.len() as u32, self.dataset.val_every);
+        let v = self.dataset.val_every;
         if v == 0 {
             return false;
         }
-        let c = self.cycle_of(i);
-        let k = if v % 2 == 0 { c / v } else { 0 };
-        (i % n + c + k) % v == v - 1
+        let key = (self.scenes.types.len() as u32, v, self.scenes.lighting);
+        static SPLITS: std::sync::Mutex<Vec<((u32, u32, LightingChoice), Vec<bool>)>> =
+            std::sync::Mutex::new(Vec::new());
+        let mut splits = SPLITS.lock().unwrap_or_else(|e| e.into_inner());
+        let k = match splits.iter().position(|(k, _)| *k == key) {
+            Some(k) => k,
+            None => {
+                splits.push((key, Vec::new()));
+                splits.len() - 1
+            }
+        };
+        let flags = &mut splits[k].1;
+        if flags.len() <= i as usize {
+            *flags = self.val_blocks(i / v + 1);
+        }
+        flags[i as usize]
+    }
+
+    /// [`Config::is_val`] of the sequences of the first `blocks` blocks.
+    fn val_blocks(&self, blocks: u32) -> Vec<bool> {
+        use std::collections::HashMap;
+        let (n, v) = (self.scenes.types.len() as u32, self.dataset.val_every);
+        // how often each (type, lighting), lighting and type has been val
+        let mut pairs: HashMap<(u32, bool), u32> = HashMap::new();
+        let mut lights: HashMap<bool, u32> = HashMap::new();
+        let mut types: HashMap<u32, u32> = HashMap::new();
+        let mut flags = vec![false; (blocks * v) as usize];
+        for b in 0..blocks {
+            let of = |i: u32| (i % n, self.lighting_of(i) == Lighting::Day);
+            let pick = (b * v..(b + 1) * v)
+                .min_by_key(|&i| {
+                    let (t, l) = of(i);
+                    (
+                        pairs.get(&(t, l)).copied().unwrap_or(0),
+                        lights.get(&l).copied().unwrap_or(0),
+                        types.get(&t).copied().unwrap_or(0),
+                        u32::MAX - i,
+                    )
+                })
+                .expect("val_every > 0");
+            flags[pick as usize] = true;
+            let (t, l) = of(pick);
+            *pairs.entry((t, l)).or_insert(0) += 1;
+            *lights.entry(l).or_insert(0) += 1;
+            *types.entry(t).or_insert(0) += 1;
+        }
+        flags
     }
 }
 
@@ -665,21 +711,39 @@ mod tests {
                 (*name, i == 2 || i == 5)
             );
         }
-        // any number of types and any val_every: over 2 x val_every cycles
-        // one sequence in val_every is val, and every (type, lighting) pair
-        // of the types is in val (and in train, but with val_every 1)
+        // any number of types and any val_every: one val in every block of
+        // val_every sequences; both lightings in val within three blocks;
+        // over 4 n val_every sequences every (type, lighting) pair in val,
+        // each about as often (within 2)
         for n in 1..=8usize {
             c.scenes.types = SceneType::ALL.iter().cycle().take(n).copied().collect();
-            for v in 1..=6u32 {
+            for v in 1..=8u32 {
                 c.dataset.val_every = v;
-                let total = (n as u32) * 2 * v;
-                let val: Vec<u32> = (0..total).filter(|&i| c.is_val(i)).collect();
-                assert_eq!(val.len() as u32 * v, total, "n {n}, val_every {v}");
+                for b in 0..4 * n as u32 {
+                    let val = (b * v..(b + 1) * v).filter(|&i| c.is_val(i)).count();
+                    assert_eq!(val, 1, "n {n}, val_every {v}, block {b}");
+                }
                 let pair = |i: u32| (i % n as u32, c.lighting_of(i).name());
-                let in_val: BTreeSet<_> = val.iter().map(|&i| pair(i)).collect();
+                if v >= 2 {
+                    let lights: BTreeSet<_> = (0..3 * v)
+                        .filter(|&i| c.is_val(i))
+                        .map(|i| pair(i).1)
+                        .collect();
+                    assert_eq!(lights.len(), 2, "n {n}, val_every {v}");
+                }
+                let total = 4 * n as u32 * v;
+                let mut counts = std::collections::BTreeMap::new();
+                for i in (0..total).filter(|&i| c.is_val(i)) {
+                    *counts.entry(pair(i)).or_insert(0u32) += 1;
+                }
                 let all: BTreeSet<_> = (0..total).map(pair).collect();
                 assert_eq!(all.len(), 2 * n, "n {n}: both lightings for every type");
-                assert_eq!(in_val, all, "n {n}, val_every {v}: {val:?}");
+                assert_eq!(counts.len(), 2 * n, "n {n}, val_every {v}: {counts:?}");
+                let (lo, hi) = (counts.values().min(), counts.values().max());
+                assert!(
+                    hi.unwrap() - lo.unwrap() <= 2,
+                    "n {n}, val_every {v}: {counts:?}"
+                );
             }
         }
         // one type alone still alternates, and its val_every-th sequence is
