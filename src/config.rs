@@ -194,6 +194,10 @@ fn one() -> u32 {
     1
 }
 
+/// What a dataset's val split depends on: the number of scene types,
+/// val_every and the lighting choice (memoized splits are kept by it).
+type SplitKey = (u32, u32, LightingChoice);
+
 /// Lighting of the sequences.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -592,7 +596,7 @@ impl Config {
             return false;
         }
         let key = (self.scenes.types.len() as u32, v, self.scenes.lighting);
-        static SPLITS: std::sync::Mutex<Vec<((u32, u32, LightingChoice), Vec<bool>)>> =
+        static SPLITS: std::sync::Mutex<Vec<(SplitKey, Vec<bool>)>> =
             std::sync::Mutex::new(Vec::new());
         let mut splits = SPLITS.lock().unwrap_or_else(|e| e.into_inner());
         let k = match splits.iter().position(|(k, _)| *k == key) {
