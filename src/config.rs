@@ -583,8 +583,8 @@ impl Config {
     /// of every block of `val_every` (sequences b val_every .. (b + 1)
     /// val_every - 1), the one whose (scene type, lighting) pair has been
     /// val least often in the blocks before, then its lighting, then its
-    /// type, ties going to the last of the block. So any `val_every`
-    /// sequences hold one val, and it turns through the types and both
+    /// type, ties going to the last of the block. So every block holds one
+    /// val (a dataset of val_every sequences or more has some), and it turns through the types and both
     /// lightings for any number of types (a rule on i alone, i % val_every,
     /// kept val to types 2 and 5 of six, and one on (type + cycle) left
     /// some blocks without val or all val at night). The default's first
