@@ -135,14 +135,19 @@ mod tests {
         }
     }
 
-    #[test]
-    fn constant_yaw_rate_is_measured() {
-        let t: Vec<f64> = (0..200).map(|k| k as f64 / 200.0).collect();
-        let p = vec![Vec3::ZERO; 200];
-        let r: Vec<Quat> = t
+    /// `n` samples at 200 Hz of a body turning at 0.5 rad/s about z in place.
+    fn yawing(n: usize) -> (Vec<f64>, Vec<Vec3>, Vec<Quat>) {
+        let t: Vec<f64> = (0..n).map(|k| k as f64 / 200.0).collect();
+        let r = t
             .iter()
             .map(|&t| Quat::from_rotation_z(0.5 * t as f32))
             .collect();
+        (t, vec![Vec3::ZERO; n], r)
+    }
+
+    #[test]
+    fn constant_yaw_rate_is_measured() {
+        let (t, p, r) = yawing(200);
         let imu = imu_from_poses(&t, &p, &r, 2);
         let mean: f32 = imu.iter().map(|s| s.gyro_radps.z).sum::<f32>() / 200.0;
         assert!((mean - 0.5 - biases(2).0.z).abs() < 0.001, "{mean}");
@@ -151,12 +156,7 @@ mod tests {
     #[test]
     fn a_quaternions_sign_does_not_change_the_rate() {
         // q and -q are one attitude: every other sample negated reads the same
-        let t: Vec<f64> = (0..50).map(|k| k as f64 / 200.0).collect();
-        let p = vec![Vec3::ZERO; 50];
-        let r: Vec<Quat> = t
-            .iter()
-            .map(|&t| Quat::from_rotation_z(0.5 * t as f32))
-            .collect();
+        let (t, p, r) = yawing(50);
         let flipped: Vec<Quat> = r
             .iter()
             .enumerate()
