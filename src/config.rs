@@ -615,31 +615,29 @@ impl Config {
 
     /// [`Config::is_val`] of the sequences of the first `blocks` blocks.
     fn val_blocks(&self, blocks: u32) -> Vec<bool> {
-        use std::collections::HashMap;
         let (n, v) = (self.scenes.types.len() as u32, self.dataset.val_every);
         // how often each (type, lighting), lighting and type has been val
-        let mut pairs: HashMap<(u32, bool), u32> = HashMap::new();
-        let mut lights: HashMap<bool, u32> = HashMap::new();
-        let mut types: HashMap<u32, u32> = HashMap::new();
+        // (lighting index 1: day)
+        let mut pairs = vec![[0u32; 2]; n as usize];
+        let mut lights = [0u32; 2];
+        let mut types = vec![0u32; n as usize];
         let mut flags = vec![false; (blocks * v) as usize];
         for b in 0..blocks {
-            let of = |i: u32| (i % n, self.lighting_of(i) == Lighting::Day);
+            let of = |i: u32| {
+                let l = usize::from(self.lighting_of(i) == Lighting::Day);
+                ((i % n) as usize, l)
+            };
             let pick = (b * v..(b + 1) * v)
                 .min_by_key(|&i| {
                     let (t, l) = of(i);
-                    (
-                        pairs.get(&(t, l)).copied().unwrap_or(0),
-                        lights.get(&l).copied().unwrap_or(0),
-                        types.get(&t).copied().unwrap_or(0),
-                        u32::MAX - i,
-                    )
+                    (pairs[t][l], lights[l], types[t], u32::MAX - i)
                 })
                 .expect("val_every > 0");
             flags[pick as usize] = true;
             let (t, l) = of(pick);
-            *pairs.entry((t, l)).or_insert(0) += 1;
-            *lights.entry(l).or_insert(0) += 1;
-            *types.entry(t).or_insert(0) += 1;
+            pairs[t][l] += 1;
+            lights[l] += 1;
+            types[t] += 1;
         }
         flags
     }
