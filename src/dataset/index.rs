@@ -150,7 +150,7 @@ fn rows_4x4(a: &Affine3A) -> Value {
 /// grid_from_lidar of a frame whose LiDAR is at `world_from_lidar` (docs/FORMAT.md):
 /// the identity for the LiDAR grid; for the gravity grid Rz(-yaw) R, R the
 /// LiDAR's rotation and yaw the heading of its +x, without translation.
-fn grid_from_lidar(world_from_lidar: &Affine3A, frame: GridFrame) -> Affine3A {
+pub(super) fn grid_from_lidar(world_from_lidar: &Affine3A, frame: GridFrame) -> Affine3A {
     match frame {
         GridFrame::Lidar => Affine3A::IDENTITY,
         GridFrame::Gravity => {

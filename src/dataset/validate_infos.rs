@@ -142,14 +142,10 @@ fn pose_matches_poses_csv(
             "ego2global x lidar2ego disagrees with poses.csv frame {k}"
         ));
     }
-    let r = glam::Mat3::from_quat(rot.normalize());
-    let want = match grid_frame {
-        GridFrame::Lidar => glam::Mat4::IDENTITY,
-        GridFrame::Gravity => {
-            let yaw = r.x_axis.y.atan2(r.x_axis.x);
-            glam::Mat4::from_mat3(glam::Mat3::from_rotation_z(-yaw) * r)
-        }
-    };
+    let want = glam::Mat4::from(super::index::grid_from_lidar(
+        &glam::Affine3A::from_rotation_translation(rot.normalize(), t),
+        grid_frame,
+    ));
     let got = &info["lidar2grid"];
     let off = (0..4)
         .flat_map(|i| (0..4).map(move |j| (i, j)))
