@@ -411,7 +411,7 @@ pub fn read_occ(path: &Path) -> Result<Vec<u8>> {
 
 /// jitter.csv's image-wide row shift, and the centre column's (older datasets).
 const ROW_SHIFT_MEAN: &str = "pal_erp_row_shift_mean_px";
-const ROW_SHIFT_CENTRE: &str = "pal_erp_row_shift_px";
+pub const ROW_SHIFT_CENTRE: &str = "pal_erp_row_shift_px";
 
 /// Shifts by frame.
 type Shifts = BTreeMap<u32, f32>;

@@ -11,7 +11,7 @@
 use super::backend::{device, BackendKind};
 use super::batch::{collate, prepare, Geometry};
 use super::checkpoint;
-use super::dataset::{Dataset, FrameRef, MaskKind, RawFrame};
+use super::dataset::{Dataset, FrameRef, MaskKind, RawFrame, ROW_SHIFT_CENTRE};
 use super::preprocess::Augment;
 use crate::dataset::atomic::write_atomic;
 use crate::dataset::encode::npy_i64_rows;
@@ -279,9 +279,9 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
     let mut csv = format!("sequence,frame,{}", ds.row_shift_column);
     // the centre column's shift beside the image-wide one (in datasets
     // older than the mean column, the one column is the centre's)
-    let with_centre = ds.row_shift_column != "pal_erp_row_shift_px";
+    let with_centre = ds.row_shift_column != ROW_SHIFT_CENTRE;
     if with_centre {
-        csv.push_str(",pal_erp_row_shift_px");
+        csv.push_str(&format!(",{ROW_SHIFT_CENTRE}"));
     }
     for m in &mods {
         csv.push_str(&format!(",vjc_{m:?}_rows"));
@@ -350,7 +350,7 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
         "mask": opts.mask,
         "style": if opts.mask.is_some() { "occ3d" } else { "surroundocc" },
         "modalities": file.model.modalities,
-        "vjc": {"enabled": vjc_on, "in_checkpoint": file.model.vjc, "correlation_with_row_shift": corr, "mae_px": mae, "row_shift_column": ds.row_shift_column, "frames_with_row_shift": pairs.len(), "centre_column": {"column": "pal_erp_row_shift_px", "correlation": centre_corr, "mae_px": centre_mae, "frames": centre_pairs.len()}},
+        "vjc": {"enabled": vjc_on, "in_checkpoint": file.model.vjc, "correlation_with_row_shift": corr, "mae_px": mae, "row_shift_column": ds.row_shift_column, "frames_with_row_shift": pairs.len(), "centre_column": {"column": ROW_SHIFT_CENTRE, "correlation": centre_corr, "mae_px": centre_mae, "frames": centre_pairs.len()}},
         "sectors_6": sectors_json(&tally.sectors6),
         "sectors_8": sectors_json(&tally.sectors8),
     });
