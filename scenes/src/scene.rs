@@ -53,6 +53,9 @@ pub struct Scene {
     pub terrain_phases: [f32; 3],
     /// The ground tiles' smooth shading normals, on scenes with relief.
     pub ground_normals: Option<crate::ground_normals::GroundNormals>,
+    /// The ground tiles, to look up the ground mesh's height; None for a
+    /// scene built from a mesh of its own.
+    pub ground_tiles: Option<crate::ground_tiles::GroundTiles>,
     bvh: TriangleBvh,
     /// The static lamps' shadow cube maps, cast on first use.
     lamp_maps: std::sync::OnceLock<Vec<crate::lamp_shadow::LampDepthMap>>,
@@ -91,9 +94,10 @@ impl Scene {
         scene.ground_normals = crate::ground_normals::GroundNormals::new(
             scene_type,
             out.terrain_phases,
-            out.ground_triangles,
+            out.ground_triangles.clone(),
             &scene.mesh,
         );
+        scene.ground_tiles = crate::ground_tiles::GroundTiles::new(out.ground_triangles);
         Ok(scene)
     }
 
@@ -183,6 +187,7 @@ impl Scene {
             actors: Vec::new(),
             terrain_phases: [0.0; 3],
             ground_normals: None,
+            ground_tiles: None,
             bvh,
             lamp_maps: Default::default(),
             sun_grid: Default::default(),

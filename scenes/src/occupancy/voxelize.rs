@@ -6,6 +6,12 @@
 //! through one voxel, the class with the highest [`class_priority`] wins:
 //! thin and small objects before large structures before ground, so a pole
 //! or a pedestrian is never swallowed by the road it stands on.
+//!
+//! Solids reach into the ground so that they meet it on slopes (a
+//! building's box 0.6 m, a sidewalk's slab 0.15 m, posts 0.1 m), and those
+//! faces are no surface anyone sees: a voxel that lies wholly under the
+//! ground mesh is cleared ([`clear_buried`]). Without that the urban street
+//! had a building floor 1.2 m under the LiDAR, 16 % of its occupied voxels.
 
 use super::grid::GridSpec;
 use super::tri_box::triangle_overlaps_box;
@@ -15,6 +21,14 @@ use glam::{Affine3A, Vec3};
 
 /// Shrink of the upper box faces that makes voxels half-open (m).
 const HALF_OPEN_EPS_M: f32 = 1e-5;
+
+/// A voxel whose eight corners all lie this far (m) or more under the ground
+/// mesh is buried. The margin covers where the box's faces span a valley
+/// crease between two tile triangles, which can rise above the ground
+/// between corners that lie under it: by at most the slope change across
+/// the crease (the relief's curvature, 0.13 / m at most, over a tile) times
+/// half a voxel's diagonal, under 4 cm.
+pub const BURIED_MARGIN_M: f32 = 0.05;
 
 /// Priority of a class when several share a voxel (higher wins).
 pub fn class_priority(c: Class) -> u8 {
@@ -75,7 +89,43 @@ pub fn voxelize_world(
             &mut labels,
         );
     }
+    clear_buried(&mut labels, world.scene, grid_from_world, grid);
     labels
+}
+
+/// Frees the labelled voxels of `labels` (grid `grid` at `grid_from_world`)
+/// that lie wholly under `scene`'s ground mesh: all eight corners
+/// [`BURIED_MARGIN_M`] or more below the ground tile under them. A scene
+/// without tiles keeps every voxel. Returns how many were freed.
+pub fn clear_buried(
+    labels: &mut [u8],
+    scene: &crate::Scene,
+    grid_from_world: &Affine3A,
+    grid: &GridSpec,
+) -> usize {
+    let Some(tiles) = scene.ground_tiles.as_ref() else {
+        return 0;
+    };
+    let world_from_grid = grid_from_world.inverse();
+    let buried = |idx: [usize; 3]| {
+        let lo = grid.corner_m(idx);
+        (0..8).all(|k| {
+            let corner =
+                lo + Vec3::new((k & 1) as f32, (k >> 1 & 1) as f32, (k >> 2) as f32) * grid.voxel_m;
+            let p = world_from_grid.transform_point3(corner);
+            tiles
+                .height_m(&scene.mesh, p.x, p.y)
+                .is_some_and(|h| p.z <= h - BURIED_MARGIN_M)
+        })
+    };
+    let mut freed = 0;
+    for f in 0..labels.len() {
+        if labels[f] != FREE && buried(grid.unflat(f)) {
+            labels[f] = FREE;
+            freed += 1;
+        }
+    }
+    freed
 }
 
 /// Marks every voxel the triangle (in the grid frame) passes through.
@@ -257,5 +307,72 @@ mod tests {
         let mut got = occupied(&l2, &g);
         got.sort();
         assert_eq!(got, cells(5));
+    }
+
+    #[test]
+    fn faces_under_the_ground_are_cleared_and_the_ground_kept() {
+        use crate::{Lighting, Scene, SceneType};
+        let g = GridSpec::default();
+        let is_ground = |c: u8| {
+            [Class::DriveableSurface, Class::Sidewalk, Class::Terrain]
+                .iter()
+                .any(|k| k.id() == c)
+        };
+        for (t, min_freed) in [
+            (SceneType::UrbanStreet, 100),
+            (SceneType::Residential, 500),
+            (SceneType::Forest, 10),
+        ] {
+            let scene = Scene::generate(t, Lighting::Day, 11).unwrap();
+            let start = scene.route_m[0];
+            let lidar = Vec3::new(
+                start.x,
+                start.y,
+                scene.terrain_height_m(start.x, start.y) + 0.6,
+            );
+            // upright grid, and one tilted as a trotting robot's
+            for grid_from_world in [
+                Affine3A::from_translation(-lidar),
+                (Affine3A::from_translation(lidar)
+                    * Affine3A::from_rotation_x(0.05)
+                    * Affine3A::from_rotation_y(-0.04))
+                .inverse(),
+            ] {
+                let raw = voxelize_mesh(&scene.mesh, &grid_from_world, &g);
+                let mut cleared = raw.clone();
+                let freed = clear_buried(&mut cleared, &scene, &grid_from_world, &g);
+                assert!(freed >= min_freed, "{t:?}: {freed} freed");
+                // every voxel the ground surface passes through is kept
+                let tiles = scene.ground_tiles.as_ref().unwrap();
+                let mut on_ground = 0;
+                for i in 0..=260 {
+                    for j in 0..=260 {
+                        let (x, y) = (
+                            lidar.x - 13.0 + 0.1 * i as f32,
+                            lidar.y - 13.0 + 0.1 * j as f32,
+                        );
+                        let h = tiles.height_m(&scene.mesh, x, y).unwrap();
+                        let q = grid_from_world.transform_point3(Vec3::new(x, y, h));
+                        if let Some(idx) = g.index_of(q) {
+                            assert_ne!(cleared[g.flat(idx)], FREE, "{t:?} {idx:?}");
+                            on_ground += 1;
+                        }
+                    }
+                }
+                assert!(on_ground > 50_000, "{t:?}: {on_ground}");
+                // in the upright grid, nothing is left under a column's lowest ground voxel
+                if grid_from_world.matrix3 == glam::Mat3A::IDENTITY {
+                    for x in 0..64 {
+                        for y in 0..64 {
+                            let col = |z| cleared[g.flat([x, y, z])];
+                            let Some(z0) = (0..16).find(|&z| is_ground(col(z))) else {
+                                continue;
+                            };
+                            assert!((0..z0).all(|z| col(z) == FREE), "{t:?} column ({x}, {y})");
+                        }
+                    }
+                }
+            }
+        }
     }
 }
