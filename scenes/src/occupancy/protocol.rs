@@ -285,25 +285,30 @@ mod tests {
     fn nearest_point_labels_the_voxel_and_ego_is_removed() {
         let g = GridSpec::default();
         let mut builder = CloudBuilder::default();
-        // two points in voxel (32, 32, 6) (centre 0.2, 0.2, 0.2): label 7 is nearer
-        // the centre; one point inside the ego box; one duplicate on the lattice.
+        // voxel (32, 32, 6) (centre 0.2, 0.2, 0.2) holds label 7 (the other
+        // point there lies in the ego box); one point inside the ego box; one
+        // duplicate on the lattice; three points in voxel (35, 35, 9) (centre
+        // 1.4, 1.4, 1.4), the nearest to its centre neither the first nor the last
         let pts = [
             Vec3::new(1.21, 0.21, 0.19) - Vec3::X,
             Vec3::new(0.02, 0.02, 0.02) + Vec3::X * 0.01,
             Vec3::new(0.0, 0.0, -0.3),
             Vec3::new(0.211, 0.211, 0.191),
+            Vec3::new(1.22, 1.22, 1.22),
+            Vec3::new(1.35, 1.42, 1.38),
+            Vec3::new(1.58, 1.55, 1.57),
         ];
-        builder.add(&pts, &[7, 5, 1, 9]);
-        assert_eq!(builder.len(), 3);
+        builder.add(&pts, &[7, 5, 1, 9, 5, 3, 6]);
+        assert_eq!(builder.len(), 6);
         // an actor's points, aggregated in its own frame
         builder.add_actor(0, &[Vec3::new(0.1, 0.1, 0.5)], &[4]);
         let cloud = builder.finish();
-        assert_eq!(cloud.len(), 3);
+        assert_eq!(cloud.len(), 6);
         let l = cloud.labels_for_frame(&Affine3A::IDENTITY, &g, &EgoBox::default(), &[]);
         assert_eq!(l[g.flat([32, 32, 6])], 7);
         assert_eq!(l[g.flat([32, 32, 5])], 0);
         let rows = sparse_rows(&l, &g);
-        assert_eq!(rows, vec![[32, 32, 6, 7]]);
+        assert_eq!(rows, vec![[32, 32, 6, 7], [35, 35, 9, 3]]);
         // moving the grid 0.4 m forward moves the label one cell back in x
         let l2 = cloud.labels_for_frame(
             &Affine3A::from_translation(Vec3::new(-0.4, 0.0, 0.0)),
