@@ -106,6 +106,10 @@ pub struct PoseSample {
     pub foot_contacts: [bool; 4],
     /// Joint angles per leg (abduction, hip, knee) (rad).
     pub joints_rad: [[f32; 3]; 4],
+    /// True for the first sample after a stand-up reset (`recover_falls`):
+    /// the robot was set back on its nominal pose since the sample before,
+    /// so no motion is continuous across the two.
+    pub stand_up: bool,
 }
 
 /// A simulated episode.
@@ -154,10 +158,12 @@ impl Episode {
         let ts: Vec<f64> = trace.iter().map(|p| p.t_s).collect();
         let ps: Vec<Vec3> = trace.iter().map(|p| p.position_m).collect();
         let rs: Vec<Quat> = trace.iter().map(|p| p.rotation).collect();
+        let breaks: Vec<bool> = trace.iter().map(|p| p.stand_up).collect();
         let imu = imu_from_poses(
             &ts,
             &ps,
             &rs,
+            &breaks,
             rng::derive_seed(seed, &[sequence, rng::purpose("imu")]),
         );
         Ok(Episode {
@@ -431,6 +437,33 @@ mod tests {
         let ep = Episode::simulate(&scene, &recovering, 1, 0).unwrap();
         assert!(!ep.resets_s.is_empty());
         assert_eq!(ep.trace.len(), 641);
+        // each reset in the trace's span marks the first sample after it
+        let marked: Vec<f64> = ep
+            .trace
+            .iter()
+            .filter(|p| p.stand_up)
+            .map(|p| p.t_s)
+            .collect();
+        let dt = 1.0 / recovering.trace_rate_hz;
+        let in_span: Vec<f64> = ep
+            .resets_s
+            .iter()
+            .copied()
+            .filter(|&t| t > ep.trace[0].t_s)
+            .collect();
+        assert!(!in_span.is_empty());
+        assert_eq!(marked.len(), in_span.len(), "{marked:?} {:?}", ep.resets_s);
+        for (m, r) in marked.iter().zip(&in_span) {
+            assert!(
+                *m >= *r - 1e-9 && *m < *r + dt,
+                "sample {m} after reset {r}"
+            );
+        }
+        // and the IMU reads no jump across them
+        assert!(
+            ep.imu.iter().all(|s| s.gyro_radps.length() < 30.0),
+            "a gyro jump"
+        );
         assert!(ep
             .trace
             .iter()

@@ -42,12 +42,32 @@ pub struct ImuSample {
 }
 
 /// IMU readings from uniformly sampled poses (central differences; `seed` for the noise).
-pub fn imu_from_poses(t_s: &[f64], pos_m: &[Vec3], rot: &[Quat], seed: u64) -> Vec<ImuSample> {
+/// `breaks[k]` marks a sample the motion is not continuous into from the
+/// one before (a stand-up reset): no difference spans it, the samples
+/// beside it take one-sided ones as at the trace's ends.
+pub fn imu_from_poses(
+    t_s: &[f64],
+    pos_m: &[Vec3],
+    rot: &[Quat],
+    breaks: &[bool],
+    seed: u64,
+) -> Vec<ImuSample> {
     let n = t_s.len();
+    assert_eq!(breaks.len(), n, "one break flag per pose");
     let (gyro_bias, accel_bias) = biases(seed);
     let mut out = Vec::with_capacity(n);
+    // the continuous stretch [first, last] that sample k lies in
+    let mut lasts = vec![n.saturating_sub(1); n];
+    for k in (0..n.saturating_sub(1)).rev() {
+        lasts[k] = if breaks[k + 1] { k } else { lasts[k + 1] };
+    }
+    let mut first = 0;
     for k in 0..n {
-        let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+        if breaks[k] {
+            first = k;
+        }
+        let last = lasts[k];
+        let (a, b) = (k.saturating_sub(1).max(first), (k + 1).min(last));
         let dt = (t_s[b] - t_s[a]) as f32;
         let gyro = if dt > 0.0 {
             // q and -q are one rotation: the short way round
@@ -62,8 +82,8 @@ pub fn imu_from_poses(t_s: &[f64], pos_m: &[Vec3], rot: &[Quat], seed: u64) -> V
         // the second difference around k; at the trace's two ends around
         // the nearest inner sample (a one-sample-old acceleration, not a
         // jump to free fall's zero)
-        let accel_world = if n >= 3 {
-            let c = k.clamp(1, n - 2);
+        let accel_world = if last - first >= 2 {
+            let c = k.clamp(first + 1, last - 1);
             let h = ((t_s[c + 1] - t_s[c - 1]) * 0.5) as f32;
             (pos_m[c + 1] - 2.0 * pos_m[c] + pos_m[c - 1]) / (h * h)
         } else {
@@ -103,7 +123,7 @@ mod tests {
         let t: Vec<f64> = (0..400).map(|k| k as f64 / 200.0).collect();
         let p = vec![Vec3::new(1.0, 2.0, 0.3); 400];
         let r = vec![Quat::IDENTITY; 400];
-        let imu = imu_from_poses(&t, &p, &r, 1);
+        let imu = imu_from_poses(&t, &p, &r, &vec![false; t.len()], 1);
         let (gb, ab) = biases(1);
         let mean_z: f32 = imu[1..399].iter().map(|s| s.accel_mps2.z).sum::<f32>() / 398.0;
         // noise 0.02 / sqrt(398) = 0.001
@@ -120,7 +140,7 @@ mod tests {
         let t: Vec<f64> = (0..200).map(|k| k as f64 / 200.0).collect();
         let p: Vec<Vec3> = t.iter().map(|&t| a * (0.5 * (t * t) as f32)).collect();
         let r = vec![Quat::IDENTITY; 200];
-        let imu = imu_from_poses(&t, &p, &r, 2);
+        let imu = imu_from_poses(&t, &p, &r, &vec![false; t.len()], 2);
         let (_, ab) = biases(2);
         let want = a + Vec3::Z * GRAVITY_MPS2 + ab;
         // noise 0.02 per axis: 5 sigma, and float rounding of the positions
@@ -133,6 +153,44 @@ mod tests {
                 s.accel_mps2
             );
         }
+    }
+
+    #[test]
+    fn no_difference_spans_a_stand_up_reset() {
+        // a constant acceleration, then at sample 100 the body is set back
+        // 0.5 m and turned 0.7 rad (a reset): every sample still reads the
+        // acceleration and no turn, where differences across the jump
+        // would read thousands of m/s^2 and 70 rad/s
+        let a = Vec3::new(1.5, -0.5, 2.0);
+        let t: Vec<f64> = (0..200).map(|k| k as f64 / 200.0).collect();
+        let p: Vec<Vec3> = t
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| a * (0.5 * (t * t) as f32) - Vec3::X * if k >= 100 { 0.5 } else { 0.0 })
+            .collect();
+        let r: Vec<Quat> = (0..200)
+            .map(|k| Quat::from_rotation_y(if k >= 100 { 0.7 } else { 0.0 }))
+            .collect();
+        let breaks: Vec<bool> = (0..200).map(|k| k == 100).collect();
+        let imu = imu_from_poses(&t, &p, &r, &breaks, 2);
+        let (gb, ab) = biases(2);
+        for (k, s) in imu.iter().enumerate() {
+            let want = r[k].conjugate() * (a + Vec3::Z * GRAVITY_MPS2) + ab;
+            assert!(
+                (s.accel_mps2 - want).abs().max_element() < 0.12,
+                "{k}: {}",
+                s.accel_mps2
+            );
+            assert!(
+                (s.gyro_radps - gb).abs().max_element() < 0.012,
+                "{k}: {}",
+                s.gyro_radps
+            );
+        }
+        // the same trace read without the break jumps at the reset
+        let unbroken = imu_from_poses(&t, &p, &r, &vec![false; 200], 2);
+        assert!(unbroken[100].gyro_radps.length() > 50.0);
+        assert!(unbroken[99].accel_mps2.length() > 1000.0);
     }
 
     /// `n` samples at 200 Hz of a body turning at 0.5 rad/s about z in place.
@@ -148,7 +206,7 @@ mod tests {
     #[test]
     fn constant_yaw_rate_is_measured() {
         let (t, p, r) = yawing(200);
-        let imu = imu_from_poses(&t, &p, &r, 2);
+        let imu = imu_from_poses(&t, &p, &r, &vec![false; t.len()], 2);
         let mean: f32 = imu.iter().map(|s| s.gyro_radps.z).sum::<f32>() / 200.0;
         assert!((mean - 0.5 - biases(2).0.z).abs() < 0.001, "{mean}");
     }
@@ -163,8 +221,8 @@ mod tests {
             .map(|(k, &q)| if k % 2 == 1 { -q } else { q })
             .collect();
         let (a, b) = (
-            imu_from_poses(&t, &p, &r, 2),
-            imu_from_poses(&t, &p, &flipped, 2),
+            imu_from_poses(&t, &p, &r, &vec![false; t.len()], 2),
+            imu_from_poses(&t, &p, &flipped, &vec![false; t.len()], 2),
         );
         for (x, y) in a.iter().zip(&b) {
             assert!((x.gyro_radps - y.gyro_radps).length() < 1e-4, "{x:?} {y:?}");

@@ -88,6 +88,7 @@ mod tests {
             jitter: j,
             foot_contacts: [true; 4],
             joints_rad: [[0.0; 3]; 4],
+            stand_up: false,
         }
     }
 

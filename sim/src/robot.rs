@@ -49,7 +49,7 @@ impl Robot {
         dt_s: f32,
     ) -> Robot {
         let mut world = PhysicsWorld::new();
-        world.gravity = Vec3::new(0.0, 0.0, -9.81);
+        world.gravity = Vec3::new(0.0, 0.0, -crate::imu::GRAVITY_MPS2);
         world.integration_parameters.dt = dt_s;
         let ground = world.bodies.insert(RigidBodyBuilder::fixed().build());
         world

@@ -89,7 +89,7 @@ impl Walker<'_> {
             let mut g = GaitController::new(
                 c.gait,
                 c.gait_hz,
-                mass * 9.81,
+                mass * crate::imu::GRAVITY_MPS2,
                 c.kp_nm_per_rad,
                 c.kd_nms_per_rad,
             );
@@ -101,6 +101,8 @@ impl Walker<'_> {
         let mut tilt_bias = Vec3::ZERO;
         let mut trace = Vec::with_capacity(samples);
         let mut resets_s = Vec::new();
+        // a reset since the last trace sample
+        let mut stood_up = false;
         let w_stab = self.sources.stabiliser_weight();
         let omega = std::f32::consts::TAU * STABILISER_HZ;
         for step in 0..=total_steps {
@@ -113,6 +115,7 @@ impl Walker<'_> {
                 }
                 // the stand-up reset: the robot stands again on its nominal pose
                 resets_s.push(t);
+                stood_up = true;
                 robot = self.stand_up(t, dt as f32);
                 controller = make_controller();
                 bias_m = Vec3::ZERO;
@@ -120,7 +123,11 @@ impl Walker<'_> {
                 state = robot.state();
             }
             if step >= warm_steps && (step - warm_steps).is_multiple_of(substeps) {
-                trace.push(self.sample(t, &state, &n));
+                trace.push(PoseSample {
+                    // (the first sample has none before it)
+                    stand_up: std::mem::take(&mut stood_up) && !trace.is_empty(),
+                    ..self.sample(t, &state, &n)
+                });
             }
             if step == total_steps {
                 break;
@@ -217,6 +224,7 @@ impl Walker<'_> {
             },
             foot_contacts,
             joints_rad: s.q_rad,
+            stand_up: false,
         }
     }
 

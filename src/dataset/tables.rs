@@ -135,10 +135,11 @@ nominal_tx,nominal_ty,nominal_tz,nominal_qw,nominal_qx,nominal_qy,nominal_qz,\
 d_roll_deg,d_pitch_deg,d_yaw_deg,d_heave_m,\
 fr_abduction,fr_hip,fr_knee,fl_abduction,fl_hip,fl_knee,\
 rr_abduction,rr_hip,rr_knee,rl_abduction,rl_hip,rl_knee,\
-contact_fr,contact_fl,contact_rr,contact_rl";
+contact_fr,contact_fl,contact_rr,contact_rl,stand_up";
 
 /// trace.csv text: world_from_base and its nominal twin, the jitter, the joint
-/// angles (rad) and the foot contacts (0/1) at the trace rate, samples from
+/// angles (rad), the foot contacts (0/1) and the stand-up resets (0/1) at
+/// the trace rate, samples from
 /// [`TABLES_START_S`] on.
 pub fn trace_csv(trace: &[PoseSample]) -> String {
     let mut s = String::from(TRACE_HEADER);
@@ -164,6 +165,7 @@ pub fn trace_csv(trace: &[PoseSample]) -> String {
         for c in p.foot_contacts {
             let _ = write!(s, ",{}", c as u8);
         }
+        let _ = write!(s, ",{}", p.stand_up as u8);
         s.push('\n');
     }
     s
