@@ -301,10 +301,10 @@ mod tests {
 
     #[test]
     fn trots_40_s_on_every_scene_type_inside_the_rig_bands_and_clear_of_actors() {
-        // measured (scene seed 1, before the stabiliser wrench was reset each
-        // step and the trunk inertia took its URDF axes; 0.77 / 0.49 on the campus since): roll RMS 0.74-0.94 deg, pitch RMS 0.50-0.73 deg,
-        // heave amplitude 0.55-0.73 cm, yaw RMS 0.50-0.62 deg, largest distance
-        // from the nominal path 0.04-0.05 m
+        // measured (scene seed 1, the trunk with the mast's inertia): roll RMS
+        // 0.72-0.94 deg, pitch RMS 0.43-0.88 deg, heave amplitude 0.55-0.72 cm,
+        // yaw RMS 0.48-0.60 deg (with the bare trunk's inertia: roll 0.72-0.99,
+        // pitch 0.44-0.92)
         for t in SceneType::ALL {
             let scene = Scene::generate(t, Lighting::Day, 1).unwrap();
             let cfg = EpisodeConfig::default();

@@ -101,6 +101,37 @@ pub struct Gains {
     pub kd_nms_per_rad: f32,
 }
 
+/// The payload's own inertia about its centre (kg m^2): the sensor mast as
+/// a uniform column 0.10 x 0.10 m wide and 0.30 m tall (an estimate: the
+/// LiDAR at its foot, the cameras and the PAL up to 0.28 m above it),
+/// m (b^2 + c^2) / 12 per axis, for 1 kg.
+const PAYLOAD_INERTIA_PER_KG: Vec3 = Vec3::new(
+    (0.10 * 0.10 + 0.30 * 0.30) / 12.0,
+    (0.10 * 0.10 + 0.30 * 0.30) / 12.0,
+    (0.10 * 0.10 + 0.10 * 0.10) / 12.0,
+);
+
+/// The trunk with its payload (`payload`: mass in kg, centre in the base
+/// frame) as one body: its centre of mass (base frame), mass and principal
+/// inertia about that centre: the trunk's and the payload's own inertias
+/// moved there by the parallel-axis theorem (the off-diagonal terms, from
+/// the centres' few millimetres of x-y offset, are dropped: under 3e-5 kg m^2).
+pub fn trunk_with_payload(payload: (f32, Vec3)) -> (Vec3, f32, Vec3) {
+    let (payload_kg, payload_at_m) = payload;
+    let mass = BASE_MASS_KG + payload_kg;
+    let com = (BASE_COM_M * BASE_MASS_KG + payload_at_m * payload_kg) / mass;
+    // m (d.y^2 + d.z^2, d.x^2 + d.z^2, d.x^2 + d.y^2) for an offset d
+    let shift = |m: f32, d: Vec3| {
+        let d2 = d * d;
+        m * Vec3::new(d2.y + d2.z, d2.x + d2.z, d2.x + d2.y)
+    };
+    let inertia = BASE_INERTIA
+        + shift(BASE_MASS_KG, BASE_COM_M - com)
+        + PAYLOAD_INERTIA_PER_KG * payload_kg
+        + shift(payload_kg, payload_at_m - com);
+    (com, mass, inertia)
+}
+
 /// Adds the Go2 to `world` with its base at `world_from_base`, legs at `q_rad`.
 /// `payload_com_m` shifts the base's centre of mass (a payload offset).
 pub fn build(
@@ -112,13 +143,11 @@ pub fn build(
 ) -> Go2Handles {
     let (p0, r0) = world_from_base;
     let groups = InteractionGroups::new(ROBOT_GROUP, GROUND_GROUP, InteractionTestMode::And);
-    let (payload_kg, payload_at_m) = payload;
-    let base_mass = BASE_MASS_KG + payload_kg;
-    let base_com = (BASE_COM_M * BASE_MASS_KG + payload_at_m * payload_kg) / base_mass;
+    let (base_com, base_mass, base_inertia) = trunk_with_payload(payload);
     let base = world.bodies.insert(
         RigidBodyBuilder::dynamic()
             .pose(Pose::from_parts(p0, r0))
-            .additional_mass_properties(MassProperties::new(base_com, base_mass, BASE_INERTIA))
+            .additional_mass_properties(MassProperties::new(base_com, base_mass, base_inertia))
             .can_sleep(false)
             .build(),
     );
@@ -218,5 +247,36 @@ pub fn build(
         base,
         links,
         joints,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_payload_moves_the_centre_and_adds_its_inertia() {
+        // no payload: the trunk's own numbers
+        let (com, mass, inertia) = trunk_with_payload((0.0, Vec3::Z));
+        assert_eq!(
+            (com, mass, inertia),
+            (BASE_COM_M, BASE_MASS_KG, BASE_INERTIA)
+        );
+        // the 1.5 kg mast 0.12 m above the base origin, worked by hand: the
+        // centre (6.921 (0.0211, 0, -0.0054) + 1.5 (0, 0, 0.12)) / 8.421; roll
+        // 0.0245 + 6.921 0.022337^2 + 1.5 (0.01 + 0.09) / 12 + 1.5 0.103063^2
+        let (com, mass, inertia) = trunk_with_payload((1.5, Vec3::new(0.0, 0.0, 0.12)));
+        assert!((mass - 8.421).abs() < 1e-5);
+        assert!(
+            (com - Vec3::new(0.017342, 0.0, 0.016937))
+                .abs()
+                .max_element()
+                < 1e-5,
+            "{com}"
+        );
+        let want = Vec3::new(0.056386, 0.130535, 0.110049);
+        assert!((inertia - want).abs().max_element() < 1e-5, "{inertia}");
+        // the mast more than doubles the roll inertia, the axis the trot rocks
+        assert!(inertia.x > 2.0 * BASE_INERTIA.x);
     }
 }
