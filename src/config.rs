@@ -473,11 +473,11 @@ impl Config {
             "must be in 0.29..=0.33 (RIG.md's standing heights)",
         )?;
         check(
-            (200.0..=2000.0).contains(&r.trace_rate_hz),
+            (200.0..=2000.0).contains(&r.trace_rate_hz) && (r.trace_rate_hz / 10.0).fract() == 0.0,
             origin,
             "robot.trace_rate_hz",
             r.trace_rate_hz.to_string(),
-            "must be in 200..=2000",
+            "must be in 200..=2000 and a multiple of 10 Hz (the frame rate)",
         )?;
         // the gait's operating envelope (stride length, walk and pace limits)
         if let Err(kennel_sim::SimError::BadParameter { name, value, why }) = self.episode().check()
@@ -824,6 +824,17 @@ mod tests {
         let range = DEFAULT_TOML.replace("jitter = 1.0", "jitter = 9.0");
         let e = Config::from_toml(&range, "c.toml").unwrap_err().to_string();
         assert_eq!(e, "c.toml: robot.jitter = 9: must be in 0..=4");
+        // a trace rate whose samples miss the frame times
+        let off_frames = DEFAULT_TOML.replace("trace_rate_hz = 200.0", "trace_rate_hz = 215.0");
+        let e = Config::from_toml(&off_frames, "d.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("d.toml: robot.trace_rate_hz = 215:") && e.contains("multiple of 10"),
+            "{e}"
+        );
+        let on_frames = DEFAULT_TOML.replace("trace_rate_hz = 200.0", "trace_rate_hz = 400.0");
+        Config::from_toml(&on_frames, "e.toml").unwrap();
         let e = Config::load(Some(Path::new("/nonexistent/k.toml")))
             .unwrap_err()
             .to_string();

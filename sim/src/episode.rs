@@ -240,6 +240,16 @@ fn validate(c: &EpisodeConfig) -> Result<(), SimError> {
     if c.trace_rate_hz < 200.0 || c.trace_rate_hz > 2000.0 {
         return bad("trace_rate_hz", c.trace_rate_hz, "must be in [200, 2000]");
     }
+    // frames (every 0.1 s), the trace's start (-0.2 s) and the warm-up (2 s)
+    // then fall on samples: a frame's pose and jitter are the samples
+    // there, not a neighbour's
+    if (c.trace_rate_hz / 10.0).fract() != 0.0 {
+        return bad(
+            "trace_rate_hz",
+            c.trace_rate_hz,
+            "must be a multiple of 10 Hz (the frame rate), so frames fall on trace samples",
+        );
+    }
     if !(0.29..=0.33).contains(&c.base_height_m) {
         return bad(
             "base_height_m",

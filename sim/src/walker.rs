@@ -26,8 +26,9 @@ const ROLL_RATE_FRACTION: f32 = 0.5;
 const STABILISER_ZETA: f32 = 1.0;
 /// The stabiliser's roll / pitch / yaw inertias (kg m^2), which scale its
 /// gains. Roll's is kept low: the wrench is applied explicitly, once per 5 ms
-/// step, and with the trunk's roll inertia of 0.0245 (its URDF value) a
-/// larger roll damping overshoots every step and tips the robot over.
+/// step, and with the bare trunk's roll inertia of 0.0245 (its URDF value;
+/// 0.056 with the mast) a larger roll damping overshoots every step and tips
+/// the robot over.
 const BODY_INERTIA: Vec3 = Vec3::new(0.05, 0.40, 0.45);
 /// Fall bounds: base height above the ground (m) and attitude error (rad).
 const HEIGHT_BOUNDS_M: [f32; 2] = [0.12, 0.55];
