@@ -305,6 +305,29 @@ fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
             .starts_with("0001_urban-street_night,0,,"),
         "{csv}"
     );
+
+    // an Occ3D file of another grid (nuScenes' 200 x 200 x 16): refused by
+    // name, not scored on a prefix
+    let foreign = |key| {
+        (
+            key,
+            kennel::dataset::encode::npy_u8(&[200, 200, 16], &[0; 640_000]).unwrap(),
+        )
+    };
+    std::fs::write(
+        data.join("sequences/0001_urban-street_night/occ3d/000000.npz"),
+        kennel::dataset::encode::npz(&[foreign("semantics"), foreign("mask_lidar")]).unwrap(),
+    )
+    .unwrap();
+    fails_with(
+        &eval(
+            &data,
+            &run.join("final.bpk"),
+            &d.join("eval5"),
+            &["--mask", "lidar"],
+        ),
+        "semantics holds 640000 values, not the 64 x 64 x 16 grid's 65536",
+    );
 }
 
 #[test]

@@ -36,7 +36,17 @@ impl Confusion {
     /// Adds voxels; `mask` (if given) keeps only voxels where it is non-zero.
     /// Ground-truth 255, and any other truth outside 0..12 (the readers reject
     /// those before), is skipped; predictions of 255 count as free.
+    /// All three are of one length (panics otherwise: a prefix would be
+    /// scored silently).
     pub fn add(&mut self, truth: &[u8], pred: &[u8], mask: Option<&[u8]>) {
+        assert_eq!(
+            truth.len(),
+            pred.len(),
+            "truth and prediction differ in length"
+        );
+        if let Some(m) = mask {
+            assert_eq!(truth.len(), m.len(), "truth and mask differ in length");
+        }
         for i in 0..truth.len() {
             if mask.is_some_and(|m| m[i] == 0) || truth[i] as usize >= NUM_CLASSES {
                 continue;

@@ -332,7 +332,18 @@ impl Dataset {
         let occ3d = match want.mask {
             Some(m) => {
                 let p = self.path(at, "occ3d", "npz");
-                Some((read_npz_u8(&p, "semantics")?, read_npz_u8(&p, m.key())?))
+                let grid = |key: &str| -> Result<Vec<u8>> {
+                    let v = read_npz_u8(&p, key)?;
+                    if v.len() != GRID_VOXELS {
+                        bail!(
+                            "{}: {key} holds {} values, not the 64 x 64 x 16 grid's {GRID_VOXELS}",
+                            p.display(),
+                            v.len()
+                        );
+                    }
+                    Ok(v)
+                };
+                Some((grid("semantics")?, grid(m.key())?))
             }
             None => None,
         };
