@@ -460,6 +460,63 @@ mod tests {
     }
 
     #[test]
+    fn reach_and_dropout_follow_the_reflectivity() {
+        // RIG.md: 40 m at 10 % reflectivity, 70 m at 80 %, more between
+        assert!((max_range_m(0.1) - 40.0).abs() < 1e-4);
+        assert!((max_range_m(0.8) - 70.0).abs() < 1e-3);
+        assert!(max_range_m(0.1) < max_range_m(0.3) && max_range_m(0.3) < max_range_m(0.8));
+        // a plaster ring at 0.85 of plaster's reach: straight ahead inside
+        // the dropout ramp (beyond 0.8), the corners and steep rays beyond
+        let plaster = kennel_scenes::material::material(kennel_scenes::material::ids::PLASTER);
+        let r_max = max_range_m(plaster.lidar_reflectivity);
+        let scene = wall_scene(0.85 * r_max);
+        let pts = scan_frame(
+            &scene,
+            &ScanPattern::Synthetic,
+            0,
+            0.0,
+            &|_| Affine3A::IDENTITY,
+            5,
+        );
+        // nothing beyond the reach (the measured range's noise: 2 cm, 5 sigma)
+        let far = pts.iter().map(|p| p.xyz_m.length()).fold(0.0f32, f32::max);
+        assert!(
+            far <= r_max + 0.1 && far > 0.95 * r_max,
+            "{far} m against {r_max}"
+        );
+        // the count each ray's true range predicts: kept with 1 - 0.005 -
+        // 0.9 (range / reach - 0.8) / 0.2 (clamped) inside the reach
+        let n = (POINT_RATE_HZ * FRAME_PERIOD_S).round() as u64;
+        let (mut want, mut var, mut flat) = (0.0f64, 0.0f64, 0.0f64);
+        for g in 0..n {
+            let Some(hit) = scene.cast_ray(Vec3::ZERO, ScanPattern::Synthetic.direction(g), 90.0)
+            else {
+                continue;
+            };
+            if hit.range_m > r_max {
+                continue;
+            }
+            let ramp = ((hit.range_m / r_max - 0.8) / 0.2).clamp(0.0, 1.0);
+            let keep = f64::from(1.0 - 0.005 - 0.9 * ramp);
+            want += keep;
+            var += keep * (1.0 - keep);
+            flat += 0.995;
+        }
+        let sd = var.sqrt();
+        // the rays' angular noise moves a few across the reach: 5 sigma and 30
+        let got = pts.len() as f64;
+        assert!(
+            (got - want).abs() < 5.0 * sd + 30.0,
+            "{got} points, {want:.0} +- {sd:.0} expected"
+        );
+        // and the ramp matters: without it 20 sigma more
+        assert!(
+            flat - want > 20.0 * sd + 30.0,
+            "{flat:.0} against {want:.0}"
+        );
+    }
+
+    #[test]
     fn points_carry_the_angular_noise() {
         let pts = scan_frame(
             &wall_scene(10.0),

@@ -304,6 +304,48 @@ mod tests {
     }
 
     #[test]
+    fn a_rendered_matte_sample_has_the_diffuse_dolp_of_its_view_angle() {
+        use kennel_scenes::class::Class;
+        use kennel_scenes::material::{ids, material};
+        use kennel_scenes::mesh::Surface;
+        // soil lit by a lamp at night: the diffuse part is all but the whole
+        // of the light (its 2 % specular mirrors the dark night sky), so the
+        // rendered DoLP is RIG.md's diffuse formula at the angle between the
+        // normal and the view ray, not the light's
+        let l = SceneLighting::new(kennel_scenes::Lighting::Night, 0.0);
+        let n_soil = f64::from(material(ids::SOIL).refractive_index);
+        for view_deg in [30.0f32, 60.0, 80.0] {
+            let t = view_deg.to_radians();
+            let s = GSample {
+                range_m: 3.0,
+                // looking down at the ground, view_deg from its normal
+                dir_world: Vec3::new(t.sin(), 0.0, -t.cos()),
+                normal_world: Vec3::Z,
+                surface: Some(Surface {
+                    class: Class::Terrain,
+                    material: ids::SOIL,
+                    instance: 0,
+                }),
+                sun_visible: false,
+                lamp_irradiance_rgb: crate::packed_rgb::PackedRgb::pack(Vec3::splat(5.0)),
+                lamp_glint_rgb: crate::packed_rgb::PackedRgb::ZERO,
+            };
+            let st = stokes(&l, &s, Vec3::ZERO, &camera_along_x());
+            for c in 0..3 {
+                let dolp = f64::from((st.s1[c].powi(2) + st.s2[c].powi(2)).sqrt() / st.s0[c]);
+                let want = diffuse_dolp(n_soil, f64::from(t));
+                // within 0.1 %: the unpolarized share of the night sky's mirror
+                // and float rounding (0.02 % at 30 deg), where the DoLP at 60
+                // and 80 deg is 5.7x and 14.5x the one at 30
+                assert!(
+                    (dolp - want).abs() < 1e-3 * want,
+                    "{view_deg} deg: {dolp} vs {want}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn off_axis_aolp_lies_in_the_plane_of_emergence() {
         use kennel_scenes::class::Class;
         use kennel_scenes::material::ids;
