@@ -23,18 +23,27 @@ APT = $(SUDO) apt-get
 
 deps:
 	@command -v $(CARGO) >/dev/null || { echo "kennel needs a Rust toolchain (cargo, rustc >= 1.85): see https://rustup.rs"; exit 1; }
+	@command -v cc >/dev/null || { $(APT) update -qq && $(APT) install -y -qq gcc libc6-dev; }
 	@command -v $(PY) >/dev/null || { $(APT) update -qq && $(APT) install -y -qq python3 python3-pip; }
 	@$(PY) -c 'import numpy' 2>/dev/null || $(PY) -m pip install -q numpy 2>/dev/null || { $(APT) update -qq && $(APT) install -y -qq python3-numpy; }
 	@command -v cmake >/dev/null && command -v nasm >/dev/null || { $(APT) update -qq && $(APT) install -y -qq cmake nasm; }
 	@ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 || ls /usr/share/vulkan/icd.d/nvidia_icd.json >/dev/null 2>&1 || { $(APT) update -qq && $(APT) install -y -qq mesa-vulkan-drivers; }
 
+# --resume finishes an interrupted demo; a demo OUT made by another build
+# (an older checkout) is made again, since its files are that build's
+# (a complete OUT takes any build's --resume and keeps its frames)
 demo: deps
 	$(CARGO) build --release
+	@if [ -f $(OUT)/dataset.json ] && [ -f $(OUT)/.kennel/build ] && \
+	    [ "$$(sha256sum target/release/kennel | cut -d' ' -f1)" != "$$(tr -d '[:space:]' < $(OUT)/.kennel/build)" ]; then \
+	    echo "$(OUT) was made by another kennel build: making it again"; rm -rf -- $(OUT); fi
 	./target/release/kennel generate --out $(OUT) --frames $(DEMO_FRAMES) --resume
 	./target/release/kennel validate $(OUT)
 	./target/release/kennel preview $(OUT) --sequence 1 --frame 0 -o $(OUT)/preview.png
 
 lint:
+	@$(CARGO) fmt --version >/dev/null 2>&1 || rustup component add rustfmt
+	@$(CARGO) clippy --version >/dev/null 2>&1 || rustup component add clippy
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
 

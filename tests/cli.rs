@@ -256,7 +256,21 @@ fn killed_run_resumes_to_the_same_bytes() {
     let o = generate(&cfg, &killed, &["--resume"]);
     ok(&o);
     let msg = String::from_utf8_lossy(&o.stderr);
-    assert!(msg.contains("already complete"), "{msg}");
+    // "W frames written, C already complete": the killed run's frames kept
+    let (written, complete) = frames_written_and_complete(&msg);
+    assert!(
+        complete >= 1 && written >= 1 && written + complete == 32,
+        "{msg}"
+    );
+    assert_same_tree(&full, &killed);
+    // one frame file damaged: exactly that frame is redone
+    let victim = killed.join("sequences/0000_campus_day/thermal/000003.png");
+    let bytes = std::fs::read(&victim).unwrap();
+    std::fs::write(&victim, &bytes[..bytes.len() / 2]).unwrap();
+    let o = generate(&cfg, &killed, &["--resume"]);
+    ok(&o);
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(frames_written_and_complete(&msg), (1, 31), "{msg}");
     assert_same_tree(&full, &killed);
     // resuming a complete dataset redoes nothing
     let o = generate(&cfg, &killed, &["--resume"]);
@@ -324,6 +338,24 @@ fn three_shards_equal_one_run() {
 }
 
 /// Runs a command that must fail with a one-line cause and leave no output.
+/// The run's totals from its last line, "W frames written, C already complete".
+fn frames_written_and_complete(stderr: &str) -> (u32, u32) {
+    let line = stderr
+        .lines()
+        .rev()
+        .find(|l| l.contains("frames written,") && !l.contains(": "))
+        .unwrap_or_else(|| panic!("no totals in: {stderr}"));
+    let num = |before: &str| -> u32 {
+        let head = line.split(before).next().unwrap();
+        head.rsplit(|c: char| !c.is_ascii_digit())
+            .find(|w| !w.is_empty())
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    (num(" frames written"), num(" already complete"))
+}
+
 fn fails_cleanly(o: &Output, needle: &str, out: &Path) {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
@@ -411,21 +443,23 @@ fn bad_input_fails_with_one_line_and_no_files() {
         "soft.toml",
         &TINY.replace("joint_kp_nm_per_rad = 150.0", "joint_kp_nm_per_rad = 6.0"),
     );
-    let o = generate(&soft, &out, &[]);
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    assert!(
-        err.contains("sequence 0000_campus_day") && err.contains("fell at t ="),
-        "{err}"
+    fails_cleanly(
+        &generate(&soft, &out, &[]),
+        "sequence 0000_campus_day",
+        &out,
     );
-    assert!(
-        !out.join("sequences/0000_campus_day/pal").exists(),
-        "frames written for a fallen robot"
-    );
-    let _ = std::fs::remove_dir_all(&out);
+    let err = String::from_utf8_lossy(&generate(&soft, &out, &[]).stderr).into_owned();
+    assert!(err.contains("fell at t ="), "{err}");
+    // into an empty OUT made beforehand: emptied again, and kept
+    std::fs::create_dir_all(&out).unwrap();
+    fails_cleanly(&generate(&soft, &out, &[]), "fell at t =", &out);
+    assert!(out.is_dir());
+    std::fs::remove_dir(&out).unwrap();
     let cfg = write_config(&d, "tiny.toml", TINY);
-    fails_cleanly(&generate(&cfg, &out, &["--shard", "3/2"]), "shard", &out);
+    for bad in ["3/2", "abc", "1/0", "1", "-1/2", "0/2/1", ""] {
+        let arg = format!("--shard={bad}");
+        fails_cleanly(&generate(&cfg, &out, &[arg.as_str()]), "shard", &out);
+    }
     fails_cleanly(&generate(&cfg, &out, &["--scene", "moon"]), "moon", &out);
     fails_cleanly(
         &generate(&cfg, &out, &["--jitter", "9"]),

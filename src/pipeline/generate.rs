@@ -236,9 +236,61 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
     }
     let out = &opts.out;
     let dataset_json_text = serde_json::to_string_pretty(&dataset_json(&cfg, &suite)?)?;
+    // this run starts the OUT: none of its files are there yet
+    let (out_existed, starts_out) = (out.exists(), !out.join(CONFIG_TOML).exists());
     prepare_out(out, &cfg_toml, &dataset_json_text, &cfg)?;
     write_atomic(out, CONFIG_TOML, cfg_toml.as_bytes())?;
     write_atomic(out, DATASET_JSON, dataset_json_text.as_bytes())?;
+    let run = run_sequences(opts, &cfg, &suite, t_setup);
+    if run.is_err() && starts_out {
+        // a walk that fails before any frame (a fall): nothing is left
+        // under a final name, and the OUT takes a corrected config
+        undo_start(out, out_existed);
+    }
+    run
+}
+
+/// Removes the files a run that started `out` wrote before its first
+/// sequence (config.toml, dataset.json, `.kennel/build`), and `out` itself
+/// where the run made it, provided nothing else is there: a sequence begun
+/// (by this run or another shard) keeps them all.
+fn undo_start(out: &Path, out_existed: bool) {
+    let names = |dir: &Path| -> Option<Vec<String>> {
+        let entries = std::fs::read_dir(dir).ok()?;
+        Some(
+            entries
+                .filter_map(|e| Some(e.ok()?.file_name().to_string_lossy().into_owned()))
+                .collect(),
+        )
+    };
+    let only = |dir: &Path, allowed: &[&str]| {
+        names(dir).is_some_and(|n| n.iter().all(|x| allowed.contains(&x.as_str())))
+    };
+    let state = out.join(STATE_DIR);
+    if !(only(out, &[CONFIG_TOML, DATASET_JSON, STATE_DIR]) && only(&state, &["build"])) {
+        return;
+    }
+    for f in [
+        out.join(CONFIG_TOML),
+        out.join(DATASET_JSON),
+        out.join(super::build_id::BUILD_FILE),
+    ] {
+        let _ = std::fs::remove_file(f);
+    }
+    let _ = std::fs::remove_dir(&state);
+    if !out_existed {
+        let _ = std::fs::remove_dir(out);
+    }
+}
+
+/// The sequences of a generate run whose OUT is prepared.
+fn run_sequences(
+    opts: &GenerateOptions,
+    cfg: &Config,
+    suite: &SensorSuite,
+    t_setup: std::time::Instant,
+) -> Result<GenerateReport> {
+    let out = &opts.out;
 
     let mine: Vec<u32> = (0..cfg.dataset.sequences)
         .filter(|&i| opts.shard.owns(i))
@@ -271,8 +323,7 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
                 .with_prefix(name.clone()),
         );
         let t_seq = std::time::Instant::now();
-        let r = run_sequence(&cfg, out, i, &suite, opts.resume, &bar)?;
-        total.inc(r.frames_written as u64 + r.frames_skipped as u64);
+        let r = run_sequence(cfg, out, i, suite, opts.resume, [&bar, &total])?;
         bar.finish();
         if opts.log_lines {
             let s = t_seq.elapsed().as_secs_f64();
@@ -293,7 +344,7 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
     }
     total.finish();
     // the info files and manifest are built once every sequence is complete (any shard)
-    if index::all_complete(out, &cfg) {
+    if index::all_complete(out, cfg) {
         index::build(out)?;
         report.indexed = true;
     }

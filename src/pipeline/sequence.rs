@@ -78,15 +78,17 @@ pub fn scene_of(cfg: &Config, i: u32) -> Result<Scene> {
 }
 
 /// Runs sequence `i` into `out`. With `resume`, frames whose files are all
-/// journaled and intact are skipped.
+/// journaled and intact are skipped. `bars`: the sequence's progress bar
+/// and the run's, both advanced frame by frame.
 pub fn run_sequence(
     cfg: &Config,
     out: &Path,
     i: u32,
     suite: &SensorSuite,
     resume: bool,
-    bar: &ProgressBar,
+    bars: [&ProgressBar; 2],
 ) -> Result<SequenceReport> {
+    let [bar, run_bar] = bars;
     let name = cfg.sequence_name(i);
     let mut rep = SequenceReport::default();
     let t0 = Instant::now();
@@ -162,6 +164,10 @@ pub fn run_sequence(
     rep.frames_skipped = cfg.dataset.frames - todo.len() as u32;
     bar.set_length(cfg.dataset.frames as u64);
     bar.set_position(rep.frames_skipped as u64);
+    run_bar.inc(rep.frames_skipped as u64);
+    // the rates count the frames written, not the ones skipped
+    bar.reset_eta();
+    run_bar.reset_eta();
     let sh = SequenceShared {
         cfg,
         out,
@@ -187,6 +193,7 @@ pub fn run_sequence(
             rep.frame_times.push(tm);
             rep.frames_written += 1;
             bar.inc(1);
+            run_bar.inc(1);
         }
     }
     drop(journal);
