@@ -60,12 +60,12 @@ pycheck:
 	rm -rf target/pycheck
 	$(CARGO) test --workspace --no-run -q
 	$${CARGO_TARGET_DIR:-target}/debug/kennel generate --config configs/tiny.toml --out target/pycheck
-	$(PY) tests/python/check_loaders.py target/pycheck
+	$(PY) tests/python/check_loaders.py target/pycheck lidar
 	# the same with labels in the gravity grid (lidar2grid tilts the points)
 	rm -rf target/pycheck-gravity
 	sed 's/^grid_frame = "lidar"/grid_frame = "gravity"/' configs/tiny.toml > target/tiny-gravity.toml
 	$${CARGO_TARGET_DIR:-target}/debug/kennel generate --config target/tiny-gravity.toml --out target/pycheck-gravity
-	$(PY) tests/python/check_loaders.py target/pycheck-gravity
+	$(PY) tests/python/check_loaders.py target/pycheck-gravity gravity
 	$(CC) -std=c99 -Wall -o target/ocam_read tests/c/ocam_read.c
 	target/ocam_read target/pycheck/sequences/*/calib/pal_ocam.txt
 

@@ -318,13 +318,15 @@ fn check_occ3d(data: &[u8]) -> Result<(), String> {
             ));
         }
         let v: Vec<u8> = f.into_vec().map_err(|e| e.to_string())?;
-        let ok = if key.starts_with("mask") {
-            v.iter().all(|&x| x <= 1)
-        } else {
-            v.iter().all(|&x| x <= 12 || x == 255)
+        // masks 0/1; the oracle is exact (0 free, 1..12); the protocol
+        // labels may say 255 (unknown) as Occ3D's do
+        let (ok, range) = match key {
+            k if k.starts_with("mask") => (v.iter().all(|&x| x <= 1), "0 or 1"),
+            "semantics_oracle" => (v.iter().all(|&x| x <= 12), "0..12"),
+            _ => (v.iter().all(|&x| x <= 12 || x == 255), "0..12 or 255"),
         };
         if !ok {
-            return Err(format!("{key}: values out of range"));
+            return Err(format!("{key}: values out of range (expected {range})"));
         }
     }
     Ok(())
@@ -364,4 +366,51 @@ fn occ_matches_occ3d(out: &Path, seq: &str, k: u32) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::encode::{npy_u8, npz};
+
+    /// An occ3d npz of all-free grids with `key` replaced by `grid`.
+    fn occ3d_with(key: &str, grid: &[u8]) -> Vec<u8> {
+        let keys = [
+            "semantics",
+            "semantics_oracle",
+            "mask_lidar",
+            "mask_camera",
+            "mask_thermal",
+            "mask_polar",
+        ];
+        let members: Vec<(&str, Vec<u8>)> = keys
+            .iter()
+            .map(|&k| {
+                let v = if k == key {
+                    grid.to_vec()
+                } else {
+                    vec![0u8; 65_536]
+                };
+                (k, npy_u8(&[64, 64, 16], &v).unwrap())
+            })
+            .collect();
+        npz(&members).unwrap()
+    }
+
+    #[test]
+    fn occ3d_label_ranges_per_array() {
+        let mut grid = vec![0u8; 65_536];
+        assert_eq!(check_occ3d(&occ3d_with("semantics", &grid)), Ok(()));
+        grid[100] = 255;
+        // unknown is a protocol label, never the oracle's nor a mask's
+        assert_eq!(check_occ3d(&occ3d_with("semantics", &grid)), Ok(()));
+        let e = check_occ3d(&occ3d_with("semantics_oracle", &grid)).unwrap_err();
+        assert!(
+            e.starts_with("semantics_oracle: values out of range"),
+            "{e}"
+        );
+        assert!(check_occ3d(&occ3d_with("mask_camera", &grid)).is_err());
+        grid[100] = 13;
+        assert!(check_occ3d(&occ3d_with("semantics", &grid)).is_err());
+    }
 }

@@ -175,8 +175,10 @@ def mmdet3d_annotations(info):
         fail(f"annotations: boxes {boxes.shape}")
 
 
-def main(root):
+def main(root, want_grid_frame=None):
     meta = json.load(open(os.path.join(root, "dataset.json")))
+    if want_grid_frame is not None and meta["grid_frame"] != want_grid_frame:
+        fail(f"dataset.json: grid_frame {meta['grid_frame']!r}, expected {want_grid_frame!r}")
     grid = meta["grid"]
     if grid["dims"] != [64, 64, 16] or abs(grid["voxel_m"] - 0.4) > 1e-6:
         fail(f"grid {grid}")
@@ -320,4 +322,5 @@ def effocc_layout(root):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    # the dataset's folder, and optionally the grid frame it must have
+    main(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else None)
