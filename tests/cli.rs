@@ -1013,3 +1013,75 @@ fn the_wgpu_renderer_writes_a_valid_dataset_that_matches_the_ray_caster() {
     ));
     assert_camera_gt_agrees(&a, &r, 0.99);
 }
+
+#[test]
+fn camera_latency_moves_the_cameras_capture_and_not_the_lidar() {
+    let d = scratch("latency");
+    let base = write_config(&d, "base.toml", TINY);
+    let late = write_config(
+        &d,
+        "late.toml",
+        &TINY.replace("camera_latency_s = 0.0", "camera_latency_s = 0.05"),
+    );
+    let (a, b) = (d.join("a"), d.join("b"));
+    ok(&generate(&base, &a, &[]));
+    ok(&generate(&late, &b, &[]));
+    let seq = "sequences/0000_campus_day";
+    let file = |root: &Path, f: &str| std::fs::read(root.join(seq).join(f)).unwrap();
+    // the LiDAR sweeps the frame's own 100 ms: the same points
+    for k in 0..4 {
+        let f = format!("lidar/{k:06}.bin");
+        assert_eq!(file(&a, &f), file(&b, &f), "{f}");
+    }
+    // the cameras see the scene 50 ms later, from where the robot is then
+    assert_ne!(
+        file(&a, "thermal/000001.png"),
+        file(&b, "thermal/000001.png")
+    );
+    // the infos: each camera's timestamp 50,000 us after the frame's, and
+    // its ego2global the base's pose in trace.csv at the capture time
+    let trace = String::from_utf8(file(&b, "trace.csv")).unwrap();
+    let row_at = |t_s: f64| -> Vec<f64> {
+        trace
+            .lines()
+            .skip(1)
+            .map(|l| {
+                l.split(',')
+                    .map(|v| v.parse().unwrap())
+                    .collect::<Vec<f64>>()
+            })
+            .find(|r| (r[0] - t_s).abs() < 1e-7)
+            .unwrap_or_else(|| panic!("no trace row at {t_s}"))
+    };
+    let mut checked = 0;
+    for split in ["train", "val"] {
+        let infos = read_json(&b.join(format!("infos/kennel_infos_{split}.json")));
+        for info in infos["infos"].as_array().unwrap() {
+            if info["scene_token"] != "0000_campus_day" {
+                continue;
+            }
+            let t = info["frame_idx"].as_f64().unwrap() * 0.1;
+            let xyz = |v: &serde_json::Value| -> Vec<f64> {
+                (0..3).map(|i| v[i].as_f64().unwrap()).collect()
+            };
+            let lidar_time = info["timestamp"].as_i64().unwrap();
+            let (at_frame, at_capture) = (row_at(t), row_at(t + 0.05));
+            let near = |p: &[f64], r: &[f64]| (0..3).all(|i| (p[i] - r[1 + i]).abs() < 1e-5);
+            assert!(near(&xyz(&info["ego2global_translation"]), &at_frame));
+            for cam in ["PAL", "THERMAL", "POLAR"] {
+                let c = &info["cams"][cam];
+                assert_eq!(
+                    c["timestamp"].as_i64().unwrap() - lidar_time,
+                    50_000,
+                    "{cam}"
+                );
+                let p = xyz(&c["ego2global_translation"]);
+                assert!(near(&p, &at_capture), "{cam}: {p:?} vs {at_capture:?}");
+                // the robot walked on in those 50 ms (about 5 cm at 1 m/s)
+                assert!(!near(&p, &at_frame), "{cam}");
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked >= 2, "{checked} keyframes of the sequence");
+}
