@@ -162,9 +162,9 @@ mod tests {
         assert!((rho - 572.0 * (60f64).to_radians()).abs() < 30.0, "{rho}");
         // the pixels RIG.md's formula gives, worked outside kennel (Python,
         // float64, Horner over RIG.md's digits): along +y and along +x
-        assert!((col - 1204.399_555).abs() < 1e-5 && (row - 1586.024_077).abs() < 1e-5);
+        assert!((col - 1204.399555).abs() < 1e-5 && (row - 1586.024077).abs() < 1e-5);
         let (row, col) = m.world2cam(DVec3::new(t.cos(), 0.0, t.sin()));
-        assert!((col - 1799.668_924).abs() < 1e-5 && (row - 1026.171_246).abs() < 1e-5);
+        assert!((col - 1799.668924).abs() < 1e-5 && (row - 1026.171246).abs() < 1e-5);
     }
 
     #[test]

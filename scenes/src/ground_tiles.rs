@@ -71,7 +71,7 @@ mod tests {
             let s = ((x - a.x) * (c.y - a.y) - (c.x - a.x) * (y - a.y)) / det;
             let t = ((b.x - a.x) * (y - a.y) - (x - a.x) * (b.y - a.y)) / det;
             (s >= -1e-6 && t >= -1e-6 && s + t <= 1.0 + 1e-6)
-                .then(|| a.z + s * (b.z - a.z) + t * (c.z - a.z))
+                .then_some(a.z + s * (b.z - a.z) + t * (c.z - a.z))
         })
     }
 

@@ -188,7 +188,7 @@ mod tests {
             );
         }
         // the same trace read without the break jumps at the reset
-        let unbroken = imu_from_poses(&t, &p, &r, &vec![false; 200], 2);
+        let unbroken = imu_from_poses(&t, &p, &r, &[false; 200], 2);
         assert!(unbroken[100].gyro_radps.length() > 50.0);
         assert!(unbroken[99].accel_mps2.length() > 1000.0);
     }

@@ -13,6 +13,23 @@ use std::time::Instant;
 /// Runs of the host reference before the frames, and again after them.
 const REFERENCE_RUNS: usize = 5;
 
+/// Frames at the start of a run that warm it up (see [`sustained_frames_per_s`]).
+const WARMUP_FRAMES: usize = 8;
+
+/// The frame rate of a run of `seconds` whose frames ended at `done_s`
+/// (seconds from the first frame's start), with the first
+/// [`WARMUP_FRAMES`]' time replaced by what the later frames took each;
+/// None without enough later frames to tell their pace.
+fn sustained_frames_per_s(done_s: &[f64], seconds: f64) -> Option<f64> {
+    let (n, w) = (done_s.len(), WARMUP_FRAMES);
+    if n <= 2 * w {
+        return None;
+    }
+    let pace_s = (done_s[n - 1] - done_s[w - 1]) / (n - w) as f64;
+    let excess_s = (done_s[w - 1] - w as f64 * pace_s).max(0.0);
+    Some(n as f64 / (seconds - excess_s))
+}
+
 /// Runs the benchmark and returns its JSON report.
 /// Its dataset goes to a scratch folder that is removed when it returns,
 /// on an error too.
@@ -46,6 +63,7 @@ pub fn bench(config: Option<PathBuf>, frames: u32) -> Result<serde_json::Value> 
         |f: fn(&super::timing::StageTimes) -> f64| median(seq.frame_times.iter().map(f).collect());
     let n = frames as f64;
     let frames_per_s = n / (wall_s - rep.setup_ms * 1e-3);
+    let sustained = sustained_frames_per_s(&seq.frames_done_s, wall_s - rep.setup_ms * 1e-3);
     let report = json!({
         "config": {"resolution_divisor": cfg.rig.resolution_divisor, "frames": frames, "scene": cfg.scene_of(0).name(), "lighting": cfg.lighting_of(0).name(), "threads": rayon::current_num_threads(), "renderer": cfg.rig.renderer, "adapter": rep.adapter},
         "stages_ms": {
@@ -66,11 +84,42 @@ pub fn bench(config: Option<PathBuf>, frames: u32) -> Result<serde_json::Value> 
         "setup_ms": rep.setup_ms,
         "wall_s": wall_s,
         "frames_per_s": frames_per_s,
+        "frames_per_s_sustained": sustained,
+        "frames_per_s_sustained_note": format!("frames_per_s with the warm-up of the first {WARMUP_FRAMES} frames (fresh memory zeroed by the kernel, the caches and, at night, the lamp shadow maps) taken out: those frames counted at the later frames' pace; what a 400-frame sequence sustains, whose warm-up is one-off (null for runs of {} frames or fewer)", 2 * WARMUP_FRAMES),
         "host_reference_ms": {"before": median(reference_before), "after": median(reference_after)},
         "frame_ms_per_reference_ms": 1e3 / frames_per_s / reference,
         "host_reference_note": "host_reference_ms: median wall time of a fixed workload (float arithmetic and random gathers on every thread, src/pipeline/host_reference.rs) run before and after the frames; frame_ms_per_reference_ms: a frame's wall time over the reference's median. The reference tells the host's speed phase (slower runs: a slower host) but its ratio to the frame time is not stable across phases, so compare builds by alternating runs",
         "frames_per_s_with_setup": n / wall_s,
-        "frames_per_s_note": "frames_per_s: the frames over the sequence's wall time (scene, walk, every frame, its files), which is what a long run sustains; frames_per_s_with_setup adds the one-off setup (sensor lookup tables, wgpu device) of this short run",
+        "frames_per_s_note": "frames_per_s: the frames over the sequence's wall time (scene, walk, every frame, its files), the first frames' warm-up included (see frames_per_s_sustained); frames_per_s_with_setup adds the one-off setup (sensor lookup tables, wgpu device) of this short run",
     });
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_warm_up_is_counted_at_the_later_pace() {
+        // 8 frames of 1 s each, then 24 of 0.5 s, in pairs; 4 s before the frames
+        let done: Vec<f64> = (0..32)
+            .map(|k: usize| {
+                let pair_end = k / 2 * 2 + 2;
+                if pair_end <= 8 {
+                    pair_end as f64
+                } else {
+                    8.0 + (pair_end - 8) as f64 * 0.5
+                }
+            })
+            .collect();
+        let seconds = 4.0 + done[31];
+        // the warm-up takes 8 s where the pace gives 4: 32 frames in 24 - 4 s
+        let got = sustained_frames_per_s(&done, seconds).unwrap();
+        assert!((got - 32.0 / 20.0).abs() < 1e-12, "{got}");
+        // a steady run is its own rate
+        let steady: Vec<f64> = (0..32).map(|k| (k / 2 * 2 + 2) as f64 * 0.5).collect();
+        let got = sustained_frames_per_s(&steady, 1.0 + 16.0).unwrap();
+        assert!((got - 32.0 / 17.0).abs() < 1e-12, "{got}");
+        assert_eq!(sustained_frames_per_s(&done[..16], 10.0), None);
+    }
 }

@@ -37,6 +37,9 @@ pub struct SequenceReport {
     /// LiDAR pre-pass of the protocol labels (whole sequence).
     pub aggregate_ms: f64,
     pub frame_times: Vec<StageTimes>,
+    /// Per frame written, the seconds from the start of the frame loop to
+    /// the end of its batch (frames run a thread's worth at a time).
+    pub frames_done_s: Vec<f64>,
 }
 
 /// The rig of a config.
@@ -180,6 +183,7 @@ pub fn run_sequence(
         cloud: &cloud,
     };
     let width = rayon::current_num_threads().max(1);
+    let t_frames = Instant::now();
     for chunk in todo.chunks(width) {
         if super::stop_requested() {
             rep.interrupted = true;
@@ -187,8 +191,10 @@ pub fn run_sequence(
         }
         let results: Vec<Result<(Vec<FileRecord>, StageTimes)>> =
             chunk.par_iter().map(|&k| write_frame(&sh, k)).collect();
+        let done_s = t_frames.elapsed().as_secs_f64();
         for r in results {
             let (recs, tm) = r?;
+            rep.frames_done_s.push(done_s);
             journal.append(&recs)?;
             rep.frame_times.push(tm);
             rep.frames_written += 1;
