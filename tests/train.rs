@@ -288,6 +288,25 @@ fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
         ft_first["loss_mean"].as_f64().unwrap() < 0.5 * first,
         "{ft_first}"
     );
+    // a checkpoint of another model (the same tensor shapes, another depth
+    // range) is refused by name, before a run folder is made
+    let other = d.join("other-depth.toml");
+    std::fs::write(
+        &other,
+        MODEL_TINY.replace("depth_max_m = 18.0", "depth_max_m = 20.0"),
+    )
+    .unwrap();
+    fails_with(
+        &train_with(
+            &data,
+            &other,
+            &d.join("ft-other"),
+            1,
+            &["--init".as_ref(), init.as_os_str()],
+        ),
+        "differs from",
+    );
+    assert!(!d.join("ft-other").exists());
 
     // data without jitter.csv (real data has none): no true shift, not a 0
     std::fs::remove_file(data.join("sequences/0001_urban-street_night/jitter.csv")).unwrap();

@@ -30,7 +30,10 @@ for lr in ${LRS:-1e-2 1e-3}; do
     tag=lr$lr-seed$seed
     cfg=$work/model-$tag.toml
     sed -e "s/^lr = .*/lr = $lr/" -e "s/^seed = .*/seed = $seed/" "$model" > "$cfg"
-    "$kennel" train --data "$work/data-b" --model-config "$cfg" --out "$work/run-a-to-b-$tag" --init "$work/run-a/final.bpk" --steps "$fine_steps"
+    # --init starts a run; a stopped or finished one goes on from its own state
+    init=(--init "$work/run-a/final.bpk")
+    [ -f "$work/run-a-to-b-$tag/state.json" ] && init=()
+    "$kennel" train --data "$work/data-b" --model-config "$cfg" --out "$work/run-a-to-b-$tag" "${init[@]}" --steps "$fine_steps"
     "$kennel" train --data "$work/data-b" --model-config "$cfg" --out "$work/run-b-$tag" --steps "$fine_steps"
     "$kennel" eval --data "$work/data-b" --checkpoint "$work/run-a-to-b-$tag/final.bpk" --out "$work/eval-a-to-b-$tag" --frames all
     "$kennel" eval --data "$work/data-b" --checkpoint "$work/run-b-$tag/final.bpk" --out "$work/eval-b-$tag" --frames all

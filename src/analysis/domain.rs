@@ -299,7 +299,10 @@ fn column_spectra(
         };
         let segment = segment_samples(rate, segment_s);
         let w = acc.get_or_insert_with(|| [Welch::new(rate, segment), Welch::new(rate, segment)]);
-        if (w[0].rate_hz - rate).abs() > 1e-6 * rate {
+        // one rate within 1 %: a real recording's clock jitters (200 Hz with
+        // 20 us of jitter, stored in ns, gives medians 1e-4 apart), and its
+        // spectrum is taken at the first sequence's rate
+        if (w[0].rate_hz - rate).abs() > 0.01 * rate {
             anyhow::bail!(
                 "{}: sampled at {rate} Hz, the other sequences at {} Hz",
                 p.display(),

@@ -31,6 +31,22 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// The `[model]` keys whose values differ between `a` and `b`.
+fn differing_keys(
+    a: &kennel_model::voxelhound::VoxelHoundConfig,
+    b: &kennel_model::voxelhound::VoxelHoundConfig,
+) -> Result<Vec<String>> {
+    let (ta, tb) = (toml::Table::try_from(a)?, toml::Table::try_from(b)?);
+    let mut keys: Vec<&String> = ta.keys().chain(tb.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    Ok(keys
+        .into_iter()
+        .filter(|k| ta.get(*k) != tb.get(*k))
+        .map(|k| format!("model.{k}"))
+        .collect())
+}
+
 /// `kennel train` options.
 #[derive(Clone, Debug)]
 pub struct TrainOptions {
@@ -148,6 +164,23 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport> {
     };
     // a backend this build lacks fails before the run folder is made
     let base = device(opts.backend)?;
+    // so does a start from a checkpoint of another model: weights of the
+    // same shapes can still mean other things (another image scale, depth
+    // range or LiDAR voxel), and extra tensors would be ignored
+    if let Some(init) = &opts.init {
+        if init.is_file() {
+            let (theirs, _) = checkpoint::read_meta(init)?;
+            let differ = differing_keys(&theirs.model, &file.model)?;
+            if !differ.is_empty() {
+                bail!(
+                    "--init {}: its model differs from {} in {}; fine-tuning needs the same [model] table",
+                    init.display(),
+                    opts.model_config.display(),
+                    differ.join(", ")
+                );
+            }
+        }
+    }
 
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
