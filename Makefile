@@ -34,9 +34,9 @@ deps:
 # (a complete OUT takes any build's --resume and keeps its frames)
 demo: deps
 	$(CARGO) build --release
-	@if [ -f $(OUT)/dataset.json ] && [ -f $(OUT)/.kennel/build ] && \
-	    [ "$$(sha256sum target/release/kennel | cut -d' ' -f1)" != "$$(tr -d '[:space:]' < $(OUT)/.kennel/build)" ]; then \
-	    echo "$(OUT) was made by another kennel build: making it again"; rm -rf -- $(OUT); fi
+	@if [ -x target/release/kennel ] && [ -f "$(OUT)/dataset.json" ] && [ -f "$(OUT)/.kennel/build" ] && \
+	    [ "$$(sha256sum target/release/kennel | cut -d' ' -f1)" != "$$(tr -d '[:space:]' < "$(OUT)/.kennel/build")" ]; then \
+	    echo "$(OUT) was made by another kennel build: making it again"; rm -rf -- "$(OUT)"; fi
 	./target/release/kennel generate --out $(OUT) --frames $(DEMO_FRAMES) --resume
 	./target/release/kennel validate $(OUT)
 	./target/release/kennel preview $(OUT) --sequence 1 --frame 0 -o $(OUT)/preview.png

@@ -337,7 +337,6 @@ fn three_shards_equal_one_run() {
         .exists());
 }
 
-/// Runs a command that must fail with a one-line cause and leave no output.
 /// The run's totals from its last line, "W frames written, C already complete".
 fn frames_written_and_complete(stderr: &str) -> (u32, u32) {
     let line = stderr
@@ -356,6 +355,7 @@ fn frames_written_and_complete(stderr: &str) -> (u32, u32) {
     (num(" frames written"), num(" already complete"))
 }
 
+/// Runs a command that must fail with a one-line cause and leave no output.
 fn fails_cleanly(o: &Output, needle: &str, out: &Path) {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);

@@ -5,7 +5,7 @@
 //! mass and inertias are not in RIG.md; they are rough estimates of slender
 //! links (stated beside each value). Leg order FR, FL, RR, RL throughout.
 
-use glam::{Quat, Vec3};
+use glam::{Mat3, Quat, Vec3};
 use rapier3d::prelude::*;
 
 /// Base (trunk) mass (kg) and its centre of mass in the base frame (m).
@@ -112,22 +112,24 @@ const PAYLOAD_INERTIA_PER_KG: Vec3 = Vec3::new(
 );
 
 /// The trunk with its payload (`payload`: mass in kg, centre in the base
-/// frame) as one body: its centre of mass (base frame), mass and principal
-/// inertia about that centre: the trunk's and the payload's own inertias
-/// moved there by the parallel-axis theorem (the off-diagonal terms, from
-/// the centres' few millimetres of x-y offset, are dropped: under 3e-5 kg m^2).
-pub fn trunk_with_payload(payload: (f32, Vec3)) -> (Vec3, f32, Vec3) {
+/// frame) as one body: its centre of mass (base frame), mass and inertia
+/// tensor about that centre (base axes): the trunk's and the payload's own
+/// inertias moved there by the parallel-axis theorem, m (|d|^2 E - d d^T)
+/// for an offset d. The centres' x-y offsets of a few millimetres against
+/// their 0.125 m of height give products of inertia up to a tenth of the
+/// roll inertia (the principal axes tilt by a few degrees).
+pub fn trunk_with_payload(payload: (f32, Vec3)) -> (Vec3, f32, Mat3) {
     let (payload_kg, payload_at_m) = payload;
     let mass = BASE_MASS_KG + payload_kg;
     let com = (BASE_COM_M * BASE_MASS_KG + payload_at_m * payload_kg) / mass;
-    // m (d.y^2 + d.z^2, d.x^2 + d.z^2, d.x^2 + d.y^2) for an offset d
     let shift = |m: f32, d: Vec3| {
-        let d2 = d * d;
-        m * Vec3::new(d2.y + d2.z, d2.x + d2.z, d2.x + d2.y)
+        (Mat3::from_diagonal(Vec3::splat(d.length_squared()))
+            - Mat3::from_cols(d * d.x, d * d.y, d * d.z))
+            * m
     };
-    let inertia = BASE_INERTIA
+    let inertia = Mat3::from_diagonal(BASE_INERTIA)
         + shift(BASE_MASS_KG, BASE_COM_M - com)
-        + PAYLOAD_INERTIA_PER_KG * payload_kg
+        + Mat3::from_diagonal(PAYLOAD_INERTIA_PER_KG * payload_kg)
         + shift(payload_kg, payload_at_m - com);
     (com, mass, inertia)
 }
@@ -147,7 +149,11 @@ pub fn build(
     let base = world.bodies.insert(
         RigidBodyBuilder::dynamic()
             .pose(Pose::from_parts(p0, r0))
-            .additional_mass_properties(MassProperties::new(base_com, base_mass, base_inertia))
+            .additional_mass_properties(MassProperties::with_inertia_matrix(
+                base_com,
+                base_mass,
+                base_inertia,
+            ))
             .can_sleep(false)
             .build(),
     );
@@ -260,7 +266,7 @@ mod tests {
         let (com, mass, inertia) = trunk_with_payload((0.0, Vec3::Z));
         assert_eq!(
             (com, mass, inertia),
-            (BASE_COM_M, BASE_MASS_KG, BASE_INERTIA)
+            (BASE_COM_M, BASE_MASS_KG, Mat3::from_diagonal(BASE_INERTIA))
         );
         // the 1.5 kg mast 0.12 m above the base origin, worked by hand: the
         // centre (6.921 (0.0211, 0, -0.0054) + 1.5 (0, 0, 0.12)) / 8.421; roll
@@ -274,9 +280,15 @@ mod tests {
                 < 1e-5,
             "{com}"
         );
+        let diagonal = Vec3::new(inertia.x_axis.x, inertia.y_axis.y, inertia.z_axis.z);
         let want = Vec3::new(0.056386, 0.130535, 0.110049);
-        assert!((inertia - want).abs().max_element() < 1e-5, "{inertia}");
+        assert!((diagonal - want).abs().max_element() < 1e-5, "{inertia}");
+        // the product of inertia of the centres' x and z offsets:
+        // -(6.921 (0.003758) (-0.022337) + 1.5 (-0.017342) (0.103063)); no y offsets
+        assert!((inertia.z_axis.x - 0.003262).abs() < 2e-6, "{inertia}");
+        assert_eq!(inertia.z_axis.x, inertia.x_axis.z);
+        assert_eq!((inertia.y_axis.x, inertia.z_axis.y), (0.0, 0.0));
         // the mast more than doubles the roll inertia, the axis the trot rocks
-        assert!(inertia.x > 2.0 * BASE_INERTIA.x);
+        assert!(diagonal.x > 2.0 * BASE_INERTIA.x);
     }
 }

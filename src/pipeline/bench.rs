@@ -17,12 +17,19 @@ const REFERENCE_RUNS: usize = 5;
 const WARMUP_FRAMES: usize = 8;
 
 /// The frame rate of a run of `seconds` whose frames ended at `done_s`
-/// (seconds from the first frame's start), with the first
-/// [`WARMUP_FRAMES`]' time replaced by what the later frames took each;
-/// None without enough later frames to tell their pace.
+/// (seconds from the first frame's start; the frames of a batch share its
+/// end), with the time of the batches that hold the first
+/// [`WARMUP_FRAMES`] replaced by what the later frames took each; None
+/// without as many later frames again to tell their pace.
 fn sustained_frames_per_s(done_s: &[f64], seconds: f64) -> Option<f64> {
-    let (n, w) = (done_s.len(), WARMUP_FRAMES);
-    if n <= 2 * w {
+    let n = done_s.len();
+    if n <= WARMUP_FRAMES {
+        return None;
+    }
+    // the warm-up ends with a batch: every frame done by the 8th's end
+    let end = done_s[WARMUP_FRAMES - 1];
+    let w = done_s.iter().filter(|&&d| d <= end).count();
+    if n < 2 * w.max(WARMUP_FRAMES) + 1 {
         return None;
     }
     let pace_s = (done_s[n - 1] - done_s[w - 1]) / (n - w) as f64;
@@ -121,5 +128,15 @@ mod tests {
         let got = sustained_frames_per_s(&steady, 1.0 + 16.0).unwrap();
         assert!((got - 32.0 / 17.0).abs() < 1e-12, "{got}");
         assert_eq!(sustained_frames_per_s(&done[..16], 10.0), None);
+        // batches of 16 (16 threads), steady at c = 2 s a batch: 8 frames/s
+        let wide: Vec<f64> = (0..48).map(|k| (k / 16 + 1) as f64 * 2.0).collect();
+        let got = sustained_frames_per_s(&wide, 6.0).unwrap();
+        assert!((got - 8.0).abs() < 1e-12, "{got}");
+        // and a slow first batch counts at the later pace: 48 in 3 x 2 s
+        let slow: Vec<f64> = wide.iter().map(|&d| d + 3.0).collect();
+        let got = sustained_frames_per_s(&slow, 9.0).unwrap();
+        assert!((got - 8.0).abs() < 1e-12, "{got}");
+        // 32 frames of 16 a batch tell no pace beyond the warm-up's batch
+        assert_eq!(sustained_frames_per_s(&wide[..32], 4.0), None);
     }
 }

@@ -242,9 +242,10 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
     write_atomic(out, CONFIG_TOML, cfg_toml.as_bytes())?;
     write_atomic(out, DATASET_JSON, dataset_json_text.as_bytes())?;
     let run = run_sequences(opts, &cfg, &suite, t_setup);
-    if run.is_err() && starts_out {
-        // a walk that fails before any frame (a fall): nothing is left
-        // under a final name, and the OUT takes a corrected config
+    // a walk that fails before any frame (a fall): nothing is left under a
+    // final name, and the OUT takes a corrected config. Not for a shard:
+    // another shard may be walking into the same OUT, with nothing written yet
+    if run.is_err() && starts_out && opts.shard.count == 1 {
         undo_start(out, out_existed);
     }
     run
