@@ -833,6 +833,20 @@ mod tests {
             e.starts_with("d.toml: robot.trace_rate_hz = 215:") && e.contains("multiple of 10"),
             "{e}"
         );
+        // the gait's own limit first (a walk at the default 1 m/s), and the
+        // value as written (2.3 Hz, not the f32's 2.299999952316284)
+        let walk = DEFAULT_TOML.replace("gait = \"trot\"", "gait = \"walk\"");
+        let e = Config::from_toml(&walk, "w.toml").unwrap_err().to_string();
+        assert!(
+            e.contains("robot.speed_mps = 1:") && e.contains("walk gait goes up to 0.5 m/s"),
+            "{e}"
+        );
+        let pace = DEFAULT_TOML.replace("gait = \"trot\"", "gait = \"pace\"");
+        let e = Config::from_toml(&pace, "p.toml").unwrap_err().to_string();
+        assert!(
+            e.starts_with("p.toml: robot.gait_hz = 2.3: the pace needs"),
+            "{e}"
+        );
         let on_frames = DEFAULT_TOML.replace("trace_rate_hz = 200.0", "trace_rate_hz = 400.0");
         Config::from_toml(&on_frames, "e.toml").unwrap();
         let e = Config::load(Some(Path::new("/nonexistent/k.toml")))

@@ -217,6 +217,12 @@ impl EpisodeConfig {
     }
 }
 
+/// An f32 parameter as the f64 its shortest decimal form reads (2.3, not
+/// 2.299999952316284), for error messages.
+fn shortest(x: f32) -> f64 {
+    x.to_string().parse().unwrap_or(f64::from(x))
+}
+
 fn validate(c: &EpisodeConfig) -> Result<(), SimError> {
     let bad = |name, value: f64, why: &str| {
         Err(SimError::BadParameter {
@@ -229,13 +235,13 @@ fn validate(c: &EpisodeConfig) -> Result<(), SimError> {
         return bad("duration_s", c.duration_s, "must be in (0, 3600]");
     }
     if !(0.3..=1.5).contains(&c.speed_mps) {
-        return bad("speed_mps", c.speed_mps as f64, "must be in [0.3, 1.5]");
+        return bad("speed_mps", shortest(c.speed_mps), "must be in [0.3, 1.5]");
     }
     if !(2.0..=4.0).contains(&c.gait_hz) {
-        return bad("gait_hz", c.gait_hz as f64, "must be in [2, 4]");
+        return bad("gait_hz", shortest(c.gait_hz), "must be in [2, 4]");
     }
     if !(0.0..=4.0).contains(&c.jitter) {
-        return bad("jitter", c.jitter as f64, "must be in [0, 4]");
+        return bad("jitter", shortest(c.jitter), "must be in [0, 4]");
     }
     if c.trace_rate_hz < 200.0 || c.trace_rate_hz > 2000.0 {
         return bad("trace_rate_hz", c.trace_rate_hz, "must be in [200, 2000]");
@@ -253,21 +259,49 @@ fn validate(c: &EpisodeConfig) -> Result<(), SimError> {
     if !(0.29..=0.33).contains(&c.base_height_m) {
         return bad(
             "base_height_m",
-            c.base_height_m as f64,
+            shortest(c.base_height_m),
             "must be in [0.29, 0.33] (RIG.md's standing heights)",
         );
     }
     if !(c.kp_nm_per_rad > 0.0 && c.kp_nm_per_rad.is_finite()) {
-        return bad("kp_nm_per_rad", c.kp_nm_per_rad as f64, "must be positive");
+        return bad(
+            "kp_nm_per_rad",
+            shortest(c.kp_nm_per_rad),
+            "must be positive",
+        );
     }
     if !(c.kd_nms_per_rad >= 0.0 && c.kd_nms_per_rad.is_finite()) {
-        return bad("kd_nms_per_rad", c.kd_nms_per_rad as f64, "must be >= 0");
+        return bad("kd_nms_per_rad", shortest(c.kd_nms_per_rad), "must be >= 0");
+    }
+    match c.gait {
+        Gait::Walk if c.speed_mps > MAX_WALK_SPEED_MPS => {
+            return bad(
+                "speed_mps",
+                shortest(c.speed_mps),
+                "the walk gait goes up to 0.5 m/s; trot faster",
+            );
+        }
+        Gait::Pace if c.gait_hz < MIN_PACE_HZ => {
+            return bad(
+                "gait_hz",
+                shortest(c.gait_hz),
+                "the pace needs at least 3 Hz (its lateral pairs leave one side unsupported)",
+            );
+        }
+        Gait::Pace if c.speed_mps > MAX_PACE_SPEED_MPS => {
+            return bad(
+                "speed_mps",
+                shortest(c.speed_mps),
+                "the pace goes up to 1.0 m/s",
+            );
+        }
+        _ => {}
     }
     let stride = c.speed_mps * c.gait.duty() / c.gait_hz;
     if stride > MAX_STRIDE_M {
         return Err(SimError::BadParameter {
             name: "speed_mps",
-            value: c.speed_mps as f64,
+            value: shortest(c.speed_mps),
             why: format!(
                 "at {} Hz the stance stroke is {stride:.3} m, longer than the legs' {MAX_STRIDE_M} m; \
                  raise gait_hz to at least {:.2} or slow down",
@@ -275,30 +309,6 @@ fn validate(c: &EpisodeConfig) -> Result<(), SimError> {
                 c.speed_mps * c.gait.duty() / MAX_STRIDE_M
             ),
         });
-    }
-    match c.gait {
-        Gait::Walk if c.speed_mps > MAX_WALK_SPEED_MPS => {
-            return bad(
-                "speed_mps",
-                c.speed_mps as f64,
-                "the walk gait goes up to 0.5 m/s; trot faster",
-            );
-        }
-        Gait::Pace if c.gait_hz < MIN_PACE_HZ => {
-            return bad(
-                "gait_hz",
-                c.gait_hz as f64,
-                "the pace needs at least 3 Hz (its lateral pairs leave one side unsupported)",
-            );
-        }
-        Gait::Pace if c.speed_mps > MAX_PACE_SPEED_MPS => {
-            return bad(
-                "speed_mps",
-                c.speed_mps as f64,
-                "the pace goes up to 1.0 m/s",
-            );
-        }
-        _ => {}
     }
     Ok(())
 }
