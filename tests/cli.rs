@@ -484,6 +484,8 @@ fn bad_input_fails_with_one_line_and_no_files() {
             err.contains("different dataset") && err.trim_end().lines().count() == 1,
             "{err}"
         );
+        // naming what differs
+        assert!(err.contains("(its config.toml differs: dataset.seed 42 -> 7)"), "{err}");
         assert!(tree(&good) == before, "the existing dataset was modified");
     }
     // the same dataset again (e.g. a second shard) is accepted

@@ -98,6 +98,46 @@ fn is_own_start(name: &str) -> bool {
     name == STATE_DIR || name.contains(crate::dataset::atomic::TEMP_MARKER)
 }
 
+/// What differs between two configs' TOML texts, as `key old -> new` for
+/// the first three keys (dotted paths), or a word where one does not parse.
+fn config_differences(old: &str, new: &str) -> String {
+    fn walk(prefix: &str, a: &toml::Table, b: &toml::Table, out: &mut Vec<String>) {
+        let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+        keys.sort();
+        keys.dedup();
+        for k in keys {
+            let path = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            match (a.get(k), b.get(k)) {
+                (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => {
+                    walk(&path, x, y, out)
+                }
+                (x, y) if x != y => {
+                    let show =
+                        |v: Option<&toml::Value>| v.map_or("(none)".to_string(), |v| v.to_string());
+                    out.push(format!("{path} {} -> {}", show(x), show(y)));
+                }
+                _ => {}
+            }
+        }
+    }
+    let (Ok(a), Ok(b)) = (old.parse::<toml::Table>(), new.parse::<toml::Table>()) else {
+        return "not a config".to_string();
+    };
+    let mut out = Vec::new();
+    walk("", &a, &b, &mut out);
+    let more = out.len().saturating_sub(3);
+    out.truncate(3);
+    let mut s = out.join(", ");
+    if more > 0 {
+        s += &format!(" and {more} more");
+    }
+    s
+}
+
 /// Checks that OUT may receive this dataset; creates it.
 fn prepare_out(out: &Path, cfg_toml: &str, dataset_json_text: &str, cfg: &Config) -> Result<()> {
     if out.exists() && !out.is_dir() {
@@ -108,7 +148,11 @@ fn prepare_out(out: &Path, cfg_toml: &str, dataset_json_text: &str, cfg: &Config
         let old = std::fs::read_to_string(&existing)
             .with_context(|| format!("cannot read {}", existing.display()))?;
         if old != cfg_toml {
-            bail!("output {} holds a different dataset (its config.toml differs in config or seed); choose another --out", out.display());
+            bail!(
+                "output {} holds a different dataset (its config.toml differs: {}); choose another --out",
+                out.display(),
+                config_differences(&old, cfg_toml)
+            );
         }
         // same config, but an input file (asset, LiDAR pattern) or kennel itself changed
         if let Ok(old) = std::fs::read_to_string(out.join(DATASET_JSON)) {
