@@ -636,13 +636,16 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     v.as_f64().map(|x| format!("{x:.4}")).unwrap_or("-".into())
                 };
                 eprintln!(
-                    "jitter {}: horizon tilt RMS {} px, image-wide row shift RMS {} px; mIoU VJC on {} off {}; geometry IoU on {} off {}",
-                    r["jitter_scale"], f(&r["truth"]["horizon_tilt_rms_px"]), f(&r["truth"]["row_shift_rms_px"]),
+                    "jitter {}: ERP row shift at the centre column RMS {} px (max {}), horizon tilt RMS {} px; mIoU VJC on {} off {}; geometry IoU on {} off {}",
+                    r["jitter_scale"], f(&r["truth"]["centre_row_shift_rms_px"]), f(&r["truth"]["centre_row_shift_max_abs_px"]), f(&r["truth"]["horizon_tilt_rms_px"]),
                     f(&r["vjc_on"]["miou"]), f(&r["vjc_off"]["miou"]),
                     f(&r["vjc_on"]["iou_geometry"]), f(&r["vjc_off"]["iou_geometry"]),
                 );
             }
-            eprintln!("wrote {}", out.join("report.json").display());
+            eprintln!(
+                "wrote {} (and report.csv, report.png)",
+                out.join("report.json").display()
+            );
             Ok(ExitCode::SUCCESS)
         }
         Command::Config {

@@ -485,7 +485,10 @@ fn bad_input_fails_with_one_line_and_no_files() {
             "{err}"
         );
         // naming what differs
-        assert!(err.contains("(its config.toml differs: dataset.seed 42 -> 7)"), "{err}");
+        assert!(
+            err.contains("(its config.toml differs: dataset.seed 42 -> 7)"),
+            "{err}"
+        );
         assert!(tree(&good) == before, "the existing dataset was modified");
     }
     // the same dataset again (e.g. a second shard) is accepted

@@ -211,11 +211,17 @@ fn the_jitter_sweep_shares_the_world_and_reports_vjc_on_and_off() {
     // image-wide mean shift of a rotation is second order, small at both)
     let tilt = |r: &serde_json::Value| r["truth"]["horizon_tilt_rms_px"].as_f64().unwrap();
     assert!(tilt(&rows[1]) > 3.0 * tilt(&rows[0]), "{rows:?}");
+    let centre = |r: &serde_json::Value| r["truth"]["centre_row_shift_rms_px"].as_f64().unwrap();
+    assert!(centre(&rows[1]) > 3.0 * centre(&rows[0]), "{rows:?}");
     for r in rows {
         assert!(
             r["truth"]["row_shift_rms_px"].as_f64().unwrap() < tilt(r),
             "{r}"
         );
+        // the centre column's shift is the pitch's: of the tilt's size
+        assert!(centre(r) > 0.0 && centre(r) <= 1.5 * tilt(r) + 1e-3, "{r}");
+        let max = r["truth"]["centre_row_shift_max_abs_px"].as_f64().unwrap();
+        assert!(max >= centre(r), "{r}");
     }
     let table = std::fs::read_to_string(out.join("report.csv")).unwrap();
     assert_eq!(table.lines().count(), 3);

@@ -57,6 +57,13 @@ pub struct TrueJitter {
     /// The horizon's tilt, the amplitude of the sinusoid about that mean
     /// (hypot of the cos and sin terms), RMS: what one offset cannot undo.
     pub horizon_tilt_rms_px: f64,
+    /// The shift at the strip's centre column (jitter.csv's
+    /// pal_erp_row_shift_px, the contract's VJC ground truth: the forward
+    /// horizon's move with the pitch), RMS, mean |.| (the error of a
+    /// compensation that predicts no shift) and max |.|.
+    pub centre_row_shift_rms_px: f64,
+    pub centre_row_shift_mean_abs_px: f64,
+    pub centre_row_shift_max_abs_px: f64,
 }
 
 /// One scale's evaluation (None when the sweep ran without a checkpoint).
@@ -129,7 +136,7 @@ fn rms(v: &[f64]) -> f64 {
 pub fn true_jitter(dir: &Path, split: &str) -> Result<TrueJitter> {
     let ds = Dataset::open(dir)?;
     let (mut pitch, mut roll, mut heave, mut shift) = (vec![], vec![], vec![], vec![]);
-    let mut tilt = vec![];
+    let (mut tilt, mut centre) = (vec![], vec![]);
     // the frames the scores cover: the split's sequences
     for s in ds
         .sequences
@@ -146,6 +153,7 @@ pub fn true_jitter(dir: &Path, split: &str) -> Result<TrueJitter> {
         roll.extend(col("d_roll_deg")?);
         heave.extend(col("d_heave_m")?);
         shift.extend(col("pal_erp_row_shift_mean_px")?);
+        centre.extend(col("pal_erp_row_shift_px")?);
         let (c, s) = (
             col("pal_erp_row_shift_cos_px")?,
             col("pal_erp_row_shift_sin_px")?,
@@ -158,11 +166,18 @@ pub fn true_jitter(dir: &Path, split: &str) -> Result<TrueJitter> {
         roll_rms_deg: rms(&roll),
         heave_rms_m: rms(&heave),
         row_shift_rms_px: rms(&shift),
-        row_shift_mean_abs_px: shift.iter().map(|v| v.abs()).sum::<f64>()
-            / shift.len().max(1) as f64,
+        row_shift_mean_abs_px: mean_abs(&shift),
         row_shift_max_abs_px: shift.iter().fold(0.0, |m, v| v.abs().max(m)),
         horizon_tilt_rms_px: rms(&tilt),
+        centre_row_shift_rms_px: rms(&centre),
+        centre_row_shift_mean_abs_px: mean_abs(&centre),
+        centre_row_shift_max_abs_px: centre.iter().fold(0.0, |m, v| v.abs().max(m)),
     })
+}
+
+/// Mean |v| (0 for none).
+fn mean_abs(v: &[f64]) -> f64 {
+    v.iter().map(|x| x.abs()).sum::<f64>() / v.len().max(1) as f64
 }
 
 fn scores_of(m: &Value) -> Scores {
@@ -240,7 +255,12 @@ pub fn sweep(opts: &SweepOptions) -> Result<Value> {
                     continue;
                 }
                 if vjc {
-                    row.offsets_px = r.vjc_px.iter().map(|&(vjc, shift)| (shift, vjc)).collect();
+                    // against the contract's truth, the centre column's shift
+                    row.offsets_px = r
+                        .vjc_centre_px
+                        .iter()
+                        .map(|&(vjc, shift)| (shift, vjc))
+                        .collect();
                 }
                 *(if vjc {
                     &mut row.vjc_on
@@ -279,7 +299,8 @@ fn opt(v: Option<f64>) -> String {
 pub fn report_csv(rows: &[Row]) -> String {
     let mut s = String::from(
         "jitter_scale,frames,pitch_rms_deg,roll_rms_deg,heave_rms_m,row_shift_rms_px,\
-         row_shift_mean_abs_px,row_shift_max_abs_px,horizon_tilt_rms_px,miou_vjc_on,miou_truth_classes_vjc_on,\
+         row_shift_mean_abs_px,row_shift_max_abs_px,horizon_tilt_rms_px,centre_row_shift_rms_px,\
+         centre_row_shift_mean_abs_px,centre_row_shift_max_abs_px,miou_vjc_on,miou_truth_classes_vjc_on,\
          iou_geometry_vjc_on,miou_vjc_off,miou_truth_classes_vjc_off,iou_geometry_vjc_off,\
          vjc_correlation,vjc_mae_px,vjc_centre_correlation,vjc_centre_mae_px\n",
     );
@@ -288,7 +309,7 @@ pub fn report_csv(rows: &[Row]) -> String {
         let on = r.vjc_on.as_ref();
         let off = r.vjc_off.as_ref();
         s.push_str(&format!(
-            "{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{},{},{},{}\n",
             r.jitter_scale,
             t.frames,
             t.pitch_rms_deg,
@@ -298,6 +319,9 @@ pub fn report_csv(rows: &[Row]) -> String {
             t.row_shift_mean_abs_px,
             t.row_shift_max_abs_px,
             t.horizon_tilt_rms_px,
+            t.centre_row_shift_rms_px,
+            t.centre_row_shift_mean_abs_px,
+            t.centre_row_shift_max_abs_px,
             opt(on.map(|s| s.miou)),
             opt(on.map(|s| s.miou_truth_classes)),
             opt(on.map(|s| s.iou_geometry)),
@@ -356,15 +380,21 @@ fn chart(rows: &[Row], png: &Path) -> Result<()> {
             ],
         ),
         panel(
-            "VJC offset error vs true ERP row shift",
+            "VJC offset error vs the centre column's true shift",
             "mean abs error (strip px)",
             vec![
                 series("VJC", 0, rows, |r| {
-                    r.vjc_on.as_ref().and_then(|s| s.vjc_mae_px)
+                    r.vjc_on.as_ref().and_then(|s| s.vjc_centre_mae_px)
                 }),
                 series("no shift (mean |true|)", 1, rows, |r| {
-                    Some(r.truth.row_shift_mean_abs_px)
+                    Some(r.truth.centre_row_shift_mean_abs_px)
                 }),
+                series(
+                    "VJC vs the image-wide mean (0 by construction)",
+                    2,
+                    rows,
+                    |r| r.vjc_on.as_ref().and_then(|s| s.vjc_mae_px),
+                ),
             ],
         ),
         panel(
@@ -380,8 +410,8 @@ fn chart(rows: &[Row], png: &Path) -> Result<()> {
             ],
         ),
         Panel {
-            title: "VJC offset against the true ERP row shift, per frame".into(),
-            x_label: "true row shift (strip px)".into(),
+            title: "VJC offset against the centre column's true shift, per frame".into(),
+            x_label: "true row shift at the centre column (strip px)".into(),
             y_label: "VJC offset (strip px)".into(),
             series: rows
                 .iter()
@@ -410,11 +440,14 @@ fn chart(rows: &[Row], png: &Path) -> Result<()> {
             "true ERP row shift",
             "strip px",
             vec![
-                series("image-wide, RMS", 2, rows, |r| {
-                    Some(r.truth.row_shift_rms_px)
+                series("centre column, RMS", 0, rows, |r| {
+                    Some(r.truth.centre_row_shift_rms_px)
                 }),
-                series("image-wide, max |shift|", 3, rows, |r| {
-                    Some(r.truth.row_shift_max_abs_px)
+                series("centre column, max |shift|", 1, rows, |r| {
+                    Some(r.truth.centre_row_shift_max_abs_px)
+                }),
+                series("image-wide mean, RMS (0 for rotations)", 2, rows, |r| {
+                    Some(r.truth.row_shift_rms_px)
                 }),
                 series("horizon tilt, RMS", 4, rows, |r| {
                     Some(r.truth.horizon_tilt_rms_px)
@@ -460,6 +493,8 @@ mod tests {
                     frames: 4,
                     row_shift_rms_px: 0.5,
                     horizon_tilt_rms_px: 0.125,
+                    centre_row_shift_rms_px: 0.75,
+                    centre_row_shift_max_abs_px: 2.0,
                     ..Default::default()
                 },
                 vjc_on: Some(Scores {
@@ -490,7 +525,7 @@ mod tests {
         assert!(lines.iter().all(|l| l.split(',').count() == header));
         assert_eq!(
             lines[1],
-            "0,4,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.125000,0.250000,0.750000,0.500000,0.000000,0.000000,0.000000,0.900000,1.500000,0.500000,3.000000"
+            "0,4,0.000000,0.000000,0.000000,0.500000,0.000000,0.000000,0.125000,0.750000,0.000000,2.000000,0.250000,0.750000,0.500000,0.000000,0.000000,0.000000,0.900000,1.500000,0.500000,3.000000"
         );
         assert!(lines[2].ends_with(",,,,,,,,,,"), "{}", lines[2]);
     }
