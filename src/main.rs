@@ -485,6 +485,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             out,
             frame_stride,
         } => {
+            if out.exists() && !out.is_dir() {
+                anyhow::bail!("--out {} exists and is not a directory", out.display());
+            }
             let report = kennel::analysis::report::compare(&a, &b, frame_stride, &out)?;
             note_left_out(&a, &report["stats_a"]["left_out"]);
             note_left_out(&b, &report["stats_b"]["left_out"]);
