@@ -321,10 +321,10 @@ mod tests {
 
     #[test]
     fn trots_40_s_on_every_scene_type_inside_the_rig_bands_and_clear_of_actors() {
-        // measured (scene seed 1, the trunk with the mast's inertia): roll RMS
-        // 0.72-0.94 deg, pitch RMS 0.43-0.88 deg, heave amplitude 0.55-0.72 cm,
-        // yaw RMS 0.48-0.60 deg (with the bare trunk's inertia: roll 0.72-0.99,
-        // pitch 0.44-0.92)
+        // measured (scene seed 1, the trunk with the mast's inertia tensor):
+        // roll RMS 0.74-0.94 deg, pitch RMS 0.45-0.87 deg, heave amplitude
+        // 0.54-0.71 cm, yaw RMS 0.49-0.61 deg (with the bare trunk's inertia:
+        // roll 0.72-0.99, pitch 0.44-0.92)
         for t in SceneType::ALL {
             let scene = Scene::generate(t, Lighting::Day, 1).unwrap();
             let cfg = EpisodeConfig::default();
