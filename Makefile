@@ -37,9 +37,9 @@ demo: deps
 	@if [ -x target/release/kennel ] && [ -f "$(OUT)/dataset.json" ] && [ -f "$(OUT)/.kennel/build" ] && \
 	    [ "$$(sha256sum target/release/kennel | cut -d' ' -f1)" != "$$(tr -d '[:space:]' < "$(OUT)/.kennel/build")" ]; then \
 	    echo "$(OUT) was made by another kennel build: making it again"; rm -rf -- "$(OUT)"; fi
-	./target/release/kennel generate --out $(OUT) --frames $(DEMO_FRAMES) --resume
-	./target/release/kennel validate $(OUT)
-	./target/release/kennel preview $(OUT) --sequence 1 --frame 0 -o $(OUT)/preview.png
+	./target/release/kennel generate --out "$(OUT)" --frames $(DEMO_FRAMES) --resume
+	./target/release/kennel validate "$(OUT)"
+	./target/release/kennel preview "$(OUT)" --sequence 1 --frame 0 -o "$(OUT)/preview.png"
 
 lint:
 	@$(CARGO) fmt --version >/dev/null 2>&1 || rustup component add rustfmt

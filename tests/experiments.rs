@@ -172,12 +172,25 @@ fn the_jitter_sweep_shares_the_world_and_reports_vjc_on_and_off() {
         let header: Vec<&str> = lines.next().unwrap().split(',').collect();
         let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
         let (truth, c) = (col("pal_erp_row_shift_mean_px"), col("vjc_C_px"));
-        let errors: Vec<f64> = lines
-            .map(|l| {
-                let f: Vec<f64> = l.split(',').skip(2).map(|v| v.parse().unwrap()).collect();
-                (f[c - 2] - f[truth - 2]).abs()
-            })
+        let centre_col = col("pal_erp_row_shift_px");
+        let rows_f: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').skip(2).map(|v| v.parse().unwrap()).collect())
             .collect();
+        let errors: Vec<f64> = rows_f
+            .iter()
+            .map(|f| (f[c - 2] - f[truth - 2]).abs())
+            .collect();
+        // the truth's centre-column figures are those of the frames scored
+        let centre_abs: Vec<f64> = rows_f.iter().map(|f| f[centre_col - 2].abs()).collect();
+        let max_abs = centre_abs.iter().fold(0.0f64, |m, v| m.max(*v));
+        let t_max = r["truth"]["centre_row_shift_max_abs_px"].as_f64().unwrap();
+        assert!((t_max - max_abs).abs() < 1e-4, "{t_max} vs {max_abs}");
+        let mean_abs_c = centre_abs.iter().sum::<f64>() / centre_abs.len() as f64;
+        let t_mean = r["truth"]["centre_row_shift_mean_abs_px"].as_f64().unwrap();
+        assert!(
+            (t_mean - mean_abs_c).abs() < 1e-4,
+            "{t_mean} vs {mean_abs_c}"
+        );
         assert_eq!(errors.len(), 6, "{csv}");
         let mae = errors.iter().sum::<f64>() / errors.len() as f64;
         let reported = r["vjc_on"]["vjc_mae_px"].as_f64().unwrap();
@@ -207,8 +220,8 @@ fn the_jitter_sweep_shares_the_world_and_reports_vjc_on_and_off() {
             "vjc.csv has the centre column: {header:?}"
         );
     }
-    // the true motion grows with the scale: the horizon's tilt (the
-    // image-wide mean shift of a rotation is second order, small at both)
+    // the true motion grows with the scale: the horizon's tilt and the
+    // centre column's shift (the image-wide mean of a rotation is 0)
     let tilt = |r: &serde_json::Value| r["truth"]["horizon_tilt_rms_px"].as_f64().unwrap();
     assert!(tilt(&rows[1]) > 3.0 * tilt(&rows[0]), "{rows:?}");
     let centre = |r: &serde_json::Value| r["truth"]["centre_row_shift_rms_px"].as_f64().unwrap();
@@ -220,8 +233,6 @@ fn the_jitter_sweep_shares_the_world_and_reports_vjc_on_and_off() {
         );
         // the centre column's shift is the pitch's: of the tilt's size
         assert!(centre(r) > 0.0 && centre(r) <= 1.5 * tilt(r) + 1e-3, "{r}");
-        let max = r["truth"]["centre_row_shift_max_abs_px"].as_f64().unwrap();
-        assert!(max >= centre(r), "{r}");
     }
     let table = std::fs::read_to_string(out.join("report.csv")).unwrap();
     assert_eq!(table.lines().count(), 3);

@@ -92,7 +92,7 @@ pub fn bench(config: Option<PathBuf>, frames: u32) -> Result<serde_json::Value> 
         "wall_s": wall_s,
         "frames_per_s": frames_per_s,
         "frames_per_s_sustained": sustained,
-        "frames_per_s_sustained_note": format!("frames_per_s with the warm-up of the first {WARMUP_FRAMES} frames (fresh memory zeroed by the kernel, the caches and, at night, the lamp shadow maps) taken out: those frames counted at the later frames' pace; what a 400-frame sequence sustains, whose warm-up is one-off (null for runs of {} frames or fewer)", 2 * WARMUP_FRAMES),
+        "frames_per_s_sustained_note": format!("frames_per_s with the warm-up of the first {WARMUP_FRAMES} frames (fresh memory zeroed by the kernel, the caches and, at night, the lamp shadow maps) taken out: those frames counted at the later frames' pace; what a 400-frame sequence sustains, whose warm-up is one-off (null without twice the frames of the batches that hold the first {WARMUP_FRAMES}: {} frames on two threads, 33 on 16)", 2 * WARMUP_FRAMES + 1),
         "host_reference_ms": {"before": median(reference_before), "after": median(reference_after)},
         "frame_ms_per_reference_ms": 1e3 / frames_per_s / reference,
         "host_reference_note": "host_reference_ms: median wall time of a fixed workload (float arithmetic and random gathers on every thread, src/pipeline/host_reference.rs) run before and after the frames; frame_ms_per_reference_ms: a frame's wall time over the reference's median. The reference tells the host's speed phase (slower runs: a slower host) but its ratio to the frame time is not stable across phases, so compare builds by alternating runs",

@@ -129,6 +129,10 @@ fn config_differences(old: &str, new: &str) -> String {
     };
     let mut out = Vec::new();
     walk("", &a, &b, &mut out);
+    if out.is_empty() {
+        // the same settings: the texts differ in the header's comment line
+        return "only in its header line: another kennel version wrote it".to_string();
+    }
     let more = out.len().saturating_sub(3);
     out.truncate(3);
     let mut s = out.join(", ");

@@ -30,8 +30,10 @@ const HALF_OPEN_EPS_M: f32 = 1e-5;
 /// half a voxel's diagonal across (0.28 m), 7 cm in the worst case; sampled (forest
 /// relief, 200,000 boxes at random places, yaws and tilts up to 0.1 rad),
 /// the top of a box whose corners are all under the ground rose at most
-/// 2.0 cm above it.
-pub const BURIED_MARGIN_M: f32 = 0.05;
+/// 2.0 cm above it. The margin is the bound's, so no voxel holding a
+/// visible surface is freed; a buried face less than 8 cm under the ground
+/// keeps its voxel.
+pub const BURIED_MARGIN_M: f32 = 0.08;
 
 /// Priority of a class when several share a voxel (higher wins).
 pub fn class_priority(c: Class) -> u8 {
