@@ -290,17 +290,20 @@ fn check_occ(data: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
+/// The arrays of an occ3d npz (FORMAT.md).
+const OCC3D_KEYS: [&str; 6] = [
+    "semantics",
+    "semantics_oracle",
+    "mask_lidar",
+    "mask_camera",
+    "mask_thermal",
+    "mask_polar",
+];
+
 fn check_occ3d(data: &[u8]) -> Result<(), String> {
     let mut z =
         zip::ZipArchive::new(Cursor::new(data)).map_err(|e| format!("not an npz file: {e}"))?;
-    for key in [
-        "semantics",
-        "semantics_oracle",
-        "mask_lidar",
-        "mask_camera",
-        "mask_thermal",
-        "mask_polar",
-    ] {
+    for key in OCC3D_KEYS {
         let mut buf = Vec::new();
         z.by_name(&format!("{key}.npy"))
             .map_err(|_| format!("key {key} missing"))?
@@ -375,15 +378,7 @@ mod tests {
 
     /// An occ3d npz of all-free grids with `key` replaced by `grid`.
     fn occ3d_with(key: &str, grid: &[u8]) -> Vec<u8> {
-        let keys = [
-            "semantics",
-            "semantics_oracle",
-            "mask_lidar",
-            "mask_camera",
-            "mask_thermal",
-            "mask_polar",
-        ];
-        let members: Vec<(&str, Vec<u8>)> = keys
+        let members: Vec<(&str, Vec<u8>)> = OCC3D_KEYS
             .iter()
             .map(|&k| {
                 let v = if k == key {
