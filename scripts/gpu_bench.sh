@@ -51,8 +51,11 @@ done
 
 # the adapter wgpu takes: a GPU, or refuse (a container without the GPU's
 # Vulkan driver gets lavapipe, whose figures are the CPU's)
-probe=$($BIN/sensor_bench 8 urban-street wgpu day 2>&1 | grep -m1 '^adapter:') || {
-    echo "no wgpu adapter: see the ICD list above"; exit 1; }
+# (the whole output first: grep -m1 on a pipe would stop reading early, and
+# under pipefail the writer's SIGPIPE fails the probe)
+probe_out=$($BIN/sensor_bench 8 urban-street wgpu day 2>&1) || true
+probe=$(grep -m1 '^adapter:' <<< "$probe_out") || {
+    echo "no wgpu adapter: see the ICD list above"; echo "$probe_out" | tail -5; exit 1; }
 echo "== $probe"
 case "$probe" in
     *DiscreteGpu*|*IntegratedGpu*|*VirtualGpu*) ;;
@@ -82,7 +85,7 @@ run_bench() {
     shift
     $BIN/kennel bench --frames "$FRAMES" "$@" > "$OUT/bench_$name.json" || { echo "bench $name failed"; status=1; return; }
     echo "-- $name"
-    grep -E '"(renderer|name|device_type|threads|frames_per_s|frames_per_s_with_setup|setup_ms|pal|polar|thermal|lidar|encode_write)"' "$OUT/bench_$name.json"
+    grep -E '"(renderer|name|device_type|threads|frames_per_s|frames_per_s_sustained|frames_per_s_with_setup|setup_ms|pal|polar|thermal|lidar|encode_write)"' "$OUT/bench_$name.json"
 }
 run_bench wgpu --config "$OUT/wgpu.toml"
 run_bench raster
