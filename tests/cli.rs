@@ -305,6 +305,19 @@ fn three_shards_equal_one_run() {
         "index of an incomplete dataset must fail"
     );
     assert!(String::from_utf8_lossy(&o.stderr).contains("0001_urban-street_night"));
+    // validate says first, in one line, that a sequence is unfinished
+    let o = run(kennel().arg("validate").arg(&sharded));
+    assert!(!o.status.success());
+    let first = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .next()
+        .unwrap_or("")
+        .to_string();
+    assert!(
+        first.starts_with("unfinished: 1 of 3 sequences lack frames")
+            && first.contains("first 0001_urban-street_night"),
+        "{first}"
+    );
     // a shard of another kennel build may not add its frames to the unfinished OUT
     let build = sharded.join(".kennel/build");
     let ours = std::fs::read_to_string(&build).unwrap();

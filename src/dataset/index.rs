@@ -24,7 +24,7 @@ pub fn expected_files(cfg: &Config, seq: &str) -> Vec<String> {
 }
 
 /// The first file of sequence `seq` that is not journaled with its size on disk.
-fn first_missing(out: &Path, cfg: &Config, seq: &str) -> Option<String> {
+pub(crate) fn first_missing(out: &Path, cfg: &Config, seq: &str) -> Option<String> {
     let recs = read_records(out, seq);
     expected_files(cfg, seq)
         .into_iter()

@@ -20,6 +20,22 @@ pub fn validate(out: &Path) -> Vec<String> {
         Err(e) => return vec![format!("{e:#}")],
     };
     let mut problems = Vec::new();
+    // an unfinished dataset (a shard still to run) first, in one line: the
+    // problems below are its consequences. Known from the journal, so a
+    // copy without its `.kennel` state is not called unfinished
+    let journaled = out.join(STATE_DIR).join("journal").is_dir();
+    let unfinished: Vec<String> = (0..cfg.dataset.sequences)
+        .map(|i| cfg.sequence_name(i))
+        .filter(|s| journaled && super::index::first_missing(out, &cfg, s).is_some())
+        .collect();
+    if !unfinished.is_empty() {
+        problems.push(format!(
+            "unfinished: {} of {} sequences lack frames or hold damaged files (first {}): finish them (the shards still to run, or `kennel generate --resume` for damage), then `kennel index`",
+            unfinished.len(),
+            cfg.dataset.sequences,
+            unfinished[0]
+        ));
+    }
     // without a manifest, nothing is reported as unlisted (one problem says why)
     let mut have_manifest = true;
     let manifest = match std::fs::read_to_string(out.join(MANIFEST)) {

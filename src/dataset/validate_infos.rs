@@ -273,7 +273,7 @@ pub fn check_infos(out: &Path, cfg: &Config) -> Vec<String> {
         .collect();
     if let Some((seq, k)) = want.difference(&listed).next() {
         p.push(format!(
-            "infos: keyframe {k} of {seq} not listed ({} of {} keyframes missing)",
+            "infos: keyframe {k} of {seq} not listed ({} of the dataset's {} keyframes missing)",
             want.difference(&listed).count(),
             want.len()
         ));
