@@ -1,6 +1,9 @@
 #!/usr/bin/env python3
 """Reads a kennel dataset exactly as the SurroundOcc and EFFOcc (BEVDet / mmdet3d)
-loaders do, with numpy and pickle only. Usage: check_loaders.py DATASET_DIR"""
+loaders do, with numpy and pickle only. Usage: check_loaders.py DATASET_DIR
+[lidar|gravity] (the grid frame the dataset must have). It runs
+scripts/effocc_labels.py on the dataset, which adds DATASET_DIR/effocc/ (links
+and info files): point it at a copy if the dataset must stay as it is."""
 import json
 import os
 import pickle
