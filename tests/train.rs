@@ -307,6 +307,22 @@ fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
         "differs from",
     );
     assert!(!d.join("ft-other").exists());
+    let scale = d.join("other-scale.toml");
+    std::fs::write(
+        &scale,
+        MODEL_TINY.replace("image_scale = 0.125", "image_scale = 0.25"),
+    )
+    .unwrap();
+    fails_with(
+        &train_with(
+            &data,
+            &scale,
+            &d.join("ft-scale"),
+            1,
+            &["--init".as_ref(), init.as_os_str()],
+        ),
+        "train.image_scale (0.125 -> 0.25)",
+    );
 
     // data without jitter.csv (real data has none): no true shift, not a 0
     std::fs::remove_file(data.join("sequences/0001_urban-street_night/jitter.csv")).unwrap();

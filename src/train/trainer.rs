@@ -170,10 +170,17 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport> {
     if let Some(init) = &opts.init {
         if init.is_file() {
             let (theirs, _) = checkpoint::read_meta(init)?;
-            let differ = differing_keys(&theirs.model, &file.model)?;
+            let mut differ = differing_keys(&theirs.model, &file.model)?;
+            // the image's scale sets what the encoder's features are of
+            if theirs.train.image_scale != file.train.image_scale {
+                differ.push(format!(
+                    "train.image_scale ({} -> {})",
+                    theirs.train.image_scale, file.train.image_scale
+                ));
+            }
             if !differ.is_empty() {
                 bail!(
-                    "--init {}: its model differs from {} in {}; fine-tuning needs the same [model] table",
+                    "--init {}: its model differs from {} in {}; fine-tuning needs the same [model] table and image scale",
                     init.display(),
                     opts.model_config.display(),
                     differ.join(", ")
