@@ -10,4 +10,5 @@ pub mod experiments;
 pub mod model_config;
 pub mod pipeline;
 pub mod report;
+pub mod toml_diff;
 pub mod train;

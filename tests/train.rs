@@ -289,40 +289,36 @@ fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
         "{ft_first}"
     );
     // a checkpoint of another model (the same tensor shapes, another depth
-    // range) is refused by name, before a run folder is made
-    let other = d.join("other-depth.toml");
-    std::fs::write(
-        &other,
-        MODEL_TINY.replace("depth_max_m = 18.0", "depth_max_m = 20.0"),
-    )
-    .unwrap();
-    fails_with(
-        &train_with(
-            &data,
-            &other,
-            &d.join("ft-other"),
-            1,
-            &["--init".as_ref(), init.as_os_str()],
+    // range) or image scale is refused by name, before a run folder is made
+    for (name, from, to, needle) in [
+        (
+            "depth",
+            "depth_max_m = 18.0",
+            "depth_max_m = 20.0",
+            "differs from",
         ),
-        "differs from",
-    );
-    assert!(!d.join("ft-other").exists());
-    let scale = d.join("other-scale.toml");
-    std::fs::write(
-        &scale,
-        MODEL_TINY.replace("image_scale = 0.125", "image_scale = 0.25"),
-    )
-    .unwrap();
-    fails_with(
-        &train_with(
-            &data,
-            &scale,
-            &d.join("ft-scale"),
-            1,
-            &["--init".as_ref(), init.as_os_str()],
+        (
+            "scale",
+            "image_scale = 0.125",
+            "image_scale = 0.25",
+            "train.image_scale (0.125 -> 0.25)",
         ),
-        "train.image_scale (0.125 -> 0.25)",
-    );
+    ] {
+        let other = d.join(format!("other-{name}.toml"));
+        std::fs::write(&other, MODEL_TINY.replace(from, to)).unwrap();
+        let out = d.join(format!("ft-{name}"));
+        fails_with(
+            &train_with(
+                &data,
+                &other,
+                &out,
+                1,
+                &["--init".as_ref(), init.as_os_str()],
+            ),
+            needle,
+        );
+        assert!(!out.exists());
+    }
 
     // data without jitter.csv (real data has none): no true shift, not a 0
     std::fs::remove_file(data.join("sequences/0001_urban-street_night/jitter.csv")).unwrap();

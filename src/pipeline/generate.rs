@@ -101,34 +101,10 @@ fn is_own_start(name: &str) -> bool {
 /// What differs between two configs' TOML texts, as `key old -> new` for
 /// the first three keys (dotted paths), or a word where one does not parse.
 fn config_differences(old: &str, new: &str) -> String {
-    fn walk(prefix: &str, a: &toml::Table, b: &toml::Table, out: &mut Vec<String>) {
-        let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
-        keys.sort();
-        keys.dedup();
-        for k in keys {
-            let path = if prefix.is_empty() {
-                k.clone()
-            } else {
-                format!("{prefix}.{k}")
-            };
-            match (a.get(k), b.get(k)) {
-                (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => {
-                    walk(&path, x, y, out)
-                }
-                (x, y) if x != y => {
-                    let show =
-                        |v: Option<&toml::Value>| v.map_or("(none)".to_string(), |v| v.to_string());
-                    out.push(format!("{path} {} -> {}", show(x), show(y)));
-                }
-                _ => {}
-            }
-        }
-    }
     let (Ok(a), Ok(b)) = (old.parse::<toml::Table>(), new.parse::<toml::Table>()) else {
         return "not a config".to_string();
     };
-    let mut out = Vec::new();
-    walk("", &a, &b, &mut out);
+    let mut out = crate::toml_diff::differences("", &a, &b);
     if out.is_empty() {
         // the same settings: the texts differ in the header's comment line
         return "only in its header line: another kennel version wrote it".to_string();

@@ -37,14 +37,7 @@ fn differing_keys(
     b: &kennel_model::voxelhound::VoxelHoundConfig,
 ) -> Result<Vec<String>> {
     let (ta, tb) = (toml::Table::try_from(a)?, toml::Table::try_from(b)?);
-    let mut keys: Vec<&String> = ta.keys().chain(tb.keys()).collect();
-    keys.sort();
-    keys.dedup();
-    Ok(keys
-        .into_iter()
-        .filter(|k| ta.get(*k) != tb.get(*k))
-        .map(|k| format!("model.{k}"))
-        .collect())
+    Ok(crate::toml_diff::differences("model", &ta, &tb))
 }
 
 /// `kennel train` options.
