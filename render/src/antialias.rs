@@ -32,7 +32,7 @@
 //! disagree where the scene changes within a super-pixel).
 
 use crate::gbuffer::{CameraRays, GBuffer, GSample};
-use crate::shadows::{ShadowSampling, SunCasters};
+use crate::shadows::{CameraLight, ShadowSampling};
 use glam::Vec3;
 use kennel_scenes::world::WorldAt;
 use rayon::prelude::*;
@@ -105,16 +105,16 @@ impl EdgeSamples {
     }
 
     /// The extra samples of `g`'s edge pixels (`rays`: the camera-frame rays
-    /// `g` was made from), with sun shadows (cast by `casters`) and lamp
-    /// light. `cast(pixel, dir)` gives the sample of a camera-frame ray
-    /// through `pixel`.
+    /// `g` was made from), with sun shadows (cast by `light.sun_casters`)
+    /// and, when `light.lamps`, lamp light. `cast(pixel, dir)` gives the
+    /// sample of a camera-frame ray through `pixel`.
     pub fn new(
         world: &WorldAt,
         rays: &CameraRays,
         g: &GBuffer,
         lamp_face: u32,
         layout: SubpixelLayout,
-        casters: SunCasters,
+        light: CameraLight,
         cast: &(dyn Fn(usize, Vec3) -> GSample + Sync),
     ) -> EdgeSamples {
         let (w, h) = (g.width as usize, g.height as usize);
@@ -185,11 +185,14 @@ impl EdgeSamples {
                 !is_centre && !on_same_surface(&samples[k], centre)
             })
             .collect();
-        let unlit: Vec<usize> = off_centre
-            .par_iter()
-            .copied()
-            .filter(|&k| neighbour_of(&samples[k], edges[k / PER_PIXEL]).is_none())
-            .collect();
+        let unlit: Vec<usize> = match light.lamps {
+            true => off_centre
+                .par_iter()
+                .copied()
+                .filter(|&k| neighbour_of(&samples[k], edges[k / PER_PIXEL]).is_none())
+                .collect(),
+            false => Vec::new(),
+        };
         let tested = |picked: &[usize], samples: &[GSample]| GBuffer {
             width: picked.len() as u32,
             height: 1,
@@ -197,7 +200,7 @@ impl EdgeSamples {
             samples: picked.iter().map(|&k| samples[k]).collect(),
         };
         let mut sun = tested(&off_centre, &samples);
-        sun.add_sun_shadows(world, ShadowSampling::EveryPixel, casters);
+        sun.add_sun_shadows(world, ShadowSampling::EveryPixel, light.sun_casters);
         // taken out: these odd-sized buffers go to the allocator, not the pool
         for (&k, x) in off_centre.iter().zip(std::mem::take(&mut sun.samples)) {
             samples[k].sun_visible = x.sun_visible;

@@ -3,7 +3,7 @@
 
 use crate::antialias::{EdgeSamples, SubpixelLayout};
 use crate::gbuffer::{cast_sample, CameraRays, GBuffer};
-use crate::shadows::SunCasters;
+use crate::shadows::CameraLight;
 use crate::{GBufferSource, SensorSuite};
 use glam::{Affine3A, Vec3};
 use kennel_scenes::world::WorldAt;
@@ -80,12 +80,13 @@ impl SensorSuite {
         };
         times.gbuffer_ms = ms_since(t);
         let t = Instant::now();
-        // the thermal camera's temperatures keep no moving actor's shadow
-        let casters = match c {
-            Camera::Thermal => SunCasters::StaticScene,
-            Camera::Pal | Camera::Polar => SunCasters::Everything,
+        // the thermal camera's temperatures keep no moving actor's shadow,
+        // and it sees no lamp light
+        let light = match c {
+            Camera::Thermal => CameraLight::THERMAL,
+            Camera::Pal | Camera::Polar => CameraLight::VISIBLE,
         };
-        g.add_shadows(world, face, self.shadow_sampling, casters);
+        g.add_shadows(world, face, self.shadow_sampling, light);
         times.shadows_ms = ms_since(t);
         let t = Instant::now();
         // the polarization camera's four angles each see their own micro-pixel
@@ -95,10 +96,10 @@ impl SensorSuite {
         };
         let aa = match (self.antialias, &frame) {
             (false, _) => EdgeSamples::none(),
-            (true, None) => EdgeSamples::new(world, rays, &g, face, layout, casters, &bvh_cast),
-            (true, Some(f)) => EdgeSamples::new(world, rays, &g, face, layout, casters, &|i, d| {
-                f.sample(i, d)
-            }),
+            (true, None) => EdgeSamples::new(world, rays, &g, face, layout, light, &bvh_cast),
+            (true, Some(f)) => {
+                EdgeSamples::new(world, rays, &g, face, layout, light, &|i, d| f.sample(i, d))
+            }
         };
         times.antialias_ms = ms_since(t);
         (g, aa, times)

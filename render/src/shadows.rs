@@ -62,6 +62,33 @@ pub enum SunCasters {
     StaticScene,
 }
 
+/// The light a camera's images read from its G-buffer: what casts the
+/// sun's shadows, and whether the lamps' light is summed at all.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CameraLight {
+    pub sun_casters: SunCasters,
+    /// The lamps' irradiance and glints (`GSample::lamp_irradiance_rgb`,
+    /// `lamp_glint_rgb`); left zero when false.
+    pub lamps: bool,
+}
+
+impl CameraLight {
+    /// The visible-light cameras (PAL, polarization): everything shadows
+    /// the sun, and they see the lamps.
+    pub const VISIBLE: CameraLight = CameraLight {
+        sun_casters: SunCasters::Everything,
+        lamps: true,
+    };
+    /// The thermal camera: the static scene shadows the sun (see
+    /// [`SunCasters::StaticScene`]). Lamp light heats no surface noticeably
+    /// and its radiometry ([`crate::thermal`]) reads none of it, so none is
+    /// summed (at night that was 18-20 ms of a frame for nothing).
+    pub const THERMAL: CameraLight = CameraLight {
+        sun_casters: SunCasters::StaticScene,
+        lamps: false,
+    };
+}
+
 /// Pixels `i` and `j` are on one surface, facing alike.
 fn same_surface(samples: &[GSample], i: usize, j: usize) -> bool {
     let (a, b) = (&samples[i], &samples[j]);
@@ -272,17 +299,19 @@ impl TileLamps {
 }
 
 impl GBuffer {
-    /// Sun shadows cast by `casters`, then lamp light with shadows (lamp
-    /// maps of `lamp_face` texels a side).
+    /// Sun shadows cast by `light.sun_casters`, then, when `light.lamps`,
+    /// lamp light with shadows (lamp maps of `lamp_face` texels a side).
     pub fn add_shadows(
         &mut self,
         world: &WorldAt,
         lamp_face: u32,
         sampling: ShadowSampling,
-        casters: SunCasters,
+        light: CameraLight,
     ) {
-        self.add_sun_shadows(world, sampling, casters);
-        self.add_lamp_light(world, lamp_face, sampling);
+        self.add_sun_shadows(world, sampling, light.sun_casters);
+        if light.lamps {
+            self.add_lamp_light(world, lamp_face, sampling);
+        }
     }
 
     /// Sets `sun_visible` of every hit that faces the sun and whose ray
@@ -319,7 +348,8 @@ impl GBuffer {
     /// Sets `lamp_irradiance_rgb` of every hit, the light of the world's
     /// lamps that reach it, and `lamp_glint_rgb`, their specular highlight.
     pub fn add_lamp_light(&mut self, world: &WorldAt, lamp_face: u32, sampling: ShadowSampling) {
-        if world.lighting.lamps.is_empty() {
+        // (an empty buffer: no edge sample of a frame left unlit)
+        if world.lighting.lamps.is_empty() || self.samples.is_empty() {
             return;
         }
         let lamps: Vec<Lamp> = world.lighting.lamps.iter().map(Lamp::new).collect();

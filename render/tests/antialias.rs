@@ -6,7 +6,7 @@ use glam::{Quat, Vec2, Vec3};
 use kennel_render::antialias::{EdgeSamples, SubpixelLayout, POLARIZER_OFFSETS};
 use kennel_render::gbuffer::{cast_sample, CameraRays, GBuffer};
 use kennel_render::polar::polar_mosaic;
-use kennel_render::shadows::SunCasters;
+use kennel_render::shadows::CameraLight;
 use kennel_scenes::class::Class;
 use kennel_scenes::lighting::SceneLighting;
 use kennel_scenes::material::ids;
@@ -23,7 +23,7 @@ fn edge_samples(
     layout: SubpixelLayout,
     cast: &(dyn Fn(usize, Vec3) -> kennel_render::gbuffer::GSample + Sync),
 ) -> EdgeSamples {
-    EdgeSamples::new(world, rays, g, 64, layout, SunCasters::Everything, cast)
+    EdgeSamples::new(world, rays, g, 64, layout, CameraLight::VISIBLE, cast)
 }
 
 const W: u32 = 48;
@@ -278,7 +278,7 @@ fn at_night_off_centre_samples_take_lamp_light_close_to_their_own_tests() {
     let pose = Affine3A::from_rotation_translation(forward, Vec3::new(p.x, p.y, ground + 0.5));
     let rays = kennel_render::pinhole_rays(&PinholeModel::polar(2));
     let mut g = GBuffer::render(&world, &pose, &rays);
-    g.add_shadows(&world, 64, ShadowSampling::Anchored, SunCasters::Everything);
+    g.add_shadows(&world, 64, ShadowSampling::Anchored, CameraLight::VISIBLE);
     let origin = Vec3::from(pose.translation);
     let cast =
         |_: usize, d: Vec3| cast_sample(&world, origin, pose.transform_vector3(d).normalize());

@@ -6,7 +6,7 @@
 use glam::{Affine3A, Vec2, Vec3};
 use kennel_render::gbuffer::{GBuffer, GSample};
 use kennel_render::pal::PalRenderer;
-use kennel_render::shadows::{ShadowSampling, SunCasters};
+use kennel_render::shadows::{CameraLight, ShadowSampling};
 use kennel_scenes::actors;
 use kennel_scenes::class::Class;
 use kennel_scenes::lighting::{PointLight, SceneLighting};
@@ -228,13 +228,13 @@ fn agreement(scene: &Scene, t: f64) -> (f64, f64) {
         &world,
         FACE / 4,
         ShadowSampling::EveryPixel,
-        SunCasters::Everything,
+        CameraLight::VISIBLE,
     );
     anchored.add_shadows(
         &world,
         FACE / 4,
         ShadowSampling::Anchored,
-        SunCasters::Everything,
+        CameraLight::VISIBLE,
     );
     let hits: Vec<usize> = (0..exact.samples.len())
         .filter(|&i| exact.samples[i].surface.is_some())
@@ -265,4 +265,23 @@ fn anchored_shadow_sampling_agrees_with_testing_every_pixel() {
     eprintln!("same sun visibility {sun:.5}, same lamp light {lamps:.5}");
     assert!(sun > 0.995, "{sun}");
     assert!(lamps > 0.99, "{lamps}");
+}
+
+/// An empty buffer (a frame whose edge samples all took a neighbour's
+/// light) takes lamp light as a no-op, anchored or not: it panicked
+/// ("chunk_size must not be zero") before.
+#[test]
+fn an_empty_buffer_takes_lamp_light_as_a_no_op() {
+    let scene = lamp_scene();
+    let world = WorldAt::new(&scene, 0.0);
+    for sampling in [ShadowSampling::EveryPixel, ShadowSampling::Anchored] {
+        let mut g = GBuffer {
+            width: 0,
+            height: 1,
+            origin_world_m: Vec3::ZERO,
+            samples: Vec::new(),
+        };
+        g.add_lamp_light(&world, 64, sampling);
+        assert!(g.samples.is_empty());
+    }
 }

@@ -8,7 +8,7 @@ use kennel_render::gbuffer::GBuffer;
 use kennel_render::pinhole::PinholeModel;
 use kennel_render::pinhole_rays;
 use kennel_render::planck::RadianceTable;
-use kennel_render::shadows::{ShadowSampling, SunCasters};
+use kennel_render::shadows::{CameraLight, ShadowSampling};
 use kennel_render::thermal::thermal_images;
 use kennel_scenes::lighting::SceneLighting;
 use kennel_scenes::material::{ids, MaterialId};
@@ -61,12 +61,7 @@ fn seen(scene: &Scene, eye: Vec3) -> BTreeMap<MaterialId, Vec<f64>> {
     let world = WorldAt::new(scene, 0.0);
     let rays = pinhole_rays(&PinholeModel::thermal(2));
     let mut g = GBuffer::render(&world, &looking(eye, Vec3::new(0.0, 1.5, 0.7)), &rays);
-    g.add_shadows(
-        &world,
-        64,
-        ShadowSampling::EveryPixel,
-        SunCasters::StaticScene,
-    );
+    g.add_shadows(&world, 64, ShadowSampling::EveryPixel, CameraLight::THERMAL);
     let table = RadianceTable::default();
     let images = thermal_images(&table, &scene.lighting, &g, &EdgeSamples::none(), 1, 2);
     let mut out: BTreeMap<MaterialId, Vec<f64>> = BTreeMap::new();
