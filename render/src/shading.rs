@@ -79,13 +79,19 @@ pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> Surfa
 /// dielectric of refractive index `index` seen at incidence cosine `cos_i`
 /// (from air): (n - 1)^2 / (n + 1)^2 head-on (0.043 for glass at 1.52),
 /// 1 at grazing incidence.
+///
+/// With g = n cos_t = sqrt(n^2 - 1 + cos_i^2) (Snell's law), r_s = (c - g) /
+/// (c + g) and r_p = (n^2 c - g) / (n^2 c + g) (c = cos_i): one square root
+/// and one division over the common denominator (the three divisions of
+/// the textbook form were 4 % of a frame's cycles).
 #[inline]
 pub fn fresnel_reflectance(cos_i: f32, index: f32) -> f32 {
-    let sin_t2 = (1.0 - cos_i * cos_i) / (index * index);
-    let cos_t = (1.0 - sin_t2).max(0.0).sqrt();
-    let rs = (cos_i - index * cos_t) / (cos_i + index * cos_t);
-    let rp = (index * cos_i - cos_t) / (index * cos_i + cos_t);
-    0.5 * (rs * rs + rp * rp)
+    let (c, k) = (cos_i, index * index);
+    let g = (k - 1.0 + c * c).max(0.0).sqrt();
+    let (s_num, s_den) = (c - g, c + g);
+    let (p_num, p_den) = (k * c - g, k * c + g);
+    let (s_den2, p_den2) = (s_den * s_den, p_den * p_den);
+    0.5 * (s_num * s_num * p_den2 + p_num * p_num * s_den2) / (s_den2 * p_den2)
 }
 
 /// The view ray `view_dir` mirrored at a surface of unit normal `n`.
@@ -264,6 +270,23 @@ mod tests {
         assert!((fresnel_reflectance(c, n) - 0.5 * (rs + rp)).abs() < 1e-6);
         let dolp = crate::polar::specular_dolp_cos(n as f64, c as f64) as f32;
         assert!(((rs - rp) / (rs + rp) - dolp).abs() < 1e-4, "{dolp}");
+        // the one-division form against the textbook one in f64, over the
+        // cosines and the materials' indices
+        for n in [1.4f32, 1.5, 1.52, 1.6, 2.0] {
+            for k in 0..=200 {
+                let c = k as f32 / 200.0;
+                let (cd, nd) = (c as f64, n as f64);
+                let t = (1.0 - (1.0 - cd * cd) / (nd * nd)).sqrt();
+                let rs = (cd - nd * t) / (cd + nd * t);
+                let rp = (nd * cd - t) / (nd * cd + t);
+                let want = 0.5 * (rs * rs + rp * rp);
+                let got = fresnel_reflectance(c, n) as f64;
+                assert!(
+                    (got - want).abs() < 1e-6,
+                    "n {n} cos {c}: {got} against {want}"
+                );
+            }
+        }
     }
 
     #[test]
