@@ -66,8 +66,8 @@ pub struct EdgeSamples {
     /// Per pixel, the index of its first sample in `samples` (`u32::MAX`: none).
     slot: Vec<u32>,
     /// Per edge pixel its centre sample, then one per [`OFFSETS`] (the
-    /// spread layout) or one per polarizer angle; shadows and lamp light
-    /// applied.
+    /// spread layout) or one per polarizer angle; shadows and, as the
+    /// camera's [`CameraLight`] asks, lamp light applied.
     pub samples: Vec<GSample>,
     /// Where the samples were taken.
     layout: SubpixelLayout,

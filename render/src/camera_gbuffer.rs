@@ -1,5 +1,6 @@
 //! One camera's G-buffer for a frame, from the configured source, with sun
-//! shadows, lamp light and the edge pixels' extra samples (anti-aliasing).
+//! shadows, lamp light (the visible-light cameras') and the edge pixels'
+//! extra samples (anti-aliasing).
 
 use crate::antialias::{EdgeSamples, SubpixelLayout};
 use crate::gbuffer::{cast_sample, CameraRays, GBuffer};
@@ -40,8 +41,8 @@ impl SensorSuite {
         }
     }
 
-    /// The G-buffer of camera `c` at `world_from_camera`, shadows and lamp
-    /// light applied, its edge pixels' extra samples (none with
+    /// The G-buffer of camera `c` at `world_from_camera`, shadows and (for
+    /// the visible-light cameras) lamp light applied, its edge pixels' extra samples (none with
     /// `antialias` off) and the time of each phase.
     pub fn camera_gbuffer(
         &self,

@@ -272,7 +272,7 @@ mod tests {
         assert!(((rs - rp) / (rs + rp) - dolp).abs() < 1e-4, "{dolp}");
         // the one-division form against the textbook one in f64, over the
         // cosines and the materials' indices
-        for n in [1.4f32, 1.5, 1.52, 1.6, 2.0] {
+        for n in [1.4f32, 1.46, 1.49, 1.5, 1.52, 1.55, 1.6, 2.0, 2.5] {
             for k in 0..=200 {
                 let c = k as f32 / 200.0;
                 let (cd, nd) = (c as f64, n as f64);

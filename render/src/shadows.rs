@@ -82,7 +82,7 @@ impl CameraLight {
     /// The thermal camera: the static scene shadows the sun (see
     /// [`SunCasters::StaticScene`]). Lamp light heats no surface noticeably
     /// and its radiometry ([`crate::thermal`]) reads none of it, so none is
-    /// summed (at night that was 18-20 ms of a frame for nothing).
+    /// summed (at night that was 17-19 ms of a frame for nothing).
     pub const THERMAL: CameraLight = CameraLight {
         sun_casters: SunCasters::StaticScene,
         lamps: false,

@@ -123,7 +123,7 @@ pub fn mirrored_sky_polarization(
     // (s, p_out) Stokes; 2 u_in: the halves of I_s and I_p are doubled
     let (q, u) = (i_s - i_p, 2.0 * rs * rp * u_in);
     // |(q, u)| by a square root: libm's hypotf (overflow-safe, in double
-    // precision) was 1 % of a frame's cycles; q and u stay below ~1e2 here
+    // precision) was 1 % of a frame's cycles; q and u stay below ~1e3 here
     let r = (q * q + u * u).sqrt();
     if s0 <= 0.0 || r <= 1e-12 * s0 {
         return (0.0, 1.0, 0.0);

@@ -4,10 +4,11 @@
 //! byte (its radiometry reads none of it).
 
 use glam::{Affine3A, Mat3, Vec3};
-use kennel_render::gbuffer::GSample;
+use kennel_render::antialias::{EdgeSamples, SubpixelLayout};
+use kennel_render::gbuffer::{cast_sample, GSample};
 use kennel_render::lidar::ScanPattern;
 use kennel_render::planck::RadianceTable;
-use kennel_render::shadows::ShadowSampling;
+use kennel_render::shadows::{CameraLight, ShadowSampling};
 use kennel_render::thermal::thermal_images;
 use kennel_render::{Camera, SensorSuite};
 use kennel_scenes::world::WorldAt;
@@ -54,13 +55,39 @@ fn the_thermal_camera_sums_no_lamp_light_and_its_images_need_none() {
     assert!(!thermal_aa.samples.is_empty());
     assert_eq!(lamp_lit(&thermal_aa.samples), 0);
 
-    // the same G-buffer with the lamps' light summed gives the same images
+    // the same G-buffer and edge samples (cast alike) with the lamps' light
+    // summed give the same images
     let mut summed = thermal.clone();
     summed.add_lamp_light(&world, suite.lamp_face(), ShadowSampling::Anchored);
     assert!(lamp_lit(&summed.samples) > summed.samples.len() / 10);
+    let rays = suite.camera_rays(Camera::Thermal);
+    let origin = Vec3::from(pose.translation);
+    let cast =
+        |_: usize, d: Vec3| cast_sample(&world, origin, pose.transform_vector3(d).normalize());
+    let edges = |g, light| {
+        EdgeSamples::new(
+            &world,
+            rays,
+            g,
+            suite.lamp_face(),
+            SubpixelLayout::Spread,
+            light,
+            &cast,
+        )
+    };
+    let lamps_too = CameraLight {
+        lamps: true,
+        ..CameraLight::THERMAL
+    };
+    let (aa_without, aa_with) = (
+        edges(&thermal, CameraLight::THERMAL),
+        edges(&summed, lamps_too),
+    );
+    assert_eq!(lamp_lit(&aa_without.samples), 0);
+    assert!(lamp_lit(&aa_with.samples) > 0);
     let table = RadianceTable::default();
-    let images = |g| thermal_images(&table, &scene.lighting, g, &thermal_aa, 1, 2);
-    let (without, with) = (images(&thermal), images(&summed));
+    let images = |g, aa| thermal_images(&table, &scene.lighting, g, aa, 1, 2);
+    let (without, with) = (images(&thermal, &aa_without), images(&summed, &aa_with));
     assert_eq!(without.raw_ck, with.raw_ck);
     assert_eq!(without.agc, with.agc);
 }
