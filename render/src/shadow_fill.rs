@@ -90,7 +90,100 @@ where
 
     /// The lattice of spacing `fine` (pixels) from the one of spacing 2 `fine`
     /// (`coarse`), over an image `w` pixels wide and `h` high (see the module's notes).
+    ///
+    /// Row by row: a row of even index lies on a coarse row (its even
+    /// points are copies, its odd ones between two coarse points of that
+    /// row), a row of odd index between two coarse rows (its even points
+    /// between the points above and below, its odd ones between four
+    /// diagonal ones). Point by point with the parity tests and the
+    /// neighbour offsets, the fill's bookkeeping was 25 ms of a night frame's
+    /// PAL camera; the decisions are the same (tested).
     fn refine(&self, coarse: &[Option<T>], w: usize, h: usize, fine: usize) -> Vec<Option<T>> {
+        let (fw, fh) = (w.div_ceil(fine), h.div_ceil(fine));
+        let cw = fw.div_ceil(2);
+        let coarse_row = |cy: usize| &coarse[cy * cw..(cy + 1) * cw];
+        let mut out: Vec<Option<T>> = vec![None; fw * fh];
+        out.par_chunks_mut(fw.max(1))
+            .enumerate()
+            .for_each(|(gy, row)| {
+                let y0 = gy * fine * w;
+                // pixel of lattice column gx in this row, and in the rows above and below
+                let px = |gx: usize| y0 + gx * fine;
+                let (up_px, down_px) =
+                    (|gx: usize| px(gx) - fine * w, |gx: usize| px(gx) + fine * w);
+                if gy % 2 == 0 {
+                    let here = coarse_row(gy / 2);
+                    for (gx, v) in row.iter_mut().enumerate() {
+                        let c = gx / 2;
+                        *v = match gx % 2 {
+                            0 => here[c],
+                            _ => {
+                                let right = (gx + 1 < fw).then(|| (here[c + 1], px(gx + 1)));
+                                self.between(px(gx), &[Some((here[c], px(gx - 1))), right])
+                            }
+                        };
+                    }
+                } else {
+                    let up = coarse_row(gy / 2);
+                    let down = (gy + 1 < fh).then(|| coarse_row(gy / 2 + 1));
+                    for (gx, v) in row.iter_mut().enumerate() {
+                        let c = gx / 2;
+                        *v = match gx % 2 {
+                            0 => self.between(
+                                px(gx),
+                                &[Some((up[c], up_px(gx))), down.map(|d| (d[c], down_px(gx)))],
+                            ),
+                            _ => {
+                                let right = gx + 1 < fw;
+                                self.between(
+                                    px(gx),
+                                    &[
+                                        Some((up[c], up_px(gx - 1))),
+                                        right.then(|| (up[c + 1], up_px(gx + 1))),
+                                        down.map(|d| (d[c], down_px(gx - 1))),
+                                        down.filter(|_| right).map(|d| (d[c + 1], down_px(gx + 1))),
+                                    ],
+                                )
+                            }
+                        };
+                    }
+                }
+            });
+        out
+    }
+
+    /// The value of the point at pixel `i` between coarse `points` (their
+    /// values and pixels; None: outside the image): None when `i` is no
+    /// candidate, their common value when all are inside, compatible with
+    /// `i` and agree, else the exact test.
+    #[inline(always)]
+    fn between(&self, i: usize, points: &[Option<(Option<T>, usize)>]) -> Option<T> {
+        if !(self.candidate)(i) {
+            return None;
+        }
+        let first = match points[0] {
+            Some((Some(v), j)) if (self.compatible)(i, j) => v,
+            _ => return Some((self.exact)(i)),
+        };
+        for p in &points[1..] {
+            match *p {
+                Some((Some(v), j)) if v == first && (self.compatible)(i, j) => {}
+                _ => return Some((self.exact)(i)),
+            }
+        }
+        Some(first)
+    }
+
+    /// [`Self::refine`] point by point, as it was written first: the
+    /// reference the row-wise one is tested against.
+    #[cfg(test)]
+    fn refine_pointwise(
+        &self,
+        coarse: &[Option<T>],
+        w: usize,
+        h: usize,
+        fine: usize,
+    ) -> Vec<Option<T>> {
         let (candidate, compatible, exact) = (&self.candidate, &self.compatible, &self.exact);
         let (fw, fh) = (w.div_ceil(fine), h.div_ceil(fine));
         let cw = fw.div_ceil(2);
@@ -242,6 +335,59 @@ mod tests {
             let out = tests.fill_with_stride(w, h, stride);
             for (i, v) in out.iter().enumerate() {
                 assert_eq!(*v, (i % 3 != 0).then_some(i), "{stride}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_row_wise_refinement_decides_as_the_pointwise_one() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        // odd and even sizes, down to one row or column
+        for (w, h) in [
+            (65usize, 49usize),
+            (64, 48),
+            (1, 9),
+            (9, 1),
+            (2, 2),
+            (33, 18),
+        ] {
+            for fine in [1usize, 2, 4] {
+                // per pixel: a candidate or not, a surface (compatible
+                // when equal) and a value, each a few classes so that
+                // agreement, disagreement and incompatibility all occur
+                let n = w * h;
+                let cand: Vec<bool> = (0..n).map(|_| rng.random_bool(0.9)).collect();
+                let surf: Vec<u8> = (0..n).map(|_| rng.random_range(0..3)).collect();
+                let val: Vec<u8> = (0..n).map(|_| rng.random_range(0..2)).collect();
+                let (cw, ch) = (w.div_ceil(fine).div_ceil(2), h.div_ceil(fine).div_ceil(2));
+                let coarse: Vec<Option<u8>> = (0..cw * ch)
+                    .map(|_| rng.random_bool(0.85).then(|| rng.random_range(0..2)))
+                    .collect();
+                let called = |log: &std::sync::Mutex<Vec<usize>>| {
+                    let mut v = log.lock().unwrap().clone();
+                    v.sort_unstable();
+                    v
+                };
+                let run = |pointwise: bool| {
+                    let log = std::sync::Mutex::new(Vec::new());
+                    let tests = Tests {
+                        candidate: |i: usize| cand[i],
+                        compatible: |i: usize, j: usize| surf[i] == surf[j],
+                        exact: |i: usize| {
+                            log.lock().unwrap().push(i);
+                            val[i]
+                        },
+                    };
+                    let out = match pointwise {
+                        true => tests.refine_pointwise(&coarse, w, h, fine),
+                        false => tests.refine(&coarse, w, h, fine),
+                    };
+                    (out, called(&log))
+                };
+                let (new, old) = (run(false), run(true));
+                assert_eq!(new, old, "{w} x {h}, spacing {fine}");
+                assert!(!old.1.is_empty() || w * h <= 4, "{w} x {h}: no exact test");
             }
         }
     }
