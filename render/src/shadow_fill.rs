@@ -95,9 +95,9 @@ where
     /// points are copies, its odd ones between two coarse points of that
     /// row), a row of odd index between two coarse rows (its even points
     /// between the points above and below, its odd ones between four
-    /// diagonal ones). Point by point with the parity tests and the
-    /// neighbour offsets, the fill's bookkeeping was 25 ms of a night frame's
-    /// PAL camera; the decisions are the same (tested).
+    /// diagonal ones). Against point by point with the parity tests and
+    /// the neighbour offsets, the PAL's shadow phase took 6-9 ms less a
+    /// frame (docs/PERFORMANCE.md); the decisions are the same (tested).
     fn refine(&self, coarse: &[Option<T>], w: usize, h: usize, fine: usize) -> Vec<Option<T>> {
         let (fw, fh) = (w.div_ceil(fine), h.div_ceil(fine));
         let cw = fw.div_ceil(2);
@@ -343,10 +343,16 @@ mod tests {
     fn the_row_wise_refinement_decides_as_the_pointwise_one() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        // odd and even sizes, down to one row or column
+        // every parity of the lattice's width and height at each spacing,
+        // down to one row or column; the large field fills many points
+        // between four agreeing diagonal neighbours
+        let mut filled_between_four = 0;
         for (w, h) in [
-            (65usize, 49usize),
+            (129usize, 97usize),
+            (65, 49),
             (64, 48),
+            (64, 49),
+            (65, 48),
             (1, 9),
             (9, 1),
             (2, 2),
@@ -354,21 +360,19 @@ mod tests {
         ] {
             for fine in [1usize, 2, 4] {
                 // per pixel: a candidate or not, a surface (compatible
-                // when equal) and a value, each a few classes so that
-                // agreement, disagreement and incompatibility all occur
+                // when equal) and a value, mostly alike so that long runs
+                // agree, with disagreement and incompatibility scattered
                 let n = w * h;
-                let cand: Vec<bool> = (0..n).map(|_| rng.random_bool(0.9)).collect();
-                let surf: Vec<u8> = (0..n).map(|_| rng.random_range(0..3)).collect();
-                let val: Vec<u8> = (0..n).map(|_| rng.random_range(0..2)).collect();
+                let cand: Vec<bool> = (0..n).map(|_| rng.random_bool(0.95)).collect();
+                let surf: Vec<u8> = (0..n).map(|_| u8::from(rng.random_bool(0.08))).collect();
+                let val: Vec<u8> = (0..n).map(|_| u8::from(rng.random_bool(0.08))).collect();
                 let (cw, ch) = (w.div_ceil(fine).div_ceil(2), h.div_ceil(fine).div_ceil(2));
                 let coarse: Vec<Option<u8>> = (0..cw * ch)
-                    .map(|_| rng.random_bool(0.85).then(|| rng.random_range(0..2)))
+                    .map(|_| {
+                        rng.random_bool(0.95)
+                            .then(|| u8::from(rng.random_bool(0.08)))
+                    })
                     .collect();
-                let called = |log: &std::sync::Mutex<Vec<usize>>| {
-                    let mut v = log.lock().unwrap().clone();
-                    v.sort_unstable();
-                    v
-                };
                 let run = |pointwise: bool| {
                     let log = std::sync::Mutex::new(Vec::new());
                     let tests = Tests {
@@ -383,12 +387,23 @@ mod tests {
                         true => tests.refine_pointwise(&coarse, w, h, fine),
                         false => tests.refine(&coarse, w, h, fine),
                     };
-                    (out, called(&log))
+                    let mut called = log.into_inner().unwrap();
+                    called.sort_unstable();
+                    (out, called)
                 };
                 let (new, old) = (run(false), run(true));
                 assert_eq!(new, old, "{w} x {h}, spacing {fine}");
-                assert!(!old.1.is_empty() || w * h <= 4, "{w} x {h}: no exact test");
+                // points between four diagonal neighbours filled, not tested
+                let fw = w.div_ceil(fine);
+                filled_between_four += (0..new.0.len())
+                    .filter(|&k| (k % fw) % 2 == 1 && (k / fw) % 2 == 1)
+                    .filter(|&k| {
+                        let i = (k / fw) * fine * w + (k % fw) * fine;
+                        new.0[k].is_some() && new.1.binary_search(&i).is_err()
+                    })
+                    .count();
             }
         }
+        assert!(filled_between_four > 500, "{filled_between_four}");
     }
 }
