@@ -17,6 +17,8 @@ use crate::lamp_sum::{lamp_light4, PixelLanes};
 use crate::packed_rgb::PackedRgb;
 use crate::shadow_fill::fill_from_anchors;
 use glam::Vec3;
+use kennel_scenes::lamp_map_lanes::lit4;
+use kennel_scenes::lamp_shadow::LampDepthMap;
 use kennel_scenes::lighting::PointLight;
 use kennel_scenes::world::WorldAt;
 use rayon::prelude::*;
@@ -367,6 +369,19 @@ impl GBuffer {
                 let s = &self.samples[i];
                 let (p, n) = (s.point_m(origin), s.normal_world);
                 let mut mask = 0u64;
+                let from = p + n * SHADOW_OFFSET_M;
+                // the static lamps that reach the point, looked up in their
+                // maps four at a time (`kennel_scenes::lamp_map_lanes`)
+                let mut pending = [(0usize, Vec3::ZERO, 0.0f32, &[][..]); 4];
+                let mut queued = 0;
+                let flush = |pending: &[(usize, Vec3, f32, &[u16])], mask: &mut u64| {
+                    let four: [&LampDepthMap; 4] =
+                        std::array::from_fn(|l| &maps[pending[l.min(pending.len() - 1)].0]);
+                    for (&(k, dir, len, near), lit) in pending.iter().zip(lit4(four, p, n)) {
+                        let shadowed = !lit || world.occluded_by_some_actors(near, from, dir, len);
+                        *mask |= u64::from(shadowed) << k;
+                    }
+                };
                 let (tile_lamps, tile_actors) = tiles.of_pixel(i);
                 for (&k, near) in tile_lamps.iter().zip(tile_actors) {
                     // (the actor lists end with the shadow-tested lamps)
@@ -374,17 +389,25 @@ impl GBuffer {
                     let Some((dir, range, _)) = lamps[k].reach(p, n, LAMP_MIN_IRRADIANCE) else {
                         continue;
                     };
-                    let from = p + n * SHADOW_OFFSET_M;
                     let len = range - LAMP_CLEARANCE_M;
-                    let shadowed = match world.is_static_lamp(k) {
-                        true => !maps[k].lit(p, n),
-                        false => BLOCKER_HINTS.with_borrow_mut(|hints| {
-                            world
-                                .scene
-                                .occluded_ray_hinted(from, dir, len, &mut hints[k])
-                        }),
-                    } || world.occluded_by_some_actors(near, from, dir, len);
+                    if world.is_static_lamp(k) {
+                        pending[queued] = (k, dir, len, near.as_slice());
+                        queued += 1;
+                        if queued == 4 {
+                            flush(&pending, &mut mask);
+                            queued = 0;
+                        }
+                        continue;
+                    }
+                    let shadowed = BLOCKER_HINTS.with_borrow_mut(|hints| {
+                        world
+                            .scene
+                            .occluded_ray_hinted(from, dir, len, &mut hints[k])
+                    }) || world.occluded_by_some_actors(near, from, dir, len);
                     mask |= u64::from(shadowed) << k;
+                }
+                if queued > 0 {
+                    flush(&pending[..queued], &mut mask);
                 }
                 mask
             },

@@ -19,10 +19,10 @@ use rayon::prelude::*;
 /// Longest lamp ray (m); beyond it a texel is open.
 pub const LAMP_RANGE_M: f32 = 200.0;
 /// Normal offset of a receiver, in texels at its distance.
-const NORMAL_OFFSET_TEXELS: f32 = 1.5;
+pub(crate) const NORMAL_OFFSET_TEXELS: f32 = 1.5;
 /// Depth tolerance: a constant (m) plus a fraction of the distance.
-const DEPTH_EPS_M: f32 = 0.01;
-const DEPTH_EPS_REL: f32 = 0.004;
+pub(crate) const DEPTH_EPS_M: f32 = 0.01;
+pub(crate) const DEPTH_EPS_REL: f32 = 0.004;
 
 /// One lamp's cube map: the range (m) to the first static surface through
 /// each texel centre, infinite where the ray leaves the scene.

@@ -16,6 +16,7 @@ pub mod gltf_export;
 pub mod gltf_import;
 pub mod ground_normals;
 pub mod ground_tiles;
+pub mod lamp_map_lanes;
 pub mod lamp_shadow;
 pub mod layout;
 pub mod lighting;
