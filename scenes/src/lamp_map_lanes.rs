@@ -3,12 +3,13 @@
 //!
 //! A point lit at night is looked up in several lamps' maps (4.1 of the
 //! campus's 7 reach a pixel noticeably), and one lookup
-//! ([`LampDepthMap::lit`]) is a chain of two square roots, two divisions,
-//! the cube face's choice and a filtered compare that took 35-40 ns. Here
-//! the lanes do the same arithmetic in the same order (IEEE additions,
-//! products, quotients and square roots, no fused multiply-adds), the face
-//! is chosen by masks, and only the floors and the texel loads are per
-//! lane: the results are the same to the bit as four calls (tested).
+//! ([`LampDepthMap::lit`]) is a chain of two square roots, three
+//! divisions, the cube face's choice and a filtered compare that took
+//! 35-40 ns. Here the lanes do the same arithmetic in the same order (IEEE
+//! additions, products, quotients and square roots, no fused
+//! multiply-adds) and choose the face by masks; per lane remain the face's
+//! index, the floors, clamps, texel loads and depth compares: the results
+//! are the same to the bit as four calls (tested).
 
 use crate::float::floor_i32;
 use crate::lamp_shadow::{LampDepthMap, DEPTH_EPS_M, DEPTH_EPS_REL, NORMAL_OFFSET_TEXELS};
@@ -116,8 +117,9 @@ mod tests {
         for k in 0..20_000 {
             let pick: [&LampDepthMap; 4] =
                 std::array::from_fn(|_| &maps[rng.random_range(0..maps.len())]);
-            // ground points around the corridor, points on walls (random
-            // normals) and, now and then, a point at a lamp itself
+            // points up to 3 m above the ground around the corridor, some
+            // above the lamps (the maps' upward face), with random normals,
+            // and now and then a point at a lamp itself, in every lane
             let (x, y) = (
                 c.x + rng.random_range(-30.0..30.0),
                 c.y + rng.random_range(-30.0..30.0),
@@ -127,8 +129,12 @@ mod tests {
                 y,
                 scene.terrain_height_m(x, y) + rng.random_range(0.0..3.0),
             );
+            if k % 7 == 0 {
+                let lamp = pick[rng.random_range(0..4)].center_m;
+                p = lamp + Vec3::new(x - c.x, y - c.y, 0.0) * 0.05 + Vec3::Z * 2.0;
+            }
             if k % 500 == 0 {
-                p = pick[k % 4].center_m;
+                p = pick[(k / 500) % 4].center_m;
             }
             let n = Vec3::new(
                 rng.random_range(-1.0..1.0),
@@ -148,5 +154,64 @@ mod tests {
             lit > total / 10 && lit < total * 9 / 10,
             "{lit} of {total} lit"
         );
+    }
+
+    /// A map at the origin with random ranges: points whose offset
+    /// direction ties two axes exactly (the face's tie rule), on all six
+    /// faces, and points at the lamp, in every lane.
+    #[test]
+    fn ties_between_axes_and_every_face_give_the_four_lookups() {
+        let face = 16u32;
+        let mut rng = crate::rng::stream(9, &[2]);
+        let maps: Vec<LampDepthMap> = (0..4)
+            .map(|_| LampDepthMap {
+                center_m: Vec3::ZERO,
+                face,
+                range_m: (0..6 * face * face)
+                    .map(|_| rng.random_range(0.5..4.0))
+                    .collect(),
+            })
+            .collect();
+        let four: [&LampDepthMap; 4] = std::array::from_fn(|l| &maps[l]);
+        let (mut faces, mut ties, mut lit) = ([0usize; 6], 0, 0);
+        for k in 0..4000 {
+            let a: f32 = rng.random_range(0.3..3.0) * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+            let b: f32 = rng.random_range(-0.2..0.2);
+            let a2 = if rng.random_bool(0.5) { a } else { -a };
+            // the normal offset moves the point along one axis only, so the
+            // other two keep their exact tie
+            let (p, n) = match k % 4 {
+                0 => (Vec3::new(a, a2, b), Vec3::Z),
+                1 => (Vec3::new(a, b, a2), Vec3::Y),
+                2 => (Vec3::new(b, a, a2), Vec3::X),
+                _ => {
+                    let d = Vec3::new(
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                    );
+                    (d * 2.0, d.normalize_or(Vec3::Z))
+                }
+            };
+            let p = if k % 97 == 0 { Vec3::ZERO } else { p };
+            let d = p.abs();
+            ties += usize::from(d.x == d.y || d.x == d.z || d.y == d.z);
+            let major = if d.x >= d.y && d.x >= d.z {
+                0
+            } else if d.y >= d.z {
+                1
+            } else {
+                2
+            };
+            faces[2 * major + usize::from(p[major] < 0.0)] += 1;
+            let got = lit4(four, p, n);
+            for l in 0..4 {
+                assert_eq!(got[l], four[l].lit(p, n), "point {p}, normal {n}, lane {l}");
+                lit += usize::from(got[l]);
+            }
+        }
+        assert!(faces.iter().all(|&f| f > 100), "{faces:?}");
+        assert!(ties > 2000, "{ties} ties");
+        assert!(lit > 1600 && lit < 14400, "{lit} of 16000 lit");
     }
 }
