@@ -96,7 +96,7 @@ where
     /// row), a row of odd index between two coarse rows (its even points
     /// between the points above and below, its odd ones between four
     /// diagonal ones). Against point by point with the parity tests and
-    /// the neighbour offsets, the PAL's shadow phase took 6-9 ms less a
+    /// the neighbour offsets, the PAL's shadow phase took 6-10 ms less a
     /// frame (docs/PERFORMANCE.md); the decisions are the same (tested).
     fn refine(&self, coarse: &[Option<T>], w: usize, h: usize, fine: usize) -> Vec<Option<T>> {
         let (fw, fh) = (w.div_ceil(fine), h.div_ceil(fine));

@@ -5,7 +5,7 @@
 //! campus's 7 reach a pixel noticeably), and one lookup
 //! ([`LampDepthMap::lit`]) is a chain of two square roots, three
 //! divisions, the cube face's choice and a filtered compare that took
-//! 35-40 ns. Here the lanes do the same arithmetic in the same order (IEEE
+//! 35-56 ns. Here the lanes do the same arithmetic in the same order (IEEE
 //! additions, products, quotients and square roots, no fused
 //! multiply-adds) and choose the face by masks; per lane remain the face's
 //! index, the floors, clamps, texel loads and depth compares: the results
