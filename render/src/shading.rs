@@ -80,18 +80,27 @@ pub fn surface_radiance(l: &SceneLighting, s: &GSample, origin_m: Vec3) -> Surfa
 /// (from air): (n - 1)^2 / (n + 1)^2 head-on (0.043 for glass at 1.52),
 /// 1 at grazing incidence.
 ///
-/// With g = n cos_t = sqrt(n^2 - 1 + cos_i^2) (Snell's law), r_s = (c - g) /
-/// (c + g) and r_p = (n^2 c - g) / (n^2 c + g) (c = cos_i): one square root
-/// and one division over the common denominator (the three divisions of
-/// the textbook form were 4 % of a frame's cycles).
+/// From [`fresnel_amplitudes`]: one square root and one division over the
+/// common denominator (the three divisions of the textbook form were 4 %
+/// of a frame's cycles).
 #[inline]
 pub fn fresnel_reflectance(cos_i: f32, index: f32) -> f32 {
-    let (c, k) = (cos_i, index * index);
-    let g = (k - 1.0 + c * c).max(0.0).sqrt();
-    let (s_num, s_den) = (c - g, c + g);
-    let (p_num, p_den) = (k * c - g, k * c + g);
+    let ((s_num, s_den), (p_num, p_den)) = fresnel_amplitudes(cos_i, index);
     let (s_den2, p_den2) = (s_den * s_den, p_den * p_den);
     0.5 * (s_num * s_num * p_den2 + p_num * p_num * s_den2) / (s_den2 * p_den2)
+}
+
+/// Fresnel's amplitude coefficients at a smooth dielectric of refractive
+/// index `index` seen at incidence cosine `c` (from air), as (numerator,
+/// denominator) pairs without a division: with g = n cos_t =
+/// sqrt(n^2 - 1 + c^2) (Snell's law), r_s = (c - g) / (c + g) and
+/// r_p = (n^2 c - g) / (n^2 c + g) (the textbook (n c - cos_t) /
+/// (n c + cos_t), both times n).
+#[inline]
+pub fn fresnel_amplitudes(c: f32, index: f32) -> ((f32, f32), (f32, f32)) {
+    let k = index * index;
+    let g = (k - 1.0 + c * c).max(0.0).sqrt();
+    ((c - g, c + g), (k * c - g, k * c + g))
 }
 
 /// The view ray `view_dir` mirrored at a surface of unit normal `n`.

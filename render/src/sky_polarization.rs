@@ -86,15 +86,9 @@ pub fn mirrored_sky_polarization(
     let n = normal_world;
     let mirror = crate::shading::mirror(view_world, n);
     let cos_i = n.dot(-view_world).clamp(0.0, 1.0);
-    // g = n cos_t = sqrt(n^2 - 1 + cos_i^2) (Snell's law, as
-    // `crate::shading::fresnel_reflectance`)
-    let k = index * index;
-    let g = (k - 1.0 + cos_i * cos_i).max(0.0).sqrt();
-    // r_s = a / b, r_p = c / d (both of the latter times n); the common
-    // factor 1 / (b d)^2 of the three reflected terms cancels in the
-    // normalization, so no division here
-    let (a_s, b_s) = (cos_i - g, cos_i + g);
-    let (c_p, d_p) = (k * cos_i - g, k * cos_i + g);
+    // r_s = a / b, r_p = c / d; the common factor 1 / (b d)^2 of the three
+    // reflected terms cancels in the normalization, so no division here
+    let ((a_s, b_s), (c_p, d_p)) = crate::shading::fresnel_amplitudes(cos_i, index);
     let (rs, rp) = (a_s * d_p, c_p * b_s);
     // s across the plane of incidence, unnormalized (any direction across
     // the ray at normal incidence); p_in = s x k_in with k_in = -mirror and
