@@ -2,7 +2,7 @@
 //! engine read warmer than its paint, the tailpipe hottest, its tyres warmer
 //! than a parked car's; by day and at night.
 
-use glam::{Affine3A, Mat3, Vec3};
+use glam::Vec3;
 use kennel_render::antialias::EdgeSamples;
 use kennel_render::gbuffer::GBuffer;
 use kennel_render::pinhole::PinholeModel;
@@ -17,6 +17,9 @@ use kennel_scenes::objects::{car, running_car, CarSize};
 use kennel_scenes::world::WorldAt;
 use kennel_scenes::{Class, Lighting, Scene, SceneType};
 use std::collections::BTreeMap;
+
+mod common;
+use common::looking;
 
 /// Asphalt, a running car at the origin facing +x and a parked one beside it.
 fn scene(lighting: Lighting) -> Scene {
@@ -45,14 +48,6 @@ fn scene(lighting: Lighting) -> Scene {
     );
     let l = SceneLighting::new(lighting, 0.7);
     Scene::from_mesh(SceneType::UrbanStreet, lighting, 0, m, l, vec![], 1.0).unwrap()
-}
-
-/// world_from_camera (x right, y down, z forward) at `eye` looking at `target`.
-fn looking(eye: Vec3, target: Vec3) -> Affine3A {
-    let z = (target - eye).normalize();
-    let x = z.cross(Vec3::Z).normalize();
-    let y = z.cross(x);
-    Affine3A::from_mat3_translation(Mat3::from_cols(x, y, z), eye)
 }
 
 /// Per material seen from `eye`, the brightness temperatures (K) of its

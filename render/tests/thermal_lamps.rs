@@ -3,7 +3,7 @@
 //! those made from the same G-buffer with the lamps' light summed, to the
 //! byte (its radiometry reads none of it).
 
-use glam::{Affine3A, Mat3, Vec3};
+use glam::Vec3;
 use kennel_render::antialias::{EdgeSamples, SubpixelLayout};
 use kennel_render::gbuffer::{cast_sample, GSample};
 use kennel_render::lidar::ScanPattern;
@@ -14,13 +14,8 @@ use kennel_render::{Camera, SensorSuite};
 use kennel_scenes::world::WorldAt;
 use kennel_scenes::{Lighting, Scene, SceneType};
 
-/// world_from_camera (x right, y down, z forward) at `eye` looking at `target`.
-fn looking(eye: Vec3, target: Vec3) -> Affine3A {
-    let z = (target - eye).normalize();
-    let x = z.cross(Vec3::Z).normalize();
-    let y = z.cross(x);
-    Affine3A::from_mat3_translation(Mat3::from_cols(x, y, z), eye)
-}
+mod common;
+use common::looking;
 
 /// Samples with some lamp light (irradiance or glint).
 fn lamp_lit(samples: &[GSample]) -> usize {
