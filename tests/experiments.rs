@@ -198,11 +198,22 @@ fn the_jitter_sweep_shares_the_world_and_reports_vjc_on_and_off() {
             (mae - reported).abs() < 1e-6 * mae.max(1.0),
             "{mae} vs {reported}"
         );
-        // with VJC off the offsets are zero: the error is the mean |true shift|
+        // with VJC off the offsets are zero: the error is the mean |true
+        // shift| of the frames scored, against the centre column (not 0:
+        // it moves with the pitch) and the image-wide mean (0 for rotations)
         let off = json(&out.join(format!("eval/jitter-{s:.2}/vjc-off/metrics.json")));
         let mae_off = off["vjc"]["mae_px"].as_f64().unwrap();
         let mean_abs = r["truth"]["row_shift_mean_abs_px"].as_f64().unwrap();
         assert!((mae_off - mean_abs).abs() < 1e-4, "{mae_off} vs {mean_abs}");
+        let centre_off = off["vjc"]["centre_column"]["mae_px"].as_f64().unwrap();
+        assert!(
+            t_mean > 1e-3,
+            "the centre column's truth is not 0: {t_mean}"
+        );
+        assert!(
+            (centre_off - t_mean).abs() < 1e-4,
+            "{centre_off} vs {t_mean}"
+        );
         // a trained VJC predicts offsets, so its error differs from the zero shift's
         let mae_on = r["vjc_on"]["vjc_mae_px"].as_f64().unwrap();
         assert!((mae_on - mae_off).abs() > 1e-5, "{mae_on} vs {mae_off}");
@@ -227,8 +238,9 @@ fn the_jitter_sweep_shares_the_world_and_reports_vjc_on_and_off() {
     let centre = |r: &serde_json::Value| r["truth"]["centre_row_shift_rms_px"].as_f64().unwrap();
     assert!(centre(&rows[1]) > 3.0 * centre(&rows[0]), "{rows:?}");
     for r in rows {
+        // the image-wide mean shift of a rotation is 0 (docs/FORMAT.md)
         assert!(
-            r["truth"]["row_shift_rms_px"].as_f64().unwrap() < tilt(r),
+            r["truth"]["row_shift_rms_px"].as_f64().unwrap() < 1e-3,
             "{r}"
         );
         // the centre column's shift is the pitch's: of the tilt's size

@@ -13,8 +13,9 @@
 //! B = H / 4 (the identity for small offsets). Unbounded, one early training
 //! run (tiny C+L model, lr 1e-2) drove it to 34 rows of an 8-row map, where
 //! every sample reads the zero padding and the shift's gradient is zero: the
-//! camera was switched off for good. A quarter of the map (64 rows at full
-//! resolution: 11 deg of the ERP strip) is far beyond a gait's tilt.
+//! camera was switched off for good. A quarter of the map (16 of its 64
+//! rows at full resolution, 128 strip rows: 11 deg of the ERP strip) is far
+//! beyond a gait's tilt.
 
 use crate::conv_rows::ForwardRows;
 use burn::nn::conv::{Conv1d, Conv1dConfig};

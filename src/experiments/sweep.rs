@@ -43,6 +43,9 @@ pub struct SweepOptions {
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct TrueJitter {
     pub frames: usize,
+    /// jitter.csv's d_pitch_deg, d_roll_deg and d_heave_m, RMS about zero
+    /// (a steady lean included: it shifts the image as the jitter does),
+    /// not about their mean as `kennel_sim::motion::BodyMotion`'s are.
     pub pitch_rms_deg: f64,
     pub roll_rms_deg: f64,
     pub heave_rms_m: f64,
@@ -112,6 +115,8 @@ pub fn parse_scales(s: &str) -> Result<Vec<f32>, String> {
         if !(0.0..=4.0).contains(&x) {
             return Err(format!("jitter scale {x} is outside 0..4"));
         }
+        // -0 is 0 (it would name a dataset jitter--0.00)
+        let x = x + 0.0;
         if let Some(y) = v
             .iter()
             .find(|y: &&f32| format!("{y:.2}") == format!("{x:.2}"))
@@ -481,6 +486,17 @@ mod tests {
             Err("jitter scale 1 is given twice".into())
         );
         assert!(parse_scales("0,x").unwrap_err().contains("'x'"));
+        // -0 is 0: the same dataset, named jitter-0.00
+        assert_eq!(
+            parse_scales("0,-0"),
+            Err("jitter scale 0 is given twice".into())
+        );
+        let minus_zero = parse_scales("-0").unwrap();
+        assert!(minus_zero[0].is_sign_positive(), "{minus_zero:?}");
+        assert_eq!(
+            data_dir(Path::new("r"), minus_zero[0]),
+            Path::new("r/data/jitter-0.00")
+        );
     }
 
     #[test]
