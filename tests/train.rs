@@ -166,7 +166,11 @@ fn tiny_model_overfits_and_train_checkpoint_eval_export_round_trip() {
             s["miou_with_pedestrian"].as_f64(),
         );
         assert!(b.is_some() && (0.0..=1.0).contains(&a), "{s}");
+        assert!(s["voxels_scored"].as_u64().unwrap() > 0, "{s}");
     }
+    // the sectors' frame: the tiny rig's LiDAR is mounted unturned
+    assert_eq!(m["lidar_mount_yaw_deg"], 0.0);
+    assert_eq!(m["robot_forward_azimuth_deg"], 0.0);
     assert_eq!(m["frames"], 2);
 
     // predictions: SurroundOcc (N, 4) int64 rows of occupied voxels inside the grid

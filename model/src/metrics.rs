@@ -30,6 +30,11 @@ pub struct Scores {
     pub truth_voxels: Vec<u64>,
     /// Occupied-vs-free IoU (fraction 0..1).
     pub iou_geometry: f64,
+    /// The voxels scored (truth not 255, inside the mask). Where none were
+    /// (a sector outside a camera's view), the means above are no score:
+    /// `miou` and `miou_truth_classes` read 0 and `iou_geometry` 1, and
+    /// reports write null (SurroundOcc's division would give NaN).
+    pub scored_voxels: u64,
 }
 
 impl Confusion {
@@ -110,6 +115,7 @@ impl Confusion {
             iou_per_class: iou,
             miou,
             miou_truth_classes,
+            scored_voxels: truth_voxels.iter().sum(),
             truth_voxels,
             iou_geometry,
         }

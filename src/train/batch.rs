@@ -5,7 +5,8 @@
 use super::calib::Calibration;
 use super::dataset::{RawFrame, Wanted};
 use super::preprocess::{
-    erp_input, input_size, labels_input, lidar_input, polar_input, thermal_input, Augment,
+    erp_input, input_size, labels_input, lidar_input, polar_input, polar_input_extent,
+    thermal_input, Augment,
 };
 use crate::dataset::rays::{erp_rays, pinhole_rays};
 use anyhow::{bail, Result};
@@ -51,9 +52,12 @@ impl Geometry {
                 Modality::T => {
                     pinhole_rays(&calib.thermal_model, &calib.thermal, features.0, features.1)
                 }
-                Modality::P => {
-                    pinhole_rays(&calib.polar_model, &calib.polar, features.0, features.1)
-                }
+                Modality::P => pinhole_rays(
+                    &polar_input_extent(&calib.polar_model),
+                    &calib.polar,
+                    features.0,
+                    features.1,
+                ),
                 Modality::L => unreachable!("filtered"),
             };
             branches.push(Branch {

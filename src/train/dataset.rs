@@ -97,6 +97,9 @@ pub struct Dataset {
     /// Every n-th frame is a keyframe (dataset.json's config; else the
     /// step between the info files' frames; else 1).
     pub keyframe_stride: u32,
+    /// Without dataset.json's config, the frames the info files list per
+    /// sequence: the keyframes (which need not start at frame 0).
+    listed_keyframes: Option<BTreeMap<String, Vec<u32>>>,
     /// dataset.json's grid_frame ("lidar" when absent) and
     /// lidar_mount_yaw_deg (0 when absent).
     pub grid_frame: String,
@@ -134,11 +137,11 @@ fn pal_ext_on_disk(root: &Path, first_sequence: &str) -> String {
         .unwrap_or_else(|| "jpg".into())
 }
 
-/// The keyframe stride where dataset.json's config does not give it: the
-/// greatest common divisor of the frames the info files list within a
-/// sequence (None without info files).
-fn keyframe_stride_of_infos(root: &Path) -> Option<u32> {
-    let mut by_sequence: BTreeMap<String, Vec<u64>> = BTreeMap::new();
+/// The frames the info files list, per sequence (sorted, each once), where
+/// dataset.json's config does not give the keyframe stride: the annotated
+/// frames, which need not start at frame 0 (None without info files).
+fn keyframes_of_infos(root: &Path) -> Option<BTreeMap<String, Vec<u32>>> {
+    let mut by_sequence: BTreeMap<String, Vec<u32>> = BTreeMap::new();
     for split in ["train", "val"] {
         let p = root.join(format!("infos/kennel_infos_{split}.json"));
         let Ok(text) = std::fs::read_to_string(p) else {
@@ -146,20 +149,61 @@ fn keyframe_stride_of_infos(root: &Path) -> Option<u32> {
         };
         let v: serde_json::Value = serde_json::from_str(&text).ok()?;
         for info in v["infos"].as_array().into_iter().flatten() {
-            if let (Some(s), Some(k)) = (info["scene_token"].as_str(), info["frame_idx"].as_u64()) {
+            let k = info["frame_idx"]
+                .as_u64()
+                .and_then(|k| u32::try_from(k).ok());
+            if let (Some(s), Some(k)) = (info["scene_token"].as_str(), k) {
                 by_sequence.entry(s.to_string()).or_default().push(k);
             }
         }
     }
-    fn gcd(a: u64, b: u64) -> u64 {
+    for frames in by_sequence.values_mut() {
+        frames.sort_unstable();
+        frames.dedup();
+    }
+    (!by_sequence.is_empty()).then_some(by_sequence)
+}
+
+/// The step between listed keyframes: the greatest common divisor of their
+/// distances from each sequence's first (1 where none has two).
+fn stride_of(listed: &BTreeMap<String, Vec<u32>>) -> u32 {
+    fn gcd(a: u32, b: u32) -> u32 {
         if b == 0 {
             a
         } else {
             gcd(b, a % b)
         }
     }
-    let g = by_sequence.values().flatten().fold(0, |g, &k| gcd(g, k));
-    (g > 0).then(|| u32::try_from(g).ok()).flatten()
+    let g = listed
+        .values()
+        .flat_map(|f| f.iter().map(move |k| k - f[0]))
+        .fold(0, gcd);
+    g.max(1)
+}
+
+/// The keyframes of `split` ("all" for every sequence): a sequence's frames
+/// in `listed` where it has an entry, else frames 0, `stride`, 2 `stride`, ...
+fn select_keyframes(
+    sequences: &[SequenceEntry],
+    listed: Option<&BTreeMap<String, Vec<u32>>>,
+    stride: u32,
+    split: &str,
+) -> Vec<FrameRef> {
+    let at = |s: &SequenceEntry, frame: u32| FrameRef {
+        sequence: s.name.clone(),
+        frame,
+    };
+    let mut out = Vec::new();
+    for s in sequences
+        .iter()
+        .filter(|s| split == "all" || s.split == split)
+    {
+        match listed.and_then(|l| l.get(&s.name)) {
+            Some(frames) => out.extend(frames.iter().filter(|&&k| k < s.frames).map(|&k| at(s, k))),
+            None => out.extend((0..s.frames).step_by(stride as usize).map(|k| at(s, k))),
+        }
+    }
+    out
 }
 
 impl Dataset {
@@ -204,8 +248,13 @@ impl Dataset {
             Some(f) => f.to_string(),
             None => pal_ext_on_disk(root, &first.name),
         };
-        let keyframe_stride = match &v["config"]["dataset"]["keyframe_stride"] {
-            serde_json::Value::Null => keyframe_stride_of_infos(root).unwrap_or(1),
+        let config_stride = &v["config"]["dataset"]["keyframe_stride"];
+        let listed_keyframes = match config_stride {
+            serde_json::Value::Null => keyframes_of_infos(root),
+            _ => None,
+        };
+        let keyframe_stride = match config_stride {
+            serde_json::Value::Null => listed_keyframes.as_ref().map_or(1, stride_of),
             k => k
                 .as_u64()
                 .filter(|&k| (1..=u32::MAX as u64).contains(&k))
@@ -234,6 +283,7 @@ impl Dataset {
             pal_ext,
             calibration,
             keyframe_stride,
+            listed_keyframes,
             grid_frame,
             lidar_mount_yaw_deg,
             row_shifts_px,
@@ -262,23 +312,20 @@ impl Dataset {
         self.frames_every(split, 1)
     }
 
-    /// The keyframes (frames 0, stride, 2 stride, ... of every sequence: the
-    /// frames the info files list, the benchmark's annotated ones) of a split.
+    /// The keyframes of a split: frames 0, stride, 2 stride, ... of every
+    /// sequence (the frames the info files list, the benchmark's annotated
+    /// ones); without dataset.json's config, the frames the info files list.
     pub fn keyframes(&self, split: &str) -> Vec<FrameRef> {
-        self.frames_every(split, self.keyframe_stride)
+        select_keyframes(
+            &self.sequences,
+            self.listed_keyframes.as_ref(),
+            self.keyframe_stride,
+            split,
+        )
     }
 
     fn frames_every(&self, split: &str, stride: u32) -> Vec<FrameRef> {
-        self.sequences
-            .iter()
-            .filter(|s| split == "all" || s.split == split)
-            .flat_map(|s| {
-                (0..s.frames).step_by(stride as usize).map(|k| FrameRef {
-                    sequence: s.name.clone(),
-                    frame: k,
-                })
-            })
-            .collect()
+        select_keyframes(&self.sequences, None, stride, split)
     }
 
     fn path(&self, at: &FrameRef, dir: &str, ext: &str) -> PathBuf {
@@ -476,6 +523,58 @@ mod tests {
         let at = |x: usize, y: usize, z: usize| dense[(x * GRID_XY + y) * GRID_Z + z];
         assert_eq!((at(0, 0, 0), at(1, 2, 3), at(63, 63, 15)), (5, 255, 255));
         assert_eq!(dense.iter().filter(|&&l| l == 0).count(), GRID_VOXELS - 3);
+    }
+
+    #[test]
+    fn without_a_config_the_keyframes_are_the_frames_the_infos_list() {
+        let dir = tempfile::Builder::new()
+            .prefix("kennel-infos-")
+            .tempdir()
+            .unwrap();
+        std::fs::create_dir(dir.path().join("infos")).unwrap();
+        let info = |s: &str, k: u32| serde_json::json!({"scene_token": s, "frame_idx": k});
+        let train =
+            serde_json::json!({"infos": [info("a", 7), info("a", 2), info("a", 12), info("a", 2)]});
+        let val = serde_json::json!({"infos": [info("b", 0), info("b", 10)]});
+        for (split, v) in [("train", train), ("val", val)] {
+            let p = dir.path().join(format!("infos/kennel_infos_{split}.json"));
+            std::fs::write(p, v.to_string()).unwrap();
+        }
+        let listed = keyframes_of_infos(dir.path()).unwrap();
+        assert_eq!(listed["a"], vec![2, 7, 12]);
+        assert_eq!(listed["b"], vec![0, 10]);
+        // the step from the first listed frame (gcd 5; from frame 0 it was 1)
+        assert_eq!(stride_of(&listed), 5);
+        let seq = |name: &str, split: &str| SequenceEntry {
+            name: name.into(),
+            split: split.into(),
+            frames: 20,
+        };
+        let sequences = [seq("a", "train"), seq("b", "val"), seq("c", "val")];
+        let frames = |split: &str| -> Vec<(String, u32)> {
+            select_keyframes(&sequences, Some(&listed), 5, split)
+                .into_iter()
+                .map(|f| (f.sequence, f.frame))
+                .collect()
+        };
+        assert_eq!(
+            frames("train"),
+            [("a".into(), 2), ("a".into(), 7), ("a".into(), 12)]
+        );
+        // a sequence the infos leave out takes the stride from 0
+        let val: Vec<(String, u32)> = [
+            ("b", 0),
+            ("b", 10),
+            ("c", 0),
+            ("c", 5),
+            ("c", 10),
+            ("c", 15),
+        ]
+        .map(|(s, k)| (s.to_string(), k))
+        .to_vec();
+        assert_eq!(frames("val"), val);
+        assert_eq!(frames("all").len(), 9);
+        assert!(keyframes_of_infos(&dir.path().join("none")).is_none());
     }
 
     #[test]

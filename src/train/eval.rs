@@ -197,14 +197,17 @@ pub fn scores_json(s: &Scores) -> Value {
         .zip(&s.truth_voxels)
         .map(|(n, v)| (n, json!(v)))
         .collect();
-    json!({"miou": s.miou, "iou_geometry": s.iou_geometry, "iou_per_class": per_class,
-           "miou_truth_classes": s.miou_truth_classes, "truth_voxels_per_class": truth})
+    let scored = |v: f64| (s.scored_voxels > 0).then_some(v);
+    json!({"miou": scored(s.miou), "iou_geometry": scored(s.iou_geometry), "iou_per_class": per_class,
+           "miou_truth_classes": scored(s.miou_truth_classes), "truth_voxels_per_class": truth,
+           "voxels_scored": s.scored_voxels})
 }
 
 /// The sectors' scores. Their `miou` leaves pedestrian out, as the paper's
 /// field-of-view analysis does (RIG.md: the operator walks behind the robot
 /// in almost every frame, so pedestrian would weigh the rear sectors);
-/// `miou_with_pedestrian` keeps it.
+/// `miou_with_pedestrian` keeps it. A sector with no voxel scored (outside
+/// a camera mask's view) has null scores.
 fn sectors_json(s: &SectorConfusion) -> Value {
     let w = 360.0 / s.sectors.len() as f64;
     let pedestrian = kennel_scenes::class::Class::Pedestrian as usize;
@@ -212,7 +215,14 @@ fn sectors_json(s: &SectorConfusion) -> Value {
         s.scores()
             .iter()
             .enumerate()
-            .map(|(k, sc)| json!({"azimuth_deg": [k as f64 * w, (k + 1) as f64 * w], "miou": sc.miou_without(pedestrian), "miou_with_pedestrian": sc.miou, "iou_geometry": sc.iou_geometry}))
+            .map(|(k, sc)| {
+                let scored = |v: f64| (sc.scored_voxels > 0).then_some(v);
+                json!({"azimuth_deg": [k as f64 * w, (k + 1) as f64 * w],
+                       "miou": scored(sc.miou_without(pedestrian)),
+                       "miou_with_pedestrian": scored(sc.miou),
+                       "iou_geometry": scored(sc.iou_geometry),
+                       "voxels_scored": sc.scored_voxels})
+            })
             .collect(),
     )
 }
@@ -353,6 +363,12 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
         "vjc": {"enabled": vjc_on, "in_checkpoint": file.model.vjc, "correlation_with_row_shift": corr, "mae_px": mae, "row_shift_column": ds.row_shift_column, "frames_with_row_shift": pairs.len(), "centre_column": {"column": ROW_SHIFT_CENTRE, "correlation": centre_corr, "mae_px": centre_mae, "frames": centre_pairs.len()}},
         "sectors_6": sectors_json(&tally.sectors6),
         "sectors_8": sectors_json(&tally.sectors8),
+        // the sectors are LiDAR azimuths: where the robot's forward lies
+        // among them depends on the LiDAR's mount (dataset.json; 0 when
+        // absent), so two datasets' sectors compare only at one mount
+        "sectors_frame": "LiDAR azimuth, degrees counter-clockwise from LiDAR +x",
+        "lidar_mount_yaw_deg": ds.lidar_mount_yaw_deg,
+        "robot_forward_azimuth_deg": (0.0 - ds.lidar_mount_yaw_deg).rem_euclid(360.0),
     });
     report
         .as_object_mut()
@@ -423,6 +439,46 @@ mod tests {
         assert!(p[0].iter().all(|&c| c == 3));
         assert_eq!(p[1][hot], 9);
         assert_eq!(p[1].iter().filter(|&&c| c == 5).count(), n - 1);
+    }
+
+    #[test]
+    fn a_sector_with_no_voxel_scored_has_no_score() {
+        // a mask that keeps only sector 0's columns (of 6)
+        let n = GRID_XY * GRID_XY * GRID_Z;
+        let (truth, mut pred, mut mask) = (vec![2u8; n], vec![2u8; n], vec![0u8; n]);
+        let mut columns = 0u64;
+        for ix in 0..GRID_XY {
+            for iy in 0..GRID_XY {
+                if kennel_model::sectors::sector_of(ix, iy, 6) == 0 {
+                    columns += 1;
+                    let c = (ix * GRID_XY + iy) * GRID_Z;
+                    mask[c..c + GRID_Z].fill(1);
+                    pred[c] = 0;
+                }
+            }
+        }
+        let mut sc = SectorConfusion::new(6);
+        sc.add(&truth, &pred, Some(&mask));
+        let j = sectors_json(&sc);
+        let s0 = &j[0];
+        let geometry = s0["iou_geometry"].as_f64().unwrap();
+        assert!((geometry - 15.0 / 16.0).abs() < 1e-12, "{s0}");
+        assert_eq!(s0["voxels_scored"], columns * 16, "{s0}");
+        assert!(columns > 500, "{columns}");
+        for k in 1..6 {
+            let s = &j[k];
+            assert_eq!(s["voxels_scored"], 0, "{s}");
+            for key in ["miou", "miou_with_pedestrian", "iou_geometry"] {
+                assert!(s[key].is_null(), "sector {k} {key}: {s}");
+            }
+        }
+        // the whole set's scores too, where nothing at all was scored
+        let empty = scores_json(&kennel_model::metrics::Confusion::default().scores());
+        assert!(
+            empty["miou"].is_null() && empty["iou_geometry"].is_null(),
+            "{empty}"
+        );
+        assert_eq!(empty["voxels_scored"], 0);
     }
 
     #[test]

@@ -175,6 +175,20 @@ pub fn polar_input(img: &image::RgbaImage, w: usize, h: usize, aug: Augment) -> 
     planar(&resized(f, w, h, aug), 4, &[0.5; 4], &[0.25; 4], aug.gain)
 }
 
+/// The part of a polarization image of `model`'s size that
+/// [`polar_input`] bins: whole 2 x 2 cells, so an odd last column or row
+/// (1224 / 8 = 153 columns) is left out. The same intrinsics over that
+/// extent: the feature rays of the binned image
+/// (`crate::dataset::rays::pinhole_rays` over it), where the full width
+/// would put the last feature columns a written pixel off.
+pub fn polar_input_extent(model: &PinholeModel) -> PinholeModel {
+    PinholeModel {
+        width: (model.width / 2 * 2).max(2),
+        height: (model.height / 2 * 2).max(2),
+        ..*model
+    }
+}
+
 /// LiDAR points mirrored with the scene (y -> -y) when the augmentation says so.
 pub fn lidar_input(points: &[[f32; 4]], aug: Augment) -> Vec<[f32; 4]> {
     points
@@ -211,6 +225,44 @@ pub fn labels_input(labels: &[u8], aug: Augment) -> Vec<u8> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn polar_feature_rays_look_through_the_binned_cells_centres() {
+        let model = PinholeModel::polar(8);
+        assert_eq!((model.width, model.height), (153, 128));
+        let extent = polar_input_extent(&model);
+        assert_eq!((extent.width, extent.height), (152, 128));
+        // one feature per binned cell: cell (a, b) averages written pixels
+        // 2a, 2a + 1 (and rows likewise), whose centre is x = 2a + 0.5
+        let ext = kennel_render::rig::Rig::panommocc(0.0, 0.0).polar;
+        let (w, h) = (76, 64);
+        let rays = crate::dataset::rays::pinhole_rays(&extent, &ext, w, h);
+        let lidar_from_camera = ext.lidar_from_camera();
+        let mut worst_deg = 0.0f64;
+        for b in 0..h {
+            for a in 0..w {
+                let want = lidar_from_camera
+                    .transform_vector3(
+                        model
+                            .unproject(2.0 * a as f64 + 0.5, 2.0 * b as f64 + 0.5)
+                            .as_vec3(),
+                    )
+                    .normalize();
+                let got = glam::Vec3::from(rays.directions[b * w + a]);
+                worst_deg =
+                    worst_deg.max(got.dot(want).clamp(-1.0, 1.0).acos().to_degrees() as f64);
+            }
+        }
+        // f32 directions; the full 153 columns were 0.37 deg off at the right edge
+        assert!(worst_deg < 0.01, "{worst_deg} deg");
+        let full = crate::dataset::rays::pinhole_rays(&model, &ext, w, h);
+        let last = glam::Vec3::from(full.directions[w - 1]);
+        let want = glam::Vec3::from(rays.directions[w - 1]);
+        assert!(
+            last.dot(want).acos().to_degrees() > 0.2,
+            "the test tells them apart"
+        );
+    }
 
     #[test]
     fn input_sizes_are_the_sensors_scaled_to_multiples_of_32() {
