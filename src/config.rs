@@ -644,7 +644,7 @@ impl Config {
 }
 
 /// Turns a multi-line toml error into "FILE:LINE: message (key `a.b`)".
-fn one_line_toml_error(e: &toml::de::Error, text: &str, origin: &str) -> String {
+pub(crate) fn one_line_toml_error(e: &toml::de::Error, text: &str, origin: &str) -> String {
     let msg = e.message().replace('\n', " ");
     let Some(span) = e.span() else {
         return format!("{origin}: {msg}");

@@ -83,12 +83,12 @@ enum Command {
         /// Time this model config (train step and inference per sample, medians).
         #[arg(long)]
         model_config: Option<PathBuf>,
-        /// Timed repetitions with --model-config (after one warm-up).
-        #[arg(long, default_value_t = 5, requires = "model_config")]
-        steps: usize,
-        /// Backend with --model-config.
-        #[arg(long, default_value = "flex", requires = "model_config")]
-        backend: BackendKind,
+        /// Timed repetitions with --model-config (after one warm-up) [default: 5].
+        #[arg(long, requires = "model_config", value_parser = clap::value_parser!(u32).range(1..))]
+        steps: Option<u32>,
+        /// Backend with --model-config [default: flex].
+        #[arg(long, requires = "model_config")]
+        backend: Option<BackendKind>,
         /// Frames to generate: 32 by default, since the first frames also
         /// touch fresh memory (zeroed by the kernel) and a night scene makes
         /// its lamp shadow maps on its first frame; over 8 frames these cost
@@ -450,7 +450,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
         } => {
             set_threads(threads)?;
             let file = kennel::model_config::ModelFile::load(&m)?;
-            let report = kennel::train::bench::bench_model(&file, steps.max(1), backend)?;
+            let (steps, backend) = (steps.unwrap_or(5), backend.unwrap_or(BackendKind::Flex));
+            let report = kennel::train::bench::bench_model(&file, steps as usize, backend)?;
             println!("{}", serde_json::to_string_pretty(&report)?);
             Ok(ExitCode::SUCCESS)
         }
@@ -458,8 +459,16 @@ fn run(cli: Cli) -> Result<ExitCode> {
             config,
             frames,
             threads,
+            steps,
+            backend,
             ..
         } => {
+            // (clap drops `requires` where a present flag conflicts with the
+            // required one, as --config does with --model-config)
+            if steps.is_some() || backend.is_some() {
+                eprintln!("kennel: --steps and --backend time a model: they need --model-config");
+                return Ok(ExitCode::from(2));
+            }
             set_threads(threads)?;
             let report = kennel::pipeline::bench::bench(config, frames)?;
             println!("{}", serde_json::to_string_pretty(&report)?);

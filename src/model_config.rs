@@ -77,12 +77,8 @@ impl ModelFile {
 
     /// Parses and checks config text; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<ModelFile> {
-        let f: ModelFile = toml::from_str(text).map_err(|e| {
-            anyhow::anyhow!(
-                "{origin}: {}",
-                e.to_string().lines().collect::<Vec<_>>().join(" ")
-            )
-        })?;
+        let f: ModelFile = toml::from_str(text)
+            .map_err(|e| anyhow::anyhow!(crate::config::one_line_toml_error(&e, text, origin)))?;
         f.check(origin)?;
         Ok(f)
     }
@@ -227,6 +223,26 @@ mod tests {
                 e.contains(&format!("{key}:")) || key == "wobble",
                 "{key}: {e}"
             );
+            // one line, without toml's source excerpt
+            assert!(!e.contains('\n') && !e.contains(" | "), "{key}: {e}");
         }
+        // parse errors name the file's line and the key
+        let unknown = TINY.replacen("[model]", "[model]\nfoo = 1", 1);
+        let e = ModelFile::parse(&unknown, "m.toml")
+            .unwrap_err()
+            .to_string();
+        let line = TINY.lines().position(|l| l == "[model]").unwrap() + 2;
+        assert!(e.starts_with(&format!("m.toml:{line}: ")), "{e}");
+        assert!(e.contains("`foo`") && !e.contains(" | "), "{e}");
+        let missing = TINY.replace(
+            TINY.lines()
+                .find(|l| l.starts_with("image_width ="))
+                .unwrap(),
+            "",
+        );
+        let e = ModelFile::parse(&missing, "m.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("image_width") && !e.contains(" | "), "{e}");
     }
 }

@@ -436,6 +436,19 @@ fn bad_input_fails_with_one_line_and_no_files() {
             "cannot be used with",
         ),
         (&["bench", "--steps", "3"][..], "--model-config"),
+        // beside the pipeline's own flags too (they were dropped silently)
+        (
+            &["bench", "--config", "c.toml", "--steps", "3"][..],
+            "--model-config",
+        ),
+        (
+            &["bench", "--frames", "2", "--backend", "wgpu"][..],
+            "--model-config",
+        ),
+        (
+            &["bench", "--model-config", "m.toml", "--steps", "0"][..],
+            "--steps",
+        ),
     ] {
         let o = run(kennel().args(args));
         assert_eq!(o.status.code(), Some(2), "{args:?}");
@@ -557,6 +570,14 @@ fn corrupt_contents(a: &Path) {
         lines[1] = cols.join(",");
         lines.join("\n") + "\n"
     });
+    // a value no reader can use (nan parses as a float)
+    edit(&a.join("sequences/0000_campus_day/imu.csv"), &|t| {
+        let mut lines: Vec<String> = t.lines().map(str::to_string).collect();
+        let mut cols: Vec<String> = lines[2].split(',').map(str::to_string).collect();
+        cols[4] = "nan".into();
+        lines[2] = cols.join(",");
+        lines.join("\n") + "\n"
+    });
     // dataset.json without its class table
     edit(&a.join("dataset.json"), &|t| {
         let mut v: serde_json::Value = serde_json::from_str(&t).unwrap();
@@ -593,6 +614,7 @@ fn assert_content_problems_found(report: &str) {
         "jitter.csv: ",
         "rows, expected one per frame",
         "imu.csv: rows 1 and 2",
+        "0000_campus_day/imu.csv: line 3: accel_x is NaN",
         "trace.csv: row 0: quaternion qw..qz has norm",
         "dataset.json: key 'classes' missing",
         "kennel_infos_val.json: \"0001_urban-street_night_000002\" lacks 'scene_type'",

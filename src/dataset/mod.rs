@@ -5,6 +5,7 @@ pub mod atomic;
 pub mod calib;
 pub mod calib_text;
 pub mod csv_table;
+pub mod dataset_json;
 pub mod draw;
 pub mod encode;
 pub mod index;

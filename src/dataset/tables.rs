@@ -192,7 +192,44 @@ pub fn parse_csv(text: &str) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
                 header.len()
             ));
         }
+        // "nan" and "inf" parse as floats: no table of the contract holds them
+        if let Some(c) = row.iter().position(|v| !v.is_finite()) {
+            return Err(format!("line {}: {} is {}", i + 2, header[c], row[c]));
+        }
         rows.push(row);
     }
     Ok((header, rows))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tables_parse_and_non_finite_or_ragged_rows_are_named() {
+        let (h, rows) = parse_csv("t_s,a\n0.0,1.5\n0.005,-2\n").unwrap();
+        assert_eq!(
+            (h, rows),
+            (
+                vec!["t_s".into(), "a".into()],
+                vec![vec![0.0, 1.5], vec![0.005, -2.0]]
+            )
+        );
+        assert_eq!(
+            parse_csv("t_s,a\n0,1\n0.005,nan\n"),
+            Err("line 3: a is NaN".into())
+        );
+        assert_eq!(
+            parse_csv("t_s,a\ninf,1\n"),
+            Err("line 2: t_s is inf".into())
+        );
+        assert_eq!(
+            parse_csv("t_s,a\n0,1,2\n"),
+            Err("line 2: 3 columns, header has 2".into())
+        );
+        assert!(parse_csv("t_s,a\n0,x\n")
+            .unwrap_err()
+            .starts_with("line 2: "));
+        assert_eq!(parse_csv(""), Err("empty file".into()));
+    }
 }

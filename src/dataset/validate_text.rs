@@ -287,5 +287,14 @@ fn check_dataset_json(cfg: &Config, text: &str) -> Result<(), String> {
     if names != want.iter().map(|s| Some(s.as_str())).collect::<Vec<_>>() {
         return Err(format!("sequences {names:?}, expected {want:?}"));
     }
+    // every other value as the config gives it (splits, frames, lighting,
+    // the PAL's format, the mount: train and eval read them from here)
+    let differ = super::dataset_json::differences_from_config(cfg, &v);
+    if let Some(first) = differ.first() {
+        return Err(format!(
+            "{} value(s) differ from what config.toml gives (written -> config), the first {first}",
+            differ.len()
+        ));
+    }
     Ok(())
 }

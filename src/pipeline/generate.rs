@@ -9,9 +9,6 @@ use anyhow::{bail, Context, Result};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use kennel_render::lidar::ScanPattern;
 use kennel_render::SensorSuite;
-use kennel_scenes::occupancy::GridSpec;
-use kennel_scenes::Class;
-use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
@@ -158,66 +155,15 @@ fn prepare_out(out: &Path, cfg_toml: &str, dataset_json_text: &str, cfg: &Config
     super::build_id::check_or_record(out, super::build_id::build_id()?, &complete)
 }
 
-/// dataset.json: version, effective config, seed, classes, grid, sensors, sequences.
+/// dataset.json: version, effective config, seed, classes, grid, sensors,
+/// sequences, the input files' hashes and the wgpu adapter of `suite`.
 pub fn dataset_json(cfg: &Config, suite: &SensorSuite) -> Result<serde_json::Value> {
-    // the input files the config names, by content, so a changed asset is a different dataset
-    let mut inputs = serde_json::Map::new();
-    let files = cfg
-        .scenes
-        .assets
-        .iter()
-        .map(|a| a.file.clone())
-        .chain(std::iter::once(cfg.rig.lidar_pattern_file.clone()).filter(|f| !f.is_empty()));
-    for f in files {
-        let data = std::fs::read(&f).with_context(|| format!("cannot read input file {f}"))?;
-        inputs.insert(
-            f,
-            json!({"bytes": data.len(), "sha256": crate::dataset::atomic::sha256_hex(&data)}),
-        );
-    }
-    let classes: Vec<_> = std::iter::once(json!({"id": 0, "name": "free", "rgb": [0, 0, 0]}))
-        .chain(
-            Class::ALL
-                .iter()
-                .map(|c| json!({"id": c.id(), "name": c.name(), "rgb": c.color_rgb()})),
-        )
-        .chain(std::iter::once(
-            json!({"id": 255, "name": "ignore", "rgb": [255, 255, 255]}),
-        ))
-        .collect();
-    let sequences: Vec<_> = (0..cfg.dataset.sequences)
-        .map(|i| json!({"index": i, "name": cfg.sequence_name(i), "scene_type": cfg.scene_of(i).name(), "lighting": cfg.lighting_of(i).name(), "frames": cfg.dataset.frames, "split": if cfg.is_val(i) { "val" } else { "train" }}))
-        .collect();
-    let g = GridSpec::default();
-    let mut v = json!({
-        "kennel_version": env!("CARGO_PKG_VERSION"),
-        "seed": cfg.dataset.seed,
-        "config": serde_json::to_value(cfg).expect("config to json"),
-        "classes": classes,
-        "grid": {"dims": g.dims, "voxel_m": g.voxel_m, "min_m": g.min_m, "max_m": g.max().to_array(), "order": "C (x, y, z)"},
-        "grid_frame": cfg.dataset.grid_frame,
-        "lidar_mount_yaw_deg": cfg.rig.lidar_mount_yaw_deg,
-        "lidar_forward": format!("base_from_lidar = Rz({0} deg): robot forward is LiDAR +x turned by {1} deg about z; the forward cameras look robot forward", cfg.rig.lidar_mount_yaw_deg,
-            // 0 - yaw, not -yaw: a zero mount reads 0, not -0
-            0.0 - cfg.rig.lidar_mount_yaw_deg),
-        "frame_rate_hz": 10,
-        "sensors": {
-            "pal": {"raw_size": [suite.pal.ocam.width, suite.pal.ocam.height], "erp_size": [suite.pal.strip.width, suite.pal.strip.height], "format": cfg.dataset.pal_format.ext()},
-            "thermal": {"size": [suite.thermal.width, suite.thermal.height], "raw_unit": "centi-kelvin brightness temperature"},
-            "polar": {"size": [suite.polar.width, suite.polar.height], "pixel_format": "PolarizedAngles_0d_45d_90d_135d_BayerRG8"},
-            "lidar": {"model": "Livox MID-360 (simulated)", "rays_per_frame": 20000, "returns": "rays without a return are left out", "columns": ["x", "y", "z", "intensity", "dt"]},
-        },
-        "sequences": sequences,
-        "inputs": inputs,
-    });
-    // the wgpu path's bytes depend on the adapter (driver and backend): a
-    // resume or shard on another one is another dataset
-    if let Some(a) = suite.gpu_adapter() {
-        v["renderer_adapter"] = serde_json::to_value(a)?;
-    }
-    // the config's f32 values as their own decimals, not widened to f64
-    crate::dataset::json_numbers::tidy_f32(&mut v);
-    Ok(v)
+    let adapter = suite.gpu_adapter().map(serde_json::to_value).transpose()?;
+    Ok(crate::dataset::dataset_json::of_config(
+        cfg,
+        crate::dataset::dataset_json::input_hashes(cfg)?,
+        adapter,
+    ))
 }
 
 /// Builds the sensor suite of a config (lookup tables for the cameras, LiDAR pattern).
