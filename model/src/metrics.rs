@@ -30,11 +30,15 @@ pub struct Scores {
     pub truth_voxels: Vec<u64>,
     /// Occupied-vs-free IoU (fraction 0..1).
     pub iou_geometry: f64,
-    /// The voxels scored (truth not 255, inside the mask). Where none were
-    /// (a sector outside a camera's view), the means above are no score:
-    /// `miou` and `miou_truth_classes` read 0 and `iou_geometry` 1, and
-    /// reports write null (SurroundOcc's division would give NaN).
+    /// The voxels scored (truth not 255, inside the mask).
     pub scored_voxels: u64,
+    /// The voxels occupied in the truth or the prediction: geometry IoU's
+    /// union. Where it or a mean's set of classes is empty (a sector
+    /// outside a camera's view, or all free), the mean is no score: the
+    /// fields above read 0 (mIoU) and 1 (geometry), and the `*_scored`
+    /// methods give None, which reports write as null (SurroundOcc's
+    /// division would give NaN).
+    pub geometry_union_voxels: u64,
 }
 
 impl Confusion {
@@ -116,6 +120,7 @@ impl Confusion {
             miou,
             miou_truth_classes,
             scored_voxels: truth_voxels.iter().sum(),
+            geometry_union_voxels: tp + fp + fn_,
             truth_voxels,
             iou_geometry,
         }
@@ -124,16 +129,41 @@ impl Confusion {
 
 impl Scores {
     /// [`Scores::miou`] with class `left_out` (1..12) left out: the mean
-    /// over the other classes that occur in the truth or the prediction.
+    /// over the other classes that occur in the truth or the prediction
+    /// (0 for none).
     pub fn miou_without(&self, left_out: usize) -> f64 {
+        self.miou_without_scored(left_out).unwrap_or(0.0)
+    }
+
+    /// [`Scores::miou_without`], None where no other class occurs.
+    pub fn miou_without_scored(&self, left_out: usize) -> Option<f64> {
         let present: Vec<f64> = (1..self.iou_per_class.len())
             .filter(|&k| k != left_out)
             .filter_map(|k| self.iou_per_class[k])
             .collect();
-        match present.is_empty() {
-            true => 0.0,
-            false => present.iter().sum::<f64>() / present.len() as f64,
-        }
+        (!present.is_empty()).then(|| present.iter().sum::<f64>() / present.len() as f64)
+    }
+
+    /// [`Scores::miou`], None where no class 1..12 occurs.
+    pub fn miou_scored(&self) -> Option<f64> {
+        self.iou_per_class[1..]
+            .iter()
+            .any(Option::is_some)
+            .then_some(self.miou)
+    }
+
+    /// [`Scores::miou_truth_classes`], None where the truth holds no class 1..12.
+    pub fn miou_truth_classes_scored(&self) -> Option<f64> {
+        self.truth_voxels[1..]
+            .iter()
+            .any(|&n| n > 0)
+            .then_some(self.miou_truth_classes)
+    }
+
+    /// [`Scores::iou_geometry`], None where no voxel is occupied in the
+    /// truth or the prediction.
+    pub fn iou_geometry_scored(&self) -> Option<f64> {
+        (self.geometry_union_voxels > 0).then_some(self.iou_geometry)
     }
 }
 

@@ -83,19 +83,53 @@ pub fn of_config(cfg: &Config, inputs: Map<String, Value>, adapter: Option<Value
 
 /// Where a written dataset.json departs from what its config gives: the
 /// paths of the values that differ (`sequences[0].split "val" -> "train"`:
-/// written, then the config's), the input hashes and the adapter taken as
-/// written (the files and the machine may be elsewhere), the version as
-/// written (an older build's dataset is still its config's).
+/// written, then the config's). The input hashes and the adapter are taken
+/// as written (the files and the machine may be elsewhere), and so are the
+/// version and the descriptions for people (an older build's dataset is
+/// still its config's).
 pub fn differences_from_config(cfg: &Config, written: &Value) -> Vec<String> {
     let inputs = written["inputs"].as_object().cloned().unwrap_or_default();
     let mut want = of_config(cfg, inputs, written.get("renderer_adapter").cloned());
-    want["kennel_version"] = written["kennel_version"].clone();
     let mut written = written.clone();
     super::json_numbers::tidy_f32(&mut written);
+    // what is taken as written: the version, the inputs (none: an older
+    // build's file without them) and the prose no reader parses, which a
+    // later build may word otherwise
+    for v in [&mut want, &mut written] {
+        v["kennel_version"] = Value::Null;
+        v["inputs"] = Value::Null;
+        for (table, key) in DESCRIPTIONS {
+            let t = match table {
+                None => Some(&mut *v),
+                Some(t) => v.get_mut(*t),
+            };
+            if let Some(o) = t.and_then(Value::as_object_mut) {
+                o.remove(*key);
+            }
+        }
+        if let Some(sensors) = v.get_mut("sensors").and_then(Value::as_object_mut) {
+            for (sensor, key) in SENSOR_DESCRIPTIONS {
+                if let Some(o) = sensors.get_mut(*sensor).and_then(Value::as_object_mut) {
+                    o.remove(*key);
+                }
+            }
+        }
+    }
     let mut out = Vec::new();
     walk("", &written, &want, &mut out);
     out
 }
+
+/// dataset.json's prose for people, (table, key): not compared.
+const DESCRIPTIONS: &[(Option<&str>, &str)] = &[(None, "lidar_forward"), (Some("grid"), "order")];
+
+/// The sensors' prose (sensor, key): not compared.
+const SENSOR_DESCRIPTIONS: &[(&str, &str)] = &[
+    ("thermal", "raw_unit"),
+    ("polar", "pixel_format"),
+    ("lidar", "model"),
+    ("lidar", "returns"),
+];
 
 fn walk(path: &str, a: &Value, b: &Value, out: &mut Vec<String>) {
     let at = |k: &str| match path.is_empty() {
@@ -193,12 +227,26 @@ mod tests {
         });
         assert_eq!(fewer.len(), 1, "{fewer:?}");
         assert!(fewer[0].starts_with("sequences ["), "{fewer:?}");
-        // the version, the input hashes and the adapter are taken as written
+        // the version, the input hashes, the adapter and the prose are taken
+        // as written (an older build's file: no inputs, other wording)
         assert!(changed(&|v| {
             v["kennel_version"] = json!("0.0.1");
             v["inputs"] = json!({"a.glb": {"bytes": 1}});
             v["renderer_adapter"] = json!({"name": "other"});
+            v["lidar_forward"] = json!("turned by -0 deg");
+            v["grid"]["order"] = json!("C");
+            v["sensors"]["lidar"]["model"] = json!("MID-360");
+            v["sensors"]["polar"]["pixel_format"] = json!("mosaic");
         })
         .is_empty());
+        assert!(changed(&|v| {
+            v.as_object_mut().unwrap().remove("inputs");
+        })
+        .is_empty());
+        // but not the values readers use beside the prose
+        assert_eq!(
+            changed(&|v| v["sensors"]["lidar"]["rays_per_frame"] = json!(10000)),
+            ["sensors.lidar.rays_per_frame 10000 -> 20000"]
+        );
     }
 }

@@ -192,11 +192,20 @@ pub fn parse_csv(text: &str) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
                 header.len()
             ));
         }
-        // "nan" and "inf" parse as floats: no table of the contract holds them
+        rows.push(row);
+    }
+    Ok((header, rows))
+}
+
+/// [`parse_csv`], and every value finite: "nan" and "inf" parse as
+/// floats, and no table of the contract holds them (validate's reading;
+/// the readers take a table as it is and use the columns they need).
+pub fn parse_finite_csv(text: &str) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
+    let (header, rows) = parse_csv(text)?;
+    for (i, row) in rows.iter().enumerate() {
         if let Some(c) = row.iter().position(|v| !v.is_finite()) {
             return Err(format!("line {}: {} is {}", i + 2, header[c], row[c]));
         }
-        rows.push(row);
     }
     Ok((header, rows))
 }
@@ -207,7 +216,7 @@ mod tests {
 
     #[test]
     fn tables_parse_and_non_finite_or_ragged_rows_are_named() {
-        let (h, rows) = parse_csv("t_s,a\n0.0,1.5\n0.005,-2\n").unwrap();
+        let (h, rows) = parse_finite_csv("t_s,a\n0.0,1.5\n0.005,-2\n").unwrap();
         assert_eq!(
             (h, rows),
             (
@@ -215,16 +224,16 @@ mod tests {
                 vec![vec![0.0, 1.5], vec![0.005, -2.0]]
             )
         );
+        let nan = "t_s,a\n0,1\n0.005,nan\n";
+        assert_eq!(parse_finite_csv(nan), Err("line 3: a is NaN".into()));
+        // a reader takes it (and uses the columns it needs)
+        assert!(parse_csv(nan).unwrap().1[1][1].is_nan());
         assert_eq!(
-            parse_csv("t_s,a\n0,1\n0.005,nan\n"),
-            Err("line 3: a is NaN".into())
-        );
-        assert_eq!(
-            parse_csv("t_s,a\ninf,1\n"),
+            parse_finite_csv("t_s,a\ninf,1\n"),
             Err("line 2: t_s is inf".into())
         );
         assert_eq!(
-            parse_csv("t_s,a\n0,1,2\n"),
+            parse_finite_csv("t_s,a\n0,1,2\n"),
             Err("line 2: 3 columns, header has 2".into())
         );
         assert!(parse_csv("t_s,a\n0,x\n")

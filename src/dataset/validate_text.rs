@@ -5,7 +5,7 @@
 
 use super::calib::calib_files;
 use super::calib_text::{read_extrinsic_txt, read_intrinsic_txt, read_ocam_txt};
-use super::tables::{parse_csv, IMU_HEADER, JITTER_HEADER, POSES_HEADER, TRACE_HEADER};
+use super::tables::{parse_finite_csv, IMU_HEADER, JITTER_HEADER, POSES_HEADER, TRACE_HEADER};
 use crate::config::Config;
 use crate::pipeline::frame::FRAME_PERIOD_S;
 use crate::pipeline::sequence::rig_of;
@@ -32,7 +32,7 @@ pub fn check_text(cfg: &Config, rel: &str, data: &[u8]) -> Result<(), String> {
         "jitter.csv" => check_frame_table(cfg, text()?, JITTER_HEADER, false),
         "imu.csv" => check_imu(cfg, text()?),
         "trace.csv" => {
-            let (h, rows) = parse_csv(text()?)?;
+            let (h, rows) = parse_finite_csv(text()?)?;
             header_is(&h, TRACE_HEADER)?;
             let want = (cfg.dataset.frames as usize - 1) * 20;
             if rows.len() < want {
@@ -70,7 +70,7 @@ const QUATERNION_NORM_TOLERANCE: f64 = 1e-6;
 
 /// Every row's quaternions (columns `{prefix}w`, `x`, `y`, `z`) are unit.
 fn check_unit_quaternions(text: &str, prefixes: &[&str]) -> Result<(), String> {
-    let (h, rows) = parse_csv(text)?;
+    let (h, rows) = parse_finite_csv(text)?;
     let col = |name: String| {
         h.iter()
             .position(|c| *c == name)
@@ -96,7 +96,7 @@ fn check_unit_quaternions(text: &str, prefixes: &[&str]) -> Result<(), String> {
 /// poses.csv and jitter.csv: one row per frame, `frame` = 0, 1, ..., and in
 /// poses.csv `t_s` = frame / 10 s.
 fn check_frame_table(cfg: &Config, text: &str, header: &str, timed: bool) -> Result<(), String> {
-    let (h, rows) = parse_csv(text)?;
+    let (h, rows) = parse_finite_csv(text)?;
     header_is(&h, header)?;
     let frames = cfg.dataset.frames as usize;
     if rows.len() != frames {
@@ -123,7 +123,7 @@ fn check_frame_table(cfg: &Config, text: &str, header: &str, timed: bool) -> Res
 /// imu.csv: times rising from 0 or before (kennel's: from the first sweep's
 /// start, -0.1 s), at most 1/200 s apart, to the last frame.
 fn check_imu(cfg: &Config, text: &str) -> Result<(), String> {
-    let (h, rows) = parse_csv(text)?;
+    let (h, rows) = parse_finite_csv(text)?;
     header_is(&h, IMU_HEADER)?;
     let t: Vec<f64> = rows.iter().map(|r| r[0]).collect();
     let last_frame_s = (cfg.dataset.frames - 1) as f64 * FRAME_PERIOD_S;

@@ -149,11 +149,8 @@ fn keyframes_of_infos(root: &Path) -> Option<BTreeMap<String, Vec<u32>>> {
         };
         let v: serde_json::Value = serde_json::from_str(&text).ok()?;
         for info in v["infos"].as_array().into_iter().flatten() {
-            let k = info["frame_idx"]
-                .as_u64()
-                .and_then(|k| u32::try_from(k).ok());
-            if let (Some(s), Some(k)) = (info["scene_token"].as_str(), k) {
-                by_sequence.entry(s.to_string()).or_default().push(k);
+            if let Some((s, k)) = listed_frame(info) {
+                by_sequence.entry(s).or_default().push(k);
             }
         }
     }
@@ -162,6 +159,26 @@ fn keyframes_of_infos(root: &Path) -> Option<BTreeMap<String, Vec<u32>>> {
         frames.dedup();
     }
     (!by_sequence.is_empty()).then_some(by_sequence)
+}
+
+/// The sequence and frame an info entry stands for: from its files' paths
+/// (`sequences/SEQ/occ/FFFFFF.npy`, which the contract fixes), else from
+/// `scene_token` and `frame_idx` as kennel writes them (other converters
+/// may number a scene's samples 0, 1, 2 or hash its token).
+fn listed_frame(info: &serde_json::Value) -> Option<(String, u32)> {
+    let from_path = |key: &str| {
+        let p = info[key].as_str()?;
+        let mut parts = p.strip_prefix("sequences/")?.split('/');
+        let (seq, _dir, file) = (parts.next()?, parts.next()?, parts.next()?);
+        let k = file.split('.').next()?.parse().ok()?;
+        parts.next().is_none().then(|| (seq.to_string(), k))
+    };
+    from_path("occ_path")
+        .or_else(|| from_path("lidar_path"))
+        .or_else(|| {
+            let k = u32::try_from(info["frame_idx"].as_u64()?).ok()?;
+            Some((info["scene_token"].as_str()?.to_string(), k))
+        })
 }
 
 /// The step between listed keyframes: the greatest common divisor of their
@@ -322,6 +339,12 @@ impl Dataset {
             self.keyframe_stride,
             split,
         )
+    }
+
+    /// Whether the keyframes are the frames the info files list (no
+    /// config) rather than every `keyframe_stride`-th.
+    pub fn keyframes_listed(&self) -> bool {
+        self.listed_keyframes.is_some()
     }
 
     fn frames_every(&self, split: &str, stride: u32) -> Vec<FrameRef> {
@@ -533,8 +556,11 @@ mod tests {
             .unwrap();
         std::fs::create_dir(dir.path().join("infos")).unwrap();
         let info = |s: &str, k: u32| serde_json::json!({"scene_token": s, "frame_idx": k});
+        // another converter's entry: a hashed token, the sample's position
+        // as frame_idx; its path says which frame it is
+        let by_path = serde_json::json!({"scene_token": "9f3e", "frame_idx": 1, "occ_path": "sequences/a/occ/000007.npy"});
         let train =
-            serde_json::json!({"infos": [info("a", 7), info("a", 2), info("a", 12), info("a", 2)]});
+            serde_json::json!({"infos": [by_path, info("a", 2), info("a", 12), info("a", 2)]});
         let val = serde_json::json!({"infos": [info("b", 0), info("b", 10)]});
         for (split, v) in [("train", train), ("val", val)] {
             let p = dir.path().join(format!("infos/kennel_infos_{split}.json"));

@@ -197,17 +197,17 @@ pub fn scores_json(s: &Scores) -> Value {
         .zip(&s.truth_voxels)
         .map(|(n, v)| (n, json!(v)))
         .collect();
-    let scored = |v: f64| (s.scored_voxels > 0).then_some(v);
-    json!({"miou": scored(s.miou), "iou_geometry": scored(s.iou_geometry), "iou_per_class": per_class,
-           "miou_truth_classes": scored(s.miou_truth_classes), "truth_voxels_per_class": truth,
+    json!({"miou": s.miou_scored(), "iou_geometry": s.iou_geometry_scored(), "iou_per_class": per_class,
+           "miou_truth_classes": s.miou_truth_classes_scored(), "truth_voxels_per_class": truth,
            "voxels_scored": s.scored_voxels})
 }
 
 /// The sectors' scores. Their `miou` leaves pedestrian out, as the paper's
 /// field-of-view analysis does (RIG.md: the operator walks behind the robot
 /// in almost every frame, so pedestrian would weigh the rear sectors);
-/// `miou_with_pedestrian` keeps it. A sector with no voxel scored (outside
-/// a camera mask's view) has null scores.
+/// `miou_with_pedestrian` keeps it. A mean with nothing to average (a
+/// sector outside a camera mask's view, or only free voxels or only
+/// pedestrians in it) is null.
 fn sectors_json(s: &SectorConfusion) -> Value {
     let w = 360.0 / s.sectors.len() as f64;
     let pedestrian = kennel_scenes::class::Class::Pedestrian as usize;
@@ -216,11 +216,10 @@ fn sectors_json(s: &SectorConfusion) -> Value {
             .iter()
             .enumerate()
             .map(|(k, sc)| {
-                let scored = |v: f64| (sc.scored_voxels > 0).then_some(v);
                 json!({"azimuth_deg": [k as f64 * w, (k + 1) as f64 * w],
-                       "miou": scored(sc.miou_without(pedestrian)),
-                       "miou_with_pedestrian": scored(sc.miou),
-                       "iou_geometry": scored(sc.iou_geometry),
+                       "miou": sc.miou_without_scored(pedestrian),
+                       "miou_with_pedestrian": sc.miou_scored(),
+                       "iou_geometry": sc.iou_geometry_scored(),
                        "voxels_scored": sc.scored_voxels})
             })
             .collect(),
@@ -355,7 +354,13 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
         "data": opts.data.display().to_string(),
         "split": opts.split,
         "frames": frames.len(),
-        "frame_selection": if opts.keyframes_only { "keyframes" } else { "all" },
+        "frame_selection": match (opts.keyframes_only, ds.keyframes_listed()) {
+            (false, _) => "all",
+            (true, false) => "keyframes",
+            // no config: the frames the info files list (keyframe_stride
+            // is then only their common step)
+            (true, true) => "listed keyframes",
+        },
         "keyframe_stride": ds.keyframe_stride,
         "mask": opts.mask,
         "style": if opts.mask.is_some() { "occ3d" } else { "surroundocc" },
@@ -472,6 +477,34 @@ mod tests {
                 assert!(s[key].is_null(), "sector {k} {key}: {s}");
             }
         }
+        // scored but nothing to average: all free (no class, no geometry
+        // union), or pedestrians only (no class once they are left out)
+        let ped = kennel_scenes::class::Class::Pedestrian as u8;
+        let (mut truth, mut pred, mut mask) = (vec![0u8; n], vec![0u8; n], vec![0u8; n]);
+        for ix in 0..GRID_XY {
+            for iy in 0..GRID_XY {
+                let c = (ix * GRID_XY + iy) * GRID_Z;
+                match kennel_model::sectors::sector_of(ix, iy, 6) {
+                    0 => mask[c..c + GRID_Z].fill(1),
+                    1 => {
+                        mask[c..c + GRID_Z].fill(1);
+                        (truth[c], pred[c]) = (ped, ped);
+                    }
+                    _ => {}
+                }
+            }
+        }
+        let mut sc = SectorConfusion::new(6);
+        sc.add(&truth, &pred, Some(&mask));
+        let j = sectors_json(&sc);
+        let (free, peds) = (&j[0], &j[1]);
+        assert!(free["voxels_scored"].as_u64().unwrap() > 0, "{free}");
+        for key in ["miou", "miou_with_pedestrian", "iou_geometry"] {
+            assert!(free[key].is_null(), "all free, {key}: {free}");
+        }
+        assert!(peds["miou"].is_null(), "{peds}");
+        assert_eq!(peds["miou_with_pedestrian"], 1.0, "{peds}");
+        assert_eq!(peds["iou_geometry"], 1.0, "{peds}");
         // the whole set's scores too, where nothing at all was scored
         let empty = scores_json(&kennel_model::metrics::Confusion::default().scores());
         assert!(
