@@ -1125,3 +1125,69 @@ fn camera_latency_moves_the_cameras_capture_and_not_the_lidar() {
     }
     assert!(checked >= 2, "{checked} keyframes of the sequence");
 }
+
+#[test]
+fn the_makers_pattern_table_drives_the_sweep() {
+    // a table of 20,000 rows (index, azimuth, zenith), a frame's worth, so
+    // point i of every frame is row i (its time: dt = -0.1 + (i + 1) / 200
+    // kHz): azimuth 0.018 deg a row, zenith 60 deg (elevation 30) except
+    // every 7th row at 95 (-5); one sequence of 2 frames
+    let d = scratch("pattern");
+    let mut table = String::from("Time/s,Azimuth/deg,Zenith/deg\n");
+    let rows: Vec<(f64, f64)> = (0..20_000)
+        .map(|r| (r as f64 * 0.018, if r % 7 == 0 { 95.0 } else { 60.0 }))
+        .collect();
+    for (r, (az, zen)) in rows.iter().enumerate() {
+        table.push_str(&format!("{},{az:.3},{zen}\n", r + 1));
+    }
+    table.push('\n');
+    let pattern = d.join("mid360.csv");
+    std::fs::write(&pattern, &table).unwrap();
+    let text = TINY
+        .replace("sequences = 2", "sequences = 1")
+        .replace("frames = 4", "frames = 2")
+        .replace(
+            "lidar_pattern_file = \"\"",
+            &format!("lidar_pattern_file = \"{}\"", pattern.display()),
+        );
+    assert!(
+        text.contains("mid360.csv"),
+        "the tiny config names no pattern file"
+    );
+    let cfg = write_config(&d, "c.toml", &text);
+    let out = d.join("out");
+    ok(&generate(&cfg, &out, &[]));
+    // dataset.json records the table by content
+    let dj: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("dataset.json")).unwrap()).unwrap();
+    let input = &dj["inputs"][pattern.display().to_string()];
+    assert_eq!(input["bytes"], table.len(), "{}", dj["inputs"]);
+    let seq = dj["sequences"][0]["name"].as_str().unwrap().to_string();
+    let (mut high, mut low) = (0usize, 0usize);
+    for k in 0..2 {
+        let bin = std::fs::read(out.join(format!("sequences/{seq}/lidar/{k:06}.bin"))).unwrap();
+        for r in bin.chunks_exact(20) {
+            let f = |i: usize| {
+                f32::from_le_bytes([r[4 * i], r[4 * i + 1], r[4 * i + 2], r[4 * i + 3]]) as f64
+            };
+            let (x, y, z, dt) = (f(0), f(1), f(2), f(4));
+            // (in the LiDAR frame at the point's own time: the row's angles
+            // within the angular noise, 0.05 deg per axis)
+            let i = ((dt + 0.1) * 200_000.0).round() as usize - 1;
+            let (az, zen) = rows[i];
+            let el = z.atan2(x.hypot(y)).to_degrees();
+            let daz = (y.atan2(x).to_degrees() - az + 180.0).rem_euclid(360.0) - 180.0;
+            assert!(
+                (el - (90.0 - zen)).abs() < 0.3 && daz.abs() < 0.3,
+                "frame {k}, row {i}: ({az}, {zen}) read as azimuth off {daz}, elevation {el}"
+            );
+            match zen {
+                60.0 => high += 1,
+                _ => low += 1,
+            }
+        }
+    }
+    // a seventh of the rows look down: their share of the returns (the
+    // ground ahead at -5 deg; the sky at +30 returns little)
+    assert!(low > 100 && high > 100, "{low} low, {high} high");
+}

@@ -139,6 +139,10 @@ impl ScanPattern {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
         let mut rows = Vec::new();
         for (n, line) in text.lines().enumerate() {
+            // blank lines (a trailing one, as spreadsheets write) are no rows
+            if line.trim().is_empty() {
+                continue;
+            }
             let cols: Vec<&str> = line.split(',').map(str::trim).collect();
             if cols.len() < 3 {
                 return Err(format!(
@@ -276,18 +280,19 @@ pub fn scan_frame(
     noise_key: u64,
 ) -> Vec<LidarPoint> {
     let n = (POINT_RATE_HZ * FRAME_PERIOD_S).round() as u64;
-    // the sensor pose and the actors are updated every 100 points (0.5 ms);
-    // the blocks run in parallel, their points concatenated in order
-    (0..n.div_ceil(POSE_BLOCK))
+    // each point from the sensor pose at its own time; the actors are placed
+    // every 100 points (0.5 ms: a car at 15 m/s moves 7 mm in it); the
+    // blocks run in parallel, their points concatenated in order
+    (0..n.div_ceil(ACTOR_BLOCK))
         .into_par_iter()
         .flat_map_iter(|b| {
-            let first = b * POSE_BLOCK;
+            let first = b * ACTOR_BLOCK;
             let t0 = frame_time_s - FRAME_PERIOD_S + (first + 1) as f64 / POINT_RATE_HZ;
-            let pose = world_from_lidar_at(t0);
             let world = scene.at(t0);
-            (first..(first + POSE_BLOCK).min(n))
+            (first..(first + ACTOR_BLOCK).min(n))
                 .filter_map(|i| {
                     let dt = -FRAME_PERIOD_S + (i + 1) as f64 / POINT_RATE_HZ;
+                    let pose = world_from_lidar_at(frame_time_s + dt);
                     scan_point(&world, &pose, pattern, frame * n + i, dt, noise_key)
                 })
                 .collect::<Vec<_>>()
@@ -295,8 +300,8 @@ pub fn scan_frame(
         .collect()
 }
 
-/// Points per sensor pose and actor update.
-const POSE_BLOCK: u64 = 100;
+/// Points per placement of the actors.
+const ACTOR_BLOCK: u64 = 100;
 
 /// Point `g` of the endless pattern, `dt` before the frame's end, cast from
 /// `pose` into `world`; None when it returns nothing.
@@ -711,6 +716,44 @@ mod tests {
     }
 
     #[test]
+    fn each_point_is_taken_from_the_pose_at_its_own_time() {
+        // a sensor spinning at 20 rad/s about z inside a cylinder of radius
+        // 10 m, and a thin pole at world azimuth 0: a point dt before the
+        // frame's end sees the pole at LiDAR azimuth -w (t + dt); a pose held
+        // per 0.5 ms block would put it up to 0.57 deg off
+        let mut m = Mesh::default();
+        let s = Surface {
+            class: Class::Pillar,
+            material: kennel_scenes::material::ids::PLASTER,
+            instance: 1,
+        };
+        m.add_box(Vec3::new(5.0, 0.0, 1.0), Vec3::new(0.05, 0.05, 4.0), 0.0, s);
+        let scene = scene_of(m);
+        let (w, t) = (20.0f64, 0.3f64);
+        let spinning = |tt: f64| Affine3A::from_rotation_z((w * tt) as f32);
+        let pts = scan_frame(&scene, &ScanPattern::Synthetic, 0, t, &spinning, 4);
+        let on_pole: Vec<&LidarPoint> = pts
+            .iter()
+            .filter(|p| p.world_hit_m.x > 4.9 && p.world_hit_m.x < 5.1)
+            .collect();
+        assert!(on_pole.len() >= 5, "{} points on the pole", on_pole.len());
+        for p in on_pole {
+            let az = (p.xyz_m.y as f64).atan2(p.xyz_m.x as f64);
+            let want = -w * (t + p.dt_s as f64);
+            let off = (az - want + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            // the pole's half-width (0.29 deg at 5 m) and the angular noise
+            // (0.05 deg per axis): within 0.5 deg
+            assert!(
+                off.abs().to_degrees() < 0.5,
+                "{} deg off at dt {}",
+                off.to_degrees(),
+                p.dt_s
+            );
+        }
+    }
+
+    #[test]
     fn intensity_is_the_calibrated_reflectivity_whatever_the_range() {
         // a white wall (plaster, 0.55 at 905 nm) faced head-on at 3 m and 30 m:
         // the same code, 0.55 x 150 = 82.5 give or take the 2-code noise
@@ -849,10 +892,55 @@ mod tests {
             p,
             ScanPattern::Table(vec![(268.99, 37.838), (269.0, 40.825)])
         );
+        // blank lines, as an exported table may end with, are no rows
+        let blank = dir.join("blank.csv");
+        std::fs::write(
+            &blank,
+            "index,azimuth,zenith\n0,0.0,90.0\n\n1,90.0,60.0\n\n",
+        )
+        .unwrap();
+        assert_eq!(
+            ScanPattern::from_csv(&blank).unwrap(),
+            ScanPattern::from_csv(&good).unwrap()
+        );
         let bad = dir.join("bad.csv");
         std::fs::write(&bad, "0,1,2\n1,x,3\n").unwrap();
         assert!(ScanPattern::from_csv(&bad)
             .unwrap_err()
             .contains("bad.csv:2"));
+    }
+
+    #[test]
+    fn a_table_pattern_is_what_the_sweep_casts() {
+        // 700 rows over azimuth -35..+35 deg at zenith 80 (elevation 10), all
+        // on the wall 10 m ahead; frame 2 replays rows (40,000 + i) mod 700
+        let rows: Vec<(f32, f32)> = (0..700)
+            .map(|r| ((r as f32 * 0.1 - 35.0).rem_euclid(360.0), 80.0))
+            .collect();
+        let table = ScanPattern::Table(rows.clone());
+        let pts = scan_frame(
+            &wall_scene(10.0),
+            &table,
+            2,
+            0.0,
+            &|_| Affine3A::IDENTITY,
+            6,
+        );
+        assert!(pts.len() > 19_800, "{}", pts.len());
+        let n = (POINT_RATE_HZ * FRAME_PERIOD_S).round() as u64;
+        for p in &pts {
+            // the point's index from its time: dt = -0.1 + (i + 1) / 200 kHz
+            let i = ((p.dt_s as f64 + FRAME_PERIOD_S) * POINT_RATE_HZ).round() as u64 - 1;
+            let (az, zen) = rows[((2 * n + i) % rows.len() as u64) as usize];
+            let d = p.xyz_m.normalize();
+            let got_az = (d.y.atan2(d.x).to_degrees()).rem_euclid(360.0);
+            let got_el = d.z.asin().to_degrees();
+            let daz = (got_az - az + 180.0).rem_euclid(360.0) - 180.0;
+            // the angular noise: 0.05 deg per axis, 5 sigma
+            assert!(
+                daz.abs() < 0.25 && (got_el - (90.0 - zen)).abs() < 0.25,
+                "{p:?}: {az} {zen}"
+            );
+        }
     }
 }
