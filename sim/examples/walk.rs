@@ -59,7 +59,7 @@ fn main() {
     let wall = t.elapsed().as_secs_f64();
     let m = BodyMotion::of(&ep.trace, cfg.gait_hz);
     println!(
-        "{scene_type} jitter {}: {:.1} s in {wall:.2} s (real-time factor {:.1}); RMS roll {:.2} deg, pitch {:.2} deg, yaw {:.2} deg, heave {:.2} cm; heave amplitude {:.2} cm; means roll {:.2} pitch {:.2} deg",
+        "{scene_type} jitter {}: {:.1} s in {wall:.2} s (real-time factor {:.1}); RMS roll {:.2} deg, pitch {:.2} deg, yaw {:.2} deg, heave {:.2} cm; heave amplitude {:.2} cm; means roll {:.2} pitch {:.2} deg; at f roll {:.2} yaw {:.2} deg, at 2f pitch {:.2} deg, heave {:.2} cm",
         cfg.jitter,
         cfg.duration_s,
         cfg.duration_s / wall,
@@ -70,5 +70,9 @@ fn main() {
         m.heave_amplitude_m * 100.0,
         m.roll_mean_deg,
         m.pitch_mean_deg,
+        m.roll_at_f_deg,
+        m.yaw_at_f_deg,
+        m.pitch_at_2f_deg,
+        m.heave_at_2f_m * 100.0,
     );
 }

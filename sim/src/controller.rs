@@ -47,6 +47,9 @@ pub struct BodyTarget {
     pub rotation: Quat,
     pub linvel_mps: Vec3,
     pub yaw_rate_radps: f32,
+    /// The rate of a sway on top of the yaw rate (rad/s, body frame): the
+    /// stance legs' rate feedback follows it rather than damping it.
+    pub sway_rate_radps: Vec3,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -116,7 +119,8 @@ impl GaitController {
         // measured body, so swing feet reach their world targets
         let err = rotation_error(target.rotation, state.rotation);
         let rate_err = state.rotation.inverse() * state.angvel_radps
-            - target.rotation.inverse() * (Vec3::Z * target.yaw_rate_radps);
+            - target.rotation.inverse() * (Vec3::Z * target.yaw_rate_radps)
+            - target.sway_rate_radps;
         let correction = -(err * ATTITUDE_GAIN + rate_err * ATTITUDE_RATE_GAIN_S);
         let stance_rot = target.rotation * Quat::from_scaled_axis(correction);
         let stance_frame = (stance_rot.inverse(), target.position_m);

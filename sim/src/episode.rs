@@ -344,12 +344,18 @@ mod tests {
                 (actual_m - 40.0).abs() < 0.3,
                 "{t}: the body walked {actual_m} m"
             );
-            // RIG.md's trot bands: roll +-1-3 deg (RMS 0.71-2.12), pitch +-0.5-2 deg
-            // (RMS 0.35-1.41), heave +-0.5-1.5 cm
+            // RIG.md's trot bands: roll +-1-3 deg at f (RMS 0.71-2.12), pitch
+            // +-0.5-2 deg at 2f (RMS 0.35-1.41), yaw +-0.5-1 deg at f, heave
+            // +-0.5-1.5 cm at 2f: at their frequencies, where slow sway and
+            // broadband noise do not count
             let m = BodyMotion::of(&ep.trace, cfg.gait_hz);
             assert!((0.71..2.12).contains(&m.roll_rms_deg), "{t}: {m:?}");
             assert!((0.35..1.41).contains(&m.pitch_rms_deg), "{t}: {m:?}");
             assert!((0.005..0.015).contains(&m.heave_amplitude_m), "{t}: {m:?}");
+            assert!((1.0..3.0).contains(&m.roll_at_f_deg), "{t}: {m:?}");
+            assert!((0.5..2.0).contains(&m.pitch_at_2f_deg), "{t}: {m:?}");
+            assert!((0.5..1.0).contains(&m.yaw_at_f_deg), "{t}: {m:?}");
+            assert!((0.005..0.015).contains(&m.heave_at_2f_m), "{t}: {m:?}");
             // in the route's corridor (clear of static obstacles by
             // construction) and away from every actor
             let (route_y, centre_y) = (scene.route_m[0].y, scene.corridor_centre_y_m);
@@ -406,6 +412,11 @@ mod tests {
                 assert!(
                     m.heave_rms_m > pm.heave_rms_m,
                     "heave at {s}: {m:?} vs {pm:?}"
+                );
+                // and the trot's own rocking, at the gait frequency
+                assert!(
+                    m.roll_at_f_deg > 1.2 * pm.roll_at_f_deg,
+                    "roll at f at {s}: {m:?} vs {pm:?}"
                 );
             }
             last = Some((ep, m));

@@ -14,7 +14,14 @@
 //!   (1 sigma, knots at 25 Hz) on every joint target;
 //! - payload offset: the sensor mast (`PAYLOAD_KG`) sits `PAYLOAD_OFFSET_M` * s
 //!   off the base's centre line (its steady tilt is taken out by the slow
-//!   attitude loop, its effect on the dynamics stays).
+//!   attitude loop, its effect on the dynamics stays);
+//! - the trot's sway: the controller's body target rocks with the gait
+//!   (`SWAY_AMPLITUDE` * s: roll and yaw at f, pitch and bob at 2f), as a
+//!   trot's alternating supports rock a real trunk; the stance legs drive it
+//!   and the physics shapes it. It grows to `s` = `SWAY_SCALE_MAX` and is
+//!   held beyond (the only source that is not linear in `s`), fades out
+//!   between 1.0 and 1.5 m/s (`SWAY_FADE_MPS`: the legs cannot hold the
+//!   rocking trunk at speed), and belongs to the trot only.
 //!
 //! Below `s` = 1 a virtual body stabiliser (a spring-damper wrench pulling the
 //! trunk to the nominal pose, weight (1 - s)^3) stands in for a perfectly
@@ -50,6 +57,50 @@ pub const PAYLOAD_KG: f32 = 1.5;
 pub const PAYLOAD_OFFSET_M: Vec3 = Vec3::new(0.015, 0.008, 0.0);
 pub const PAYLOAD_HEIGHT_M: f32 = 0.12;
 
+/// The trot's body sway at `s` = 1, the controller's body target swinging
+/// with the gait (roll and yaw at f, pitch and bob at 2f): amplitudes (rad,
+/// rad, rad, m) and the phases (rad) of pitch, yaw and bob against roll's.
+/// A position-controlled trot on legs as stiff as these barely rocks on its
+/// own (measured without the sway, 20 s on three scene types: roll 0.46-0.54
+/// deg at f, pitch 0.05-0.09 at 2f, yaw 0.50-0.62 at f, bob 0.41-0.52 cm at
+/// 2f), where a real trot's alternating diagonal supports rock the trunk by
+/// RIG.md's plausible bands; with these targets the measured motion at `s` =
+/// 1 lands inside them (roll 1.7-1.8, pitch 1.1, yaw 0.7-0.8 deg, bob
+/// 0.7-0.8 cm; the yaw and bob targets are set against the motion the
+/// trot makes on its own, hence their phases; tests in episode.rs).
+pub const SWAY_AMPLITUDE: [f32; 4] = [SWAY_ROLL_RAD, SWAY_PITCH_RAD, SWAY_YAW_RAD, SWAY_HEAVE_M];
+const SWAY_ROLL_RAD: f32 = 0.032;
+const SWAY_PITCH_RAD: f32 = 0.0262;
+const SWAY_YAW_RAD: f32 = 0.006;
+const SWAY_HEAVE_M: f32 = 0.006;
+/// The walking speeds (m/s) over which the sway fades out: full up to the
+/// first, none from the second. The stance legs cannot hold a rocking trunk
+/// at speed: with the full sway the trot fell within seconds at 1.3-1.5 m/s
+/// (campus, forest), and at 1.5 m/s with half of it.
+pub const SWAY_FADE_MPS: [f32; 2] = [1.0, 1.5];
+
+/// The share of the sway a gait gets at `speed_mps`: the trot's, faded out
+/// at speed; none for the walk and the pace, whose supports do not
+/// alternate diagonally.
+pub fn sway_weight(gait: crate::gait::Gait, speed_mps: f32) -> f32 {
+    let [full, none] = SWAY_FADE_MPS;
+    match gait {
+        crate::gait::Gait::Trot => ((none - speed_mps) / (none - full)).clamp(0.0, 1.0),
+        _ => 0.0,
+    }
+}
+
+/// The scale beyond which the sway stops growing: with it growing on, the
+/// trot fell within seconds from `s` = 3 (and from 4 with it held at 1.25 or
+/// 1.5); the other sources grow on, and the motion with them (roll at f
+/// 1.7, 2.3, 3.1-3.3 deg at `s` = 1, 2, 4).
+pub const SWAY_SCALE_MAX: f32 = 1.0;
+pub const SWAY_PHASE_RAD: [f32; 3] = [
+    std::f32::consts::FRAC_PI_2,
+    std::f32::consts::PI,
+    std::f32::consts::PI,
+];
+
 /// The sources at one jitter scale.
 #[derive(Clone, Debug)]
 pub struct JitterSources {
@@ -82,6 +133,48 @@ impl JitterSources {
         (
             PAYLOAD_KG,
             PAYLOAD_OFFSET_M * self.scale + Vec3::Z * PAYLOAD_HEIGHT_M,
+        )
+    }
+
+    /// The trot's sway at gait phase `cycle` (cycles): roll, pitch and yaw
+    /// (rad, body frame) and the bob (m), scaled by `s`.
+    pub fn sway(&self, cycle: f64) -> (Vec3, f32) {
+        let [roll, pitch, yaw, heave] = SWAY_AMPLITUDE;
+        let w = std::f64::consts::TAU * cycle;
+        let at = |k: f64, phase: f32| (k * w + phase as f64).sin() as f32;
+        let [p_pitch, p_yaw, p_heave] = SWAY_PHASE_RAD;
+        (
+            Vec3::new(
+                roll * at(1.0, 0.0),
+                pitch * at(2.0, p_pitch),
+                yaw * at(1.0, p_yaw),
+            ) * self.sway_scale(),
+            heave * at(2.0, p_heave) * self.sway_scale(),
+        )
+    }
+
+    /// The sway's share of the scale: `s` up to [`SWAY_SCALE_MAX`], then
+    /// held (beyond it the rocking trot falls within seconds; the other
+    /// sources grow on).
+    pub fn sway_scale(&self) -> f32 {
+        self.scale.min(SWAY_SCALE_MAX)
+    }
+
+    /// The rates of [`JitterSources::sway`] for a gait at `gait_hz`: roll,
+    /// pitch and yaw (rad/s) and the bob (m/s).
+    pub fn sway_rate(&self, cycle: f64, gait_hz: f32) -> (Vec3, f32) {
+        let [roll, pitch, yaw, heave] = SWAY_AMPLITUDE;
+        let w = std::f64::consts::TAU * cycle;
+        let omega = std::f32::consts::TAU * gait_hz;
+        let at = |k: f64, phase: f32| k as f32 * omega * (k * w + phase as f64).cos() as f32;
+        let [p_pitch, p_yaw, p_heave] = SWAY_PHASE_RAD;
+        (
+            Vec3::new(
+                roll * at(1.0, 0.0),
+                pitch * at(2.0, p_pitch),
+                yaw * at(1.0, p_yaw),
+            ) * self.sway_scale(),
+            heave * at(2.0, p_heave) * self.sway_scale(),
         )
     }
 
@@ -120,6 +213,46 @@ mod tests {
         assert!((b.swing_clearance_m() - a.swing_clearance_m() - SWING_PER_SCALE_M).abs() < 1e-7);
         assert_eq!(a.stabiliser_weight(), 0.0);
         assert_eq!(JitterSources::new(0.5, 5).stabiliser_weight(), 0.125);
+    }
+
+    #[test]
+    fn the_sway_grows_to_its_cap_and_its_rate_is_its_derivative() {
+        let at = |s: f32, c: f64| JitterSources::new(s, 5).sway(c);
+        assert_eq!(at(0.0, 0.3), (Vec3::ZERO, 0.0));
+        // linear up to the cap, held beyond
+        let (a, b) = (at(0.5, 0.3), at(1.0, 0.3));
+        assert!((b.0 - 2.0 * a.0).length() < 1e-7 && (b.1 - 2.0 * a.1).abs() < 1e-7);
+        assert_eq!(at(4.0, 0.3), at(SWAY_SCALE_MAX, 0.3));
+        // roll peaks a quarter cycle in at its amplitude; pitch runs at 2f
+        let (q, _) = at(1.0, 0.25);
+        assert!((q.x - SWAY_AMPLITUDE[0]).abs() < 1e-6, "{q}");
+        assert!((at(1.0, 0.1).0.y - at(1.0, 0.6).0.y).abs() < 1e-6);
+        // the rate: a central difference at 2.3 Hz
+        let (f, c, h) = (2.3f32, 0.37f64, 1e-5f64);
+        let s = JitterSources::new(1.0, 5);
+        let (rate, bob_rate) = s.sway_rate(c, f);
+        let (hi, lo) = (s.sway(c + h), s.sway(c - h));
+        let dt = 2.0 * h / f as f64;
+        let num = (hi.0 - lo.0) / dt as f32;
+        assert!(
+            (num - rate).length() < 1e-3 * rate.length().max(1.0),
+            "{num} vs {rate}"
+        );
+        assert!(
+            ((hi.1 - lo.1) / dt as f32 - bob_rate).abs() < 1e-4,
+            "{bob_rate}"
+        );
+    }
+
+    #[test]
+    fn the_sway_is_the_trots_and_fades_out_at_speed() {
+        use crate::gait::Gait;
+        assert_eq!(sway_weight(Gait::Trot, 0.5), 1.0);
+        assert_eq!(sway_weight(Gait::Trot, 1.0), 1.0);
+        assert!((sway_weight(Gait::Trot, 1.25) - 0.5).abs() < 1e-6);
+        assert_eq!(sway_weight(Gait::Trot, 1.5), 0.0);
+        assert_eq!(sway_weight(Gait::Walk, 0.5), 0.0);
+        assert_eq!(sway_weight(Gait::Pace, 1.0), 0.0);
     }
 
     #[test]

@@ -1,5 +1,7 @@
 //! Body-motion statistics of a pose trace: the figures RIG.md's plausible trot
-//! bands are stated in (RMS of roll / pitch / yaw, amplitude of the heave).
+//! bands are stated in (RMS of roll / pitch / yaw, amplitude of the heave),
+//! and the amplitudes at the gait frequency f and at 2f, where RIG.md puts a
+//! trot's roll and yaw (f) and its pitch and bob (2f).
 
 use crate::episode::PoseSample;
 
@@ -18,6 +20,24 @@ pub struct BodyMotion {
     /// Heave amplitude: the median over gait cycles of half the heave's range
     /// within the cycle (a "+-a cm bob").
     pub heave_amplitude_m: f32,
+    /// Amplitudes of the sinusoids at f and 2f (a "+-a" swing): 2 |mean(x
+    /// e^(-2 pi i f t))| over the whole gait cycles from t = 0, so a slow
+    /// sway or broadband noise does not count.
+    pub roll_at_f_deg: f32,
+    pub yaw_at_f_deg: f32,
+    pub pitch_at_2f_deg: f32,
+    pub heave_at_2f_m: f32,
+}
+
+/// The amplitude of `x(t)`'s component at `hz` over `samples` (t, x).
+fn amplitude_at(samples: &[(f64, f64)], hz: f64) -> f32 {
+    let n = samples.len().max(1) as f64;
+    let (mut c, mut s) = (0.0, 0.0);
+    for &(t, x) in samples {
+        let w = std::f64::consts::TAU * hz * t;
+        (c, s) = (c + x * w.cos(), s + x * w.sin());
+    }
+    (2.0 * c.hypot(s) / n) as f32
 }
 
 impl BodyMotion {
@@ -58,7 +78,19 @@ impl BodyMotion {
             start = end;
         }
         halves.sort_by(f32::total_cmp);
+        // whole cycles from t = 0 (a partial one would leak other frequencies)
+        let cycles = (s.last().map_or(0.0, |p| p.t_s) / period_s).floor();
+        let whole: Vec<&&PoseSample> = s.iter().filter(|p| p.t_s < cycles * period_s).collect();
+        let at = |f: &dyn Fn(&PoseSample) -> f64, hz: f64| {
+            let v: Vec<(f64, f64)> = whole.iter().map(|p| (p.t_s, f(p))).collect();
+            amplitude_at(&v, hz)
+        };
+        let f = gait_hz as f64;
         BodyMotion {
+            roll_at_f_deg: at(&|p| p.jitter.roll_rad.to_degrees() as f64, f),
+            yaw_at_f_deg: at(&|p| p.jitter.yaw_rad.to_degrees() as f64, f),
+            pitch_at_2f_deg: at(&|p| p.jitter.pitch_rad.to_degrees() as f64, 2.0 * f),
+            heave_at_2f_m: at(&|p| p.jitter.heave_m as f64, 2.0 * f),
             roll_mean_deg,
             pitch_mean_deg,
             heave_mean_m,
@@ -123,5 +155,38 @@ mod tests {
         );
         assert!((m.heave_mean_m - 0.002).abs() < 1e-5);
         assert!(m.pitch_rms_deg.abs() < 1e-6);
+        // the components at f and 2f: roll's 2 deg at f, heave's 1 cm at 2f,
+        // nothing of either at the other frequency
+        assert!((m.roll_at_f_deg - 2.0).abs() < 1e-3, "{m:?}");
+        assert!((m.heave_at_2f_m - 0.01).abs() < 1e-5, "{m:?}");
+        assert!(m.pitch_at_2f_deg < 1e-6 && m.yaw_at_f_deg < 1e-6, "{m:?}");
+    }
+
+    #[test]
+    fn a_slow_sway_and_the_other_frequency_are_not_the_gaits() {
+        // roll: 3 deg at f / 5 plus 0.5 deg at f; pitch 1 deg at f (not 2f)
+        let f = 2.3f64;
+        let trace: Vec<PoseSample> = (0..40_000)
+            .map(|k| {
+                let t = k as f64 / 1000.0;
+                let w = std::f64::consts::TAU * f * t;
+                sample(
+                    t,
+                    JitterOffsets {
+                        roll_rad: (3f64.to_radians() * (w / 5.0).sin()
+                            + 0.5f64.to_radians() * (w + 0.3).sin())
+                            as f32,
+                        pitch_rad: (1f64.to_radians() * w.cos()) as f32,
+                        ..Default::default()
+                    },
+                )
+            })
+            .collect();
+        let m = BodyMotion::of(&trace, f as f32);
+        // over whole cycles a slow component leaks a little (its period is
+        // not a whole number of them): within 0.05 deg
+        assert!((m.roll_at_f_deg - 0.5).abs() < 0.05, "{m:?}");
+        assert!(m.roll_rms_deg > 2.0, "the RMS holds the slow sway: {m:?}");
+        assert!(m.pitch_at_2f_deg < 0.01, "{m:?}");
     }
 }

@@ -63,6 +63,7 @@ impl Nominal<'_> {
             rotation: Quat::from_euler(EulerRot::ZYX, yaw, pitch, 0.0),
             linvel_mps: (p1 - p0) / (2.0 * h as f32),
             yaw_rate_radps: dyaw / (2.0 * h as f32),
+            sway_rate_radps: Vec3::ZERO,
         }
     }
 

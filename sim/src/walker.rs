@@ -136,9 +136,20 @@ impl Walker<'_> {
             let cycle = c.gait_hz as f64 * (t - t0);
             // the warm-up eases from a stabilised start into the full sources
             let warm = (((t - t0) / (0.75 * WARMUP_S)) as f32).clamp(0.0, 1.0);
+            // the trot's sway rides on the target (the footholds' `ahead`
+            // does not carry it)
+            let (sway_rad, sway_m) = self.sources.sway(cycle);
+            let (sway_rate, sway_mps) = self.sources.sway_rate(cycle, c.gait_hz);
+            let sway = warm * crate::jitter::sway_weight(c.gait, c.speed_mps);
+            let (sway_rad, sway_m) = (sway_rad * sway, sway_m * sway);
+            let (sway_rate, sway_mps) = (sway_rate * sway, sway_mps * sway);
             let desired = BodyTarget {
-                position_m: n.position_m + bias_m,
-                rotation: n.rotation * Quat::from_scaled_axis(tilt_bias),
+                position_m: n.position_m + bias_m + Vec3::Z * sway_m,
+                linvel_mps: n.linvel_mps + Vec3::Z * sway_mps,
+                sway_rate_radps: sway_rate,
+                rotation: n.rotation
+                    * Quat::from_scaled_axis(tilt_bias)
+                    * Quat::from_euler(EulerRot::ZYX, sway_rad.z, sway_rad.y, sway_rad.x),
                 ..n
             };
             let ahead = |dt_ahead: f32| {
