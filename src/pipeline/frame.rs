@@ -158,8 +158,12 @@ pub fn write_frame(sh: &SequenceShared, k: u32) -> Result<(Vec<FileRecord>, Stag
         .map(|p| (p.actor, p.world_from_actor))
         .collect();
     let protocol = timed(&mut tm.protocol_ms, || {
-        sh.cloud
-            .labels_for_frame(&grid_from_world, grid, &EgoBox::default(), &actors_at_t)
+        sh.cloud.labels_for_frame(
+            &grid_from_world,
+            grid,
+            &EgoBox::for_mount_yaw(cfg.rig.lidar_mount_yaw_deg),
+            &actors_at_t,
+        )
     });
     let (oracle, mask_lidar) = timed(&mut tm.occupancy_ms, || {
         let oracle = voxelize_world(&world_t, &grid_from_world, grid);

@@ -28,10 +28,31 @@ pub struct EgoBox {
 }
 
 impl Default for EgoBox {
+    /// The box of a LiDAR mounted unturned (robot forward = LiDAR +x).
     fn default() -> Self {
         EgoBox {
             min_m: Vec3::new(-0.45, -0.3, -0.75),
             max_m: Vec3::new(0.45, 0.3, 0.1),
+        }
+    }
+}
+
+impl EgoBox {
+    /// The box of a LiDAR mounted turned by `mount_yaw_deg` on the body
+    /// (base_from_lidar = Rz(yaw), the LiDAR and gravity grids keep the
+    /// LiDAR's heading): the body's footprint turned the other way, as the
+    /// axis-aligned box around it (at 90 deg the robot lies along y).
+    pub fn for_mount_yaw(mount_yaw_deg: f64) -> EgoBox {
+        let d = EgoBox::default();
+        let half = (d.max_m - d.min_m) * 0.5;
+        let (s, c) = (
+            mount_yaw_deg.to_radians().sin().abs() as f32,
+            mount_yaw_deg.to_radians().cos().abs() as f32,
+        );
+        let (hx, hy) = (c * half.x + s * half.y, s * half.x + c * half.y);
+        EgoBox {
+            min_m: Vec3::new(-hx, -hy, d.min_m.z),
+            max_m: Vec3::new(hx, hy, d.max_m.z),
         }
     }
 }
@@ -280,6 +301,27 @@ pub fn agreement(a: &[u8], b: &[u8]) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_ego_box_turns_with_the_lidars_mount() {
+        let d = EgoBox::default();
+        assert_eq!(EgoBox::for_mount_yaw(0.0), d);
+        // at 90 deg the robot's 0.9 m lies along y, its 0.6 m along x
+        let q = EgoBox::for_mount_yaw(90.0);
+        assert!(
+            (q.max_m.x - 0.3).abs() < 1e-6 && (q.max_m.y - 0.45).abs() < 1e-6,
+            "{q:?}"
+        );
+        assert_eq!((q.min_m.z, q.max_m.z), (d.min_m.z, d.max_m.z));
+        assert_eq!(EgoBox::for_mount_yaw(-90.0), q);
+        // at 45 deg the box around the turned footprint: (0.45 + 0.3) / sqrt 2
+        let h = EgoBox::for_mount_yaw(45.0);
+        let want = 0.75 / 2f32.sqrt();
+        assert!(
+            (h.max_m.x - want).abs() < 1e-6 && (h.max_m.y - want).abs() < 1e-6,
+            "{h:?}"
+        );
+    }
 
     #[test]
     fn nearest_point_labels_the_voxel_and_ego_is_removed() {

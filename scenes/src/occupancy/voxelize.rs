@@ -9,9 +9,14 @@
 //!
 //! Solids reach into the ground so that they meet it on slopes (a
 //! building's box 0.6 m, a sidewalk's slab 0.15 m, posts 0.1 m), and those
-//! faces are no surface anyone sees: a voxel that lies wholly under the
-//! ground mesh is cleared ([`clear_buried`]). Without that the urban street
-//! had a building floor 1.2 m under the LiDAR, 16 % of its occupied voxels.
+//! faces are no surface anyone sees: a face's part inside a voxel that lies
+//! wholly [`BURIED_MARGIN_M`] or more under the ground mesh marks nothing
+//! ([`voxelize_static`]), and a voxel wholly that far under it is cleared
+//! ([`clear_buried`]). Without the first, a slab's underside kept the voxel
+//! below a ground voxel whose top lay within the margin of the ground (2.5 %
+//! of the urban street's occupied voxels under a tilted grid); without the
+//! second the urban street had a building floor 1.2 m under the LiDAR, 16 %
+//! of its occupied voxels.
 
 use super::grid::GridSpec;
 use super::tri_box::triangle_overlaps_box;
@@ -19,7 +24,10 @@ use crate::class::{Class, FREE};
 use crate::mesh::Mesh;
 use glam::{Affine3A, Vec3};
 
-/// Shrink of the upper box faces that makes voxels half-open (m).
+/// Shrink of the upper box faces that makes voxels half-open (m). It
+/// exceeds the float error of a corner computed as min + i voxel (about
+/// 1e-6 at the grid's edge: with a 1e-6 shrink a surface on a boundary
+/// marked both cells); a surface within it under a boundary marks neither.
 const HALF_OPEN_EPS_M: f32 = 1e-5;
 
 /// A voxel whose eight corners all lie this far (m) or more under the ground
@@ -31,7 +39,7 @@ const HALF_OPEN_EPS_M: f32 = 1e-5;
 /// relief, 200,000 boxes at random places, yaws and tilts up to 0.1 rad),
 /// the top of a box whose corners are all under the ground rose at most
 /// 2.0 cm above it. The margin is the bound's, so no voxel holding a
-/// visible surface is freed; a buried face less than 8 cm under the ground
+/// visible surface is freed; a buried face's part less than 8 cm under the ground
 /// keeps its voxel.
 pub const BURIED_MARGIN_M: f32 = 0.08;
 
@@ -57,35 +65,24 @@ pub fn class_priority(c: Class) -> u8 {
 /// `grid_from_world` places the mesh into the grid frame.
 pub fn voxelize_mesh(mesh: &Mesh, grid_from_world: &Affine3A, grid: &GridSpec) -> Vec<u8> {
     let mut labels = vec![FREE; grid.len()];
-    let (gmin, gmax) = (grid.min(), grid.max());
-    // cull in the world frame: the grid's bounding sphere
-    let world_from_grid = grid_from_world.inverse();
-    let center_w = world_from_grid.transform_point3((gmin + gmax) * 0.5);
-    let radius = (gmax - gmin).length() * 0.5;
-    for (ti, tri) in mesh.triangles.iter().enumerate() {
-        let w = [
-            mesh.vertices_m[tri[0] as usize],
-            mesh.vertices_m[tri[1] as usize],
-            mesh.vertices_m[tri[2] as usize],
-        ];
-        let (lo_w, hi_w) = (w[0].min(w[1]).min(w[2]), w[0].max(w[1]).max(w[2]));
-        if center_w.clamp(lo_w, hi_w).distance(center_w) > radius {
-            continue;
-        }
+    for (ti, w) in culled_triangles(mesh, grid_from_world, grid) {
         let g = w.map(|p| grid_from_world.transform_point3(p));
-        let class = mesh.surfaces[ti].class;
-        rasterize_triangle(g, class, grid, &mut labels);
+        rasterize_triangle(g, mesh.surfaces[ti].class, grid, &mut labels);
     }
     labels
 }
 
-/// Voxelizes the world at one time: the static mesh plus every actor where it is.
+/// Voxelizes the world at one time: the static mesh plus every actor where
+/// it is. A face's part [`BURIED_MARGIN_M`] or more under the ground marks
+/// no voxel ([`rasterize_above_ground`]), and a voxel wholly that far under
+/// it is cleared ([`clear_buried`]).
 pub fn voxelize_world(
     world: &crate::world::WorldAt,
     grid_from_world: &Affine3A,
     grid: &GridSpec,
 ) -> Vec<u8> {
-    let mut labels = voxelize_mesh(&world.scene.mesh, grid_from_world, grid);
+    let scene = world.scene;
+    let mut labels = voxelize_static(scene, grid_from_world, grid);
     for (tri, surface) in world.actor_triangles() {
         rasterize_triangle(
             tri.map(|p| grid_from_world.transform_point3(p)),
@@ -94,8 +91,108 @@ pub fn voxelize_world(
             &mut labels,
         );
     }
-    clear_buried(&mut labels, world.scene, grid_from_world, grid);
+    clear_buried(&mut labels, scene, grid_from_world, grid);
     labels
+}
+
+/// The static mesh of `scene` voxelized, a face's part [`BURIED_MARGIN_M`]
+/// or more under the ground marking no voxel (without ground tiles, every
+/// face's voxels: [`voxelize_mesh`]).
+pub fn voxelize_static(
+    scene: &crate::Scene,
+    grid_from_world: &Affine3A,
+    grid: &GridSpec,
+) -> Vec<u8> {
+    let Some(tiles) = scene.ground_tiles.as_ref() else {
+        return voxelize_mesh(&scene.mesh, grid_from_world, grid);
+    };
+    let world_from_grid = grid_from_world.inverse();
+    // how far a grid point lies under the ground (m; none off the tiles)
+    let depth = |p: Vec3| {
+        let w = world_from_grid.transform_point3(p);
+        tiles.height_m(&scene.mesh, w.x, w.y).map(|h| h - w.z)
+    };
+    let mut labels = vec![FREE; grid.len()];
+    for (ti, w) in culled_triangles(&scene.mesh, grid_from_world, grid) {
+        let g = w.map(|p| grid_from_world.transform_point3(p));
+        let class = scene.mesh.surfaces[ti].class;
+        rasterize_above_ground(g, class, grid, &mut labels, &depth);
+    }
+    labels
+}
+
+/// The mesh's triangles (index, world corners) that may reach the grid: a
+/// test of their bounds against the grid's bounding sphere.
+fn culled_triangles<'a>(
+    mesh: &'a Mesh,
+    grid_from_world: &Affine3A,
+    grid: &GridSpec,
+) -> impl Iterator<Item = (usize, [Vec3; 3])> + 'a {
+    let (gmin, gmax) = (grid.min(), grid.max());
+    let world_from_grid = grid_from_world.inverse();
+    let center_w = world_from_grid.transform_point3((gmin + gmax) * 0.5);
+    let radius = (gmax - gmin).length() * 0.5;
+    mesh.triangles
+        .iter()
+        .enumerate()
+        .filter_map(move |(ti, tri)| {
+            let w = tri.map(|v| mesh.vertices_m[v as usize]);
+            let (lo_w, hi_w) = (w[0].min(w[1]).min(w[2]), w[0].max(w[1]).max(w[2]));
+            (center_w.clamp(lo_w, hi_w).distance(center_w) <= radius).then_some((ti, w))
+        })
+}
+
+/// [`rasterize_triangle`] for a static face, leaving out the voxels where
+/// its part inside lies wholly [`BURIED_MARGIN_M`] or more under the ground
+/// (`depth`: how far a grid point lies under it): the slab's underside or a
+/// wall's buried foot one voxel below a ground voxel. Only a face with a
+/// corner that deep is clipped to each voxel (its part's corners tested).
+pub fn rasterize_above_ground(
+    g: [Vec3; 3],
+    class: Class,
+    grid: &GridSpec,
+    labels: &mut [u8],
+    depth: &dyn Fn(Vec3) -> Option<f32>,
+) {
+    let deep = |p: Vec3| depth(p).is_some_and(|d| d >= BURIED_MARGIN_M);
+    if !g.iter().any(|&p| deep(p)) {
+        return rasterize_triangle(g, class, grid, labels);
+    }
+    rasterize_with(g, class, grid, labels, &|lo, hi| {
+        !clip_to_box(g, lo, hi).iter().all(|&p| deep(p))
+    });
+}
+
+/// The polygon of triangle `g` inside the box [lo, hi] (Sutherland-Hodgman
+/// against its six faces; empty where they do not meet).
+fn clip_to_box(g: [Vec3; 3], lo: Vec3, hi: Vec3) -> Vec<Vec3> {
+    let mut poly = g.to_vec();
+    for axis in 0..3 {
+        for (bound, keep_below) in [(lo[axis], false), (hi[axis], true)] {
+            let inside = |p: Vec3| match keep_below {
+                true => p[axis] <= bound,
+                false => p[axis] >= bound,
+            };
+            let mut out = Vec::with_capacity(poly.len() + 2);
+            for k in 0..poly.len() {
+                let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+                if inside(a) {
+                    out.push(a);
+                }
+                if inside(a) != inside(b) {
+                    let t = (bound - a[axis]) / (b[axis] - a[axis]);
+                    let mut p = a + (b - a) * t;
+                    p[axis] = bound;
+                    out.push(p);
+                }
+            }
+            poly = out;
+            if poly.is_empty() {
+                return poly;
+            }
+        }
+    }
+    poly
 }
 
 /// Frees the labelled voxels of `labels` (grid `grid` at `grid_from_world`)
@@ -135,6 +232,18 @@ pub fn clear_buried(
 
 /// Marks every voxel the triangle (in the grid frame) passes through.
 pub fn rasterize_triangle(g: [Vec3; 3], class: Class, grid: &GridSpec, labels: &mut [u8]) {
+    rasterize_with(g, class, grid, labels, &|_, _| true);
+}
+
+/// [`rasterize_triangle`], marking only the voxels (box lo, hi) that
+/// `counts` accepts of those the triangle passes through.
+fn rasterize_with(
+    g: [Vec3; 3],
+    class: Class,
+    grid: &GridSpec,
+    labels: &mut [u8],
+    counts: &dyn Fn(Vec3, Vec3) -> bool,
+) {
     let (gmin, v) = (grid.min(), grid.voxel_m);
     let lo = g[0].min(g[1]).min(g[2]);
     let hi = g[0].max(g[1]).max(g[2]);
@@ -154,7 +263,7 @@ pub fn rasterize_triangle(g: [Vec3; 3], class: Class, grid: &GridSpec, labels: &
                 let idx = [x, y, z];
                 let c_lo = grid.corner_m(idx);
                 let c_hi = c_lo + Vec3::splat(v - HALF_OPEN_EPS_M);
-                if !triangle_overlaps_box(g[0], g[1], g[2], c_lo, c_hi) {
+                if !triangle_overlaps_box(g[0], g[1], g[2], c_lo, c_hi) || !counts(c_lo, c_hi) {
                     continue;
                 }
                 let f = grid.flat(idx);
@@ -229,6 +338,53 @@ mod tests {
             assert_eq!(occ.len(), 64 * 64, "z = {z}");
             assert!(occ.iter().all(|i| i[2] == layer), "z = {z}");
         }
+    }
+
+    #[test]
+    fn a_faces_part_deep_under_the_ground_marks_no_voxel() {
+        // ground at grid z = -0.74 (in layer 4, 6 cm above layer 3's top);
+        // a sidewalk slab's underside 0.15 m under it, in layer 3; a wall
+        // from -1.34 up through the ground
+        let g = GridSpec::default();
+        let ground_z = -0.74f32;
+        let depth = |p: Vec3| Some(ground_z - p.z);
+        let quad = |z: f32| {
+            let c = [(-1.9, -1.9), (1.9, -1.9), (1.9, 1.9), (-1.9, 1.9)]
+                .map(|(x, y)| Vec3::new(x, y, z));
+            [[c[0], c[1], c[2]], [c[0], c[2], c[3]]]
+        };
+        let layer = |l: &[u8], z: usize| occupied(l, &g).iter().filter(|i| i[2] == z).count();
+        let (mut plain, mut above) = (vec![FREE; g.len()], vec![FREE; g.len()]);
+        for t in quad(ground_z - 0.15) {
+            rasterize_triangle(t, Class::Sidewalk, &g, &mut plain);
+            rasterize_above_ground(t, Class::Sidewalk, &g, &mut above, &depth);
+        }
+        // corner by corner, layer 3's voxels are not buried (their tops are
+        // 6 cm under the ground), but the underside in them is
+        assert_eq!(layer(&plain, 3), 100);
+        assert_eq!(layer(&above, 3), 0);
+        // the ground itself, and a face reaching up through it, keep theirs
+        let mut ground = vec![FREE; g.len()];
+        for t in quad(ground_z) {
+            rasterize_above_ground(t, Class::Sidewalk, &g, &mut ground, &depth);
+        }
+        assert_eq!(layer(&ground, 4), 100);
+        let (a, b, c, d) = (
+            Vec3::new(1.1, -1.1, -1.34),
+            Vec3::new(1.1, 1.1, -1.34),
+            Vec3::new(1.1, 1.1, 2.0),
+            Vec3::new(1.1, -1.1, 2.0),
+        );
+        let mut wall = vec![FREE; g.len()];
+        for t in [[a, b, c], [a, c, d]] {
+            rasterize_above_ground(t, Class::Building, &g, &mut wall, &depth);
+        }
+        // layer 3 (-1.2 .. -0.8) reaches within 8 cm of the ground: kept, as
+        // corner by corner; layer 2 (-1.6 .. -1.2) wholly deeper: not marked
+        assert_eq!(
+            (layer(&wall, 2), layer(&wall, 3), layer(&wall, 4)),
+            (0, 6, 6)
+        );
     }
 
     #[test]
@@ -347,6 +503,29 @@ mod tests {
                 let mut cleared = raw.clone();
                 let freed = clear_buried(&mut cleared, &scene, &grid_from_world, &g);
                 assert!(freed >= min_freed, "{t:?}: {freed} freed");
+                // face by face: a subset of the corner rule's voxels, the
+                // ones left out holding only faces deep under the ground (a
+                // kept one may change class: a buried wall no longer wins
+                // over the ground it stood in)
+                let mut by_face = voxelize_static(&scene, &grid_from_world, &g);
+                clear_buried(&mut by_face, &scene, &grid_from_world, &g);
+                let count = |l: &[u8]| l.iter().filter(|&&c| c != FREE).count();
+                let kept_wrongly = by_face
+                    .iter()
+                    .zip(&cleared)
+                    .filter(|(a, b)| **a != FREE && **b == FREE)
+                    .count();
+                assert_eq!(kept_wrongly, 0, "{t:?}: voxels the corner rule frees");
+                let relabelled = by_face
+                    .iter()
+                    .zip(&cleared)
+                    .filter(|(a, b)| **a != FREE && a != b)
+                    .count();
+                eprintln!(
+                    "{t:?}: {} voxels by the corners, {} by the faces, {relabelled} relabelled",
+                    count(&cleared),
+                    count(&by_face)
+                );
                 // every voxel the ground surface passes through is kept
                 let tiles = scene.ground_tiles.as_ref().unwrap();
                 let mut on_ground = 0;
