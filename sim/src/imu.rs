@@ -212,6 +212,21 @@ mod tests {
     }
 
     #[test]
+    fn a_pitched_body_reads_the_yaw_rate_in_its_own_frame() {
+        // yawing at 0.5 rad/s about world z with the body pitched 0.5 rad
+        // (world_from_body = Rz(0.5 t) Ry(0.5)): the body frame sees the
+        // world's z as (-sin 0.5, 0, cos 0.5); a world-frame gyro would read
+        // (0, 0, 0.5)
+        let (t, p, r) = yawing(200);
+        let pitched: Vec<Quat> = r.iter().map(|q| *q * Quat::from_rotation_y(0.5)).collect();
+        let imu = imu_from_poses(&t, &p, &pitched, &vec![false; t.len()], 2);
+        let n = imu.len() as f32;
+        let mean = imu.iter().map(|s| s.gyro_radps).sum::<Vec3>() / n - biases(2).0;
+        let want = Vec3::new(-0.5 * 0.5f32.sin(), 0.0, 0.5 * 0.5f32.cos());
+        assert!((mean - want).length() < 0.002, "{mean} vs {want}");
+    }
+
+    #[test]
     fn a_quaternions_sign_does_not_change_the_rate() {
         // q and -q are one attitude: every other sample negated reads the same
         let (t, p, r) = yawing(50);
