@@ -325,6 +325,27 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_strips_samples_are_the_panoramas_rows_along_the_strips_rays() {
+        // the ERP strip's G-buffer (its ground truth images) is the slice
+        // erp_samples of the panorama: each of its rays is the strip pixel's
+        for divisor in [8, 1] {
+            let r = PalRenderer::new(divisor);
+            let (w, h) = (r.strip.width as usize, r.strip.height as usize);
+            let r0 = r.rows_above as usize;
+            for y in (0..h).step_by(h / 16) {
+                for x in (0..w).step_by(w / 32) {
+                    let got = r.pano_rays.dirs[(r0 + y) * w + x].unwrap();
+                    let want = r.erp_direction(x as u32, y as u32).as_vec3();
+                    assert!((got - want).length() < 1e-6, "{divisor}: ({x}, {y})");
+                }
+            }
+            // one row off is far off (a row is 45 / 512 deg at full resolution)
+            let off = r.pano_rays.dirs[(r0 + 1) * w].unwrap();
+            assert!((off - r.erp_direction(0, 0).as_vec3()).length() > 1e-3);
+        }
+    }
+
+    #[test]
     fn the_tiled_raw_remap_equals_the_per_pixel_definition() {
         // divisor 8: 306 x 256 raw pixels, tiles cut at the right and bottom
         let r = PalRenderer::new(8);
