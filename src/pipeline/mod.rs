@@ -8,6 +8,7 @@ pub mod frame;
 pub mod generate;
 pub mod host_reference;
 pub mod lidar_mask;
+pub mod operator;
 pub mod poses;
 pub mod scene_export;
 pub mod sequence;

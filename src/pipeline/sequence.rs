@@ -209,31 +209,7 @@ pub fn run_sequence(
     Ok(rep)
 }
 
-/// Distance of the data-collection operator behind the robot's base (m) and to its side.
-pub const OPERATOR_BEHIND_M: f32 = 1.8;
-pub const OPERATOR_SIDE_M: f32 = 0.35;
-/// Instance id of the operator.
-pub const OPERATOR_INSTANCE: u16 = 60_000;
-
-/// The operator walking behind the robot (RIG.md: in almost every frame), on
-/// the ground along the robot's smooth trajectory, keyframed at 10 Hz.
-pub fn operator_behind(scene: &Scene, episode: &Episode) -> kennel_scenes::actors::Actor {
-    let t_end = episode.trace.last().map_or(0.0, |p| p.t_s);
-    let t_start = episode.trace.first().map_or(0.0, |p| p.t_s);
-    let n = ((t_end - t_start) * 10.0).ceil() as usize + 1;
-    let keys = (0..n)
-        .map(|k| {
-            let t = (t_start + k as f64 * 0.1).min(t_end);
-            let (_, _, p, r) = episode.pose_at(t);
-            let fwd = (r * glam::Vec3::X).truncate().normalize_or_zero();
-            let left = glam::Vec2::new(-fwd.y, fwd.x);
-            let xy = p.truncate() - fwd * OPERATOR_BEHIND_M + left * OPERATOR_SIDE_M;
-            let z = scene.ground_height_m(xy.x, xy.y, p.z + 0.3);
-            (t, glam::Vec3::new(xy.x, xy.y, z), fwd.y.atan2(fwd.x))
-        })
-        .collect();
-    kennel_scenes::actors::operator(OPERATOR_INSTANCE, keys)
-}
+pub use super::operator::{operator_behind, OPERATOR_INSTANCE};
 
 /// calib/*, poses.csv, imu.csv, jitter.csv, trace.csv.
 fn write_sequence_files(
