@@ -351,8 +351,13 @@ mod tests {
             surface_temperature_k(&l, &shaded, Vec3::ZERO)
         );
         // same temperature model, low emissivity metal mirrors the cooler surroundings
-        let metal = sample(ids::METAL_POLE, l.sun_direction);
+        let metal = sample(ids::BARE_METAL, l.sun_direction);
         assert!(bt(&metal) < surface_temperature_k(&l, &metal, Vec3::ZERO) - 3.0);
+        // painted steel of the same temperature model reads near its surface
+        // temperature, warmer than the bare metal
+        let painted = sample(ids::METAL_POLE, l.sun_direction);
+        assert!(bt(&painted) > bt(&metal) + 5.0);
+        assert!(bt(&painted) > surface_temperature_k(&l, &painted, Vec3::ZERO) - 3.0);
         let t = [290.0, 300.0, 295.0, 310.0, 305.0];
         let a = agc(&t);
         for i in 0..5 {

@@ -476,7 +476,7 @@ fn urban_street(c: &mut Ctx) {
     });
     c.row_of((6.0, 12.0), |c, x| {
         let i = c.inst();
-        o::pole(&mut c.mesh, Vec3::new(x, -7.6, 0.12), 3.5, 0.07, i);
+        o::pole(&mut c.mesh, Vec3::new(x, -7.6, 0.12), 3.5, 0.07, ids::METAL_POLE, i);
     });
     c.row_of((5.0, 10.0), |c, x| {
         let i = c.inst();
@@ -628,7 +628,8 @@ fn campus(c: &mut Ctx) {
             return;
         }
         let i = c.inst();
-        o::pole(&mut c.mesh, Vec3::new(x, 16.5, 0.0), 4.0, 0.35, i);
+        // a campus colonnade's columns: concrete
+        o::pole(&mut c.mesh, Vec3::new(x, 16.5, 0.0), 4.0, 0.35, ids::CONCRETE, i);
     });
     c.row_of((15.0, 25.0), |c, x| {
         let i = c.inst();
@@ -839,7 +840,8 @@ fn rural(c: &mut Ctx) {
     c.row_of((20.0, 30.0), |c, x| {
         let i = c.inst();
         let g = c.ground(x, -4.8);
-        o::pole(&mut c.mesh, g, 7.0, 0.12, i);
+        // a rural utility pole: wood
+        o::pole(&mut c.mesh, g, 7.0, 0.12, ids::WOOD, i);
     });
     let i = c.inst();
     // off the farmer's walk at y 6

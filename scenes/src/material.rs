@@ -108,6 +108,7 @@ pub mod ids {
     pub const HOOD_RUNNING: MaterialId = 24;
     pub const TYRE_RUNNING: MaterialId = 25;
     pub const EXHAUST_RUNNING: MaterialId = 26;
+    pub const BARE_METAL: MaterialId = 27;
 }
 
 /// ASTM D4956 type III (high-intensity prismatic) white sheeting's minimum
@@ -117,7 +118,7 @@ pub mod ids {
 const SIGN_SHEETING_RETRO_GAIN: f32 = std::f32::consts::PI * 250.0;
 
 /// The material table. Temperatures: [day sun-lit, day shaded, night] in C.
-pub const MATERIALS: [Material; 27] = [
+pub const MATERIALS: [Material; 28] = [
     mat(
         "asphalt",
         [0.08, 0.08, 0.09],
@@ -238,13 +239,19 @@ pub const MATERIALS: [Material; 27] = [
         0.05,
         0.05,
     ),
+    // painted or powder-coated steel (posts, lamp poles, bollards, fences,
+    // bicycle frames, bench legs): the paint is what the cameras see, a
+    // dielectric of n 1.5 with paint's LWIR emissivity (RIG.md 0.92-0.96);
+    // bare metal (emissivity 0.2-0.3) would need a complex refractive index,
+    // which the Fresnel model does not take (n 1.6 with 0.30 mixed the two:
+    // a sunlit post read about 8 K cold)
     mat(
         "metal_pole",
         [0.50, 0.51, 0.52],
         0.4,
-        0.30,
+        0.92,
         [45.0, 32.0, 23.0],
-        1.6,
+        1.5,
         0.35,
         0.60,
     ),
@@ -424,6 +431,21 @@ pub const MATERIALS: [Material; 27] = [
         2.5,
         0.30,
         0.20,
+    ),
+    // bare steel (a motorcycle's fork and bars): emissivity 0.28, as
+    // weathered galvanised or polished steel reads in the LWIR (0.2-0.3);
+    // its polarization is a dielectric's of n 1.6, since the Fresnel model
+    // takes a real index (a metal's specular DoLP is lower, about 0.4 at
+    // 58 deg)
+    mat(
+        "bare_metal",
+        [0.55, 0.56, 0.57],
+        0.2,
+        0.28,
+        [45.0, 32.0, 23.0],
+        1.6,
+        0.55,
+        0.60,
     ),
 ];
 

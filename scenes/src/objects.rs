@@ -189,7 +189,7 @@ pub fn motorcycle(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
         at(base, yaw_rad, Vec3::new(0.65, 0.0, 1.0)),
         Vec3::new(0.08, 0.7, 0.06),
         yaw_rad,
-        s(Class::Motorcycle, ids::METAL_POLE, inst),
+        s(Class::Motorcycle, ids::BARE_METAL, inst),
     );
 }
 
@@ -529,14 +529,22 @@ pub fn running_car_lights(size: CarSize) -> Vec<PointLight> {
     out
 }
 
-/// A column or utility pole (pillar).
-pub fn pole(m: &mut Mesh, base: Vec3, height_m: f32, radius_m: f32, inst: u16) {
+/// A column or pole (pillar) of `material`: a metal post, a concrete
+/// column, a wooden utility pole.
+pub fn pole(
+    m: &mut Mesh,
+    base: Vec3,
+    height_m: f32,
+    radius_m: f32,
+    material: crate::material::MaterialId,
+    inst: u16,
+) {
     m.add_cylinder(
         base - Vec3::Z * 0.1,
         base + Vec3::Z * height_m,
         radius_m,
         8,
-        s(Class::Pillar, ids::METAL_POLE, inst),
+        s(Class::Pillar, material, inst),
     );
 }
 
