@@ -476,7 +476,14 @@ fn urban_street(c: &mut Ctx) {
     });
     c.row_of((6.0, 12.0), |c, x| {
         let i = c.inst();
-        o::pole(&mut c.mesh, Vec3::new(x, -7.6, 0.12), 3.5, 0.07, ids::METAL_POLE, i);
+        o::pole(
+            &mut c.mesh,
+            Vec3::new(x, -7.6, 0.12),
+            3.5,
+            0.07,
+            ids::METAL_POLE,
+            i,
+        );
     });
     c.row_of((5.0, 10.0), |c, x| {
         let i = c.inst();
@@ -629,7 +636,14 @@ fn campus(c: &mut Ctx) {
         }
         let i = c.inst();
         // a campus colonnade's columns: concrete
-        o::pole(&mut c.mesh, Vec3::new(x, 16.5, 0.0), 4.0, 0.35, ids::CONCRETE, i);
+        o::pole(
+            &mut c.mesh,
+            Vec3::new(x, 16.5, 0.0),
+            4.0,
+            0.35,
+            ids::CONCRETE,
+            i,
+        );
     });
     c.row_of((15.0, 25.0), |c, x| {
         let i = c.inst();
