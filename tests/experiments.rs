@@ -225,7 +225,15 @@ fn the_jitter_sweep_shares_the_world_and_reports_vjc_on_and_off() {
         let centre = &on["vjc"]["centre_column"];
         assert_eq!(centre["frames"], 6, "{centre}");
         assert!(centre["mae_px"].as_f64().unwrap() > 0.0, "{centre}");
-        assert_eq!(r["vjc_on"]["vjc_centre_mae_px"], centre["mae_px"]);
+        // (the report writes its figures as f32 decimals)
+        let (reported, scored) = (
+            r["vjc_on"]["vjc_centre_mae_px"].as_f64().unwrap(),
+            centre["mae_px"].as_f64().unwrap(),
+        );
+        assert!(
+            (reported - scored).abs() < 1e-6 * scored.max(1.0),
+            "{reported} vs {scored}"
+        );
         assert!(
             header.contains(&"pal_erp_row_shift_px"),
             "vjc.csv has the centre column: {header:?}"

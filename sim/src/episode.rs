@@ -321,10 +321,11 @@ mod tests {
 
     #[test]
     fn trots_40_s_on_every_scene_type_inside_the_rig_bands_and_clear_of_actors() {
-        // measured (scene seed 1, the trunk with the mast's inertia tensor):
-        // roll RMS 0.74-0.94 deg, pitch RMS 0.45-0.87 deg, heave amplitude
-        // 0.54-0.71 cm, yaw RMS 0.49-0.61 deg (with the bare trunk's inertia:
-        // roll 0.72-0.99, pitch 0.44-0.92)
+        // measured with the trot's sway (scene seed 1; campus): roll RMS
+        // 1.39 deg, pitch RMS 1.02, yaw RMS 0.64, heave amplitude 0.80 cm;
+        // at f roll 1.71 and yaw 0.74 deg, at 2f pitch 1.08 deg and the bob
+        // 0.69 cm (20 s on campus, urban street, forest: roll 1.71-1.81,
+        // pitch 1.07-1.11, yaw 0.71-0.82, bob 0.69-0.79)
         for t in SceneType::ALL {
             let scene = Scene::generate(t, Lighting::Day, 1).unwrap();
             let cfg = EpisodeConfig::default();

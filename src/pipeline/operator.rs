@@ -22,6 +22,8 @@ pub const OPERATOR_SIDE_M: f32 = 0.35;
 pub const OPERATOR_INSTANCE: u16 = 60_000;
 /// His top walking speed (m/s: a brisk walk, above the robot's 1.5).
 pub const OPERATOR_MAX_SPEED_MPS: f32 = 2.0;
+/// His fastest turn (rad/s: half a turn in a second).
+pub const OPERATOR_TURN_RATE_RADPS: f32 = std::f32::consts::PI;
 /// His radius (m): half his shoulders' width and some room.
 pub const OPERATOR_RADIUS_M: f32 = 0.3;
 /// The robot's footprint about its base, half length and half width (m:
@@ -92,13 +94,28 @@ pub fn operator_keys(scene: &Scene, episode: &Episode) -> Vec<(f64, Vec2, f32)> 
                 let max = OPERATOR_MAX_SPEED_MPS * dt as f32;
                 let step = to.clamp_length_max(max);
                 let next = clear_of_robot(at + step, p, fwd, (lo, hi));
-                if step.length() > 0.2 * max {
-                    yaw = step.y.atan2(step.x);
+                // he faces the robot's way while behind it, else where he
+                // walks (standing, he keeps his heading), turning at most
+                // OPERATOR_TURN_RATE_RADPS
+                let behind = (next - p).dot(fwd) < -(ROBOT_HALF_EXTENT_M.x + OPERATOR_RADIUS_M);
+                let want = match (behind, step.length() > 0.001) {
+                    (true, _) => Some(fwd.y.atan2(fwd.x)),
+                    (false, true) => Some(step.y.atan2(step.x)),
+                    (false, false) => None,
+                };
+                if let Some(w) = want {
+                    let turn = (w - yaw + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU)
+                        - std::f32::consts::PI;
+                    let most = OPERATOR_TURN_RATE_RADPS * dt as f32;
+                    yaw += turn.clamp(-most, most);
                 }
                 at = next;
             }
         }
-        keys.push((t, at, yaw));
+        // (the last key is the trace's end, once)
+        if keys.last().is_none_or(|k: &(f64, Vec2, f32)| t > k.0) {
+            keys.push((t, at, yaw));
+        }
     }
     keys
 }
@@ -146,21 +163,25 @@ mod tests {
         // 70 s at 1 m/s on the 60 m route: there, a 3 s turn in place, and
         // back (the rigid place swung him 1.8 m to the side at mid-turn,
         // into parked cars in 4 of 8 residential seeds)
-        for (t, seed) in [
-            (SceneType::Residential, 3),
-            (SceneType::Residential, 8),
-            (SceneType::UrbanStreet, 1),
-            (SceneType::Campus, 2),
+        // (and at 0.35 m/s, where a step of his fell under the old heading
+        // threshold: he followed facing away after the turn)
+        for (t, seed, speed_mps, duration_s) in [
+            (SceneType::Residential, 3, 1.0, 70.0),
+            (SceneType::Residential, 8, 1.0, 70.0),
+            (SceneType::UrbanStreet, 1, 1.0, 70.0),
+            (SceneType::Campus, 2, 1.0, 70.0),
+            (SceneType::Campus, 2, 0.35, 185.0),
         ] {
             let scene = Scene::generate(t, Lighting::Day, seed).unwrap();
             let cfg = EpisodeConfig {
-                duration_s: 70.0,
+                duration_s,
+                speed_mps,
                 ..Default::default()
             };
             let ep = Episode::simulate(&scene, &cfg, 1, 0).unwrap();
             let keys = operator_keys(&scene, &ep);
             let (lo, hi) = corridor_band(&scene);
-            let mut behind = 0;
+            let (mut behind, mut behind_for) = (0, 0);
             for (k, &(time, at, _)) in keys.iter().enumerate() {
                 assert!(
                     (lo - 1e-4..=hi + 1e-4).contains(&at.y),
@@ -176,7 +197,22 @@ mod tests {
                     "{t:?}: in the robot's footprint at {time} s"
                 );
                 behind += usize::from(d.dot(fwd) < -1.0);
+                // facing the robot's way once behind it a second (half a
+                // turn takes him one)
+                behind_for = if d.dot(fwd) < -1.0 { behind_for + 1 } else { 0 };
+                let yaw = keys[k].2;
+                if behind_for > 10 {
+                    let facing = Vec2::new(yaw.cos(), yaw.sin()).dot(fwd);
+                    assert!(facing > 0.0, "{t:?}: facing away at {time} s");
+                }
                 if k > 0 {
+                    let turn = (yaw - keys[k - 1].2 + std::f32::consts::PI)
+                        .rem_euclid(std::f32::consts::TAU)
+                        - std::f32::consts::PI;
+                    assert!(
+                        turn.abs() <= OPERATOR_TURN_RATE_RADPS * 0.1 + 1e-4,
+                        "{t:?}: turned {turn} rad in a key at {time} s"
+                    );
                     let v = (at - keys[k - 1].1).length() / (time - keys[k - 1].0) as f32;
                     assert!(
                         v <= 2.5, // his own 2 m/s and the robot's nudges as it passes

@@ -241,12 +241,15 @@ def main(root, want_grid_frame=None):
                 fail(f"only {len(pts)} LiDAR points")
             if pts[:, 4].min() < -0.1001 or pts[:, 4].max() > 0:
                 fail("dt outside [-0.1, 0]")
-            # the robot's own body is not in the sweep: the Go2 (0.70 x 0.31 x
-            # 0.40 m) lies within 0.8 m of the LiDAR on its back, and the
-            # lowest beam (-7 deg) meets the ground metres away
-            near = np.linalg.norm(pts[:, :3], axis=1).min()
-            if near < 0.8:
-                fail(f"a LiDAR point {near:.2f} m from the sensor: the robot's own body?")
+            # the robot's own body is not in the sweep: no point inside the
+            # Go2's box under the LiDAR on its back (0.70 x 0.31 m and its
+            # legs, turned with the mount; the operator passing it keeps out)
+            yaw = np.radians(meta.get("lidar_mount_yaw_deg", 0.0))
+            bx = np.cos(yaw) * pts[:, 0] - np.sin(yaw) * pts[:, 1]
+            by = np.sin(yaw) * pts[:, 0] + np.cos(yaw) * pts[:, 1]
+            inside = (np.abs(bx) < 0.4) & (np.abs(by) < 0.2) & (pts[:, 2] > -0.6) & (pts[:, 2] < 0.05)
+            if inside.any():
+                fail(f"{inside.sum()} LiDAR points inside the robot's own body")
             if info["frame_idx"] == 0:
                 # frame 0's points can be motion-corrected: the IMU and the
                 # trace begin before its first point (frame time 0 + dt)

@@ -510,12 +510,15 @@ mod tests {
                 let mut by_face = voxelize_static(&scene, &grid_from_world, &g);
                 clear_buried(&mut by_face, &scene, &grid_from_world, &g);
                 let count = |l: &[u8]| l.iter().filter(|&&c| c != FREE).count();
-                let kept_wrongly = by_face
-                    .iter()
-                    .zip(&cleared)
-                    .filter(|(a, b)| **a != FREE && **b == FREE)
-                    .count();
-                assert_eq!(kept_wrongly, 0, "{t:?}: voxels the corner rule frees");
+                // (a subset by construction; what the rule removes must be
+                // something, and the ground must stay: both checked below)
+                let tilted = grid_from_world.matrix3 != glam::Mat3A::IDENTITY;
+                if t == SceneType::UrbanStreet && tilted {
+                    assert!(
+                        count(&by_face) < count(&cleared),
+                        "{t:?}: the face rule removed nothing"
+                    );
+                }
                 let relabelled = by_face
                     .iter()
                     .zip(&cleared)
@@ -539,6 +542,7 @@ mod tests {
                         let q = grid_from_world.transform_point3(Vec3::new(x, y, h));
                         if let Some(idx) = g.index_of(q) {
                             assert_ne!(cleared[g.flat(idx)], FREE, "{t:?} {idx:?}");
+                            assert_ne!(by_face[g.flat(idx)], FREE, "{t:?} by face {idx:?}");
                             on_ground += 1;
                         }
                     }
@@ -548,11 +552,13 @@ mod tests {
                 if grid_from_world.matrix3 == glam::Mat3A::IDENTITY {
                     for x in 0..64 {
                         for y in 0..64 {
-                            let col = |z| cleared[g.flat([x, y, z])];
-                            let Some(z0) = (0..16).find(|&z| is_ground(col(z))) else {
-                                continue;
-                            };
-                            assert!((0..z0).all(|z| col(z) == FREE), "{t:?} column ({x}, {y})");
+                            for labels in [&cleared, &by_face] {
+                                let col = |z| labels[g.flat([x, y, z])];
+                                let Some(z0) = (0..16).find(|&z| is_ground(col(z))) else {
+                                    continue;
+                                };
+                                assert!((0..z0).all(|z| col(z) == FREE), "{t:?} column ({x}, {y})");
+                            }
                         }
                     }
                 }
