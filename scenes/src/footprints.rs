@@ -22,6 +22,8 @@ const CELL_M: f32 = 0.5;
 #[derive(Debug, Default)]
 pub struct Footprints {
     cells: HashSet<(i32, i32)>,
+    /// The cells under buildings alone, which a canopy may not reach over.
+    building_cells: HashSet<(i32, i32)>,
     /// Triangles of the mesh already marked.
     scanned: usize,
 }
@@ -40,9 +42,13 @@ impl Footprints {
             }
             let [a, b, c] = mesh.triangle_m(i);
             let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
+            let building = s.class == crate::class::Class::Building;
             for gx in cell_of(lo.x)..=cell_of(hi.x) {
                 for gy in cell_of(lo.y)..=cell_of(hi.y) {
                     self.cells.insert((gx, gy));
+                    if building {
+                        self.building_cells.insert((gx, gy));
+                    }
                 }
             }
         }
@@ -53,10 +59,23 @@ impl Footprints {
     /// of the square of half side `r_m` around (x, y).
     pub fn free(&mut self, mesh: &Mesh, x: f32, y: f32, r_m: f32) -> bool {
         self.update(mesh);
-        (cell_of(x - r_m)..=cell_of(x + r_m)).all(|gx| {
-            (cell_of(y - r_m)..=cell_of(y + r_m)).all(|gy| !self.cells.contains(&(gx, gy)))
-        })
+        square_clear(&self.cells, x, y, r_m)
     }
+
+    /// True when no building of `mesh` covers a cell of the square of half
+    /// side `r_m` around (x, y): where a canopy of that radius may spread (a
+    /// tree's canopy went 1.7-1.9 m into walls and roofs, and the labels gave
+    /// the building's inside vegetation voxels).
+    pub fn clear_of_buildings(&mut self, mesh: &Mesh, x: f32, y: f32, r_m: f32) -> bool {
+        self.update(mesh);
+        square_clear(&self.building_cells, x, y, r_m)
+    }
+}
+
+/// True when `cells` holds no cell of the square of half side `r_m` around (x, y).
+fn square_clear(cells: &HashSet<(i32, i32)>, x: f32, y: f32, r_m: f32) -> bool {
+    (cell_of(x - r_m)..=cell_of(x + r_m))
+        .all(|gx| (cell_of(y - r_m)..=cell_of(y + r_m)).all(|gy| !cells.contains(&(gx, gy))))
 }
 
 /// True when (x, y) lies further than `r_m` plus each actor's half width

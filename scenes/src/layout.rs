@@ -280,13 +280,19 @@ impl Ctx<'_> {
             tries += 1;
             let x = self.rand_x();
             let y = self.rng.random_range(y_range.0..y_range.1);
-            // a trunk is 0.3 m in radius at most: 0.2 m to spare
-            if !self.open_spot(x, y, 3.2, 0.5) {
+            let shape = o::TreeShape::draw(self.rng);
+            // a trunk is 0.3 m in radius at most: 0.2 m to spare; the
+            // canopy may reach over anything but a building
+            if !self.open_spot(x, y, 3.2, 0.5)
+                || !self
+                    .footprints
+                    .clear_of_buildings(&self.mesh, x, y, shape.canopy_r)
+            {
                 continue;
             }
             let g = self.ground(x, y);
             let i = self.inst();
-            o::tree(&mut self.mesh, g, self.rng, i);
+            o::tree(&mut self.mesh, g, shape, i);
             placed += 1;
         }
     }

@@ -251,11 +251,32 @@ pub fn pedestrian(m: &mut Mesh, base: Vec3, yaw_rad: f32, phase: f32, height_m: 
     m.add_ellipsoid(local(0.0, 0.0, 1.62), Vec3::new(0.1, 0.09, 0.12) * k, sf);
 }
 
+/// A tree's size (m): its height, its trunk's radius and its canopy's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TreeShape {
+    pub height: f32,
+    pub trunk_r: f32,
+    pub canopy_r: f32,
+}
+
+impl TreeShape {
+    /// A tree 4.5-9 m tall, its trunk 0.12-0.3 m and its canopy 1.5-3 m in radius.
+    pub fn draw(rng: &mut ChaCha8Rng) -> TreeShape {
+        TreeShape {
+            height: rng.random_range(4.5..9.0f32),
+            trunk_r: rng.random_range(0.12..0.3f32),
+            canopy_r: rng.random_range(1.5..3.0f32),
+        }
+    }
+}
+
 /// A tree: trunk and canopy.
-pub fn tree(m: &mut Mesh, base: Vec3, rng: &mut ChaCha8Rng, inst: u16) {
-    let height = rng.random_range(4.5..9.0f32);
-    let trunk_r = rng.random_range(0.12..0.3f32);
-    let canopy_r = rng.random_range(1.5..3.0f32);
+pub fn tree(m: &mut Mesh, base: Vec3, shape: TreeShape, inst: u16) {
+    let TreeShape {
+        height,
+        trunk_r,
+        canopy_r,
+    } = shape;
     let trunk_top = base + Vec3::Z * (height - canopy_r * 0.8);
     m.add_cylinder(
         base - Vec3::Z * 0.2,

@@ -189,3 +189,50 @@ fn campus_cars_and_cyclists_are_on_the_road() {
         }
     }
 }
+
+#[test]
+fn no_canopy_reaches_into_a_building() {
+    // the boxes of the buildings' walls (per instance and material, roofs
+    // aside: their bounds hold the air above the slope), shrunk by 5 cm;
+    // a canopy's vertex inside one is foliage inside a building (it went
+    // 1.7-1.9 m into walls on the campus and in the residential streets)
+    use kennel_scenes::Class;
+    for t in SceneType::ALL {
+        for seed in 0..5 {
+            let scene = Scene::generate(t, Lighting::Day, seed).unwrap();
+            let m = &scene.mesh;
+            let mut walls: HashMap<(u16, u16), (Vec3, Vec3)> = HashMap::new();
+            for i in 0..m.triangles.len() {
+                let s = m.surfaces[i];
+                if s.class != Class::Building || s.material == ids::ROOF_TILE {
+                    continue;
+                }
+                let e = walls
+                    .entry((s.instance, s.material))
+                    .or_insert((Vec3::MAX, Vec3::MIN));
+                for p in m.triangle_m(i) {
+                    (e.0, e.1) = (e.0.min(p), e.1.max(p));
+                }
+            }
+            let boxes: Vec<(Vec3, Vec3)> = walls
+                .values()
+                .map(|&(lo, hi)| (lo + Vec3::splat(0.05), hi - Vec3::splat(0.05)))
+                .collect();
+            let mut inside = 0;
+            for i in 0..m.triangles.len() {
+                if m.surfaces[i].material != ids::FOLIAGE
+                    || m.surfaces[i].class != Class::Vegetation
+                {
+                    continue;
+                }
+                for p in m.triangle_m(i) {
+                    inside += boxes
+                        .iter()
+                        .filter(|(lo, hi)| p.cmpgt(*lo).all() && p.cmplt(*hi).all())
+                        .count();
+                }
+            }
+            assert_eq!(inside, 0, "{t:?} seed {seed}: foliage inside buildings");
+        }
+    }
+}
