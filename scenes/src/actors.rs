@@ -270,8 +270,18 @@ pub fn driving_car(
     )
 }
 
-/// A car that drives along its lane from `lane_start` (starting `delay_s` after
-/// t = 0), pulls over into the kerbside spot `spot` and parks there (engine still warm, lights left on).
+/// A car's braking and (from a standstill) pulling away when it parks
+/// (m/s^2: gentle, a third of a g).
+const PARKING_ACCEL_MPS2: f32 = 2.5;
+
+/// A car that drives along its lane from `lane_start` (standing there until
+/// `delay_s`, then pulling away; at speed from the start without a delay,
+/// as one entering the scene) and parks in `spot`: the lane up to 6 m
+/// before the spot, then an S-curve into it, its heading the path's, braking
+/// at [`PARKING_ACCEL_MPS2`] to stop in the spot, where it stays (engine
+/// still warm, lights left on). Keyed every 0.1 s. (Its
+/// keys were five: the speed jumped from 6 to 3 m/s and from 3 to 0 between
+/// two frames, and it slid sideways into the spot.)
 pub fn parking_car(
     instance: u16,
     lane_start: Vec2,
@@ -283,19 +293,64 @@ pub fn parking_car(
     let mut m = Mesh::default();
     objects::running_car(&mut m, Vec3::ZERO, 0.0, size, instance);
     let approach = Vec2::new(spot.x - 6.0, lane_start.y);
-    let t1 = delay_s as f64 + lane_start.distance(approach) as f64 / speed_mps as f64;
-    let t2 = t1 + 6.0f64.hypot((spot.y - lane_start.y) as f64) / (0.5 * speed_mps as f64);
-    let keys = vec![
-        (0.0, lane_start.extend(0.0), 0.0),
-        (delay_s as f64, lane_start.extend(0.0), 0.0),
-        (t1, approach.extend(0.0), 0.0),
-        (
-            t1 + 0.5 * (t2 - t1),
-            ((approach + spot) * 0.5).extend(0.0),
-            (spot.y - approach.y).atan2(6.0) * 0.8,
-        ),
-        (t2, spot.extend(0.0), 0.0),
-    ];
+    // the path by arc length: the lane, then a Hermite S-curve (both ends
+    // along +x) sampled finely
+    let curve = |u: f32| {
+        let (h00, h10) = (
+            2.0 * u.powi(3) - 3.0 * u * u + 1.0,
+            u.powi(3) - 2.0 * u * u + u,
+        );
+        let (h01, h11) = (-2.0 * u.powi(3) + 3.0 * u * u, u.powi(3) - u * u);
+        let t = Vec2::new(6.0, 0.0);
+        approach * h00 + t * h10 + spot * h01 + t * h11
+    };
+    let mut path: Vec<(f32, Vec2)> =
+        vec![(0.0, lane_start), (lane_start.distance(approach), approach)];
+    for k in 1..=200 {
+        let (s0, p0) = *path.last().unwrap();
+        let p = curve(k as f32 / 200.0);
+        path.push((s0 + p0.distance(p), p));
+    }
+    let total = path.last().unwrap().0;
+    let at = |s: f32| {
+        let k = path.partition_point(|q| q.0 <= s).clamp(1, path.len() - 1);
+        let ((s0, a), (s1, b)) = (path[k - 1], path[k]);
+        let f = ((s - s0) / (s1 - s0).max(1e-6)).clamp(0.0, 1.0);
+        (a.lerp(b, f), (b - a).normalize_or(Vec2::X))
+    };
+    // distance along the path at time t after the delay: from rest (with a
+    // delay) or at speed, cruising, braking to stop at its end
+    let (v, a) = (speed_mps, PARKING_ACCEL_MPS2);
+    let from_rest = delay_s > 0.0;
+    let (t_up, s_up) = if from_rest {
+        (v / a, 0.5 * v * v / a)
+    } else {
+        (0.0, 0.0)
+    };
+    let s_brake = 0.5 * v * v / a;
+    let t_cruise = ((total - s_up - s_brake) / v).max(0.0);
+    let t_stop = t_up + t_cruise + v / a;
+    let along = |t: f32| {
+        let t = t.clamp(0.0, t_stop);
+        if t < t_up {
+            0.5 * a * t * t
+        } else if t < t_up + t_cruise {
+            s_up + v * (t - t_up)
+        } else {
+            let tb = t - t_up - t_cruise;
+            (s_up + v * t_cruise + v * tb - 0.5 * a * tb * tb).min(total)
+        }
+    };
+    let mut keys = Vec::new();
+    if from_rest {
+        keys.push((0.0, lane_start.extend(0.0), 0.0));
+    }
+    let n = (t_stop / 0.1).ceil() as usize;
+    for k in 0..=n {
+        let t = (k as f32 * 0.1).min(t_stop);
+        let (p, dir) = at(along(t));
+        keys.push((delay_s as f64 + t as f64, p.extend(0.0), dir.y.atan2(dir.x)));
+    }
     Actor::new("car", vec![m], 1.0, Trajectory::Keys(keys))
 }
 
@@ -418,17 +473,43 @@ mod tests {
         let flat = |_: f32, _: f32| 0.0;
         let pos = |t: f64| Vec3::from(c.placement(t, &flat).0.translation);
         assert_eq!(pos(1.0), Vec3::new(-48.0, -1.6, 0.0));
+        // pulling away at 2.5 m/s^2: 7.2 m to reach 6 m/s, then at speed
         assert!(
-            pos(5.0).x > -48.0 + 6.0 * 2.9 && (pos(5.0).y + 1.6).abs() < 1e-5,
+            pos(5.0).x > -48.0 + 10.0 && (pos(5.0).y + 1.6).abs() < 1e-5,
             "{}",
             pos(5.0)
         );
         let parked = pos(30.0);
         assert!(
-            (parked - Vec3::new(30.0, -2.9, 0.0)).length() < 1e-5,
+            (parked - Vec3::new(30.0, -2.9, 0.0)).length() < 1e-3,
             "{parked}"
         );
         assert_eq!(pos(39.0), parked);
+        // no jump in speed (2.5 m/s^2: 0.25 m/s a frame, and the keys'
+        // interpolation), heading along the motion (no sliding sideways)
+        let Trajectory::Keys(keys) = &c.trajectory else {
+            panic!("keys");
+        };
+        let speeds: Vec<f32> = keys
+            .windows(2)
+            .filter(|w| w[1].0 > w[0].0 + 1e-6)
+            .map(|w| (w[1].1 - w[0].1).length() / (w[1].0 - w[0].0) as f32)
+            .collect();
+        for w in speeds.windows(2).skip(1) {
+            assert!((w[1] - w[0]).abs() < 0.35, "{speeds:?}");
+        }
+        for w in keys.windows(2) {
+            let d = (w[1].1 - w[0].1).truncate();
+            if d.length() > 0.05 {
+                let slip = (d.y.atan2(d.x) - w[1].2).abs();
+                assert!(
+                    slip.to_degrees() < 5.0,
+                    "slip {} deg at {} s",
+                    slip.to_degrees(),
+                    w[1].0
+                );
+            }
+        }
     }
 
     #[test]
