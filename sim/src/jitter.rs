@@ -139,18 +139,7 @@ impl JitterSources {
     /// The trot's sway at gait phase `cycle` (cycles): roll, pitch and yaw
     /// (rad, body frame) and the bob (m), scaled by `s`.
     pub fn sway(&self, cycle: f64) -> (Vec3, f32) {
-        let [roll, pitch, yaw, heave] = SWAY_AMPLITUDE;
-        let w = std::f64::consts::TAU * cycle;
-        let at = |k: f64, phase: f32| (k * w + phase as f64).sin() as f32;
-        let [p_pitch, p_yaw, p_heave] = SWAY_PHASE_RAD;
-        (
-            Vec3::new(
-                roll * at(1.0, 0.0),
-                pitch * at(2.0, p_pitch),
-                yaw * at(1.0, p_yaw),
-            ) * self.sway_scale(),
-            heave * at(2.0, p_heave) * self.sway_scale(),
-        )
+        self.sway_terms(cycle, |_, x| x.sin() as f32)
     }
 
     /// The sway's share of the scale: `s` up to [`SWAY_SCALE_MAX`], then
@@ -163,18 +152,25 @@ impl JitterSources {
     /// The rates of [`JitterSources::sway`] for a gait at `gait_hz`: roll,
     /// pitch and yaw (rad/s) and the bob (m/s).
     pub fn sway_rate(&self, cycle: f64, gait_hz: f32) -> (Vec3, f32) {
-        let [roll, pitch, yaw, heave] = SWAY_AMPLITUDE;
-        let w = std::f64::consts::TAU * cycle;
         let omega = std::f32::consts::TAU * gait_hz;
-        let at = |k: f64, phase: f32| k as f32 * omega * (k * w + phase as f64).cos() as f32;
+        self.sway_terms(cycle, |k, x| k as f32 * omega * x.cos() as f32)
+    }
+
+    /// The sway's four terms, each its amplitude times `wave(k, x)` of its
+    /// harmonic k (1 at f, 2 at 2f) and phase x = k 2 pi cycle + its phase.
+    fn sway_terms(&self, cycle: f64, wave: impl Fn(f64, f64) -> f32) -> (Vec3, f32) {
+        let [roll, pitch, yaw, heave] = SWAY_AMPLITUDE;
         let [p_pitch, p_yaw, p_heave] = SWAY_PHASE_RAD;
+        let w = std::f64::consts::TAU * cycle;
+        let at = |k: f64, phase: f32| wave(k, k * w + phase as f64);
+        let s = self.sway_scale();
         (
             Vec3::new(
                 roll * at(1.0, 0.0),
                 pitch * at(2.0, p_pitch),
                 yaw * at(1.0, p_yaw),
-            ) * self.sway_scale(),
-            heave * at(2.0, p_heave) * self.sway_scale(),
+            ) * s,
+            heave * at(2.0, p_heave) * s,
         )
     }
 

@@ -124,24 +124,25 @@ mod tests {
         }
     }
 
+    /// `n` samples at 1 kHz of the jitter `at(w)`, w = 2 pi f t.
+    fn trace_of(n: usize, f: f64, at: impl Fn(f64) -> JitterOffsets) -> Vec<PoseSample> {
+        (0..n)
+            .map(|k| {
+                let t = k as f64 / 1000.0;
+                sample(t, at(std::f64::consts::TAU * f * t))
+            })
+            .collect()
+    }
+
     #[test]
     fn a_sinusoid_has_rms_a_over_root_two_and_its_amplitude() {
         // roll 2 deg at f = 2 Hz, heave 1 cm at 2f, sampled at 1 kHz for 10 s
         let f = 2.0f64;
-        let trace: Vec<PoseSample> = (0..10_000)
-            .map(|k| {
-                let t = k as f64 / 1000.0;
-                let w = std::f64::consts::TAU * f * t;
-                sample(
-                    t,
-                    JitterOffsets {
-                        roll_rad: (2.0f64.to_radians() * w.sin()) as f32,
-                        heave_m: (0.01 * (2.0 * w).sin() + 0.002) as f32,
-                        ..Default::default()
-                    },
-                )
-            })
-            .collect();
+        let trace = trace_of(10_000, f, |w| JitterOffsets {
+            roll_rad: (2.0f64.to_radians() * w.sin()) as f32,
+            heave_m: (0.01 * (2.0 * w).sin() + 0.002) as f32,
+            ..Default::default()
+        });
         let m = BodyMotion::of(&trace, f as f32);
         assert!(
             (m.roll_rms_deg - 2.0 / 2f32.sqrt()).abs() < 1e-3,
@@ -166,22 +167,12 @@ mod tests {
     fn a_slow_sway_and_the_other_frequency_are_not_the_gaits() {
         // roll: 3 deg at f / 5 plus 0.5 deg at f; pitch 1 deg at f (not 2f)
         let f = 2.3f64;
-        let trace: Vec<PoseSample> = (0..40_000)
-            .map(|k| {
-                let t = k as f64 / 1000.0;
-                let w = std::f64::consts::TAU * f * t;
-                sample(
-                    t,
-                    JitterOffsets {
-                        roll_rad: (3f64.to_radians() * (w / 5.0).sin()
-                            + 0.5f64.to_radians() * (w + 0.3).sin())
-                            as f32,
-                        pitch_rad: (1f64.to_radians() * w.cos()) as f32,
-                        ..Default::default()
-                    },
-                )
-            })
-            .collect();
+        let trace = trace_of(40_000, f, |w| JitterOffsets {
+            roll_rad: (3f64.to_radians() * (w / 5.0).sin() + 0.5f64.to_radians() * (w + 0.3).sin())
+                as f32,
+            pitch_rad: (1f64.to_radians() * w.cos()) as f32,
+            ..Default::default()
+        });
         let m = BodyMotion::of(&trace, f as f32);
         // over whole cycles a slow component leaks a little (its period is
         // not a whole number of them): within 0.05 deg
