@@ -207,7 +207,9 @@ pub fn calib_matches_config(out: &Path, cfg: &Config) -> Vec<String> {
     problems
 }
 
-/// dataset.json: the contents FORMAT.md names, agreeing with config.toml.
+/// dataset.json: the contents FORMAT.md names, each value as config.toml
+/// gives it (seed, config, classes, grid, sensors, sequences and splits,
+/// the LiDAR's mount: train and eval read them there).
 fn check_dataset_json(cfg: &Config, text: &str) -> Result<(), String> {
     let v: Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
     for key in [
@@ -227,68 +229,6 @@ fn check_dataset_json(cfg: &Config, text: &str) -> Result<(), String> {
     if !v["kennel_version"].is_string() {
         return Err("kennel_version is not a string".into());
     }
-    if v["seed"].as_u64() != Some(cfg.dataset.seed) {
-        return Err(format!(
-            "seed {} but config.toml has {}",
-            v["seed"], cfg.dataset.seed
-        ));
-    }
-    // both sides tidied: dataset.json files written before the f32 values
-    // were tidied hold them widened, and compare equal too
-    let mut cfg_json = serde_json::to_value(cfg).map_err(|e| e.to_string())?;
-    super::json_numbers::tidy_f32(&mut cfg_json);
-    let mut written = v["config"].clone();
-    super::json_numbers::tidy_f32(&mut written);
-    if written != cfg_json {
-        return Err("config differs from config.toml".into());
-    }
-    if v["grid_frame"] != cfg_json["dataset"]["grid_frame"] {
-        return Err(format!(
-            "grid_frame {} but config.toml has {}",
-            v["grid_frame"], cfg_json["dataset"]["grid_frame"]
-        ));
-    }
-    // the class table: 0 free, 1..12, 255 ignore, each with a name and an RGB
-    let ids: Vec<Option<u64>> = v["classes"]
-        .as_array()
-        .map(|a| a.iter().map(|c| c["id"].as_u64()).collect())
-        .unwrap_or_default();
-    let want_ids: Vec<Option<u64>> = (0..=12).chain([255]).map(Some).collect();
-    if ids != want_ids {
-        return Err(format!("class ids {ids:?}, expected 0..=12 and 255"));
-    }
-    let named =
-        v["classes"].as_array().into_iter().flatten().all(|c| {
-            c["name"].is_string() && c["rgb"].as_array().is_some_and(|rgb| rgb.len() == 3)
-        });
-    if !named {
-        return Err("a class lacks its name or its RGB".into());
-    }
-    let g = &v["grid"];
-    if g["dims"] != serde_json::json!([64, 64, 16])
-        || !g["voxel_m"]
-            .as_f64()
-            .is_some_and(|m| (m - 0.4).abs() < 1e-6)
-    {
-        return Err(format!("grid {g}, expected 64 x 64 x 16 voxels of 0.4 m"));
-    }
-    for s in ["pal", "thermal", "polar", "lidar"] {
-        if !v["sensors"][s].is_object() {
-            return Err(format!("sensors.{s} missing"));
-        }
-    }
-    let names: Vec<Option<&str>> = v["sequences"]
-        .as_array()
-        .map(|a| a.iter().map(|s| s["name"].as_str()).collect())
-        .unwrap_or_default();
-    let want: Vec<String> = (0..cfg.dataset.sequences)
-        .map(|i| cfg.sequence_name(i))
-        .collect();
-    if names != want.iter().map(|s| Some(s.as_str())).collect::<Vec<_>>() {
-        return Err(format!("sequences {names:?}, expected {want:?}"));
-    }
-    // every other value as the config gives it (splits, frames, lighting,
-    // the PAL's format, the mount: train and eval read them from here)
     let differ = super::dataset_json::differences_from_config(cfg, &v);
     if let Some(first) = differ.first() {
         return Err(format!(
