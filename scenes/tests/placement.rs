@@ -19,11 +19,20 @@ use std::collections::HashMap;
 /// Per (instance, material) of the static mesh, the bounds of its triangles
 /// (stuff and foliage left out).
 fn part_bounds(scene: &Scene) -> Vec<((u16, u16), Vec3, Vec3)> {
+    bounds_where(scene, |s| s.instance != 0 && s.material != ids::FOLIAGE)
+}
+
+/// Per (instance, material) of the static mesh, the bounds of the triangles
+/// whose surface `keep` takes.
+fn bounds_where(
+    scene: &Scene,
+    keep: impl Fn(kennel_scenes::mesh::Surface) -> bool,
+) -> Vec<((u16, u16), Vec3, Vec3)> {
     let m = &scene.mesh;
     let mut parts: HashMap<(u16, u16), (Vec3, Vec3)> = HashMap::new();
     for i in 0..m.triangles.len() {
         let s = m.surfaces[i];
-        if s.instance == 0 || s.material == ids::FOLIAGE {
+        if !keep(s) {
             continue;
         }
         let e = parts
@@ -201,22 +210,12 @@ fn no_canopy_reaches_into_a_building() {
         for seed in 0..5 {
             let scene = Scene::generate(t, Lighting::Day, seed).unwrap();
             let m = &scene.mesh;
-            let mut walls: HashMap<(u16, u16), (Vec3, Vec3)> = HashMap::new();
-            for i in 0..m.triangles.len() {
-                let s = m.surfaces[i];
-                if s.class != Class::Building || s.material == ids::ROOF_TILE {
-                    continue;
-                }
-                let e = walls
-                    .entry((s.instance, s.material))
-                    .or_insert((Vec3::MAX, Vec3::MIN));
-                for p in m.triangle_m(i) {
-                    (e.0, e.1) = (e.0.min(p), e.1.max(p));
-                }
-            }
+            let walls = bounds_where(&scene, |s| {
+                s.class == Class::Building && s.material != ids::ROOF_TILE
+            });
             let boxes: Vec<(Vec3, Vec3)> = walls
-                .values()
-                .map(|&(lo, hi)| (lo + Vec3::splat(0.05), hi - Vec3::splat(0.05)))
+                .iter()
+                .map(|&(_, lo, hi)| (lo + Vec3::splat(0.05), hi - Vec3::splat(0.05)))
                 .collect();
             let mut inside = 0;
             for i in 0..m.triangles.len() {
