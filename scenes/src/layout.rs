@@ -8,6 +8,7 @@ use crate::lighting::SceneLighting;
 use crate::material::{ids, MaterialId};
 use crate::mesh::{Mesh, Surface};
 use crate::objects as o;
+use crate::on_ground::{bench_on_ground, car_on_ground};
 use crate::scene_type::{Lighting, SceneType};
 use glam::{Vec2, Vec3};
 use rand::Rng;
@@ -765,8 +766,7 @@ fn green_space(c: &mut Ctx) {
     });
     c.row_of((8.0, 14.0), |c, x| {
         let i = c.inst();
-        let g = c.ground(x, 2.6);
-        o::bench(&mut c.mesh, g, 0.0, i);
+        bench_on_ground(&mut c.mesh, Vec2::new(x, 2.6), 0.0, i, &ground_z);
     });
     c.row_of((14.0, 22.0), |c, x| {
         let i = c.inst();
@@ -865,10 +865,10 @@ fn rural(c: &mut Ctx) {
     });
     let i = c.inst();
     // off the farmer's walk at y 6
-    let g = c.ground(12.0, 9.5);
     let paint = car_paint(c.rng);
     let size = o::CarSize::draw(c.rng);
-    o::car(&mut c.mesh, g, 0.4, paint, size, i);
+    let xy = Vec2::new(12.0, 9.5);
+    car_on_ground(&mut c.mesh, xy, 0.4, (paint, size), i, &ground_z);
     let i = c.inst();
     let g = c.ground(-6.0, 5.0);
     o::bin(&mut c.mesh, g, i);
@@ -882,8 +882,7 @@ fn forest(c: &mut Ctx) {
     let ground_z = c.ground_z();
     c.ground_tiles(|_, _| (Class::Terrain, ids::SOIL));
     let i = c.inst();
-    let g = c.ground(5.0, 2.6);
-    o::bench(&mut c.mesh, g, 0.0, i);
+    bench_on_ground(&mut c.mesh, Vec2::new(5.0, 2.6), 0.0, i, &ground_z);
     let i = c.inst();
     let g = c.ground(-15.0, -2.5);
     o::sign(&mut c.mesh, g, 0.0, i);

@@ -24,6 +24,7 @@ pub mod material;
 pub mod mesh;
 pub mod objects;
 pub mod occupancy;
+pub mod on_ground;
 pub mod rng;
 pub mod scene;
 pub mod scene_type;

@@ -145,6 +145,16 @@ impl Mesh {
         self.surfaces.extend_from_slice(&other.surfaces);
     }
 
+    /// Appends all triangles of `other`, given in its own frame, moved into
+    /// this mesh's frame by `to_self`.
+    pub fn append_transformed(&mut self, other: &Mesh, to_self: glam::Affine3A) {
+        let first = self.vertices_m.len();
+        self.append(other);
+        for v in &mut self.vertices_m[first..] {
+            *v = to_self.transform_point3(*v);
+        }
+    }
+
     /// The three corners of triangle `i`.
     pub fn triangle_m(&self, i: usize) -> [Vec3; 3] {
         let t = self.triangles[i];

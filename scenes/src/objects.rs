@@ -51,7 +51,7 @@ impl CarSize {
     }
 
     /// The scale from [`CarSize::MODEL`] along each axis.
-    fn scale(&self) -> Vec3 {
+    pub(crate) fn scale(&self) -> Vec3 {
         Vec3::new(
             self.length_m / CarSize::MODEL.length_m,
             self.width_m / CarSize::MODEL.width_m,
@@ -88,6 +88,11 @@ fn tail_lamps(
     }
 }
 
+/// Where the four wheels touch the ground at [`CarSize::MODEL`] (m, the
+/// car's frame: x forward, y left), scaled with the car's length and width.
+pub(crate) const WHEEL_XY_M: [(f32, f32); 4] =
+    [(1.35, 0.82), (1.35, -0.82), (-1.35, 0.82), (-1.35, -0.82)];
+
 /// A car without lamps: body, cabin with glass, four wheels of material
 /// `tyre`, drawn at [`CarSize::MODEL`] and scaled to `size` along each axis.
 fn car_body(
@@ -112,7 +117,7 @@ fn car_body(
         s(Class::Car, ids::GLASS, inst),
     );
     // the wheels' radius with the height, so they touch the ground
-    for (dx, dy) in [(1.35, 0.82), (1.35, -0.82), (-1.35, 0.82), (-1.35, -0.82)] {
+    for (dx, dy) in WHEEL_XY_M {
         let c = at(base, yaw_rad, Vec3::new(dx, dy, 0.33) * k);
         let axis = Quat::from_rotation_z(yaw_rad) * Vec3::Y * (0.11 * k.y);
         m.add_cylinder(
@@ -425,8 +430,29 @@ pub fn bollard(m: &mut Mesh, base: Vec3, inst: u16) {
     );
 }
 
-/// A bench: seat, back and legs.
+/// A bench: seat, back and legs, on level ground at `base`.
 pub fn bench(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
+    bench_with_legs(m, base, yaw_rad, inst, [base.z; 2]);
+}
+
+/// How far (m) a bench's leg reaches under the ground below it.
+pub(crate) const BENCH_LEG_FOOTING_M: f32 = 0.005;
+/// A bench's legs: at x = -0.8 and +0.8 m of its frame, 0.06 m wide (x)
+/// and 0.4 m deep (y).
+pub(crate) const BENCH_LEG_X_M: [f32; 2] = [-0.8, 0.8];
+pub(crate) const BENCH_LEG_HALF_DEPTH_M: f32 = 0.2;
+pub(crate) const BENCH_LEG_HALF_WIDTH_M: f32 = 0.03;
+
+/// A bench whose seat is 0.45 m above `base` and whose leg at
+/// [`BENCH_LEG_X_M`]`[k]` reaches down from the seat to
+/// [`BENCH_LEG_FOOTING_M`] under the height `ground_z[k]`.
+pub(crate) fn bench_with_legs(
+    m: &mut Mesh,
+    base: Vec3,
+    yaw_rad: f32,
+    inst: u16,
+    ground_z: [f32; 2],
+) {
     let sf = s(Class::Manmade, ids::WOOD, inst);
     m.add_box(
         at(base, yaw_rad, Vec3::new(0.0, 0.0, 0.45)),
@@ -444,10 +470,15 @@ pub fn bench(m: &mut Mesh, base: Vec3, yaw_rad: f32, inst: u16) {
     // would lie in the seat's side planes, two materials on one plane; an
     // upright on each carries the back (from inside the seat to 5 cm below
     // the back's top, thinner than the back: no shared planes either)
-    for dx in [-0.8, 0.8] {
+    for (dx, ground) in BENCH_LEG_X_M.into_iter().zip(ground_z) {
+        let (top, bottom) = (0.445, ground - base.z - BENCH_LEG_FOOTING_M);
         m.add_box(
-            at(base, yaw_rad, Vec3::new(dx, 0.0, 0.22)),
-            Vec3::new(0.06, 0.4, 0.45),
+            at(base, yaw_rad, Vec3::new(dx, 0.0, (top + bottom) * 0.5)),
+            Vec3::new(
+                2.0 * BENCH_LEG_HALF_WIDTH_M,
+                2.0 * BENCH_LEG_HALF_DEPTH_M,
+                top - bottom,
+            ),
             yaw_rad,
             s(Class::Manmade, ids::METAL_POLE, inst),
         );

@@ -235,3 +235,81 @@ fn no_canopy_reaches_into_a_building() {
         }
     }
 }
+
+/// The static mesh's vertices of each instance that has a surface of
+/// `material`, those of that material, grouped into clusters of vertices
+/// within `reach_m` of a cluster's first, seen from above (a car's wheels,
+/// a bench's legs).
+fn clusters_of(scene: &Scene, material: u16, reach_m: f32) -> HashMap<u16, Vec<Vec<Vec3>>> {
+    let m = &scene.mesh;
+    let mut out: HashMap<u16, Vec<Vec<Vec3>>> = HashMap::new();
+    for i in 0..m.triangles.len() {
+        let s = m.surfaces[i];
+        if s.material != material || s.instance == 0 {
+            continue;
+        }
+        let groups = out.entry(s.instance).or_default();
+        for p in m.triangle_m(i) {
+            match groups
+                .iter_mut()
+                .find(|g| g[0].truncate().distance(p.truncate()) < reach_m)
+            {
+                Some(g) => g.push(p),
+                None => groups.push(vec![p]),
+            }
+        }
+    }
+    out
+}
+
+/// On the relief of the rural, forest and green-space scenes, a parked
+/// car's four wheels touch the ground and a bench's legs reach it. Set
+/// level at the ground under their centres, a car's wheels were up to 0.19
+/// m above or in the ground and a forest bench's leg 0.17 m short of it.
+#[test]
+fn parked_cars_and_benches_stand_on_sloping_ground() {
+    let (mut wheels, mut legs) = (0, 0);
+    for t in [SceneType::Rural, SceneType::Forest, SceneType::GreenSpace] {
+        for seed in 0..4 {
+            let scene = Scene::generate(t, Lighting::Day, seed).unwrap();
+            let clearance = |p: &Vec3| p.z - scene.terrain_height_m(p.x, p.y);
+            for (inst, groups) in clusters_of(&scene, ids::TYRE, 0.8) {
+                assert_eq!(groups.len(), 4, "{t:?} seed {seed}: car {inst}");
+                for g in groups {
+                    // the ten-sided tyre's lowest corners are 1.6 cm above
+                    // flat ground; the ground under a tyre slopes against
+                    // the body by up to 0.07 (an edge 2.5 cm in or above)
+                    let low = g.iter().map(clearance).fold(f32::MAX, f32::min);
+                    assert!(
+                        (-0.015..0.045).contains(&low),
+                        "{t:?} seed {seed}: car {inst}'s wheel {low} m"
+                    );
+                    wheels += 1;
+                }
+            }
+            let wood = clusters_of(&scene, ids::WOOD, 2.0);
+            for (inst, groups) in clusters_of(&scene, ids::METAL_POLE, 0.6) {
+                // a bench: wood and metal, the metal its two legs and the
+                // uprights above them
+                if !wood.contains_key(&inst) {
+                    continue;
+                }
+                assert_eq!(groups.len(), 2, "{t:?} seed {seed}: bench {inst}");
+                for g in groups {
+                    let bottom = g.iter().map(|p| p.z).fold(f32::MAX, f32::min);
+                    for p in g.iter().filter(|p| p.z < bottom + 1e-4) {
+                        assert!(
+                            (-0.06..0.0).contains(&clearance(p)),
+                            "{t:?} seed {seed}: bench {inst}'s foot at {p}: {} m",
+                            clearance(p)
+                        );
+                    }
+                    legs += 1;
+                }
+            }
+        }
+    }
+    // (the rural scene has one parked car, the forest one bench, the green
+    // space a row of them)
+    assert!(wheels >= 16 && legs >= 8, "{wheels} wheels, {legs} legs");
+}

@@ -217,10 +217,8 @@ mod tests {
             &|_| Affine3A::IDENTITY,
             1,
         );
-        let mut mask_lidar = vec![0u8; grid.len()];
-        for p in &pts {
-            mark_segment(&mut mask_lidar, &grid, p.world_origin_m, p.world_hit_m);
-        }
+        // the pipeline's LiDAR mask, to the measured points
+        let mask_lidar = crate::pipeline::lidar_mask::lidar_mask(&pts, &Affine3A::IDENTITY, &grid);
         let suite = SensorSuite::new(8, ScanPattern::Synthetic);
         // the polarization camera at the LiDAR origin looking along +x
         let cam =
