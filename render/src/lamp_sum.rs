@@ -140,6 +140,19 @@ pub(crate) fn lamp_light4(px: &PixelLanes, all: &[Lamp], tile: &[u16]) -> [(Vec3
                 Vec4::ZERO,
                 x * x * (splat(3.0) - splat(2.0) * x),
             );
+            // BeamCutoff::factor of the direction's elevation
+            let f = match lamp.light.spot.and_then(|s| s.horizon) {
+                None => f,
+                Some(h) => {
+                    let up = [splat(h.up.x), splat(h.up.y), splat(h.up.z)];
+                    let s = -dot(dir, up);
+                    let x = ((s - splat(h.sin_full)) * splat(h.inverse_span)).min(Vec4::ONE);
+                    let dim = Vec4::ONE
+                        - splat(1.0 - h.above_fraction) * (x * x * (splat(3.0) - splat(2.0) * x));
+                    let g = Vec4::select(s.cmple(splat(h.sin_full)), Vec4::ONE, dim);
+                    Vec4::select(f.cmpgt(Vec4::ZERO), f * g, f)
+                }
+            };
             intensity = intensity.map(|v| v * f);
         }
         let inv_falloff = Vec4::select(r2.cmpgt(splat(0.25)), inv_r * inv_r, splat(4.0));
@@ -186,7 +199,7 @@ pub(crate) fn lamp_light4(px: &PixelLanes, all: &[Lamp], tile: &[u16]) -> [(Vec3
 mod tests {
     use super::*;
     use crate::shadows::lamp_light;
-    use kennel_scenes::lighting::{PointLight, Spot};
+    use kennel_scenes::lighting::{BeamCutoff, PointLight, Spot};
     use kennel_scenes::material::MATERIALS;
     use kennel_scenes::mesh::Surface;
     use kennel_scenes::Class;
@@ -219,10 +232,20 @@ mod tests {
                         Vec3::new(1.0, 0.9, 0.7) * 10f32.powf(rng.random_range(-4.0..1.5));
                     let spot = rng.random_bool(0.4).then(|| {
                         let cos_cutoff = rng.random_range(0.3..0.95);
+                        let horizon = rng.random_bool(0.5).then(|| {
+                            let cut = rng.random_range(-0.3..0.3f32);
+                            BeamCutoff::new(
+                                unit(&mut rng),
+                                cut - rng.random_range(0.005..0.05),
+                                cut,
+                                rng.random_range(0.0..0.2),
+                            )
+                        });
                         Spot {
                             axis: unit(&mut rng),
                             cos_full: cos_cutoff + rng.random_range(0.01..0.05),
                             cos_cutoff,
+                            horizon,
                         }
                     });
                     Lamp::new(&PointLight {

@@ -203,7 +203,7 @@ impl Lamp {
         let intensity = match self.light.spot {
             None => self.light.intensity_rgb,
             Some(spot) => {
-                self.light.intensity_rgb * spot.falloff(-dir.dot(spot.axis), self.inv_spot_span)
+                self.light.intensity_rgb * spot.relative_intensity(-dir, self.inv_spot_span)
             }
         };
         let inv_falloff = if r2 > 0.25 { inv_r * inv_r } else { 4.0 };

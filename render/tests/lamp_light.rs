@@ -65,12 +65,18 @@ fn lamp_scene() -> Scene {
 
 /// Ground samples at `points` (z = 0, normal up) seen from 10 m up, lamp-lit.
 fn lamp_irradiance(world: &WorldAt, points: &[Vec3]) -> Vec<Vec3> {
+    lamp_irradiance_facing(world, points, Vec3::Z)
+}
+
+/// Samples at `points` with the unit normal `normal`, seen from 10 m up,
+/// lamp-lit.
+fn lamp_irradiance_facing(world: &WorldAt, points: &[Vec3], normal: Vec3) -> Vec<Vec3> {
     let origin = Vec3::new(0.5, 0.5, 10.0);
     let samples = points
         .iter()
         .map(|p| {
             let d = *p - origin;
-            GSample::hit(d.length(), d.normalize(), Vec3::Z, ground())
+            GSample::hit(d.length(), d.normalize(), normal, ground())
         })
         .collect();
     let mut g = GBuffer {
@@ -88,12 +94,17 @@ fn lamp_irradiance(world: &WorldAt, points: &[Vec3]) -> Vec<Vec3> {
 
 /// The unshadowed irradiance of `lights` on upward-facing ground at `p`.
 fn inverse_square(lights: &[PointLight], p: Vec3) -> Vec3 {
+    inverse_square_facing(lights, p, Vec3::Z)
+}
+
+/// The unshadowed irradiance of `lights` at `p` on a surface facing `normal`.
+fn inverse_square_facing(lights: &[PointLight], p: Vec3, normal: Vec3) -> Vec3 {
     lights
         .iter()
         .map(|l| {
             let d = l.position_m - p;
             let dir = d.normalize();
-            l.intensity_towards(-dir) * dir.z.max(0.0) / d.length_squared().max(0.25)
+            l.intensity_towards(-dir) * dir.dot(normal).max(0.0) / d.length_squared().max(0.25)
         })
         .sum()
 }
@@ -213,6 +224,34 @@ fn headlights_light_the_road_ahead_and_not_behind() {
         e[2]
     );
     assert!(close(e[2], inverse_square(lights, behind)));
+}
+
+#[test]
+fn low_beams_light_a_wall_ahead_beneath_their_cut_off_and_a_32nd_as_much_above() {
+    let mut scene = lamp_scene();
+    scene.lighting.lamps.clear();
+    let start = Vec2::new(-20.0, 10.0);
+    scene.actors.push(
+        actors::driving_car(5, start, Vec2::X, 1e-6, 80.0, objects::CarSize::MODEL)
+            .with_lights(objects::running_car_lights(objects::CarSize::MODEL)),
+    );
+    let world = WorldAt::new(&scene, 0.0);
+    let lights = &world.lighting.lamps;
+    // a wall 15 m ahead, facing the car: knee high (2 degrees below the
+    // lamps) and 3 m up (10 degrees above them)
+    let wall = |z: f32| Vec3::new(start.x + 15.0, start.y, z);
+    let points = [wall(0.3), wall(3.0)];
+    let e = lamp_irradiance_facing(&world, &points, Vec3::NEG_X);
+    eprintln!("{e:?}");
+    for (p, e) in points.iter().zip(&e) {
+        assert!(close(*e, inverse_square_facing(lights, *p, Vec3::NEG_X)));
+    }
+    // both inside the round beam's full cone (13 degrees off its axis at
+    // most): the cut-off alone makes the difference, with the distances'
+    // and angles' few per cent
+    let ratio = e[1].x / e[0].x;
+    assert!((0.028..0.033).contains(&ratio), "{ratio}");
+    assert!(e[0].x > 0.03, "{}", e[0]);
 }
 
 /// Fraction of pixels whose anchored result equals the exact one.

@@ -16,13 +16,69 @@ pub struct PointLight {
 }
 
 /// A light's beam: full intensity within `cos_full` of the axis, falling
-/// smoothly to zero at `cos_cutoff`.
+/// smoothly to zero at `cos_cutoff`, and dimmed above a low beam's
+/// horizontal cut-off where it has one.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Spot {
     /// Unit axis of the beam (same frame as the light's position).
     pub axis: Vec3,
     pub cos_full: f32,
     pub cos_cutoff: f32,
+    /// A low beam's cut-off line; `None` for a round beam.
+    pub horizon: Option<BeamCutoff>,
+}
+
+/// A low beam's cut-off: beneath a line just below the lamp's horizontal
+/// the beam is at full strength, above it at `above_fraction` of that, with
+/// a smoothstep between the two elevations. UN ECE Regulation No. 112 (class
+/// B passing beam) puts the cut-off's horizontal part 0.57 degrees below
+/// the horizontal and allows at most 625 cd in the zone above it against
+/// the 20,000 cd or more of a hot spot beneath: a 32nd.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BeamCutoff {
+    /// Unit up of the vehicle, the normal of its horizontal (same frame as
+    /// the light's position).
+    pub up: Vec3,
+    /// Sine of the elevation beneath which the beam is full.
+    pub sin_full: f32,
+    /// Sine of the elevation of the cut-off, from which it is
+    /// `above_fraction`.
+    pub sin_cut: f32,
+    /// 1 / (sin_cut - sin_full).
+    pub inverse_span: f32,
+    pub above_fraction: f32,
+}
+
+impl BeamCutoff {
+    /// Full beneath `full_elevation_rad`, `above_fraction` from
+    /// `cut_elevation_rad` up (elevations above the vehicle's horizontal;
+    /// `full_elevation_rad` < `cut_elevation_rad`).
+    pub fn new(
+        up: Vec3,
+        full_elevation_rad: f32,
+        cut_elevation_rad: f32,
+        above_fraction: f32,
+    ) -> BeamCutoff {
+        let (sin_full, sin_cut) = (full_elevation_rad.sin(), cut_elevation_rad.sin());
+        BeamCutoff {
+            up: up.normalize(),
+            sin_full,
+            sin_cut,
+            inverse_span: 1.0 / (sin_cut - sin_full),
+            above_fraction,
+        }
+    }
+
+    /// The relative intensity at `s`, the sine of the elevation of the
+    /// direction from the light (`dir_from_light . up`).
+    #[inline]
+    pub fn factor(&self, s: f32) -> f32 {
+        if s <= self.sin_full {
+            return 1.0;
+        }
+        let x = ((s - self.sin_full) * self.inverse_span).min(1.0);
+        1.0 - (1.0 - self.above_fraction) * (x * x * (3.0 - 2.0 * x))
+    }
 }
 
 impl Spot {
@@ -43,6 +99,18 @@ impl Spot {
         let x = ((c - self.cos_cutoff) * inverse_span).min(1.0);
         x * x * (3.0 - 2.0 * x)
     }
+
+    /// The beam's relative intensity towards the unit direction
+    /// `dir_from_light`: [`Spot::falloff`] times the cut-off's
+    /// [`BeamCutoff::factor`] (`inverse_span` from [`Spot::inverse_span`]).
+    #[inline]
+    pub fn relative_intensity(&self, dir_from_light: Vec3, inverse_span: f32) -> f32 {
+        let f = self.falloff(dir_from_light.dot(self.axis), inverse_span);
+        match self.horizon {
+            Some(h) if f > 0.0 => f * h.factor(dir_from_light.dot(h.up)),
+            _ => f,
+        }
+    }
 }
 
 impl PointLight {
@@ -61,7 +129,7 @@ impl PointLight {
         let Some(s) = self.spot else {
             return self.intensity_rgb;
         };
-        self.intensity_rgb * s.falloff(dir_from_light.dot(s.axis), s.inverse_span())
+        self.intensity_rgb * s.relative_intensity(dir_from_light, s.inverse_span())
     }
 
     /// The light moved into another frame (`to_from_light` maps its frame into the new one).
@@ -71,6 +139,10 @@ impl PointLight {
             intensity_rgb: self.intensity_rgb,
             spot: self.spot.map(|s| Spot {
                 axis: to_from_light.transform_vector3(s.axis).normalize(),
+                horizon: s.horizon.map(|h| BeamCutoff {
+                    up: to_from_light.transform_vector3(h.up).normalize(),
+                    ..h
+                }),
                 ..s
             }),
         }
@@ -131,5 +203,73 @@ impl SceneLighting {
                 lamps: Vec::new(),
             },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn low_beam() -> PointLight {
+        let down = 3f32.to_radians();
+        PointLight {
+            position_m: Vec3::new(2.0, 0.6, 0.75),
+            intensity_rgb: Vec3::splat(8.0),
+            spot: Some(Spot {
+                axis: Vec3::new(down.cos(), 0.0, -down.sin()),
+                cos_full: 20f32.to_radians().cos(),
+                cos_cutoff: 40f32.to_radians().cos(),
+                horizon: Some(BeamCutoff::new(
+                    Vec3::Z,
+                    (-1.5f32).to_radians(),
+                    (-0.5f32).to_radians(),
+                    0.25,
+                )),
+            }),
+        }
+    }
+
+    /// The unit direction `elevation_deg` above the horizontal, straight ahead.
+    fn ahead(elevation_deg: f32) -> Vec3 {
+        let e = elevation_deg.to_radians();
+        Vec3::new(e.cos(), 0.0, e.sin())
+    }
+
+    #[test]
+    fn a_low_beam_is_full_beneath_its_cut_off_and_dimmed_above() {
+        let l = low_beam();
+        // within the round beam's full cone: the cut-off alone decides
+        assert_eq!(l.intensity_towards(ahead(-1.6)), Vec3::splat(8.0));
+        assert_eq!(l.intensity_towards(ahead(-10.0)), Vec3::splat(8.0));
+        assert_eq!(l.intensity_towards(ahead(-0.5)), Vec3::splat(2.0));
+        assert_eq!(l.intensity_towards(ahead(5.0)), Vec3::splat(2.0));
+        // half way up the soft band: the smoothstep's middle, 1 - 0.75 / 2
+        let mid = l.intensity_towards(ahead(-1.0)).x / 8.0;
+        assert!((mid - 0.625).abs() < 2e-3, "{mid}");
+        // monotone through the band
+        let band: Vec<f32> = (0..=20)
+            .map(|i| l.intensity_towards(ahead(-1.6 + 0.06 * i as f32)).x)
+            .collect();
+        assert!(band.windows(2).all(|w| w[1] <= w[0]), "{band:?}");
+        // outside the round beam the cut-off adds nothing
+        assert_eq!(l.intensity_towards(ahead(-45.0)), Vec3::ZERO);
+        assert_eq!(l.intensity_towards(-ahead(0.0)), Vec3::ZERO);
+    }
+
+    #[test]
+    fn a_low_beam_keeps_its_cut_off_when_the_vehicle_pitches() {
+        // the car nose-down by 4 degrees on a slope: its horizontal turns
+        // with it, so the cut-off is 4 degrees lower in the world
+        let pitch = glam::Affine3A::from_rotation_y(4f32.to_radians());
+        let l = low_beam().transformed(&pitch);
+        let h = l.spot.unwrap().horizon.unwrap();
+        assert!((h.up - pitch.transform_vector3(Vec3::Z)).length() < 1e-6);
+        assert!((l.intensity_towards(ahead(-5.7)).x - 8.0).abs() < 1e-5);
+        assert!((l.intensity_towards(ahead(-4.4)).x - 2.0).abs() < 1e-5);
+        // a round beam stays round
+        let mut round = low_beam();
+        round.spot.as_mut().unwrap().horizon = None;
+        assert_eq!(round.transformed(&pitch).spot.unwrap().horizon, None);
+        assert_eq!(round.intensity_towards(ahead(5.0)), Vec3::splat(8.0));
     }
 }

@@ -552,8 +552,9 @@ pub fn street_lamp(m: &mut Mesh, base: Vec3, inst: u16) -> PointLight {
 }
 
 /// The lights of a running car (`running_car` at the origin, yaw 0, facing
-/// +x): two low-beam headlights aimed 3 degrees down and two red tail lights,
-/// each just outside its lamp's box.
+/// +x): two low-beam headlights aimed 3 degrees down, dimmed above their
+/// cut-off just below the horizontal, and two red tail lights, each just
+/// outside its lamp's box.
 pub fn running_car_lights(size: CarSize) -> Vec<PointLight> {
     let (mut out, k) = (Vec::new(), size.scale());
     let down = 3f32.to_radians();
@@ -565,6 +566,14 @@ pub fn running_car_lights(size: CarSize) -> Vec<PointLight> {
                 axis: Vec3::new(down.cos(), 0.0, -down.sin()),
                 cos_full: 20f32.to_radians().cos(),
                 cos_cutoff: 40f32.to_radians().cos(),
+                // the cut-off of UN ECE R112 (0.57 degrees down, a 32nd
+                // above), sharp within a degree
+                horizon: Some(crate::lighting::BeamCutoff::new(
+                    Vec3::Z,
+                    (-1.57f32).to_radians(),
+                    (-0.57f32).to_radians(),
+                    1.0 / 32.0,
+                )),
             }),
         });
         out.push(PointLight {
@@ -575,6 +584,7 @@ pub fn running_car_lights(size: CarSize) -> Vec<PointLight> {
                 axis: Vec3::NEG_X,
                 cos_full: 45f32.to_radians().cos(),
                 cos_cutoff: 85f32.to_radians().cos(),
+                horizon: None,
             }),
         });
     }
