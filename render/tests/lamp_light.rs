@@ -194,16 +194,22 @@ fn a_glossy_surface_mirrors_the_lamp_unless_it_is_in_shadow() {
     );
 }
 
-#[test]
-fn headlights_light_the_road_ahead_and_not_behind() {
+/// The lamp scene without its street lamp and with a car at (-20, 10)
+/// facing +x, standing still with its lights on; and where it stands.
+fn car_with_lights_on() -> (Scene, Vec2) {
     let mut scene = lamp_scene();
     scene.lighting.lamps.clear();
-    // a car at (-20, 10) facing +x, standing still
     let start = Vec2::new(-20.0, 10.0);
     scene.actors.push(
         actors::driving_car(5, start, Vec2::X, 1e-6, 80.0, objects::CarSize::MODEL)
             .with_lights(objects::running_car_lights(objects::CarSize::MODEL)),
     );
+    (scene, start)
+}
+
+#[test]
+fn headlights_light_the_road_ahead_and_not_behind() {
+    let (scene, start) = car_with_lights_on();
     let world = WorldAt::new(&scene, 0.0);
     assert_eq!(world.lighting.lamps.len(), 4);
     let ahead = Vec3::new(start.x + 12.0, start.y, 0.0);
@@ -228,13 +234,7 @@ fn headlights_light_the_road_ahead_and_not_behind() {
 
 #[test]
 fn low_beams_light_a_wall_ahead_beneath_their_cut_off_and_a_32nd_as_much_above() {
-    let mut scene = lamp_scene();
-    scene.lighting.lamps.clear();
-    let start = Vec2::new(-20.0, 10.0);
-    scene.actors.push(
-        actors::driving_car(5, start, Vec2::X, 1e-6, 80.0, objects::CarSize::MODEL)
-            .with_lights(objects::running_car_lights(objects::CarSize::MODEL)),
-    );
+    let (scene, start) = car_with_lights_on();
     let world = WorldAt::new(&scene, 0.0);
     let lights = &world.lighting.lamps;
     // a wall 15 m ahead, facing the car: knee high (2 degrees below the
