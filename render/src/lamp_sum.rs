@@ -218,6 +218,7 @@ mod tests {
         };
         let origin = Vec3::new(1.0, -2.0, 0.7);
         let (mut lit, mut glints, mut compared) = (0usize, 0usize, 0usize);
+        let (mut dimmed, mut in_band) = (0usize, 0usize);
         for round in 0..300 {
             // lamps near and far, bright and faint, omni and spots, some
             // beyond the 64 with shadow bits
@@ -236,7 +237,7 @@ mod tests {
                             let cut = rng.random_range(-0.3..0.3f32);
                             BeamCutoff::new(
                                 unit(&mut rng),
-                                cut - rng.random_range(0.005..0.05),
+                                cut - rng.random_range(0.05..0.3),
                                 cut,
                                 rng.random_range(0.0..0.2),
                             )
@@ -301,12 +302,32 @@ mod tests {
                 compared += 1;
                 lit += usize::from(want.0 != Vec3::ZERO);
                 glints += usize::from(want.1 != Vec3::ZERO);
+                // the pixel's point inside a low beam facing it: dimmed by
+                // the cut-off, and in its soft band
+                let p = origin + samples[l].dir_world * samples[l].range_m;
+                for &k in &tile {
+                    let light = &lamps[k as usize].light;
+                    let (Some(spot), d) = (light.spot, p - light.position_m) else {
+                        continue;
+                    };
+                    let Some(h) = spot.horizon else { continue };
+                    let from_light = d.normalize();
+                    if from_light.dot(spot.axis) > spot.cos_cutoff
+                        && samples[l].normal_world.dot(-d) > 0.0
+                    {
+                        let e = from_light.dot(h.up);
+                        dimmed += usize::from(e > h.sin_full);
+                        in_band += usize::from(e > h.sin_full && e < h.sin_cut);
+                    }
+                }
             }
         }
-        // the cases were all there: lit pixels, glints, and dark ones
+        // the cases were all there: lit pixels, glints, and dark ones; low
+        // beams' light dimmed above their cut-off and in its soft band
         assert!(
             lit > compared / 2 && glints > compared / 10 && lit < compared,
             "{lit} {glints} {compared}"
         );
+        assert!(dimmed > 100 && in_band > 20, "{dimmed} {in_band}");
     }
 }

@@ -135,7 +135,8 @@ pub(crate) const LAMP_NEGLIGIBLE_IRRADIANCE: f32 = LAMP_MIN_IRRADIANCE / 50.0;
 pub(crate) struct Lamp {
     pub position_m: Vec3,
     pub light: PointLight,
-    /// Its largest intensity channel, on the beam's axis for a spot.
+    /// Its largest intensity channel, on the beam's axis for a spot: a bound
+    /// on its intensity in every direction.
     pub peak: f32,
     /// A spot's [`kennel_scenes::lighting::Spot::inverse_span`], kept.
     pub inv_spot_span: f32,

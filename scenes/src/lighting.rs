@@ -59,6 +59,7 @@ impl BeamCutoff {
         cut_elevation_rad: f32,
         above_fraction: f32,
     ) -> BeamCutoff {
+        debug_assert!(full_elevation_rad < cut_elevation_rad);
         let (sin_full, sin_cut) = (full_elevation_rad.sin(), cut_elevation_rad.sin());
         BeamCutoff {
             up: up.normalize(),
@@ -132,7 +133,9 @@ impl PointLight {
         self.intensity_rgb * s.relative_intensity(dir_from_light, s.inverse_span())
     }
 
-    /// The light moved into another frame (`to_from_light` maps its frame into the new one).
+    /// The light moved into another frame (`to_from_light` maps its frame
+    /// into the new one; a rigid map, which turns the beam's axis and up as
+    /// it turns directions).
     pub fn transformed(&self, to_from_light: &glam::Affine3A) -> PointLight {
         PointLight {
             position_m: to_from_light.transform_point3(self.position_m),

@@ -1,10 +1,11 @@
 //! Objects standing on uneven ground: a parked car tilts with the ground
 //! under its wheels, a bench stays level on legs that reach down to it.
 //!
-//! Set down level at the ground point under its centre, a car on the rural
-//! relief (slopes up to 14 %) had wheels up to 0.19 m in the air at one end
-//! and as deep in the ground at the other; a bench on the forest's (up to
-//! 21 %) had a leg 0.17 m short of the ground.
+//! Set down level at the ground point under its centre, the rural scene's
+//! parked car (relief slopes up to 14 %) had a wheel up to 0.13 m in the
+//! ground or above it (0.19 m the worst of 120 test placements on that
+//! relief); a bench on the forest's relief (up to 21 %) had a leg 0.17 m
+//! short of the ground.
 
 use crate::material::{ids, MaterialId};
 use crate::mesh::Mesh;
@@ -21,8 +22,8 @@ pub type GroundZ<'a> = &'a dyn Fn(f32, f32) -> f32;
 /// under its four wheels, centred at their mean height and pitched and
 /// rolled with the plane's slopes; each wheel moved along the body's up by
 /// the ground's departure from that plane under it (the suspension taking
-/// up the ground's twist: up to 6 cm over the forest's relief, a quarter of
-/// the diagonals' height differences).
+/// up the ground's twist: a quarter of the difference between the sums of
+/// the two diagonals' heights, with opposite signs on the two).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CarStance {
     pub world_from_car: Affine3A,
@@ -262,5 +263,17 @@ mod tests {
         bench_on_ground(&mut b, Vec2::new(2.0, -1.0), 0.3, 4, &|_, _| 0.25);
         assert_eq!(a.vertices_m, b.vertices_m);
         assert_eq!(a.surfaces, b.surfaces);
+        // the legs of the bench before legs reached down to the ground: 5
+        // mm in it, up to 0.445 m, the seat's underside
+        let legs: Vec<f32> = a
+            .triangles
+            .iter()
+            .zip(&a.surfaces)
+            .filter(|(_, s)| s.material == ids::METAL_POLE)
+            .flat_map(|(t, _)| t.map(|v| a.vertices_m[v as usize].z))
+            .collect();
+        let low = legs.iter().copied().fold(f32::MAX, f32::min);
+        assert!((low - 0.245).abs() < 1e-6, "{low}");
+        assert!(legs.iter().any(|z| (z - 0.695).abs() < 1e-6), "{legs:?}");
     }
 }

@@ -262,10 +262,11 @@ fn clusters_of(scene: &Scene, material: u16, reach_m: f32) -> HashMap<u16, Vec<V
     out
 }
 
-/// On the relief of the rural, forest and green-space scenes, a parked
-/// car's four wheels touch the ground and a bench's legs reach it. Set
-/// level at the ground under their centres, a car's wheels were up to 0.19
-/// m above or in the ground and a forest bench's leg 0.17 m short of it.
+/// On the relief of the rural, forest and green-space scenes, the rural
+/// scene's parked car has four wheels on the ground and the forest's and
+/// green space's benches have their legs in it. Set level at the ground
+/// under their centres, a car's wheel was up to 0.13 m above or in the
+/// ground and a forest bench's leg 0.17 m short of it.
 #[test]
 fn parked_cars_and_benches_stand_on_sloping_ground() {
     let (mut wheels, mut legs) = (0, 0);
@@ -296,14 +297,19 @@ fn parked_cars_and_benches_stand_on_sloping_ground() {
                 }
                 assert_eq!(groups.len(), 2, "{t:?} seed {seed}: bench {inst}");
                 for g in groups {
+                    // the foot's corners all in the ground, the one over
+                    // the lowest ground 5 mm
                     let bottom = g.iter().map(|p| p.z).fold(f32::MAX, f32::min);
-                    for p in g.iter().filter(|p| p.z < bottom + 1e-4) {
-                        assert!(
-                            (-0.06..0.0).contains(&clearance(p)),
-                            "{t:?} seed {seed}: bench {inst}'s foot at {p}: {} m",
-                            clearance(p)
-                        );
-                    }
+                    let feet: Vec<f32> = g
+                        .iter()
+                        .filter(|p| p.z < bottom + 1e-4)
+                        .map(clearance)
+                        .collect();
+                    let shallowest = feet.iter().copied().fold(f32::MIN, f32::max);
+                    assert!(
+                        feet.len() >= 4 && (shallowest + 0.005).abs() < 1e-3,
+                        "{t:?} seed {seed}: bench {inst}'s foot {feet:?} m"
+                    );
                     legs += 1;
                 }
             }
