@@ -375,7 +375,6 @@ impl Config {
         format!("# kennel {} effective configuration; `kennel generate --config` of this file reproduces the dataset.\n\n{body}", env!("CARGO_PKG_VERSION"))
     }
 
-    /// Range checks; errors read "ORIGIN: key = value: rule".
     /// The episode parameters of every sequence (the frames' span at 10 Hz).
     pub fn episode(&self) -> kennel_sim::EpisodeConfig {
         let r = &self.robot;
@@ -393,6 +392,7 @@ impl Config {
         }
     }
 
+    /// Range checks; errors read "ORIGIN: key = value: rule".
     pub fn validate(&self, origin: &str) -> Result<()> {
         fn check(ok: bool, origin: &str, key: &str, value: String, rule: &str) -> Result<()> {
             if !ok {

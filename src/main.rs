@@ -43,7 +43,7 @@ enum Command {
         #[command(flatten)]
         dataset: DatasetArgs,
         /// Gait jitter scale 0..4 (overrides robot.jitter).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         jitter: Option<f32>,
         /// Write only sequences i with i % N == I (I/N); run `kennel index` once all shards are done.
         #[arg(long, default_value = "0/1")]
@@ -212,13 +212,13 @@ enum Command {
 #[derive(clap::Args, Debug)]
 struct DatasetArgs {
     /// Number of sequences (overrides dataset.sequences).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     sequences: Option<u32>,
     /// Frames per sequence at 10 Hz (overrides dataset.frames).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     frames: Option<u32>,
     /// Master seed (overrides dataset.seed).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     seed: Option<u64>,
     /// Use this scene type for every sequence: campus, urban-street, residential, green-space, rural, forest.
     #[arg(long)]
@@ -314,7 +314,7 @@ enum SceneCommand {
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Time of a fresh scene (s).
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         time: f64,
         /// Output .glb file.
         #[arg(short = 'o', long = "output")]

@@ -492,6 +492,13 @@ fn bad_input_fails_with_one_line_and_no_files() {
         "command line (--jitter 9): robot.jitter = 9",
         &out,
     );
+    // a negative value reaches the range check rather than being read as a flag
+    fails_cleanly(
+        &generate(&cfg, &out, &["--jitter", "-1"]),
+        "command line (--jitter -1): robot.jitter = -1",
+        &out,
+    );
+    fails_cleanly(&generate(&cfg, &out, &["--frames", "-3"]), "--frames", &out);
     let asset = write_config(&d, "asset.toml", &TINY.replace("lighting = \"alternate\"", "lighting = \"alternate\"\n\n[[scenes.assets]]\nfile = \"no/such/bench.glb\"\ncount = 2"));
     fails_cleanly(&generate(&asset, &out, &[]), "scenes.assets[0].file", &out);
     // unwritable OUT: below a regular file
@@ -515,8 +522,14 @@ fn bad_input_fails_with_one_line_and_no_files() {
             err.contains("(its config.toml differs: dataset.seed 42 -> 7)"),
             "{err}"
         );
+        // and how to go on with the one there
+        let own = format!("--config {}", good.join("config.toml").display());
+        assert!(err.contains(&own), "{err}");
         assert!(tree(&good) == before, "the existing dataset was modified");
     }
+    // which does: its own config resumes it
+    ok(&generate(&good.join("config.toml"), &good, &["--resume"]));
+    assert!(tree(&good) == before, "a complete dataset was modified");
     // the same dataset again (e.g. a second shard) is accepted
     ok(&generate(&cfg, &good, &[]));
     // so is an OUT holding only kennel's state directory: what a shard finds

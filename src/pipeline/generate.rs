@@ -96,7 +96,7 @@ fn is_own_start(name: &str) -> bool {
 }
 
 /// What differs between two configs' TOML texts, as `key old -> new` for
-/// the first three keys (dotted paths), or a word where one does not parse.
+/// the first six keys (dotted paths), or a word where one does not parse.
 fn config_differences(old: &str, new: &str) -> String {
     let (Ok(a), Ok(b)) = (old.parse::<toml::Table>(), new.parse::<toml::Table>()) else {
         return "not a config".to_string();
@@ -106,8 +106,8 @@ fn config_differences(old: &str, new: &str) -> String {
         // the same settings: the texts differ in the header's comment line
         return "only in its header line: another kennel version wrote it".to_string();
     }
-    let more = out.len().saturating_sub(3);
-    out.truncate(3);
+    let more = out.len().saturating_sub(6);
+    out.truncate(6);
     let mut s = out.join(", ");
     if more > 0 {
         s += &format!(" and {more} more");
@@ -126,9 +126,10 @@ fn prepare_out(out: &Path, cfg_toml: &str, dataset_json_text: &str, cfg: &Config
             .with_context(|| format!("cannot read {}", existing.display()))?;
         if old != cfg_toml {
             bail!(
-                "output {} holds a different dataset (its config.toml differs: {}); choose another --out",
+                "output {} holds a different dataset (its config.toml differs: {}); choose another --out, or finish or write again the one there with its own settings: --config {}",
                 out.display(),
-                config_differences(&old, cfg_toml)
+                config_differences(&old, cfg_toml),
+                existing.display()
             );
         }
         // same config, but an input file (asset, LiDAR pattern) or kennel itself changed
@@ -204,6 +205,9 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
         kennel_scenes::gltf_import::import_asset(Path::new(&a.file), default_class)
             .map_err(|e| anyhow::anyhow!("scenes.assets[{k}].file: {e}"))?;
     }
+    if let Some(note) = no_val_note(&cfg) {
+        eprintln!("kennel: note: {note}");
+    }
     let out = &opts.out;
     let dataset_json_text = serde_json::to_string_pretty(&dataset_json(&cfg, &suite)?)?;
     // this run starts the OUT: none of its files are there yet
@@ -219,6 +223,20 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
         undo_start(out, out_existed);
     }
     run
+}
+
+/// Why the val split of `cfg` is empty, where it is though val_every asks
+/// for one: `kennel eval` reads val by default and training validates on it.
+fn no_val_note(cfg: &Config) -> Option<String> {
+    let (n, v) = (cfg.dataset.sequences, cfg.dataset.val_every);
+    if v == 0 || (0..n).any(|i| cfg.is_val(i)) {
+        return None;
+    }
+    Some(format!(
+        "none of the {n} sequences is in the val split (dataset.val_every = {v}: one in every \
+         block of {v}, and a block cut short may hold none); `kennel eval` needs --split train \
+         or all, and training validates on nothing; {v} sequences or more have a val split"
+    ))
 }
 
 /// Removes the files a run that started `out` wrote before its first
@@ -324,3 +342,25 @@ fn run_sequences(
 
 /// Info-file timestamp helper re-exported for the index.
 pub use infos::timestamp_us;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_note_names_a_dataset_without_val_only() {
+        let mut cfg = Config::default_config();
+        cfg.dataset.val_every = 3;
+        // the default six sequences hold two val ones: no note
+        assert_eq!(no_val_note(&cfg), None);
+        cfg.dataset.val_every = 0;
+        assert_eq!(no_val_note(&cfg), None, "no val asked for");
+        // fewer sequences than a block: the block's val would be its last
+        cfg.dataset.val_every = 3;
+        cfg.dataset.sequences = 2;
+        assert!((0..2).all(|i| !cfg.is_val(i)));
+        let note = no_val_note(&cfg).expect("a note");
+        assert!(note.contains("none of the 2 sequences"), "{note}");
+        assert!(note.contains("--split train"), "{note}");
+    }
+}

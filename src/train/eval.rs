@@ -275,9 +275,15 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
     };
     if frames.is_empty() {
         bail!(
-            "{}: no frames in split '{}'",
+            "{}: no frames in split '{}'{}",
             opts.data.display(),
-            opts.split
+            opts.split,
+            if opts.split == "val" {
+                " (dataset.val_every puts one sequence of every block in val, and a dataset of fewer \
+                 sequences may have none): evaluate with --split train or --split all"
+            } else {
+                ""
+            }
         );
     }
     let geo = Geometry::new(&file.model, file.train.image_scale, &ds.calibration)?;

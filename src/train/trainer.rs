@@ -144,6 +144,12 @@ pub fn train(opts: &TrainOptions) -> Result<TrainReport> {
     // the per-epoch val mIoU is over the val keyframes, what `kennel eval`
     // scores by default
     let val = ds.keyframes("val");
+    if val.is_empty() {
+        eprintln!(
+            "kennel: note: {} has no val keyframes: metrics.jsonl's val stays null",
+            opts.data.display()
+        );
+    }
     let geo = Geometry::new(&file.model, t.image_scale, &ds.calibration)?;
     ds.require(&frames[0], geo.wanted(), &file.model.modalities)?;
     let per_epoch = frames.len().div_ceil(t.batch) as u64;
