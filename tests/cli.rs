@@ -333,6 +333,20 @@ fn three_shards_equal_one_run() {
     assert!(!sharded.join("sequences/0001_urban-street_night").exists());
     std::fs::write(&build, ours).unwrap();
     ok(&generate(&cfg, &sharded, &["--shard", "1/3"]));
+    // a file cut short after its shard finished: index says which and how
+    let scan = sharded.join("sequences/0001_urban-street_night/lidar/000000.bin");
+    let whole = std::fs::read(&scan).unwrap();
+    std::fs::write(&scan, &whole[..100]).unwrap();
+    let o = run(kennel().arg("index").arg(&sharded));
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    let why = format!(
+        "0001_urban-street_night/lidar/000000.bin holds 100 bytes where \
+         .kennel/journal/0001_urban-street_night.jsonl recorded {}",
+        whole.len()
+    );
+    assert!(err.contains(&why), "{err}");
+    std::fs::write(&scan, &whole).unwrap();
     ok(&run(kennel().arg("index").arg(&sharded)));
     assert_same_tree(&one, &sharded);
     // finished, it takes a resume by any build: nothing is written
@@ -697,7 +711,7 @@ fn validate_detects_truncation_dtype_and_hash_problems() {
         "occ/000099.npy: no file of this dataset",
         "infos/.x.pkl.kennel-tmp-1: a temporary file",
         "lists sequences/9999_x/a, which is no file of this dataset",
-        "sequence 0001_urban-street_night: 1 files missing, the first sequences/0001_urban-street_night/thermal/000002.png",
+        "sequence 0001_urban-street_night: 1 file missing, the first sequences/0001_urban-street_night/thermal/000002.png",
         "occ/000001.npy: not an npy file",
     ] {
         assert!(report.contains(want), "'{want}' not in {report}");

@@ -60,13 +60,16 @@ pub fn build(out: &Path) -> Result<()> {
     for i in 0..cfg.dataset.sequences {
         let seq = cfg.sequence_name(i);
         if let Some(p) = first_missing(out, &cfg, &seq) {
-            let why = if out.join(&p).is_file() {
-                format!(
-                    "{p} is not recorded in {}",
-                    super::layout::journal_file(&seq)
-                )
-            } else {
-                format!("{p} missing")
+            let journal = super::layout::journal_file(&seq);
+            let on_disk = std::fs::metadata(out.join(&p)).ok().filter(|m| m.is_file());
+            let why = match (on_disk, read_records(out, &seq).get(&p)) {
+                (None, _) => format!("{p} missing"),
+                (Some(_), None) => format!("{p} is not recorded in {journal}"),
+                (Some(m), Some(r)) => format!(
+                    "{p} holds {} bytes where {journal} recorded {}",
+                    m.len(),
+                    r.bytes
+                ),
             };
             bail!("sequence {seq} is not complete ({why}); finish every shard (generate --resume) before indexing");
         }

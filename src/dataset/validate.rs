@@ -92,8 +92,11 @@ pub fn validate(out: &Path) -> Vec<String> {
             problems.extend(files.iter().map(|p| format!("{p}: missing")));
         } else {
             problems.push(format!(
-                "sequence {seq}: {} files missing, the first {} (an unfinished run: generate --resume, then kennel index)",
-                files.len(),
+                "sequence {seq}: {} missing, the first {} (an unfinished run: generate --resume, then kennel index)",
+                match files.len() {
+                    1 => "1 file".to_string(),
+                    n => format!("{n} files"),
+                },
                 files[0]
             ));
         }

@@ -106,6 +106,9 @@ pub fn data_dir(out: &Path, scale: f32) -> PathBuf {
 
 /// Parses `--scales 0,0.5,1`: each in 0..=4, no repeats.
 pub fn parse_scales(s: &str) -> Result<Vec<f32>, String> {
+    if s.trim().is_empty() {
+        return Err("no jitter scales given (for example --scales 0,0.5,1,2)".to_string());
+    }
     let mut v = Vec::new();
     for part in s.split(',') {
         let x: f32 = part
@@ -486,6 +489,11 @@ mod tests {
             Err("jitter scale 1 is given twice".into())
         );
         assert!(parse_scales("0,x").unwrap_err().contains("'x'"));
+        for empty in ["", " "] {
+            assert!(parse_scales(empty)
+                .unwrap_err()
+                .starts_with("no jitter scales given"));
+        }
         // -0 is 0: the same dataset, named jitter-0.00
         assert_eq!(
             parse_scales("0,-0"),
