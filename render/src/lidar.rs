@@ -114,14 +114,18 @@ pub fn equivalent_reflectivity(refl: f32, retro_gain: f32, cos_inc: f32) -> f32 
 /// compensates it), with 2 codes of noise. Up to a white Lambertian's return
 /// it is a diffuse code, 150 per unit reflectivity (0-150); stronger returns
 /// are retro-reflectors' codes, 151-255 by the logarithm of `equiv` up to
-/// [`RETRO_FULL_SCALE`].
+/// [`RETRO_FULL_SCALE`]. A whole number, as the real one: the MID-360
+/// sends reflectivity as a byte (Livox SDK2's points) and the ROS driver's
+/// point carries that byte as its float intensity (RIG.md: "intensity =
+/// reflectivity 0-255"), so real frames hold only the values 0, 1, .., 255.
 pub fn reflectivity_code(equiv: f32, noise: f32) -> f32 {
-    if equiv <= 1.0 {
+    let code = if equiv <= 1.0 {
         (equiv * LAMBERTIAN_FULL_SCALE + 2.0 * noise).clamp(0.0, LAMBERTIAN_FULL_SCALE)
     } else {
         let u = equiv.ln() / RETRO_FULL_SCALE.ln();
         (151.0 + 104.0 * u + 2.0 * noise).clamp(151.0, 255.0)
-    }
+    };
+    code.round()
 }
 
 /// Where the scan directions come from.
@@ -248,7 +252,8 @@ fn synthetic_azimuth_elevation_deg(g: u64) -> (f64, f64) {
 pub struct LidarPoint {
     /// Position in the LiDAR frame at the point's own capture time (m).
     pub xyz_m: Vec3,
-    /// Intensity: Livox's reflectivity code ([`reflectivity_code`], 0..150 for diffuse surfaces).
+    /// Intensity: Livox's reflectivity code ([`reflectivity_code`], a whole
+    /// number, 0..150 for diffuse surfaces).
     pub intensity: f32,
     /// Point time minus frame time (s), in [-0.1, 0].
     pub dt_s: f32,
@@ -774,9 +779,11 @@ mod tests {
                 .map(|p| p.intensity)
                 .collect();
             assert!(ahead.len() >= 10, "{dist} m: {}", ahead.len());
+            // the driver's codes are bytes: whole numbers
+            assert!(ahead.iter().all(|c| c.fract() == 0.0), "{ahead:?}");
             let mean = ahead.iter().sum::<f32>() / ahead.len() as f32;
             // incidence within 4.1 deg: 0.55 + 0.45 cos > 0.998; the mean's
-            // noise is 2 / sqrt(10) codes at most
+            // noise is 2 / sqrt(10) codes at most, rounding's bias at most 0.5
             assert!((mean - refl * 150.0).abs() < 2.5, "{dist} m: {mean}");
         }
         // oblique incidence reads lower; no diffuse surface exceeds 150
@@ -787,6 +794,8 @@ mod tests {
         assert_eq!(code(0.5, 1.0, 0.0), 75.0);
         assert_eq!(code(1.0, 1.0, 3.0), LAMBERTIAN_FULL_SCALE);
         assert_eq!(code(0.01, 0.2, -3.0), 0.0);
+        // 0.3 x 150 = 45, 1.2 codes of noise up: 47.4, a byte's 47
+        assert_eq!(code(0.3, 1.0, 1.2), 47.0);
     }
 
     #[test]
@@ -803,12 +812,12 @@ mod tests {
                 0.0,
             )
         };
-        // head-on: pi x 250 + 0.6 = 786.0, 151 + 104 ln(786.0) / ln(1000) = 251.37
-        assert!((code(1.0) - 251.37).abs() < 0.02, "{}", code(1.0));
+        // head-on: pi x 250 + 0.6 = 786.0, 151 + 104 ln(786.0) / ln(1000) =
+        // 251.37, the byte 251
+        assert_eq!(code(1.0), 251.0);
         // 30 deg: cos^5 = 0.4871, half the return, 383.2 with the diffuse
-        // part: 151 + 104 ln(383.2) / ln(1000) = 240.56, far above diffuse
-        let c30 = code(30f32.to_radians().cos());
-        assert!((c30 - 240.56).abs() < 0.02, "{c30}");
+        // part: 151 + 104 ln(383.2) / ln(1000) = 240.56, 241, far above diffuse
+        assert_eq!(code(30f32.to_radians().cos()), 241.0);
         // the codes fall monotonically with the entrance angle and, once
         // the retro part is weaker than a white wall, drop to diffuse codes
         let mut last = 256.0;

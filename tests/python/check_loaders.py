@@ -241,6 +241,10 @@ def main(root, want_grid_frame=None):
                 fail(f"only {len(pts)} LiDAR points")
             if pts[:, 4].min() < -0.1001 or pts[:, 4].max() > 0:
                 fail("dt outside [-0.1, 0]")
+            # intensity is the sensor's reflectivity byte, as a float
+            code = pts[:, 3]
+            if code.min() < 0 or code.max() > 255 or np.any(code != np.round(code)):
+                fail("intensity not a whole reflectivity code 0..255")
             # the robot's own body is not in the sweep: no point inside the
             # Go2's box under the LiDAR on its back (0.70 x 0.31 m and its
             # legs, turned with the mount; the operator passing it keeps out)
