@@ -397,6 +397,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
                 log_lines: !std::io::IsTerminal::is_terminal(&std::io::stderr()),
             };
+            // (a config that does not load fails in generate, with its cause)
+            let no_val = kennel::pipeline::generate::effective_config(&opts)
+                .ok()
+                .and_then(|cfg| kennel::pipeline::generate::no_val_note(&cfg));
+            if let Some(note) = no_val {
+                eprintln!("kennel: note: {note}");
+            }
             let rep = generate(&opts)?;
             let written: u32 = rep.sequences.iter().map(|(_, r)| r.frames_written).sum();
             let skipped: u32 = rep.sequences.iter().map(|(_, r)| r.frames_skipped).sum();

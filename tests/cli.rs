@@ -132,12 +132,24 @@ fn generate_end_to_end_validates_and_is_deterministic() {
     let d = scratch("e2e");
     let cfg = write_config(&d, "tiny.toml", TINY);
     let (a, b, c) = (d.join("a"), d.join("b"), d.join("c"));
-    ok(&generate(&cfg, &a, &["--threads", "2"]));
+    let o = generate(&cfg, &a, &["--threads", "2"]);
+    ok(&o);
+    // a val split there (val_every = 2): no note about it
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("val split"));
     ok(&run(kennel().arg("validate").arg(&a)));
     ok(&generate(&cfg, &b, &["--threads", "2"]));
     ok(&generate(&cfg, &c, &["--threads", "1"]));
     assert_same_tree(&a, &b);
     assert_same_tree(&a, &c);
+    // one sequence of a block of two: no val, and generate says what that means
+    let o = generate(&cfg, &d.join("one"), &["--sequences", "1", "--frames", "1"]);
+    ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("kennel: note: none of the 1 sequences is in the val split")
+            && err.contains("--split train"),
+        "{err}"
+    );
     // config.toml of the output reproduces the dataset byte for byte
     let e = d.join("e");
     ok(&generate(&a.join("config.toml"), &e, &[]));
@@ -637,7 +649,7 @@ fn assert_content_problems_found(report: &str) {
     for needle in [
         "pal_ocam.txt: ss: '#another' is not a whole number",
         "extrinsic_thermal.txt: last row",
-        "polar_intrinsic.txt: differs from the calibration of the dataset's config.toml",
+        "polar_intrinsic.txt: differs from the calibration of the dataset's config.toml (rig, resolution) from line 2 on",
         "jitter.csv: ",
         "rows, expected one per frame",
         "imu.csv: rows 1 and 2",

@@ -198,13 +198,27 @@ pub fn calib_matches_config(out: &Path, cfg: &Config) -> Vec<String> {
             let rel = format!("sequences/{}/calib/{file}", cfg.sequence_name(i));
             match std::fs::read_to_string(out.join(&rel)) {
                 Ok(t) if t != *text => problems.push(format!(
-                    "{rel}: differs from the calibration of the dataset's config.toml (rig, resolution)"
+                    "{rel}: differs from the calibration of the dataset's config.toml (rig, resolution) from line {} on",
+                    first_differing_line(&t, text)
                 )),
                 _ => {}
             }
         }
     }
     problems
+}
+
+/// The 1-based number of the first line where `a` and `b` differ (one past
+/// the shorter where one is the other's start).
+fn first_differing_line(a: &str, b: &str) -> usize {
+    let (mut la, mut lb) = (a.lines(), b.lines());
+    let mut n = 1;
+    loop {
+        match (la.next(), lb.next()) {
+            (Some(x), Some(y)) if x == y => n += 1,
+            _ => return n,
+        }
+    }
 }
 
 /// dataset.json: the contents FORMAT.md names, each value as config.toml

@@ -205,9 +205,6 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
         kennel_scenes::gltf_import::import_asset(Path::new(&a.file), default_class)
             .map_err(|e| anyhow::anyhow!("scenes.assets[{k}].file: {e}"))?;
     }
-    if let Some(note) = no_val_note(&cfg) {
-        eprintln!("kennel: note: {note}");
-    }
     let out = &opts.out;
     let dataset_json_text = serde_json::to_string_pretty(&dataset_json(&cfg, &suite)?)?;
     // this run starts the OUT: none of its files are there yet
@@ -226,8 +223,10 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
 }
 
 /// Why the val split of `cfg` is empty, where it is though val_every asks
-/// for one: `kennel eval` reads val by default and training validates on it.
-fn no_val_note(cfg: &Config) -> Option<String> {
+/// for one: `kennel eval` reads val by default and training validates on it
+/// (`kennel generate` says so; bench and sweep, which make their own
+/// datasets and read every split, do not).
+pub fn no_val_note(cfg: &Config) -> Option<String> {
     let (n, v) = (cfg.dataset.sequences, cfg.dataset.val_every);
     if v == 0 || (0..n).any(|i| cfg.is_val(i)) {
         return None;
