@@ -200,7 +200,9 @@ pub fn calib_files(
     ]
 }
 
-/// calib.json: every calibration in one file, metres.
+/// calib.json: every calibration in one file, metres; the rig's f32 numbers
+/// as their shortest decimals (0.02, not 0.019999999552965164:
+/// [`super::json_numbers`]).
 pub fn calib_json(
     ocam: &OcamModel,
     thermal: &PinholeModel,
@@ -210,7 +212,7 @@ pub fn calib_json(
     let b = rig.base_from_lidar;
     let q = glam::Quat::from_mat3(&glam::Mat3::from(b.matrix3));
     let base_q = [q.w, q.x, q.y, q.z];
-    json!({
+    let mut v = json!({
         "units": "metres, radians",
         "pal": {"model": "ocamcalib", "width": ocam.width, "height": ocam.height, "invpol_highest_first": ocam.invpol,
                 "ss": fit_ss(ocam), "center_row": ocam.center_row, "center_col": ocam.center_col,
@@ -219,12 +221,30 @@ pub fn calib_json(
         "polar": {"model": "opencv_pinhole", "camera": pinhole_json(polar), "extrinsic": extrinsic_json(&rig.polar)},
         "base_from_lidar": {"matrix3": mat_rows(glam::Mat3::from(b.matrix3).as_dmat3()), "translation_m": glam::Vec3::from(b.translation).as_dvec3().to_array(), "rotation_wxyz": base_q},
         "camera_latency_s": rig.camera_latency_s,
-    })
+    });
+    super::json_numbers::tidy_f32(&mut v);
+    v
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn calib_json_writes_the_rigs_f32_numbers_short() {
+        let rig = Rig::panommocc(0.0, 0.0);
+        let (t, p) = (PinholeModel::thermal(1), PinholeModel::polar(1));
+        let v = calib_json(&OcamModel::pal(1), &t, &p, &rig);
+        // the LiDAR 2 cm ahead of the base's centre (an f32 in the rig)
+        let x = &v["base_from_lidar"]["translation_m"][0];
+        assert_eq!(x.to_string(), "0.02");
+        assert_eq!(
+            x.as_f64().unwrap() as f32,
+            rig.base_from_lidar.translation.x
+        );
+        let text = serde_json::to_string_pretty(&v).unwrap();
+        assert!(!text.contains("0.0199999"), "{text}");
+    }
 
     #[test]
     fn fitted_ss_agrees_with_invpol() {
