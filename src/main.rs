@@ -401,10 +401,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let no_val = kennel::pipeline::generate::effective_config(&opts)
                 .ok()
                 .and_then(|cfg| kennel::pipeline::generate::no_val_note(&cfg));
+            let rep = generate(&opts)?;
+            // (after the run: a run that fails says only why)
             if let Some(note) = no_val {
                 eprintln!("kennel: note: {note}");
             }
-            let rep = generate(&opts)?;
             let written: u32 = rep.sequences.iter().map(|(_, r)| r.frames_written).sum();
             let skipped: u32 = rep.sequences.iter().map(|(_, r)| r.frames_skipped).sum();
             if rep.interrupted {

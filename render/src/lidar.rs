@@ -794,7 +794,7 @@ mod tests {
         assert_eq!(code(0.5, 1.0, 0.0), 75.0);
         assert_eq!(code(1.0, 1.0, 3.0), LAMBERTIAN_FULL_SCALE);
         assert_eq!(code(0.01, 0.2, -3.0), 0.0);
-        // 0.3 x 150 = 45, 1.2 codes of noise up: 47.4, a byte's 47
+        // 0.3 x 150 = 45, noise 1.2 sigma (2 codes each) up: 47.4, the byte 47
         assert_eq!(code(0.3, 1.0, 1.2), 47.0);
     }
 

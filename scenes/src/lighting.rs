@@ -31,9 +31,14 @@ pub struct Spot {
 /// A low beam's cut-off: beneath a line just below the lamp's horizontal
 /// the beam is at full strength, above it at `above_fraction` of that, with
 /// a smoothstep between the two elevations. UN ECE Regulation No. 112 (class
-/// B passing beam) puts the cut-off's horizontal part 0.57 degrees below
-/// the horizontal and allows at most 625 cd in the zone above it against
-/// the 20,000 cd or more of a hot spot beneath: a 32nd.
+/// B passing beam) aims the cut-off's horizontal part 0.57 degrees below
+/// the horizontal, the line where the intensity falls fastest. Above it the
+/// regulation's limits are low: at most 350 cd at B50L (0.57 degrees up,
+/// where an oncoming driver's eyes are) and 625 cd in zone III, above the
+/// horizontal. Beneath it a hot spot must give at least 10,100 cd at 50R
+/// and 75R, and real lamps give some 20,000-40,000. So the light above
+/// the line is a few percent of the light beneath; the 32nd kennel's cars
+/// use is kennel's choice within that.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BeamCutoff {
     /// Unit up of the vehicle, the normal of its horizontal (same frame as

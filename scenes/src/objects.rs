@@ -566,12 +566,13 @@ pub fn running_car_lights(size: CarSize) -> Vec<PointLight> {
                 axis: Vec3::new(down.cos(), 0.0, -down.sin()),
                 cos_full: 20f32.to_radians().cos(),
                 cos_cutoff: 40f32.to_radians().cos(),
-                // the cut-off of UN ECE R112 (0.57 degrees down, a 32nd
-                // above), sharp within a degree
+                // the cut-off of UN ECE R112, aimed 0.57 degrees down:
+                // its steepest gradient there, full half a degree below, a
+                // 32nd half a degree above
                 horizon: Some(crate::lighting::BeamCutoff::new(
                     Vec3::Z,
-                    (-1.57f32).to_radians(),
-                    (-0.57f32).to_radians(),
+                    (-1.07f32).to_radians(),
+                    (-0.07f32).to_radians(),
                     1.0 / 32.0,
                 )),
             }),

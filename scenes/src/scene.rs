@@ -107,6 +107,13 @@ impl Scene {
         layout::terrain_height_m(self.scene_type, self.terrain_phases, x, y)
     }
 
+    /// Height (m) at (x, y) of the ground's triangles as they are rendered
+    /// ([`layout::ground_mesh_height_m`]: the relief between its 2 m tiles'
+    /// corners made flat), without curbs and objects.
+    pub fn ground_mesh_height_m(&self, x: f32, y: f32) -> f32 {
+        layout::ground_mesh_height_m(self.scene_type, self.terrain_phases, x, y)
+    }
+
     /// The shadow cube maps of `lighting.lamps` (static geometry only), with
     /// `face` texels per face side; cast on the first call, whose `face` holds
     /// for the scene's lifetime. The maps are kept once made, by this call or
@@ -563,7 +570,7 @@ mod tests {
                     barriers += 1;
                     for &v in tri {
                         let p = s.mesh.vertices_m[v as usize];
-                        let depth = s.terrain_height_m(p.x, p.y) - p.z;
+                        let depth = s.ground_mesh_height_m(p.x, p.y) - p.z;
                         assert!(depth < 0.13, "{t} seed {seed}: {p} is {depth} m deep");
                     }
                 }
@@ -599,7 +606,7 @@ mod tests {
             let mesh = &car.poses[0].0;
             for k in 0..=400 {
                 let t = k as f64 * 0.1;
-                let (pose, _) = car.placement(t, &|x, y| s.terrain_height_m(x, y));
+                let (pose, _) = car.placement(t, &|x, y| s.ground_mesh_height_m(x, y));
                 for v in &mesh.vertices_m {
                     let p = pose.transform_point3(*v);
                     for (inst, (lo, hi)) in &parked {

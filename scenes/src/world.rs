@@ -63,7 +63,8 @@ pub struct WorldHit {
 impl<'a> WorldAt<'a> {
     /// Places every actor at `t_s`.
     pub fn new(scene: &'a Scene, t_s: f64) -> WorldAt<'a> {
-        let terrain = |x: f32, y: f32| scene.terrain_height_m(x, y);
+        // the ground as meshed and seen, so that feet and wheels touch it
+        let terrain = |x: f32, y: f32| scene.ground_mesh_height_m(x, y);
         let placed = scene
             .actors
             .iter()

@@ -273,7 +273,8 @@ fn parked_cars_and_benches_stand_on_sloping_ground() {
     for t in [SceneType::Rural, SceneType::Forest, SceneType::GreenSpace] {
         for seed in 0..4 {
             let scene = Scene::generate(t, Lighting::Day, seed).unwrap();
-            let clearance = |p: &Vec3| p.z - scene.terrain_height_m(p.x, p.y);
+            // against the ground the sensors see: its triangles
+            let clearance = |p: &Vec3| p.z - scene.ground_mesh_height_m(p.x, p.y);
             for (inst, groups) in clusters_of(&scene, ids::TYRE, 0.8) {
                 assert_eq!(groups.len(), 4, "{t:?} seed {seed}: car {inst}");
                 for g in groups {
@@ -318,4 +319,42 @@ fn parked_cars_and_benches_stand_on_sloping_ground() {
     // (the rural scene has one parked car, the forest one bench, the green
     // space a row of them)
     assert!(wheels >= 16 && legs >= 8, "{wheels} wheels, {legs} legs");
+}
+
+/// The meshed ground's height (what cars and benches are set on) is the
+/// height of the ground triangles the sensors see, to float rounding, and
+/// departs from the smooth relief between the tiles' corners by the few
+/// centimetres the docs state (at seed 1: 6.9 cm at most on the rural
+/// relief, 10.3 cm on the forest's).
+#[test]
+fn the_meshed_grounds_height_is_the_rendered_grounds() {
+    use kennel_scenes::Class;
+    for (t, departs) in [
+        (SceneType::Rural, 0.04..0.09),
+        (SceneType::Forest, 0.07..0.13),
+    ] {
+        let scene = Scene::generate(t, Lighting::Day, 1).unwrap();
+        let (mut on_ground, mut worst) = (0, 0.0f32);
+        for k in 0..4000u32 {
+            // a low-discrepancy scatter over the inner 80 m
+            let x = ((k as f32 * 0.618_034).fract() - 0.5) * 80.0;
+            let y = ((k as f32 * 0.754_878).fract() - 0.5) * 80.0;
+            let mesh_z = scene.ground_mesh_height_m(x, y);
+            worst = worst.max((mesh_z - scene.terrain_height_m(x, y)).abs());
+            let Some(hit) = scene.cast_ray(Vec3::new(x, y, mesh_z + 0.5), Vec3::NEG_Z, 2.0) else {
+                continue;
+            };
+            if hit.surface.class != Class::Terrain || hit.surface.instance != 0 {
+                continue;
+            }
+            assert!(
+                (hit.point_m.z - mesh_z).abs() < 1e-4,
+                "{t:?} at ({x}, {y}): the ground's triangle at {} m, the meshed height {mesh_z} m",
+                hit.point_m.z
+            );
+            on_ground += 1;
+        }
+        assert!(on_ground > 2000, "{t:?}: {on_ground} points on open ground");
+        assert!(departs.contains(&worst), "{t:?}: worst departure {worst} m");
+    }
 }

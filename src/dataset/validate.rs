@@ -273,6 +273,12 @@ fn check_lidar(data: &[u8]) -> Result<(), String> {
         if !(0.0..=255.0).contains(&v[3]) {
             return Err(format!("row {i}: intensity {} outside 0..255", v[3]));
         }
+        if v[3].fract() != 0.0 {
+            return Err(format!(
+                "row {i}: intensity {} is not a whole reflectivity code (the sensor's byte)",
+                v[3]
+            ));
+        }
         if !(-0.1001..=0.0).contains(&v[4]) {
             return Err(format!("row {i}: dt {} outside [-0.1, 0]", v[4]));
         }
@@ -409,6 +415,27 @@ mod tests {
             })
             .collect();
         npz(&members).unwrap()
+    }
+
+    #[test]
+    fn lidar_rows_need_whole_intensity_codes_in_range() {
+        let rows = |intensity: f32| -> Vec<u8> {
+            [1.0f32, 2.0, 0.5, intensity, -0.05]
+                .iter()
+                .flat_map(|x| x.to_le_bytes())
+                .collect()
+        };
+        assert_eq!(check_lidar(&rows(82.0)), Ok(()));
+        assert_eq!(check_lidar(&rows(0.0)), Ok(()));
+        assert_eq!(check_lidar(&rows(255.0)), Ok(()));
+        let e = check_lidar(&rows(82.5)).unwrap_err();
+        assert!(
+            e.contains("intensity 82.5 is not a whole reflectivity code"),
+            "{e}"
+        );
+        assert!(check_lidar(&rows(256.0))
+            .unwrap_err()
+            .contains("outside 0..255"));
     }
 
     #[test]

@@ -198,8 +198,8 @@ pub fn calib_matches_config(out: &Path, cfg: &Config) -> Vec<String> {
             let rel = format!("sequences/{}/calib/{file}", cfg.sequence_name(i));
             match std::fs::read_to_string(out.join(&rel)) {
                 Ok(t) if t != *text => problems.push(format!(
-                    "{rel}: differs from the calibration of the dataset's config.toml (rig, resolution) from line {} on",
-                    first_differing_line(&t, text)
+                    "{rel}: differs from the calibration of the dataset's config.toml (rig, resolution) {}",
+                    where_they_differ(&t, text)
                 )),
                 _ => {}
             }
@@ -208,16 +208,22 @@ pub fn calib_matches_config(out: &Path, cfg: &Config) -> Vec<String> {
     problems
 }
 
-/// The 1-based number of the first line where `a` and `b` differ (one past
-/// the shorter where one is the other's start).
-fn first_differing_line(a: &str, b: &str) -> usize {
-    let (mut la, mut lb) = (a.lines(), b.lines());
-    let mut n = 1;
-    loop {
-        match (la.next(), lb.next()) {
-            (Some(x), Some(y)) if x == y => n += 1,
-            _ => return n,
+/// Where text `a` first departs from `b`: "from line N on" (1-based, N
+/// one past the shorter where one is the start of the other), or, where
+/// every line is the same, "in its line endings".
+fn where_they_differ(a: &str, b: &str) -> String {
+    // pieces with their line ends, so that CRLF or a last line without
+    // its newline shows as that line
+    let (pa, pb): (Vec<&str>, Vec<&str>) = (
+        a.split_inclusive('\n').collect(),
+        b.split_inclusive('\n').collect(),
+    );
+    match (0..pa.len().max(pb.len())).find(|&k| pa.get(k) != pb.get(k)) {
+        Some(k) if pa.get(k).map(|l| l.trim_end()) == pb.get(k).map(|l| l.trim_end()) => {
+            format!("in the line end of line {}", k + 1)
         }
+        Some(k) => format!("from line {} on", k + 1),
+        None => "in its line endings".to_string(),
     }
 }
 
@@ -251,4 +257,25 @@ fn check_dataset_json(cfg: &Config, text: &str) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod where_tests {
+    use super::where_they_differ;
+
+    #[test]
+    fn names_the_first_line_that_differs_and_line_end_changes() {
+        let want = "a\nb\nc\n";
+        assert_eq!(where_they_differ("a\nB\nc\n", want), "from line 2 on");
+        assert_eq!(where_they_differ("a\nb\n", want), "from line 3 on");
+        assert_eq!(where_they_differ("a\nb\nc\nd\n", want), "from line 4 on");
+        assert_eq!(
+            where_they_differ("a\r\nb\nc\n", want),
+            "in the line end of line 1"
+        );
+        assert_eq!(
+            where_they_differ("a\nb\nc", want),
+            "in the line end of line 3"
+        );
+    }
 }

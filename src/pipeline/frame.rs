@@ -296,7 +296,8 @@ pub struct SweepLabels {
 /// frame at each point's own time. `frame_time_s` is the sweep's frame time.
 pub fn labelled_points(points: &[LidarPoint], scene: &Scene, frame_time_s: f64) -> SweepLabels {
     let mut out = SweepLabels::default();
-    let terrain = |x: f32, y: f32| scene.terrain_height_m(x, y);
+    // (the ground the actors are placed on, as WorldAt places them)
+    let terrain = |x: f32, y: f32| scene.ground_mesh_height_m(x, y);
     for p in points {
         // the measured point in the world (range and angular noise), as
         // the real protocol aggregates the sensor's points

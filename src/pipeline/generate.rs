@@ -233,8 +233,9 @@ pub fn no_val_note(cfg: &Config) -> Option<String> {
     }
     Some(format!(
         "none of the {n} sequences is in the val split (dataset.val_every = {v}: one in every \
-         block of {v}, and a block cut short may hold none); `kennel eval` needs --split train \
-         or all, and training validates on nothing; {v} sequences or more have a val split"
+         block of {v}, the block's last where the (type, lighting) pairs tie, so fewer than {v} \
+         sequences have none); `kennel eval` needs --split train or all, and training validates \
+         on nothing; {v} sequences or more have a val split"
     ))
 }
 

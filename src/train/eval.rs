@@ -279,8 +279,9 @@ pub fn eval(opts: &EvalOptions) -> Result<EvalReport> {
             opts.data.display(),
             opts.split,
             if opts.split == "val" {
-                " (dataset.val_every puts one sequence of every block in val, and a dataset of fewer \
-                 sequences may have none): evaluate with --split train or --split all"
+                " (dataset.val_every = n puts one sequence of every n in val, the last of a block \
+                 where they tie, so a dataset of fewer than n sequences, or made with val_every = \
+                 0, has none): evaluate with --split train or --split all"
             } else {
                 ""
             }
