@@ -397,13 +397,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
                 log_lines: !std::io::IsTerminal::is_terminal(&std::io::stderr()),
             };
-            // (a config that does not load fails in generate, with its cause)
-            let no_val = kennel::pipeline::generate::effective_config(&opts)
-                .ok()
-                .and_then(|cfg| kennel::pipeline::generate::no_val_note(&cfg));
             let rep = generate(&opts)?;
             // (after the run: a run that fails says only why)
-            if let Some(note) = no_val {
+            if let Some(note) = &rep.no_val_note {
                 eprintln!("kennel: note: {note}");
             }
             let written: u32 = rep.sequences.iter().map(|(_, r)| r.frames_written).sum();

@@ -9,9 +9,42 @@
 //! ([`crate::layout::terrain_height_m`]); this is the surface the labels
 //! and the sensors see, found in constant time from the tile's vertices.
 
-use crate::layout::{HALF_EXTENT_M, TILE_M};
+use crate::layout::{terrain_height_m, HALF_EXTENT_M, TILE_M};
 use crate::mesh::Mesh;
+use crate::scene_type::SceneType;
 use std::ops::Range;
+
+/// Tiles a side.
+const PER_SIDE: usize = (2.0 * HALF_EXTENT_M / TILE_M) as usize;
+
+/// The tile (column i, row j) under (x, y), clamped to the square, and the
+/// point's place in it in tile units (fu, fv: 0..1 inside).
+fn tile_under(x: f32, y: f32) -> (usize, usize, f32, f32) {
+    let (u, v) = ((x + HALF_EXTENT_M) / TILE_M, (y + HALF_EXTENT_M) / TILE_M);
+    let last = (PER_SIDE - 1) as f32;
+    let (i, j) = (u.floor().clamp(0.0, last), v.floor().clamp(0.0, last));
+    (i as usize, j as usize, u - i, v - j)
+}
+
+/// Height (m) at (x, y) of the ground mesh a scene of type `t` and relief
+/// `phases` gets, from the relief at the tile's corners alone (no mesh: for
+/// the layout, which sets objects on the ground while it builds the mesh;
+/// outside the square its border tiles extended). The corners are computed
+/// as `layout`'s `ground_tiles` computes its vertices, to the bit.
+pub fn height_from_relief_m(t: SceneType, phases: [f32; 3], x: f32, y: f32) -> f32 {
+    let (i, j, fu, fv) = tile_under(x, y);
+    let x0 = -HALF_EXTENT_M + i as f32 * TILE_M;
+    let y0 = -HALF_EXTENT_M + j as f32 * TILE_M;
+    let (x1, y1) = (x0 + TILE_M, y0 + TILE_M);
+    let h = |x: f32, y: f32| terrain_height_m(t, phases, x, y);
+    let (za, zb, zc, zd) = (h(x0, y0), h(x1, y0), h(x1, y1), h(x0, y1));
+    // (a, b, c) below the diagonal (fu >= fv), (a, c, d) above it
+    if fu >= fv {
+        za + fu * (zb - za) + fv * (zc - zb)
+    } else {
+        za + fv * (zd - za) + fu * (zc - zd)
+    }
+}
 
 /// The ground tiles' triangles of a scene's mesh.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -21,30 +54,20 @@ pub struct GroundTiles {
 }
 
 impl GroundTiles {
-    /// Tiles a side.
-    const PER_SIDE: usize = (2.0 * HALF_EXTENT_M / TILE_M) as usize;
-
     /// The tiles `triangles` of a mesh; None unless the range holds exactly
     /// the square of tiles (a mesh built otherwise has no tiles to look up).
     pub fn new(triangles: Range<u32>) -> Option<GroundTiles> {
-        (triangles.len() == 2 * Self::PER_SIDE * Self::PER_SIDE)
-            .then_some(GroundTiles { triangles })
+        (triangles.len() == 2 * PER_SIDE * PER_SIDE).then_some(GroundTiles { triangles })
     }
 
     /// Height (m) of the ground mesh `mesh` at (x, y): the plane of the tile
     /// triangle under the point; None outside the tiled square.
     pub fn height_m(&self, mesh: &Mesh, x: f32, y: f32) -> Option<f32> {
-        let (u, v) = ((x + HALF_EXTENT_M) / TILE_M, (y + HALF_EXTENT_M) / TILE_M);
-        let n = Self::PER_SIDE as f32;
-        if !(0.0..=n).contains(&u) || !(0.0..=n).contains(&v) {
+        if x.abs() > HALF_EXTENT_M || y.abs() > HALF_EXTENT_M {
             return None;
         }
-        let (i, j) = (
-            (u as usize).min(Self::PER_SIDE - 1),
-            (v as usize).min(Self::PER_SIDE - 1),
-        );
-        let (fu, fv) = (u - i as f32, v - j as f32);
-        let tile = self.triangles.start as usize + 2 * (j * Self::PER_SIDE + i);
+        let (i, j, fu, fv) = tile_under(x, y);
+        let tile = self.triangles.start as usize + 2 * (j * PER_SIDE + i);
         // (a, b, c) below the diagonal (fu >= fv), (a, c, d) above it
         let below = fu >= fv;
         let [p, q, r] = mesh.triangle_m(if below { tile } else { tile + 1 });

@@ -63,33 +63,6 @@ pub fn terrain_height_m(t: SceneType, phases: [f32; 3], x: f32, y: f32) -> f32 {
         + 0.5 * (0.53 * x + 0.41 * y + phases[2]).sin())
 }
 
-/// Height (m) at (x, y) of the ground as it is meshed and rendered: the
-/// relief sampled at the corners of [`TILE_M`] tiles, each tile two flat
-/// triangles split along its (x0, y0)-(x1, y1) diagonal, as
-/// `Ctx::ground_tiles` builds them (outside the tiled square, its border
-/// tiles extended). Between the corners it departs from [`terrain_height_m`]
-/// by up to 7 cm on the rural relief and 10 cm on the forest's: what stands
-/// on the ground (parked cars' wheels, benches' and fences' feet) is set on
-/// this one, so it stands on what the sensors see.
-pub fn ground_mesh_height_m(t: SceneType, phases: [f32; 3], x: f32, y: f32) -> f32 {
-    let n = (2.0 * HALF_EXTENT_M / TILE_M) as i32;
-    let tile = |c: f32| (((c + HALF_EXTENT_M) / TILE_M).floor() as i32).clamp(0, n - 1);
-    // the corners computed as ground_tiles computes them, to the bit
-    let x0 = -HALF_EXTENT_M + tile(x) as f32 * TILE_M;
-    let y0 = -HALF_EXTENT_M + tile(y) as f32 * TILE_M;
-    let (x1, y1) = (x0 + TILE_M, y0 + TILE_M);
-    let h = |x: f32, y: f32| terrain_height_m(t, phases, x, y);
-    let (za, zb, zc, zd) = (h(x0, y0), h(x1, y0), h(x1, y1), h(x0, y1));
-    let (u, v) = ((x - x0) / TILE_M, (y - y0) / TILE_M);
-    if u >= v {
-        // triangle (x0, y0), (x1, y0), (x1, y1)
-        za + u * (zb - za) + v * (zc - zb)
-    } else {
-        // triangle (x0, y0), (x1, y1), (x0, y1)
-        za + v * (zd - za) + u * (zc - zd)
-    }
-}
-
 /// The unit upward normal of the terrain relief at (x, y): the analytic
 /// gradient of [`terrain_height_m`].
 pub fn terrain_normal(t: SceneType, phases: [f32; 3], x: f32, y: f32) -> Vec3 {
@@ -125,12 +98,14 @@ impl Ctx<'_> {
     fn ground(&self, x: f32, y: f32) -> Vec3 {
         Vec3::new(x, y, self.h(x, y))
     }
-    /// The meshed ground's height ([`ground_mesh_height_m`]) as a function
-    /// that borrows nothing of the context, for objects that stand on the
-    /// ground at several places.
+    /// The meshed ground's height as a function that borrows nothing of the
+    /// context, for objects that stand on the ground at several places
+    /// ([`crate::ground_tiles::height_from_relief_m`]: between the 2 m
+    /// tiles' corners the relief departs from the triangles the sensors
+    /// see by up to 7 cm on the rural relief and 10 cm on the forest's).
     fn ground_z(&self) -> impl Fn(f32, f32) -> f32 + Copy {
         let (t, phases) = (self.t, self.phases);
-        move |x, y| ground_mesh_height_m(t, phases, x, y)
+        move |x, y| crate::ground_tiles::height_from_relief_m(t, phases, x, y)
     }
     fn inst(&mut self) -> u16 {
         self.next_instance += 1;

@@ -86,15 +86,19 @@ pub fn car_on_ground(
         }
     }
     for (p, _) in car.vertices_m.iter_mut().zip(tyre).filter(|(_, t)| *t) {
-        let nearest = (0..4)
-            .min_by(|&a, &b| {
-                let d = |w: usize| p.truncate().distance_squared(contacts[w]);
-                d(a).total_cmp(&d(b))
-            })
-            .unwrap_or(0);
-        p.z += stance.wheel_travel_m[nearest];
+        p.z += stance.wheel_travel_m[nearest_wheel(p.truncate(), &contacts)];
     }
     m.append_transformed(&car, stance.world_from_car);
+}
+
+/// Which of the four wheel `contacts` (x-y, one frame with `p`) is nearest `p`.
+fn nearest_wheel(p: Vec2, contacts: &[Vec2; 4]) -> usize {
+    (0..4)
+        .min_by(|&a, &b| {
+            let d = |w: usize| p.distance_squared(contacts[w]);
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap_or(0)
 }
 
 /// A bench ([`objects::bench`]) at `xy` facing `yaw_rad`, set level on the
@@ -129,8 +133,10 @@ mod tests {
     /// (`pose` of [`WHEEL_XY_M`]) is nearest.
     fn wheel_clearances_m(m: &Mesh, pose: Affine3A, size: CarSize, ground_z: GroundZ) -> [f32; 4] {
         let k = size.scale();
-        let contacts =
-            WHEEL_XY_M.map(|(x, y)| pose.transform_point3(Vec3::new(x * k.x, y * k.y, 0.0)));
+        let contacts = WHEEL_XY_M.map(|(x, y)| {
+            pose.transform_point3(Vec3::new(x * k.x, y * k.y, 0.0))
+                .truncate()
+        });
         let mut low = [f32::MAX; 4];
         for (t, s) in m.triangles.iter().zip(&m.surfaces) {
             if s.material != ids::TYRE {
@@ -138,9 +144,7 @@ mod tests {
             }
             for &v in t {
                 let p = m.vertices_m[v as usize];
-                let w = (0..4)
-                    .min_by(|&a, &b| p.distance(contacts[a]).total_cmp(&p.distance(contacts[b])))
-                    .unwrap();
+                let w = nearest_wheel(p.truncate(), &contacts);
                 low[w] = low[w].min(p.z - ground_z(p.x, p.y));
             }
         }

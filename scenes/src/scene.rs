@@ -108,10 +108,22 @@ impl Scene {
     }
 
     /// Height (m) at (x, y) of the ground's triangles as they are rendered
-    /// ([`layout::ground_mesh_height_m`]: the relief between its 2 m tiles'
-    /// corners made flat), without curbs and objects.
+    /// ([`crate::ground_tiles::GroundTiles::height_m`]: the relief between
+    /// its 2 m tiles' corners made flat), without curbs and objects; where
+    /// the scene has no tiles there (beyond its square, where fences reach),
+    /// the tiles the relief would give ([`crate::ground_tiles::height_from_relief_m`]).
     pub fn ground_mesh_height_m(&self, x: f32, y: f32) -> f32 {
-        layout::ground_mesh_height_m(self.scene_type, self.terrain_phases, x, y)
+        self.ground_tiles
+            .as_ref()
+            .and_then(|g| g.height_m(&self.mesh, x, y))
+            .unwrap_or_else(|| {
+                crate::ground_tiles::height_from_relief_m(
+                    self.scene_type,
+                    self.terrain_phases,
+                    x,
+                    y,
+                )
+            })
     }
 
     /// The shadow cube maps of `lighting.lamps` (static geometry only), with

@@ -321,8 +321,9 @@ fn parked_cars_and_benches_stand_on_sloping_ground() {
     assert!(wheels >= 16 && legs >= 8, "{wheels} wheels, {legs} legs");
 }
 
-/// The meshed ground's height (what cars and benches are set on) is the
-/// height of the ground triangles the sensors see, to float rounding, and
+/// The meshed ground's height, from the tiles and from the relief at their
+/// corners (what cars and benches are set on), is the height of the ground
+/// triangles the sensors see, to float rounding, and
 /// departs from the smooth relief between the tiles' corners by the few
 /// centimetres the docs state (at seed 1: 6.9 cm at most on the rural
 /// relief, 10.3 cm on the forest's).
@@ -340,6 +341,13 @@ fn the_meshed_grounds_height_is_the_rendered_grounds() {
             let x = ((k as f32 * 0.618_034).fract() - 0.5) * 80.0;
             let y = ((k as f32 * 0.754_878).fract() - 0.5) * 80.0;
             let mesh_z = scene.ground_mesh_height_m(x, y);
+            // the layout's mesh-free twin, what objects are set on
+            let relief_z =
+                kennel_scenes::ground_tiles::height_from_relief_m(t, scene.terrain_phases, x, y);
+            assert!(
+                (relief_z - mesh_z).abs() < 1e-5,
+                "{t:?} at ({x}, {y}): {relief_z} vs {mesh_z}"
+            );
             worst = worst.max((mesh_z - scene.terrain_height_m(x, y)).abs());
             let Some(hit) = scene.cast_ray(Vec3::new(x, y, mesh_z + 0.5), Vec3::NEG_Z, 2.0) else {
                 continue;

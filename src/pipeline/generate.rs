@@ -80,6 +80,9 @@ pub struct GenerateReport {
     pub setup_ms: f64,
     /// The wgpu adapter the views were rasterized on (None on the CPU paths).
     pub adapter: Option<kennel_render::gpu::AdapterRecord>,
+    /// Why the dataset has no val split where its config asks for one
+    /// ([`no_val_note`]), for `kennel generate` to say.
+    pub no_val_note: Option<String>,
 }
 
 /// The effective config of a run.
@@ -212,7 +215,10 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
     prepare_out(out, &cfg_toml, &dataset_json_text, &cfg)?;
     write_atomic(out, CONFIG_TOML, cfg_toml.as_bytes())?;
     write_atomic(out, DATASET_JSON, dataset_json_text.as_bytes())?;
-    let run = run_sequences(opts, &cfg, &suite, t_setup);
+    let run = run_sequences(opts, &cfg, &suite, t_setup).map(|report| GenerateReport {
+        no_val_note: no_val_note(&cfg),
+        ..report
+    });
     // a walk that fails before any frame (a fall): nothing is left under a
     // final name, and the OUT takes a corrected config. Not for a shard:
     // another shard may be walking into the same OUT, with nothing written yet
@@ -226,7 +232,7 @@ pub fn generate(opts: &GenerateOptions) -> Result<GenerateReport> {
 /// for one: `kennel eval` reads val by default and training validates on it
 /// (`kennel generate` says so; bench and sweep, which make their own
 /// datasets and read every split, do not).
-pub fn no_val_note(cfg: &Config) -> Option<String> {
+fn no_val_note(cfg: &Config) -> Option<String> {
     let (n, v) = (cfg.dataset.sequences, cfg.dataset.val_every);
     if v == 0 || (0..n).any(|i| cfg.is_val(i)) {
         return None;
